@@ -1,0 +1,43 @@
+"""TriNav: navigation for differential-drive robots.
+
+A* global path -> DWA local command -> MPC refinement -> PID motor signals -> robot, with the
+hot loops (grid A*, rollouts) in a Rust core and pure-Python reference twins of each.
+"""
+
+from __future__ import annotations
+
+from . import movingai, scenarios
+from ._core import __version__
+from .astar import Path, astar
+from .errors import (
+    InvalidInputError,
+    NoPathError,
+    OccupiedCellError,
+    OutOfGridError,
+    TrinavError,
+)
+from .grid import OccupancyGrid
+from .kinematics import UnicycleModel, wrap_angle
+from .scenarios import Scenario
+from .simplify import segment_is_free, simplify_path
+from .world import World
+
+__all__ = [
+    "__version__",
+    "World",
+    "OccupancyGrid",
+    "Path",
+    "astar",
+    "simplify_path",
+    "segment_is_free",
+    "UnicycleModel",
+    "wrap_angle",
+    "Scenario",
+    "scenarios",
+    "movingai",
+    "TrinavError",
+    "InvalidInputError",
+    "OutOfGridError",
+    "OccupiedCellError",
+    "NoPathError",
+]

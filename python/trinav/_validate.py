@@ -1,0 +1,101 @@
+"""Argument checks shared by the Python front-end and the reference twins.
+
+Each helper returns the value converted to the form the core expects, or raises
+:class:`~trinav.errors.InvalidInputError` with a message naming the argument and the value.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InvalidInputError
+
+
+def finite(name: str, value: Any) -> float:
+    """A finite float, or raise."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise InvalidInputError(f"{name} must be finite, got {x}")
+    return x
+
+
+def positive(name: str, value: Any) -> float:
+    """A finite float > 0, or raise."""
+    x = finite(name, value)
+    if x <= 0.0:
+        raise InvalidInputError(f"{name} must be > 0, got {x}")
+    return x
+
+
+def non_negative(name: str, value: Any) -> float:
+    """A finite float >= 0, or raise."""
+    x = finite(name, value)
+    if x < 0.0:
+        raise InvalidInputError(f"{name} must be >= 0, got {x}")
+    return x
+
+
+def float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
+    """A C-contiguous finite float64 array of `shape` (None = any length), or raise."""
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged lists and the like
+        raise InvalidInputError(f"{name} must be an array of numbers: {exc}") from None
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
+    ):
+        raise InvalidInputError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+    if arr.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(arr.shape, shape)
+    ):
+        want_s = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+        raise InvalidInputError(f"{name} must have shape {want_s}, got {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.isfinite(arr).all():
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        idx = tuple(int(i) for i in bad)
+        raise InvalidInputError(f"{name} must be finite, got {arr[idx]} at index {idx}")
+    return arr
+
+
+def point(name: str, value: Any) -> tuple[float, float]:
+    """A finite 2-D point ``(x, y)``, or raise."""
+    arr = float_array(name, value, (2,))
+    return float(arr[0]), float(arr[1])
+
+
+def bool_grid(name: str, value: Any) -> NDArray[np.bool_]:
+    """A non-empty C-contiguous 2-D bool array; integer arrays of 0/1 are accepted."""
+    arr = np.asarray(value)
+    if arr.ndim != 2:
+        raise InvalidInputError(f"{name} must be a 2-D array, got shape {arr.shape}")
+    if arr.size == 0:
+        raise InvalidInputError(f"{name} must have at least one cell, got shape {arr.shape}")
+    if arr.dtype != np.bool_:
+        if not np.issubdtype(arr.dtype, np.integer) or not np.isin(arr, (0, 1)).all():
+            raise InvalidInputError(
+                f"{name} must be a bool array (or integers 0/1), got dtype {arr.dtype}"
+            )
+    return np.ascontiguousarray(arr, dtype=np.bool_)
+
+
+def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
+    """One of `options`, or raise."""
+    if value not in options:
+        raise InvalidInputError(f"{name} must be one of {options}, got {value!r}")
+    return str(value)
+
+
+BACKENDS = ("rust", "python")
+
+
+def backend(value: Any) -> str:
+    """``"rust"`` or ``"python"``, or raise."""
+    return choice("backend", value, BACKENDS)

@@ -1,0 +1,94 @@
+"""The one kinematic model: a unicycle with first-order velocity lags.
+
+``v' = v + (v_cmd - v) / tau_v * dt``, ``omega' = omega + (omega_cmd - omega) / tau_omega * dt``,
+``x' = x + v' cos(theta) dt``, ``y' = y + v' sin(theta) dt``, ``theta' = wrap(theta + omega' dt)``.
+States are ``(x, y, theta, v, omega)`` in m, m, rad, m/s, rad/s; commands ``(v, omega)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from ._validate import backend as check_backend
+from ._validate import finite, float_array, positive
+from .reference import kinematics as reference
+
+wrap_angle = reference.wrap_angle
+
+
+class UnicycleModel:
+    """Unicycle with velocity lag time constants `tau_v` and `tau_omega` (s).
+
+    The explicit update is stable only for ``dt < 2 * min(tau_v, tau_omega)``; larger steps
+    raise :class:`~trinav.errors.InvalidInputError`.
+    """
+
+    __slots__ = ("_tau_v", "_tau_omega", "_inner")
+
+    def __init__(self, tau_v: float = 0.2, tau_omega: float = 0.1):
+        self._tau_v = positive("tau_v", tau_v)
+        self._tau_omega = positive("tau_omega", tau_omega)
+        self._inner = _core.UnicycleModel(self._tau_v, self._tau_omega)
+
+    @property
+    def tau_v(self) -> float:
+        """Linear velocity time constant (s)."""
+        return self._tau_v
+
+    @property
+    def tau_omega(self) -> float:
+        """Angular velocity time constant (s)."""
+        return self._tau_omega
+
+    def __repr__(self) -> str:
+        return f"UnicycleModel(tau_v={self._tau_v}, tau_omega={self._tau_omega})"
+
+    def check_dt(self, dt: float) -> float:
+        """`dt` (s) as a float if it is a stable step, else raise."""
+        d = finite("dt", dt)
+        reference.check_dt(d, self._tau_v, self._tau_omega)
+        return d
+
+    def step(self, state: ArrayLike, command: ArrayLike, dt: float, *, backend: str = "rust"):
+        """Next state ``(5,)`` after `dt` (s) under `command` ``(2,)``."""
+        u = float_array("command", command, (2,)).reshape(1, 2)
+        return self.rollout(state, u, dt, backend=backend)[1]
+
+    def rollout(
+        self, state: ArrayLike, commands: ArrayLike, dt: float, *, backend: str = "rust"
+    ) -> NDArray[np.float64]:
+        """States ``(n + 1, 5)`` from `state` ``(5,)`` under `commands` ``(n, 2)``."""
+        be = check_backend(backend)
+        s = float_array("state", state, (5,))
+        u = float_array("commands", commands, (None, 2))
+        d = self.check_dt(dt)
+        if be == "rust":
+            return self._inner.rollout(s, u, d)
+        traj = reference.rollout(s.tolist(), u.tolist(), d, self._tau_v, self._tau_omega)
+        return np.asarray(traj, dtype=np.float64).reshape(-1, 5)
+
+    def rollout_batch(
+        self, states: ArrayLike, commands: ArrayLike, dt: float, *, backend: str = "rust"
+    ) -> NDArray[np.float64]:
+        """Rollouts ``(m, n + 1, 5)`` of `commands` ``(m, n, 2)``.
+
+        `states` is one start state ``(5,)`` shared by all sequences, or ``(m, 5)``.
+        """
+        be = check_backend(backend)
+        u = float_array("commands", commands, (None, None, 2))
+        m, n = u.shape[0], u.shape[1]
+        raw = np.asarray(states)
+        s = (
+            float_array("states", raw, (5,)).reshape(1, 5)
+            if raw.ndim == 1
+            else float_array("states", raw, (m, 5))
+        )
+        d = self.check_dt(dt)
+        if m == 0 or n == 0:
+            return np.broadcast_to(s, (m, 5)).reshape(m, 1, 5).repeat(n + 1, axis=1)
+        if be == "rust":
+            return self._inner.rollout_batch(s, u, d)
+        out = reference.rollout_batch(s.tolist(), u.tolist(), d, self._tau_v, self._tau_omega)
+        return np.asarray(out, dtype=np.float64).reshape(m, n + 1, 5)

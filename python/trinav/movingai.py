@@ -1,0 +1,104 @@
+"""Readers for the MovingAI grid benchmark formats (https://movingai.com/benchmarks/).
+
+``.map``: a header (``type``, ``height``, ``width``, ``map``) then `height` rows of `width`
+characters; ``.`` ``G`` ``S`` are passable, ``@`` ``O`` ``T`` ``W`` (and anything else) are
+blocked. ``.scen``: ``version 1`` then tab-separated rows
+``bucket map width height start_x start_y goal_x goal_y optimal_length``. Both tolerate
+CRLF line endings and a missing final newline.
+
+Grids come back with resolution 1 and origin (0, 0), ``occupied[y, x]``: the file's row y is
+grid row y (so the picture is flipped vertically in world coordinates, which changes no
+path length). The centre of the map's cell ``(x, y)`` is world point ``(x + 0.5, y + 0.5)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path as FsPath
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .grid import OccupancyGrid
+
+PASSABLE = frozenset(".GS")
+
+
+@dataclass(frozen=True)
+class MovingAIScenario:
+    """One row of a ``.scen`` file; coordinates are map cells (x = column, y = row)."""
+
+    bucket: int
+    map_name: str
+    width: int
+    height: int
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    optimal_length: float
+
+    @property
+    def start_xy(self) -> tuple[float, float]:
+        """World coordinates of the start cell centre on a grid from :func:`load_map`."""
+        return (self.start[0] + 0.5, self.start[1] + 0.5)
+
+    @property
+    def goal_xy(self) -> tuple[float, float]:
+        """World coordinates of the goal cell centre on a grid from :func:`load_map`."""
+        return (self.goal[0] + 0.5, self.goal[1] + 0.5)
+
+
+def _lines(path: str | PathLike[str]) -> list[str]:
+    text = FsPath(path).read_text(encoding="ascii", errors="replace")
+    return [line.rstrip("\r") for line in text.split("\n")]
+
+
+def load_map(path: str | PathLike[str]) -> OccupancyGrid:
+    """Read a MovingAI ``.map`` file as an :class:`OccupancyGrid` (resolution 1)."""
+    lines = _lines(path)
+    header: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and lines[i].strip().lower() != "map":
+        parts = lines[i].split()
+        if len(parts) == 2:
+            header[parts[0].lower()] = parts[1]
+        i += 1
+    try:
+        height, width = int(header["height"]), int(header["width"])
+    except (KeyError, ValueError):
+        raise InvalidInputError(f"{path}: missing or bad 'height'/'width' header") from None
+    rows = lines[i + 1 : i + 1 + height]
+    if len(rows) != height or any(len(r) < width for r in rows):
+        raise InvalidInputError(
+            f"{path}: expected {height} rows of {width} characters after 'map', "
+            f"got {len(rows)} rows"
+        )
+    chars = np.array([list(r[:width]) for r in rows])
+    passable = np.isin(chars, list(PASSABLE))
+    return OccupancyGrid(~passable, resolution=1.0, origin=(0.0, 0.0))
+
+
+def load_scenarios(path: str | PathLike[str]) -> list[MovingAIScenario]:
+    """Read every row of a MovingAI ``.scen`` file (version 1)."""
+    out = []
+    for n, line in enumerate(_lines(path)):
+        if not line.strip() or line.lower().startswith("version"):
+            continue
+        f = line.split("\t") if "\t" in line else line.split()
+        if len(f) != 9:
+            raise InvalidInputError(f"{path}:{n + 1}: expected 9 fields, got {len(f)}")
+        try:
+            out.append(
+                MovingAIScenario(
+                    bucket=int(f[0]),
+                    map_name=f[1],
+                    width=int(f[2]),
+                    height=int(f[3]),
+                    start=(int(f[4]), int(f[5])),
+                    goal=(int(f[6]), int(f[7])),
+                    optimal_length=float(f[8]),
+                )
+            )
+        except ValueError as exc:
+            raise InvalidInputError(f"{path}:{n + 1}: {exc}") from None
+    return out

@@ -1,0 +1,72 @@
+"""Reference twin of ``trinav-core/src/kinematics.rs``: the unicycle with first-order
+velocity lags, integrated with the same operations in the same order."""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import InvalidInputError
+
+PI = math.pi
+TAU = 2.0 * math.pi
+
+State = list[float]
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle (rad) to (-pi, pi]; angles already in range are returned unchanged."""
+    if -PI < a <= PI:
+        return a
+    return PI - (PI - a) % TAU
+
+
+def check_dt(dt: float, tau_v: float, tau_omega: float) -> None:
+    """Raise unless `dt` (s) is finite, > 0 and < 2 * min(tau_v, tau_omega)."""
+    if not math.isfinite(dt):
+        raise InvalidInputError(f"dt must be finite, got {dt}")
+    if dt <= 0.0:
+        raise InvalidInputError(f"dt must be > 0, got {dt}")
+    limit = 2.0 * min(tau_v, tau_omega)
+    if dt >= limit:
+        raise InvalidInputError(
+            f"dt = {dt} s makes the velocity lag unstable: it must be < "
+            f"2 * min(tau_v, tau_omega) = {limit} s"
+        )
+
+
+def step(s: State, u: list[float], dt: float, tau_v: float, tau_omega: float) -> State:
+    """One step from state `s` under command `u` for `dt` seconds."""
+    x, y, th, v, w = s
+    v = v + (u[0] - v) / tau_v * dt
+    w = w + (u[1] - w) / tau_omega * dt
+    return [
+        x + v * math.cos(th) * dt,
+        y + v * math.sin(th) * dt,
+        wrap_angle(th + w * dt),
+        v,
+        w,
+    ]
+
+
+def rollout(
+    s: State, commands: list[list[float]], dt: float, tau_v: float, tau_omega: float
+) -> list[State]:
+    """States ``[s, s1, ..., sn]`` under the command sequence."""
+    out = [list(s)]
+    for u in commands:
+        out.append(step(out[-1], u, dt, tau_v, tau_omega))
+    return out
+
+
+def rollout_batch(
+    states: list[State],
+    commands: list[list[list[float]]],
+    dt: float,
+    tau_v: float,
+    tau_omega: float,
+) -> list[list[State]]:
+    """One rollout per command sequence, sequence ``i`` from ``states[i]`` (or ``states[0]``)."""
+    return [
+        rollout(states[0] if len(states) == 1 else states[i], seq, dt, tau_v, tau_omega)
+        for i, seq in enumerate(commands)
+    ]

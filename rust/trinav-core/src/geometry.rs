@@ -1,0 +1,232 @@
+//! Exact world geometry: circular obstacles stored as parry2d balls inside rectangular
+//! bounds. The bounds are walls: a point's clearance is the smaller of its distance to the
+//! nearest circle and its distance to the nearest wall.
+
+use crate::error::{check_finite, Error, Result};
+use nalgebra::{Isometry2, Point2, Vector2};
+use parry2d_f64::query::PointQuery;
+use parry2d_f64::shape::Ball;
+
+/// Axis-aligned map bounds in metres, `xmin < xmax`, `ymin < ymax`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    pub xmin: f64,
+    pub xmax: f64,
+    pub ymin: f64,
+    pub ymax: f64,
+}
+
+impl Bounds {
+    /// Checked constructor.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when a value is not finite or a side is empty.
+    pub fn new(xmin: f64, xmax: f64, ymin: f64, ymax: f64) -> Result<Self> {
+        for (what, v) in [
+            ("xmin", xmin),
+            ("xmax", xmax),
+            ("ymin", ymin),
+            ("ymax", ymax),
+        ] {
+            check_finite(&format!("bounds {what}"), v)?;
+        }
+        if xmin >= xmax || ymin >= ymax {
+            return Err(Error::InvalidInput(format!(
+                "bounds must satisfy xmin < xmax and ymin < ymax, got ({xmin}, {xmax}, {ymin}, {ymax})"
+            )));
+        }
+        Ok(Self {
+            xmin,
+            xmax,
+            ymin,
+            ymax,
+        })
+    }
+
+    /// Signed distance (m) from `p` to the nearest wall: positive inside, negative outside.
+    pub fn wall_distance(&self, p: Point2<f64>) -> f64 {
+        (p.x - self.xmin)
+            .min(self.xmax - p.x)
+            .min(p.y - self.ymin)
+            .min(self.ymax - p.y)
+    }
+}
+
+/// A static world of circular obstacles inside bounds.
+#[derive(Debug, Clone)]
+pub struct World {
+    centers: Vec<Isometry2<f64>>,
+    balls: Vec<Ball>,
+    bounds: Bounds,
+}
+
+impl World {
+    /// Builds a world from circles `[x, y, r]` (metres).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-finite coordinate or a negative radius.
+    pub fn new(circles: &[[f64; 3]], bounds: Bounds) -> Result<Self> {
+        let mut centers = Vec::with_capacity(circles.len());
+        let mut balls = Vec::with_capacity(circles.len());
+        for (i, &[x, y, r]) in circles.iter().enumerate() {
+            check_finite(&format!("circle {i} x"), x)?;
+            check_finite(&format!("circle {i} y"), y)?;
+            check_finite(&format!("circle {i} radius"), r)?;
+            if r < 0.0 {
+                return Err(Error::InvalidInput(format!(
+                    "circle {i} radius must be >= 0, got {r}"
+                )));
+            }
+            centers.push(Isometry2::translation(x, y));
+            balls.push(Ball::new(r));
+        }
+        Ok(Self {
+            centers,
+            balls,
+            bounds,
+        })
+    }
+
+    /// The map bounds.
+    pub fn bounds(&self) -> Bounds {
+        self.bounds
+    }
+
+    /// Number of circular obstacles.
+    pub fn len(&self) -> usize {
+        self.balls.len()
+    }
+
+    /// True when the world has no circular obstacle.
+    pub fn is_empty(&self) -> bool {
+        self.balls.is_empty()
+    }
+
+    /// Circle `i` as `[x, y, r]`.
+    ///
+    /// # Panics
+    /// When `i >= self.len()`.
+    pub fn circle(&self, i: usize) -> [f64; 3] {
+        let t = self.centers[i].translation.vector;
+        [t.x, t.y, self.balls[i].radius]
+    }
+
+    /// Iterates over the circles as `[x, y, r]`.
+    pub fn circles(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        (0..self.len()).map(|i| self.circle(i))
+    }
+
+    /// Signed distance (m) from `p` to the surface of circle `i`: negative inside it.
+    fn circle_distance(&self, i: usize, p: &Point2<f64>) -> f64 {
+        let proj = self.balls[i].project_point(&self.centers[i], p, false);
+        let d = (p - proj.point).norm();
+        if proj.is_inside {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// Signed clearance (m) of point `p`: the distance to the nearest circle surface or wall,
+    /// negative when `p` is inside a circle or outside the bounds.
+    pub fn distance(&self, p: Point2<f64>) -> f64 {
+        (0..self.len())
+            .map(|i| self.circle_distance(i, &p))
+            .fold(self.bounds.wall_distance(p), f64::min)
+    }
+
+    /// Signed clearance (m) of a disk of `radius` centred at `p`: [`World::distance`] minus
+    /// the radius; negative means the disk overlaps an obstacle or leaves the bounds.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when `radius` is negative or not finite.
+    pub fn distance_disk(&self, p: Point2<f64>, radius: f64) -> Result<f64> {
+        check_finite("radius", radius)?;
+        if radius < 0.0 {
+            return Err(Error::InvalidInput(format!(
+                "radius must be >= 0, got {radius}"
+            )));
+        }
+        Ok(self.distance(p) - radius)
+    }
+
+    /// Index and signed distance of the circle nearest to `p`, or `None` for an empty world.
+    pub fn nearest_circle(&self, p: Point2<f64>) -> Option<(usize, f64)> {
+        (0..self.len())
+            .map(|i| (i, self.circle_distance(i, &p)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Unit vector pointing from the nearest obstacle (circle or wall) towards `p`, the
+    /// direction that increases clearance fastest; `None` when `p` sits on a circle centre.
+    pub fn escape_direction(&self, p: Point2<f64>) -> Option<Vector2<f64>> {
+        let wall = self.bounds.wall_distance(p);
+        match self.nearest_circle(p) {
+            Some((i, d)) if d <= wall => {
+                let away = p.coords - self.centers[i].translation.vector;
+                let n = away.norm();
+                (n > 0.0).then(|| away / n)
+            }
+            _ => {
+                let b = self.bounds;
+                let options = [
+                    (p.x - b.xmin, Vector2::new(1.0, 0.0)),
+                    (b.xmax - p.x, Vector2::new(-1.0, 0.0)),
+                    (p.y - b.ymin, Vector2::new(0.0, 1.0)),
+                    (b.ymax - p.y, Vector2::new(0.0, -1.0)),
+                ];
+                options
+                    .into_iter()
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|o| o.1)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world() -> World {
+        World::new(
+            &[[0.0, 0.0, 1.0], [5.0, 0.0, 0.5]],
+            Bounds::new(-10.0, 10.0, -10.0, 10.0).unwrap(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn distance_is_exact_for_circles_and_walls() {
+        let w = world();
+        assert!((w.distance(Point2::new(2.0, 0.0)) - 1.0).abs() < 1e-12);
+        assert!((w.distance(Point2::new(0.5, 0.0)) + 0.5).abs() < 1e-12);
+        assert!((w.distance(Point2::new(3.0, 0.0)) - 1.5).abs() < 1e-12);
+        assert!((w.distance(Point2::new(9.5, 9.0)) - 0.5).abs() < 1e-12);
+        assert!(w.distance(Point2::new(11.0, 0.0)) < 0.0);
+        assert!((w.distance_disk(Point2::new(2.0, 0.0), 0.3).unwrap() - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_values_are_rejected() {
+        let b = Bounds::new(0.0, 1.0, 0.0, 1.0).unwrap();
+        assert!(matches!(
+            World::new(&[[f64::NAN, 0.0, 1.0]], b),
+            Err(Error::InvalidInput(_))
+        ));
+        let e = World::new(&[[0.0, 0.0, -1.0]], b).unwrap_err();
+        assert!(e.to_string().contains("-1"), "{e}");
+        assert!(Bounds::new(1.0, 0.0, 0.0, 1.0).is_err());
+        assert!(Bounds::new(0.0, f64::INFINITY, 0.0, 1.0).is_err());
+        assert!(world().distance_disk(Point2::new(0.0, 0.0), -0.1).is_err());
+    }
+
+    #[test]
+    fn escape_direction_points_away() {
+        let w = world();
+        let d = w.escape_direction(Point2::new(1.5, 0.0)).unwrap();
+        assert!((d.x - 1.0).abs() < 1e-12 && d.y.abs() < 1e-12);
+        let d = w.escape_direction(Point2::new(0.0, 9.8)).unwrap();
+        assert!((d.y + 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,407 @@
+//! Occupancy grids: row-major boolean cells with a resolution and an origin, built from a
+//! boolean array or rasterised from a [`World`] inflated by the robot radius.
+//!
+//! Rasterisation is conservative and exact: a cell is occupied when **any point of its
+//! closed square** lies strictly closer than `r + inflation` to a circle (or closer than
+//! `inflation` to a wall, or outside the bounds). Hence every point of a free cell has at
+//! least `inflation` of clearance, which is what lets [`crate::simplify`] prove a straight
+//! segment safe from the cells it crosses. The price is at most half a cell diagonal of extra
+//! inflation.
+
+use crate::error::{check_finite, check_positive, Error, Result};
+use crate::geometry::World;
+
+/// A grid cell `(row, col)`.
+pub type Cell = (usize, usize);
+
+/// A 2-D occupancy grid. `occupied[row * cols + col]`; the outer corner of cell (0, 0) is
+/// `origin`; cell `(row, col)` has its centre at
+/// `origin + ((col + 0.5) * resolution, (row + 0.5) * resolution)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OccupancyGrid {
+    rows: usize,
+    cols: usize,
+    resolution: f64,
+    origin: [f64; 2],
+    occupied: Vec<bool>,
+}
+
+/// Grids larger than this many cells are refused (cell indices are stored as `u32`).
+pub const MAX_CELLS: usize = u32::MAX as usize;
+
+impl OccupancyGrid {
+    /// Wraps a row-major boolean array.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for an empty grid, a length that is not `rows * cols`, too many
+    /// cells, a non-positive or non-finite resolution or a non-finite origin.
+    pub fn new(
+        occupied: Vec<bool>,
+        rows: usize,
+        cols: usize,
+        resolution: f64,
+        origin: [f64; 2],
+    ) -> Result<Self> {
+        if rows == 0 || cols == 0 {
+            return Err(Error::InvalidInput(format!(
+                "grid must have at least one cell, got {rows} x {cols}"
+            )));
+        }
+        let n = rows
+            .checked_mul(cols)
+            .filter(|&n| n <= MAX_CELLS)
+            .ok_or_else(|| {
+                Error::InvalidInput(format!(
+                    "grid of {rows} x {cols} cells exceeds {MAX_CELLS} cells"
+                ))
+            })?;
+        if occupied.len() != n {
+            return Err(Error::InvalidInput(format!(
+                "occupied has {} cells, expected rows * cols = {rows} * {cols} = {n}",
+                occupied.len()
+            )));
+        }
+        check_positive("resolution", resolution)?;
+        check_finite("origin x", origin[0])?;
+        check_finite("origin y", origin[1])?;
+        Ok(Self {
+            rows,
+            cols,
+            resolution,
+            origin,
+            occupied,
+        })
+    }
+
+    /// Rasterises `world` at `resolution` (m), inflating every obstacle by `inflation` (m,
+    /// usually robot radius plus a safety margin). The grid starts at the bounds' lower corner
+    /// and covers them with whole cells; cells reaching past the bounds are occupied.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-positive resolution, a negative or non-finite
+    /// inflation, or a grid that would exceed [`MAX_CELLS`].
+    pub fn from_world(world: &World, resolution: f64, inflation: f64) -> Result<Self> {
+        check_positive("resolution", resolution)?;
+        check_finite("inflation", inflation)?;
+        if inflation < 0.0 {
+            return Err(Error::InvalidInput(format!(
+                "inflation must be >= 0, got {inflation}"
+            )));
+        }
+        let b = world.bounds();
+        let cols_f = ((b.xmax - b.xmin) / resolution).ceil();
+        let rows_f = ((b.ymax - b.ymin) / resolution).ceil();
+        if !(cols_f * rows_f <= MAX_CELLS as f64) {
+            return Err(Error::InvalidInput(format!(
+                "resolution {resolution} gives a {rows_f} x {cols_f} grid, more than {MAX_CELLS} cells"
+            )));
+        }
+        let (rows, cols) = (rows_f as usize, cols_f as usize);
+        let origin = [b.xmin, b.ymin];
+        let mut occupied = vec![false; rows * cols];
+
+        // Walls: a cell is occupied when part of it is closer than `inflation` to a wall.
+        for row in 0..rows {
+            let ylo = origin[1] + row as f64 * resolution;
+            let yhi = ylo + resolution;
+            let row_blocked = ylo < b.ymin + inflation || yhi > b.ymax - inflation;
+            for col in 0..cols {
+                let xlo = origin[0] + col as f64 * resolution;
+                let xhi = xlo + resolution;
+                if row_blocked || xlo < b.xmin + inflation || xhi > b.xmax - inflation {
+                    occupied[row * cols + col] = true;
+                }
+            }
+        }
+
+        // Circles: visit only the cells of each inflated circle's bounding box.
+        for [cx, cy, r] in world.circles() {
+            let reach = r + inflation;
+            let reach2 = reach * reach;
+            let span = |lo: f64, o: f64, n: usize| -> Option<(usize, usize)> {
+                let a = ((lo - reach - o) / resolution).floor();
+                let z = ((lo + reach - o) / resolution).floor();
+                if z < 0.0 || a >= n as f64 {
+                    return None;
+                }
+                Some((a.max(0.0) as usize, (z as usize).min(n - 1)))
+            };
+            let (Some((c0, c1)), Some((r0, r1))) =
+                (span(cx, origin[0], cols), span(cy, origin[1], rows))
+            else {
+                continue;
+            };
+            for row in r0..=r1 {
+                let ylo = origin[1] + row as f64 * resolution;
+                let dy = cy.clamp(ylo, ylo + resolution) - cy;
+                for col in c0..=c1 {
+                    let xlo = origin[0] + col as f64 * resolution;
+                    let dx = cx.clamp(xlo, xlo + resolution) - cx;
+                    if dx * dx + dy * dy < reach2 {
+                        occupied[row * cols + col] = true;
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            rows,
+            cols,
+            resolution,
+            origin,
+            occupied,
+        })
+    }
+
+    /// Number of rows (y direction).
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+    /// Number of columns (x direction).
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+    /// Cell edge length (m).
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+    /// World coordinate (m) of the outer corner of cell (0, 0).
+    pub fn origin(&self) -> [f64; 2] {
+        self.origin
+    }
+    /// Row-major occupancy.
+    pub fn occupied(&self) -> &[bool] {
+        &self.occupied
+    }
+    /// Flat index of a cell (no bounds check beyond debug builds).
+    #[inline]
+    pub fn index(&self, (row, col): Cell) -> usize {
+        row * self.cols + col
+    }
+    /// Whether `cell` is inside the grid.
+    #[inline]
+    pub fn contains(&self, (row, col): Cell) -> bool {
+        row < self.rows && col < self.cols
+    }
+    /// Whether `cell` is inside the grid and free.
+    #[inline]
+    pub fn is_free(&self, cell: Cell) -> bool {
+        self.contains(cell) && !self.occupied[self.index(cell)]
+    }
+
+    /// The cell holding world point `(x, y)`, or `None` outside the grid (or for NaN).
+    pub fn world_to_cell(&self, x: f64, y: f64) -> Option<Cell> {
+        let col = ((x - self.origin[0]) / self.resolution).floor();
+        let row = ((y - self.origin[1]) / self.resolution).floor();
+        // Written so that NaN fails the test.
+        if col >= 0.0 && row >= 0.0 && col < self.cols as f64 && row < self.rows as f64 {
+            Some((row as usize, col as usize))
+        } else {
+            None
+        }
+    }
+
+    /// World coordinates (m) of the centre of `cell`.
+    pub fn cell_center(&self, (row, col): Cell) -> [f64; 2] {
+        [
+            self.origin[0] + (col as f64 + 0.5) * self.resolution,
+            self.origin[1] + (row as f64 + 0.5) * self.resolution,
+        ]
+    }
+
+    /// The free cell whose centre is nearest to `(x, y)` (ties: lowest row, then column), or
+    /// `None` when no cell is free. A linear scan: it runs once per plan, not per step.
+    pub fn nearest_free(&self, x: f64, y: f64) -> Option<Cell> {
+        let mut best: Option<(f64, usize)> = None;
+        for (i, &occ) in self.occupied.iter().enumerate() {
+            if occ {
+                continue;
+            }
+            let [cx, cy] = self.cell_center((i / self.cols, i % self.cols));
+            let d2 = (cx - x) * (cx - x) + (cy - y) * (cy - y);
+            if best.is_none_or(|(b, _)| d2 < b) {
+                best = Some((d2, i));
+            }
+        }
+        best.map(|(_, i)| (i / self.cols, i % self.cols))
+    }
+
+    /// Euclidean distance field: for every cell, the distance (m) from its centre to the
+    /// centre of the nearest occupied cell (0 on occupied cells, `+inf` when none is).
+    /// Exact, by the separable squared-distance transform of Felzenszwalb and Huttenlocher.
+    pub fn distance_field(&self) -> Vec<f64> {
+        let (rows, cols) = (self.rows, self.cols);
+        let mut d2: Vec<f64> = self
+            .occupied
+            .iter()
+            .map(|&o| if o { 0.0 } else { f64::INFINITY })
+            .collect();
+        let n = rows.max(cols);
+        let mut f = vec![0.0; n];
+        let mut out = vec![0.0; n];
+        let mut v = vec![0usize; n];
+        let mut z = vec![0.0; n + 1];
+        for c in 0..cols {
+            for r in 0..rows {
+                f[r] = d2[r * cols + c];
+            }
+            edt_1d(&f[..rows], &mut out[..rows], &mut v, &mut z);
+            for r in 0..rows {
+                d2[r * cols + c] = out[r];
+            }
+        }
+        for r in 0..rows {
+            let line = &mut d2[r * cols..(r + 1) * cols];
+            f[..cols].copy_from_slice(line);
+            edt_1d(&f[..cols], &mut out[..cols], &mut v, &mut z);
+            line.copy_from_slice(&out[..cols]);
+        }
+        d2.iter().map(|&s| s.sqrt() * self.resolution).collect()
+    }
+}
+
+/// Abscissa where the parabolas rooted at samples `p < q` of `f` intersect.
+#[inline]
+fn intersection(f: &[f64], p: usize, q: usize) -> f64 {
+    ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64))
+}
+
+/// One-dimensional squared Euclidean distance transform of the sampled function `f`
+/// (lower envelope of parabolas). `f` may hold `+inf`; the output is `+inf` only when all
+/// of `f` is.
+fn edt_1d(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    // Skip leading infinite samples: a parabola rooted at +inf never forms the envelope.
+    let Some(first) = f.iter().position(|x| x.is_finite()) else {
+        out.fill(f64::INFINITY);
+        return;
+    };
+    let mut k = 0usize;
+    v[0] = first;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    for q in first + 1..n {
+        if !f[q].is_finite() {
+            continue;
+        }
+        // Pop the parabolas that the one rooted at q hides; z[0] = -inf stops the loop.
+        let mut s = intersection(f, v[k], q);
+        while s <= z[k] {
+            k -= 1;
+            s = intersection(f, v[k], q);
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    let mut k = 0usize;
+    for (q, o) in out.iter_mut().enumerate() {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let d = q as f64 - v[k] as f64;
+        *o = d * d + f[v[k]];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Bounds;
+
+    #[test]
+    fn inflation_is_conservative_and_tight() {
+        let world =
+            World::new(&[[2.3, 1.7, 0.4]], Bounds::new(0.0, 5.0, 0.0, 4.0).unwrap()).unwrap();
+        let (res, infl) = (0.25, 0.3);
+        let g = OccupancyGrid::from_world(&world, res, infl).unwrap();
+        assert_eq!((g.rows(), g.cols()), (16, 20));
+        let half_diag = res * std::f64::consts::FRAC_1_SQRT_2;
+        for row in 0..g.rows() {
+            for col in 0..g.cols() {
+                let [x, y] = g.cell_center((row, col));
+                let clearance = world.distance(nalgebra::Point2::new(x, y));
+                let occ = !g.is_free((row, col));
+                if clearance < infl {
+                    assert!(
+                        occ,
+                        "cell {row},{col} at clearance {clearance} must be occupied"
+                    );
+                }
+                if occ {
+                    assert!(
+                        clearance < infl + half_diag + 1e-12,
+                        "cell {row},{col} over-inflated"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn world_to_cell_and_back() {
+        let g = OccupancyGrid::new(vec![false; 12], 3, 4, 0.5, [-1.0, 2.0]).unwrap();
+        assert_eq!(g.world_to_cell(-1.0, 2.0), Some((0, 0)));
+        assert_eq!(g.world_to_cell(0.9, 3.4), Some((2, 3)));
+        assert_eq!(g.world_to_cell(1.0, 3.0), None);
+        assert_eq!(g.world_to_cell(f64::NAN, 3.0), None);
+        assert_eq!(g.cell_center((2, 3)), [0.75, 3.25]);
+        assert_eq!(g.world_to_cell(0.75, 3.25), Some((2, 3)));
+    }
+
+    #[test]
+    fn distance_field_matches_brute_force() {
+        let (rows, cols) = (13, 17);
+        let mut occ = vec![false; rows * cols];
+        let mut seed = 12345u64;
+        for o in occ.iter_mut() {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *o = (seed >> 33) % 7 == 0;
+        }
+        let g = OccupancyGrid::new(occ.clone(), rows, cols, 0.5, [0.0, 0.0]).unwrap();
+        let df = g.distance_field();
+        for r in 0..rows {
+            for c in 0..cols {
+                let mut best = f64::INFINITY;
+                for rr in 0..rows {
+                    for cc in 0..cols {
+                        if occ[rr * cols + cc] {
+                            let d = (((r as f64 - rr as f64).powi(2)
+                                + (c as f64 - cc as f64).powi(2))
+                            .sqrt())
+                                * 0.5;
+                            best = best.min(d);
+                        }
+                    }
+                }
+                assert!((df[r * cols + c] - best).abs() < 1e-12, "at {r},{c}");
+            }
+        }
+        let empty = OccupancyGrid::new(vec![false; 6], 2, 3, 1.0, [0.0, 0.0]).unwrap();
+        assert!(empty.distance_field().iter().all(|d| d.is_infinite()));
+    }
+
+    #[test]
+    fn bad_grids_are_rejected() {
+        assert!(OccupancyGrid::new(vec![], 0, 3, 1.0, [0.0, 0.0]).is_err());
+        assert!(OccupancyGrid::new(vec![false; 5], 2, 3, 1.0, [0.0, 0.0]).is_err());
+        assert!(OccupancyGrid::new(vec![false; 6], 2, 3, -1.0, [0.0, 0.0]).is_err());
+        assert!(OccupancyGrid::new(vec![false; 6], 2, 3, 1.0, [f64::NAN, 0.0]).is_err());
+    }
+
+    #[test]
+    fn nearest_free_prefers_lowest_index_on_ties() {
+        let g = OccupancyGrid::new(
+            vec![false, true, false, false, true, false],
+            2,
+            3,
+            1.0,
+            [0.0, 0.0],
+        )
+        .unwrap();
+        assert_eq!(g.nearest_free(1.5, 0.5), Some((0, 0)));
+        assert_eq!(g.nearest_free(1.5, 1.6), Some((1, 0)));
+    }
+}

@@ -1,0 +1,23 @@
+//! # trinav-core
+//!
+//! The pure-Rust core of TriNav: exact 2-D world geometry, occupancy grids inflated by the
+//! robot radius, optimal 8-connected A*, collision-aware path simplification and the unicycle
+//! kinematic model with first-order velocity lags. Nothing here knows about Python; the
+//! `trinav-py` crate wraps these items one module to one module.
+//!
+//! Units are SI throughout (metres, seconds, radians); angles are wrapped to (-pi, pi].
+//! Grids are row-major `occupied[row * cols + col]`, row = y index, col = x index.
+
+pub mod astar;
+pub mod error;
+pub mod geometry;
+pub mod grid;
+pub mod kinematics;
+pub mod simplify;
+
+pub use astar::{astar, AStarOptions, GridPath, Heuristic};
+pub use error::{Error, Result};
+pub use geometry::{Bounds, World};
+pub use grid::{Cell, OccupancyGrid};
+pub use kinematics::{wrap_angle, Command, State, UnicycleModel};
+pub use simplify::{segment_is_free, simplify_cells};

@@ -1,0 +1,26 @@
+//! `trinav._core`: thin pyo3 bindings of `trinav-core`. Each file wraps the core module of
+//! the same name: it converts NumPy arrays, releases the GIL around the work and maps core
+//! errors to the Python exceptions of `trinav.errors` (in `errors.rs`). No algorithm lives
+//! here.
+
+use pyo3::prelude::*;
+
+mod arrays;
+mod astar;
+mod errors;
+mod geometry;
+mod grid;
+mod kinematics;
+mod simplify;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<geometry::PyWorld>()?;
+    m.add_class::<grid::PyOccupancyGrid>()?;
+    m.add_class::<kinematics::PyUnicycleModel>()?;
+    m.add_function(wrap_pyfunction!(astar::astar, m)?)?;
+    m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;
+    Ok(())
+}
