@@ -15,8 +15,10 @@ from ._validate import choice, point
 from .errors import NoPathError, OccupiedCellError, OutOfGridError
 from .grid import Cell, OccupancyGrid
 from .reference import astar as reference
+from .reference import jps as reference_jps
 
 HEURISTICS = ("euclidean", "octile", "zero")
+METHODS = ("astar", "jps")
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +54,7 @@ def astar(
     heuristic: str = "euclidean",
     allow_corner_cutting: bool = False,
     snap: bool = False,
+    method: str = "astar",
     backend: str = "rust",
 ) -> Path:
     """Shortest 8-connected path between world points `start` and `goal` (m).
@@ -61,6 +64,10 @@ def astar(
     (then one suffices). `heuristic` is ``"euclidean"`` (default), ``"octile"`` (tighter,
     faster, same optimal cost) or ``"zero"`` (Dijkstra). Ties are broken deterministically,
     so both backends return the same path.
+
+    `method` ``"astar"`` expands cells one by one; ``"jps"`` (jump point search, no corner
+    cutting only) expands only jump points: the same optimal cost, usually much faster on
+    large grids, possibly a different one of the equally short paths.
 
     With `snap`, a start or goal in an occupied cell moves to the nearest free cell (useful
     when inflation swallows a pose near an obstacle); otherwise that raises
@@ -72,12 +79,14 @@ def astar(
         raise TypeError(f"grid must be a trinav.OccupancyGrid, got {type(grid).__name__}")
     be = check_backend(backend)
     h = choice("heuristic", heuristic, HEURISTICS)
+    m = choice("method", method, METHODS)
     s = _endpoint_cell(grid, "start", start, snap)
     g = _endpoint_cell(grid, "goal", goal, snap)
     if be == "rust":
-        cells, cost, expanded = _core.astar(grid._inner, s, g, h, bool(allow_corner_cutting))
+        cells, cost, expanded = _core.astar(grid._inner, s, g, h, bool(allow_corner_cutting), m)
     else:
-        cell_list, cost, expanded = reference.astar_cells(
+        search = reference.astar_cells if m == "astar" else reference_jps.jps_cells
+        cell_list, cost, expanded = search(
             grid.occupied.tolist(), grid.resolution, s, g, h, bool(allow_corner_cutting)
         )
         cells = np.asarray(cell_list, dtype=np.int64).reshape(-1, 2)

@@ -13,6 +13,33 @@ SQRT_2 = math.sqrt(2.0)
 HEURISTICS = ("euclidean", "octile", "zero")
 
 
+def check_endpoints(
+    occupied: list[list[bool]], start: tuple[int, int], goal: tuple[int, int]
+) -> None:
+    """Raise unless `start` and `goal` are inside the grid and free."""
+    rows, cols = len(occupied), len(occupied[0])
+    for what, (r, c) in (("start", start), ("goal", goal)):
+        if not (0 <= r < rows and 0 <= c < cols):
+            raise OutOfGridError(f"{what} cell ({r}, {c}) is outside the {rows} x {cols} grid")
+        if occupied[r][c]:
+            raise OccupiedCellError(f"{what} cell ({r}, {c}) is occupied")
+
+
+def heuristic_fn(heuristic: str, resolution: float, goal: tuple[int, int]):
+    """The heuristic (m) of a cell ``(row, col)`` as a function."""
+    gr, gc = goal
+
+    def h(r: int, c: int) -> float:
+        dr, dc = abs(r - gr), abs(c - gc)
+        if heuristic == "euclidean":
+            return resolution * math.sqrt(dr * dr + dc * dc)
+        if heuristic == "octile":
+            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc))
+        return 0.0
+
+    return h
+
+
 def astar_cells(
     occupied: list[list[bool]],
     resolution: float,
@@ -22,27 +49,18 @@ def astar_cells(
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells ``(row, col)``: ``(cells, cost_m, expanded)``."""
-    rows, cols = len(occupied), len(occupied[0])
-    for what, (r, c) in (("start", start), ("goal", goal)):
-        if not (0 <= r < rows and 0 <= c < cols):
-            raise OutOfGridError(f"{what} cell ({r}, {c}) is outside the {rows} x {cols} grid")
-        if occupied[r][c]:
-            raise OccupiedCellError(f"{what} cell ({r}, {c}) is occupied")
-    if heuristic not in HEURISTICS and heuristic != "dijkstra":
+    if heuristic not in HEURISTICS:
         raise InvalidInputError(
             f"heuristic must be 'euclidean', 'octile' or 'zero', got {heuristic!r}"
         )
+    check_endpoints(occupied, start, goal)
+    rows, cols = len(occupied), len(occupied[0])
     occ = [bool(v) for row in occupied for v in row]
     straight, diagonal = resolution, resolution * SQRT_2
-    gr, gc = goal
+    h_of = heuristic_fn(heuristic, resolution, goal)
 
     def h(idx: int) -> float:
-        dr, dc = abs(idx // cols - gr), abs(idx % cols - gc)
-        if heuristic == "euclidean":
-            return resolution * math.sqrt(dr * dr + dc * dc)
-        if heuristic == "octile":
-            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc))
-        return 0.0
+        return h_of(idx // cols, idx % cols)
 
     n = rows * cols
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]

@@ -33,9 +33,33 @@ impl std::str::FromStr for Heuristic {
         match s {
             "euclidean" => Ok(Self::Euclidean),
             "octile" => Ok(Self::Octile),
-            "zero" | "dijkstra" => Ok(Self::Zero),
+            "zero" => Ok(Self::Zero),
             other => Err(Error::InvalidInput(format!(
                 "heuristic must be 'euclidean', 'octile' or 'zero', got {other:?}"
+            ))),
+        }
+    }
+}
+
+/// How [`astar`] searches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Textbook A*: every reached cell goes through the open list.
+    #[default]
+    AStar,
+    /// Jump point search ([`crate::jps`]): same optimal cost, far fewer open-list
+    /// operations; needs `allow_corner_cutting = false`.
+    JumpPoint,
+}
+
+impl std::str::FromStr for Method {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "astar" => Ok(Self::AStar),
+            "jps" => Ok(Self::JumpPoint),
+            other => Err(Error::InvalidInput(format!(
+                "method must be 'astar' or 'jps', got {other:?}"
             ))),
         }
     }
@@ -46,6 +70,8 @@ impl std::str::FromStr for Heuristic {
 pub struct AStarOptions {
     /// Heuristic guiding the search.
     pub heuristic: Heuristic,
+    /// Plain A* or jump point search.
+    pub method: Method,
     /// When true a diagonal step needs only one of the two cells it passes between to be
     /// free (it may cut a corner, never squeeze between two occupied cells).
     pub allow_corner_cutting: bool,
@@ -76,19 +102,33 @@ pub const MOVES: [(isize, isize); 8] = [
 
 const NO_PARENT: u8 = u8::MAX;
 
-#[derive(Clone, Copy)]
-struct Open {
-    f: f64,
-    h: f64,
-    idx: u32,
+/// An open-list entry, popped in increasing `(f, h, idx)` order. `f` and `h` are
+/// non-negative, so their IEEE bit patterns order like the values: the keys compare as
+/// integers.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Open {
+    f: u64,
+    h: u64,
+    pub idx: u32,
 }
 
-impl PartialEq for Open {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
+impl Open {
+    #[inline]
+    pub(crate) fn new(f: f64, h: f64, idx: u32) -> Self {
+        debug_assert!(f >= 0.0 && h >= 0.0);
+        Self {
+            f: f.to_bits(),
+            h: h.to_bits(),
+            idx,
+        }
+    }
+
+    #[inline]
+    fn f(&self) -> f64 {
+        f64::from_bits(self.f)
     }
 }
-impl Eq for Open {}
+
 impl PartialOrd for Open {
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         Some(self.cmp(other))
@@ -96,27 +136,129 @@ impl PartialOrd for Open {
 }
 impl Ord for Open {
     // Reversed: BinaryHeap is a max-heap and we pop the smallest (f, h, idx).
+    #[inline]
     fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .f
-            .total_cmp(&self.f)
-            .then_with(|| other.h.total_cmp(&self.h))
-            .then_with(|| other.idx.cmp(&self.idx))
+        (other.f, other.h, other.idx).cmp(&(self.f, self.h, self.idx))
     }
 }
 
-/// Shortest 8-connected path from `start` to `goal` (cells `(row, col)`).
+/// A monotone bucket queue with exactly the pop order of a binary heap on [`Open`].
 ///
-/// # Errors
-/// - [`Error::OutOfGrid`] when start or goal lies outside the grid;
-/// - [`Error::Occupied`] when start or goal is occupied;
-/// - [`Error::NoPath`] when the goal is unreachable.
-pub fn astar(
-    grid: &OccupancyGrid,
-    start: Cell,
-    goal: Cell,
-    options: AStarOptions,
-) -> Result<GridPath> {
+/// A* pops entries in non-decreasing `f` (the heuristic is consistent), so the queue keeps
+/// a ring of buckets of width `resolution / BUCKETS_PER_CELL` ahead of the current minimum:
+/// entries for future buckets are appended in O(1) and only the current bucket is a (small)
+/// binary heap. Entries beyond the ring (long jump-point edges) wait in an overflow heap and
+/// move into the ring as it advances. Pop order is the exact `(f, h, index)` order.
+pub(crate) struct BucketQueue {
+    inv_width: f64,
+    base: u64,
+    current: BinaryHeap<Open>,
+    ring: Vec<Vec<Open>>,
+    overflow: BinaryHeap<Open>,
+    len: usize,
+}
+
+const RING: u64 = 256;
+const BUCKETS_PER_CELL: f64 = 64.0;
+
+impl BucketQueue {
+    pub(crate) fn new(resolution: f64, first: Open) -> Self {
+        let inv_width = BUCKETS_PER_CELL / resolution;
+        let mut q = Self {
+            inv_width,
+            base: (first.f() * inv_width) as u64,
+            current: BinaryHeap::with_capacity(256),
+            ring: (0..RING).map(|_| Vec::new()).collect(),
+            overflow: BinaryHeap::new(),
+            len: 0,
+        };
+        q.push(first);
+        q
+    }
+
+    #[inline]
+    fn bucket(&self, e: &Open) -> u64 {
+        (e.f() * self.inv_width) as u64
+    }
+
+    #[inline]
+    pub(crate) fn push(&mut self, e: Open) {
+        self.len += 1;
+        let b = self.bucket(&e);
+        // `b < base` only through rounding of f by an ulp: it still belongs to the minimum.
+        if b <= self.base {
+            self.current.push(e);
+        } else if b - self.base < RING {
+            self.ring[(b % RING) as usize].push(e);
+        } else {
+            self.overflow.push(e);
+        }
+    }
+
+    #[inline]
+    pub(crate) fn pop(&mut self) -> Option<Open> {
+        loop {
+            if let Some(e) = self.current.pop() {
+                self.len -= 1;
+                return Some(e);
+            }
+            if self.len == 0 {
+                return None;
+            }
+            self.base += 1;
+            if self.len == self.overflow.len() {
+                // Only far entries are left: jump straight to the first of them.
+                let first = self.overflow.peek().map(|e| self.bucket(e)).expect("non-empty");
+                self.base = self.base.max(first);
+            }
+            // The ring's far end moved: admit overflow entries that now fall inside it.
+            while let Some(e) = self.overflow.peek() {
+                let b = self.bucket(e);
+                if b >= self.base + RING {
+                    break;
+                }
+                let e = self.overflow.pop().expect("peeked");
+                if b <= self.base {
+                    self.current.push(e);
+                } else {
+                    self.ring[(b % RING) as usize].push(e);
+                }
+            }
+            let slot = (self.base % RING) as usize;
+            if !self.ring[slot].is_empty() {
+                let mut next = std::mem::take(&mut self.ring[slot]);
+                next.extend(self.current.drain());
+                let spent = std::mem::replace(&mut self.current, BinaryHeap::from(next));
+                // Recycle the emptied heap's allocation for a later bucket.
+                self.ring[slot] = spent.into_vec();
+            }
+        }
+    }
+}
+
+/// Cell states in the padded work grid.
+pub(crate) const FREE: u8 = 0;
+pub(crate) const BLOCKED: u8 = 1;
+pub(crate) const CLOSED: u8 = 2;
+
+/// The grid copied into a work array padded by one blocked cell on every side, so that
+/// neighbours need no bounds test; returns the array and its row stride. Padded indices
+/// order cells exactly as flat indices do (row-major), so they serve as a tie-breaker.
+pub(crate) fn padded_state(grid: &OccupancyGrid) -> (Vec<u8>, usize) {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let w = cols + 2;
+    let mut state = vec![BLOCKED; (rows + 2) * w];
+    for (r, line) in grid.occupied().chunks_exact(cols).enumerate() {
+        let row = &mut state[(r + 1) * w + 1..(r + 1) * w + 1 + cols];
+        for (s, &o) in row.iter_mut().zip(line) {
+            *s = if o { BLOCKED } else { FREE };
+        }
+    }
+    (state, w)
+}
+
+/// Checks that `start` and `goal` are inside the grid and free.
+pub(crate) fn check_endpoints(grid: &OccupancyGrid, start: Cell, goal: Cell) -> Result<()> {
     for (what, cell) in [("start", start), ("goal", goal)] {
         if !grid.contains(cell) {
             return Err(Error::OutOfGrid(format!(
@@ -129,61 +271,77 @@ pub fn astar(
             return Err(Error::Occupied(format!("{what} cell {cell:?} is occupied")));
         }
     }
+    Ok(())
+}
 
-    let (rows, cols) = (grid.rows(), grid.cols());
-    let occ = grid.occupied();
-    let res = grid.resolution();
-    let (straight, diagonal) = (res, res * SQRT_2);
-    let (gr, gc) = goal;
-    let heuristic = |idx: usize| -> f64 {
-        let dr = (idx / cols).abs_diff(gr);
-        let dc = (idx % cols).abs_diff(gc);
-        match options.heuristic {
-            Heuristic::Euclidean => res * ((dr * dr + dc * dc) as f64).sqrt(),
-            Heuristic::Octile => res * (dr.max(dc) as f64 + (SQRT_2 - 1.0) * dr.min(dc) as f64),
+impl Heuristic {
+    /// Heuristic value (m) for a cell `dr` rows and `dc` columns from the goal.
+    #[inline]
+    pub(crate) fn eval(self, resolution: f64, dr: usize, dc: usize) -> f64 {
+        match self {
+            Heuristic::Euclidean => resolution * ((dr * dr + dc * dc) as f64).sqrt(),
+            Heuristic::Octile => resolution * (dr.max(dc) as f64 + (SQRT_2 - 1.0) * dr.min(dc) as f64),
             Heuristic::Zero => 0.0,
         }
-    };
+    }
+}
 
-    let n = rows * cols;
-    let (s, t) = (grid.index(start), grid.index(goal));
-    let mut g = vec![f64::INFINITY; n];
-    let mut closed = vec![false; n];
-    let mut parent = vec![NO_PARENT; n];
-    let mut open = BinaryHeap::with_capacity(1024);
+/// Shortest 8-connected path from `start` to `goal` (cells `(row, col)`), by plain A* or
+/// jump point search as `options.method` says.
+///
+/// # Errors
+/// - [`Error::InvalidInput`] for jump point search with corner cutting;
+/// - [`Error::OutOfGrid`] when start or goal lies outside the grid;
+/// - [`Error::Occupied`] when start or goal is occupied;
+/// - [`Error::NoPath`] when the goal is unreachable.
+pub fn astar(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
+    match options.method {
+        Method::AStar => plain(grid, start, goal, options),
+        Method::JumpPoint => crate::jps::jps(grid, start, goal, options),
+    }
+}
+
+fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
+    check_endpoints(grid, start, goal)?;
+    let res = grid.resolution();
+    let (straight, diagonal) = (res, res * SQRT_2);
+    let (gr, gc) = (goal.0 as isize, goal.1 as isize);
+    let heuristic = |r: isize, c: isize| {
+        options
+            .heuristic
+            .eval(res, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
+    };
+    let (mut state, w) = padded_state(grid);
+    let pad = |(r, c): Cell| (r + 1) * w + c + 1;
+    let offsets: [isize; 8] = MOVES.map(|(dr, dc)| dr * w as isize + dc);
+    let mut g = vec![f64::INFINITY; state.len()];
+    let mut parent = vec![NO_PARENT; state.len()];
+    let (s, t) = (pad(start), pad(goal));
     g[s] = 0.0;
-    let hs = heuristic(s);
-    open.push(Open {
-        f: hs,
-        h: hs,
-        idx: s as u32,
-    });
+    let hs = heuristic(start.0 as isize, start.1 as isize);
+    let mut open = BucketQueue::new(res, Open::new(hs, hs, s as u32));
     let mut expanded = 0usize;
 
     while let Some(Open { idx, .. }) = open.pop() {
         let i = idx as usize;
-        if closed[i] {
+        if state[i] == CLOSED {
             continue;
         }
-        closed[i] = true;
+        state[i] = CLOSED;
         expanded += 1;
         if i == t {
             break;
         }
-        let (r, c) = ((i / cols) as isize, (i % cols) as isize);
+        let (r, c) = ((i / w) as isize - 1, (i % w) as isize - 1);
         let gi = g[i];
         for (k, &(dr, dc)) in MOVES.iter().enumerate() {
-            let (nr, nc) = (r + dr, c + dc);
-            if nr < 0 || nc < 0 || nr >= rows as isize || nc >= cols as isize {
-                continue;
-            }
-            let j = nr as usize * cols + nc as usize;
-            if occ[j] || closed[j] {
+            let j = (i as isize + offsets[k]) as usize;
+            if state[j] != FREE {
                 continue;
             }
             let step = if dr != 0 && dc != 0 {
-                let side_a = !occ[nr as usize * cols + c as usize];
-                let side_b = !occ[r as usize * cols + nc as usize];
+                let side_a = state[(i as isize + dr * w as isize) as usize] != BLOCKED;
+                let side_b = state[(i as isize + dc) as usize] != BLOCKED;
                 let ok = if options.allow_corner_cutting {
                     side_a || side_b
                 } else {
@@ -200,30 +358,25 @@ pub fn astar(
             if ng < g[j] {
                 g[j] = ng;
                 parent[j] = k as u8;
-                let hj = heuristic(j);
-                open.push(Open {
-                    f: ng + hj,
-                    h: hj,
-                    idx: j as u32,
-                });
+                let hj = heuristic(r + dr, c + dc);
+                open.push(Open::new(ng + hj, hj, j as u32));
             }
         }
     }
 
-    if !closed[t] {
+    if state[t] != CLOSED {
         return Err(Error::NoPath(format!(
             "no path from start cell {start:?} to goal cell {goal:?}"
         )));
     }
     let mut cells = vec![goal];
-    let mut cur = goal;
-    while cur != start {
-        let (dr, dc) = MOVES[parent[grid.index(cur)] as usize];
-        cur = (
-            (cur.0 as isize - dr) as usize,
-            (cur.1 as isize - dc) as usize,
-        );
-        cells.push(cur);
+    let (mut cur, mut cell) = (t, goal);
+    while cur != s {
+        let k = parent[cur] as usize;
+        let (dr, dc) = MOVES[k];
+        cur = (cur as isize - offsets[k]) as usize;
+        cell = ((cell.0 as isize - dr) as usize, (cell.1 as isize - dc) as usize);
+        cells.push(cell);
     }
     cells.reverse();
     Ok(GridPath {
@@ -239,10 +392,7 @@ mod tests {
 
     fn grid(rows: &[&str]) -> OccupancyGrid {
         let cols = rows[0].len();
-        let occ = rows
-            .iter()
-            .flat_map(|r| r.chars().map(|ch| ch == '#'))
-            .collect();
+        let occ = rows.iter().flat_map(|r| r.chars().map(|ch| ch == '#')).collect();
         OccupancyGrid::new(occ, rows.len(), cols, 1.0, [0.0, 0.0]).unwrap()
     }
 
@@ -279,10 +429,7 @@ mod tests {
         assert_eq!(p.cost, SQRT_2);
         // Never squeeze between two occupied cells.
         let g = grid(&[".#", "#."]);
-        assert!(matches!(
-            astar(&g, (0, 0), (1, 1), opts),
-            Err(Error::NoPath(_))
-        ));
+        assert!(matches!(astar(&g, (0, 0), (1, 1), opts), Err(Error::NoPath(_))));
     }
 
     #[test]
@@ -291,10 +438,7 @@ mod tests {
         let e = astar(&g, (0, 0), (2, 2), AStarOptions::default()).unwrap_err();
         assert!(matches!(e, Error::NoPath(_)));
         let e = astar(&g, (0, 2), (2, 2), AStarOptions::default()).unwrap_err();
-        assert!(
-            matches!(e, Error::Occupied(ref m) if m.contains("(0, 2)")),
-            "{e}"
-        );
+        assert!(matches!(e, Error::Occupied(ref m) if m.contains("(0, 2)")), "{e}");
         let e = astar(&g, (0, 0), (3, 0), AStarOptions::default()).unwrap_err();
         assert!(
             matches!(e, Error::OutOfGrid(ref m) if m.contains("(3, 0)")),
@@ -360,7 +504,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (seed >> 33) as usize
         };
-        for _ in 0..60 {
+        for _ in 0..300 {
             let (rows, cols) = (3 + next() % 12, 3 + next() % 12);
             let occ: Vec<bool> = (0..rows * cols).map(|_| next() % 100 < 30).collect();
             let mut occ = occ;
@@ -369,16 +513,16 @@ mod tests {
             occ[goal] = false;
             let g = OccupancyGrid::new(occ, rows, cols, 1.0, [0.0, 0.0]).unwrap();
             let d = bellman_ford(&g, (0, 0));
-            for h in [Heuristic::Euclidean, Heuristic::Octile] {
-                let r = astar(
-                    &g,
-                    (0, 0),
-                    (rows - 1, cols - 1),
-                    AStarOptions {
-                        heuristic: h,
-                        ..Default::default()
-                    },
-                );
+            let combos = [Method::AStar, Method::JumpPoint]
+                .into_iter()
+                .flat_map(|m| [Heuristic::Euclidean, Heuristic::Octile, Heuristic::Zero].map(|h| (m, h)));
+            for (m, h) in combos {
+                let opts = AStarOptions {
+                    heuristic: h,
+                    method: m,
+                    ..Default::default()
+                };
+                let r = astar(&g, (0, 0), (rows - 1, cols - 1), opts);
                 match r {
                     Ok(p) => {
                         assert!((p.cost - d[goal]).abs() < 1e-9);
@@ -394,6 +538,23 @@ mod tests {
                             })
                             .sum();
                         assert!((len - p.cost).abs() < 1e-9);
+                        for w in p.cells.windows(2) {
+                            let (dr, dc) = (
+                                w[1].0 as isize - w[0].0 as isize,
+                                w[1].1 as isize - w[0].1 as isize,
+                            );
+                            assert!(
+                                dr.abs() <= 1 && dc.abs() <= 1 && (dr, dc) != (0, 0),
+                                "{m:?}: not a move"
+                            );
+                            assert!(g.is_free(w[1]));
+                            if dr != 0 && dc != 0 {
+                                assert!(
+                                    g.is_free((w[0].0, w[1].1)) && g.is_free((w[1].0, w[0].1)),
+                                    "{m:?}: cut"
+                                );
+                            }
+                        }
                     }
                     Err(Error::NoPath(_)) => assert!(d[goal].is_infinite()),
                     Err(e) => panic!("{e}"),

@@ -20,10 +20,9 @@ pub enum Error {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidInput(m)
-            | Error::OutOfGrid(m)
-            | Error::Occupied(m)
-            | Error::NoPath(m) => f.write_str(m),
+            Error::InvalidInput(m) | Error::OutOfGrid(m) | Error::Occupied(m) | Error::NoPath(m) => {
+                f.write_str(m)
+            }
         }
     }
 }
@@ -38,9 +37,7 @@ pub(crate) fn check_finite(what: &str, value: f64) -> Result<()> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(Error::InvalidInput(format!(
-            "{what} must be finite, got {value}"
-        )))
+        Err(Error::InvalidInput(format!("{what} must be finite, got {value}")))
     }
 }
 
@@ -50,8 +47,6 @@ pub(crate) fn check_positive(what: &str, value: f64) -> Result<()> {
     if value > 0.0 {
         Ok(())
     } else {
-        Err(Error::InvalidInput(format!(
-            "{what} must be > 0, got {value}"
-        )))
+        Err(Error::InvalidInput(format!("{what} must be > 0, got {value}")))
     }
 }

@@ -22,12 +22,7 @@ impl Bounds {
     /// # Errors
     /// [`Error::InvalidInput`] when a value is not finite or a side is empty.
     pub fn new(xmin: f64, xmax: f64, ymin: f64, ymax: f64) -> Result<Self> {
-        for (what, v) in [
-            ("xmin", xmin),
-            ("xmax", xmax),
-            ("ymin", ymin),
-            ("ymax", ymax),
-        ] {
+        for (what, v) in [("xmin", xmin), ("xmax", xmax), ("ymin", ymin), ("ymax", ymax)] {
             check_finite(&format!("bounds {what}"), v)?;
         }
         if xmin >= xmax || ymin >= ymax {
@@ -143,9 +138,7 @@ impl World {
     pub fn distance_disk(&self, p: Point2<f64>, radius: f64) -> Result<f64> {
         check_finite("radius", radius)?;
         if radius < 0.0 {
-            return Err(Error::InvalidInput(format!(
-                "radius must be >= 0, got {radius}"
-            )));
+            return Err(Error::InvalidInput(format!("radius must be >= 0, got {radius}")));
         }
         Ok(self.distance(p) - radius)
     }

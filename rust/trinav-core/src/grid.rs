@@ -26,8 +26,8 @@ pub struct OccupancyGrid {
     occupied: Vec<bool>,
 }
 
-/// Grids larger than this many cells are refused (cell indices are stored as `u32`).
-pub const MAX_CELLS: usize = u32::MAX as usize;
+/// Grids larger than this many cells are refused (A* stores padded cell indices as `u32`).
+pub const MAX_CELLS: usize = 1 << 31;
 
 impl OccupancyGrid {
     /// Wraps a row-major boolean array.
@@ -51,9 +51,7 @@ impl OccupancyGrid {
             .checked_mul(cols)
             .filter(|&n| n <= MAX_CELLS)
             .ok_or_else(|| {
-                Error::InvalidInput(format!(
-                    "grid of {rows} x {cols} cells exceeds {MAX_CELLS} cells"
-                ))
+                Error::InvalidInput(format!("grid of {rows} x {cols} cells exceeds {MAX_CELLS} cells"))
             })?;
         if occupied.len() != n {
             return Err(Error::InvalidInput(format!(
@@ -126,8 +124,7 @@ impl OccupancyGrid {
                 }
                 Some((a.max(0.0) as usize, (z as usize).min(n - 1)))
             };
-            let (Some((c0, c1)), Some((r0, r1))) =
-                (span(cx, origin[0], cols), span(cy, origin[1], rows))
+            let (Some((c0, c1)), Some((r0, r1))) = (span(cx, origin[0], cols), span(cy, origin[1], rows))
             else {
                 continue;
             };
@@ -311,8 +308,7 @@ mod tests {
 
     #[test]
     fn inflation_is_conservative_and_tight() {
-        let world =
-            World::new(&[[2.3, 1.7, 0.4]], Bounds::new(0.0, 5.0, 0.0, 4.0).unwrap()).unwrap();
+        let world = World::new(&[[2.3, 1.7, 0.4]], Bounds::new(0.0, 5.0, 0.0, 4.0).unwrap()).unwrap();
         let (res, infl) = (0.25, 0.3);
         let g = OccupancyGrid::from_world(&world, res, infl).unwrap();
         assert_eq!((g.rows(), g.cols()), (16, 20));
@@ -323,10 +319,7 @@ mod tests {
                 let clearance = world.distance(nalgebra::Point2::new(x, y));
                 let occ = !g.is_free((row, col));
                 if clearance < infl {
-                    assert!(
-                        occ,
-                        "cell {row},{col} at clearance {clearance} must be occupied"
-                    );
+                    assert!(occ, "cell {row},{col} at clearance {clearance} must be occupied");
                 }
                 if occ {
                     assert!(
@@ -368,9 +361,8 @@ mod tests {
                 for rr in 0..rows {
                     for cc in 0..cols {
                         if occ[rr * cols + cc] {
-                            let d = (((r as f64 - rr as f64).powi(2)
-                                + (c as f64 - cc as f64).powi(2))
-                            .sqrt())
+                            let d = (((r as f64 - rr as f64).powi(2) + (c as f64 - cc as f64).powi(2))
+                                .sqrt())
                                 * 0.5;
                             best = best.min(d);
                         }

@@ -172,11 +172,7 @@ impl UnicycleModel {
             .zip(out.chunks_exact_mut(steps + 1))
             .enumerate()
         {
-            let s = if states.len() == 1 {
-                &states[0]
-            } else {
-                &states[i]
-            };
+            let s = if states.len() == 1 { &states[0] } else { &states[i] };
             self.rollout_into(s, seq, dt, traj);
         }
         Ok(())
@@ -264,9 +260,7 @@ mod tests {
     #[test]
     fn batch_equals_single_rollouts() {
         let m = UnicycleModel::default();
-        let cmds: Vec<Command> = (0..12)
-            .map(|k| [0.1 * k as f64, 0.3 - 0.05 * k as f64])
-            .collect();
+        let cmds: Vec<Command> = (0..12).map(|k| [0.1 * k as f64, 0.3 - 0.05 * k as f64]).collect();
         let starts = [
             [0.0, 0.0, 0.3, 0.2, 0.0],
             [1.0, -1.0, -2.0, 0.0, 0.5],
@@ -279,8 +273,6 @@ mod tests {
             assert_eq!(&out[5 * i..5 * i + 5], single.as_slice());
         }
         assert!(m.rollout_batch(&starts, &cmds, 5, 0.1, &mut out).is_err());
-        assert!(m
-            .rollout_batch(&starts[..2], &cmds, 4, 0.1, &mut out)
-            .is_err());
+        assert!(m.rollout_batch(&starts[..2], &cmds, 4, 0.1, &mut out).is_err());
     }
 }

@@ -12,10 +12,11 @@ pub mod astar;
 pub mod error;
 pub mod geometry;
 pub mod grid;
+pub mod jps;
 pub mod kinematics;
 pub mod simplify;
 
-pub use astar::{astar, AStarOptions, GridPath, Heuristic};
+pub use astar::{astar, AStarOptions, GridPath, Heuristic, Method};
 pub use error::{Error, Result};
 pub use geometry::{Bounds, World};
 pub use grid::{Cell, OccupancyGrid};

@@ -128,10 +128,7 @@ mod tests {
 
     fn grid(rows: &[&str]) -> OccupancyGrid {
         let cols = rows[0].len();
-        let occ = rows
-            .iter()
-            .flat_map(|r| r.chars().map(|ch| ch == '#'))
-            .collect();
+        let occ = rows.iter().flat_map(|r| r.chars().map(|ch| ch == '#')).collect();
         OccupancyGrid::new(occ, rows.len(), cols, 1.0, [0.0, 0.0]).unwrap()
     }
 
@@ -166,10 +163,7 @@ mod tests {
         let cells = [(0, 0), (0, 1), (0, 2), (1, 3), (2, 3)];
         let keep = simplify_cells(&g, &cells, 0.0).unwrap();
         assert_eq!(keep, vec![0, 2, 3, 4]);
-        assert_eq!(
-            simplify_cells(&g, &cells, f64::INFINITY).unwrap(),
-            vec![0, 4]
-        );
+        assert_eq!(simplify_cells(&g, &cells, f64::INFINITY).unwrap(), vec![0, 4]);
         assert!(simplify_cells(&g, &cells, f64::NAN).is_err());
         assert!(simplify_cells(&g, &[], 1.0).is_err());
         assert!(simplify_cells(&g, &[(5, 5)], 1.0).is_err());

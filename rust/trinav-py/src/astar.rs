@@ -5,11 +5,11 @@ use crate::grid::PyOccupancyGrid;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
-use trinav_core::{AStarOptions, Heuristic};
+use trinav_core::{AStarOptions, Heuristic, Method};
 
-/// Shortest 8-connected path between cells; returns `(cells (n, 2) int64, cost_m, expanded)`.
+/// Shortest 8-connected path between cells (plain A* or jump point search); returns `(cells (n, 2) int64, cost_m, expanded)`.
 #[pyfunction]
-#[pyo3(signature = (grid, start, goal, heuristic = "euclidean", allow_corner_cutting = false))]
+#[pyo3(signature = (grid, start, goal, heuristic = "euclidean", allow_corner_cutting = false, method = "astar"))]
 pub fn astar<'py>(
     py: Python<'py>,
     grid: &PyOccupancyGrid,
@@ -17,10 +17,13 @@ pub fn astar<'py>(
     goal: (usize, usize),
     heuristic: &str,
     allow_corner_cutting: bool,
+    method: &str,
 ) -> PyResult<(Bound<'py, PyArray2<i64>>, f64, usize)> {
     let heuristic: Heuristic = heuristic.parse().map_err(to_py)?;
+    let method: Method = method.parse().map_err(to_py)?;
     let options = AStarOptions {
         heuristic,
+        method,
         allow_corner_cutting,
     };
     let path = py

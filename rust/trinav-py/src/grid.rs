@@ -14,36 +14,25 @@ pub struct PyOccupancyGrid {
 }
 
 fn to_array<T: Clone>(grid: &OccupancyGrid, data: Vec<T>) -> Array2<T> {
-    Array2::from_shape_vec((grid.rows(), grid.cols()), data)
-        .expect("grid data has rows * cols cells")
+    Array2::from_shape_vec((grid.rows(), grid.cols()), data).expect("grid data has rows * cols cells")
 }
 
 #[pymethods]
 impl PyOccupancyGrid {
     #[new]
-    fn new(
-        occupied: PyReadonlyArray2<'_, bool>,
-        resolution: f64,
-        origin: (f64, f64),
-    ) -> PyResult<Self> {
+    fn new(occupied: PyReadonlyArray2<'_, bool>, resolution: f64, origin: (f64, f64)) -> PyResult<Self> {
         let [rows, cols] = [occupied.shape()[0], occupied.shape()[1]];
         let cells = occupied
             .as_slice()
             .map_err(|_| invalid("occupied must be a C-contiguous array"))?
             .to_vec();
-        let inner = OccupancyGrid::new(cells, rows, cols, resolution, [origin.0, origin.1])
-            .map_err(to_py)?;
+        let inner = OccupancyGrid::new(cells, rows, cols, resolution, [origin.0, origin.1]).map_err(to_py)?;
         Ok(Self { inner })
     }
 
     /// Rasterises `world` at `resolution` (m) with obstacles inflated by `inflation` (m).
     #[staticmethod]
-    fn from_world(
-        py: Python<'_>,
-        world: &PyWorld,
-        resolution: f64,
-        inflation: f64,
-    ) -> PyResult<Self> {
+    fn from_world(py: Python<'_>, world: &PyWorld, resolution: f64, inflation: f64) -> PyResult<Self> {
         let inner = py
             .detach(|| OccupancyGrid::from_world(&world.inner, resolution, inflation))
             .map_err(to_py)?;

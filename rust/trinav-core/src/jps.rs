@@ -1,0 +1,225 @@
+//! Jump point search (JPS): A* that expands only *jump points* of an 8-connected grid with
+//! uniform costs and no corner cutting (Harabor & Grastien 2011, with the pruning rules of
+//! the no-corner-cutting variant). It returns a path of the same optimal cost as plain A*
+//! while pushing far fewer cells through the open list; between consecutive jump points the
+//! path is a straight or diagonal run, filled in cell by cell.
+//!
+//! Rules, for a move in direction `d` into cell `n` (no corner cutting):
+//! - a diagonal step needs both cells it squeezes between to be free;
+//! - straight arrival: `n + d` is natural; a perpendicular side `s` is *forced* when `n + s`
+//!   is free but `n - d + s` is blocked, and then `n + s` and `n + s + d` are successors too;
+//!   a cell with a forced side is a jump point;
+//! - diagonal arrival: the two straight components and `d` itself are natural, nothing is
+//!   forced; a cell is a jump point when a straight scan along either component finds one;
+//! - the goal is always a jump point; the start generates all eight directions.
+//!
+//! The open list is ordered like plain A*'s, by `(f, h, cell index)`; successor directions
+//! are tried in the order of [`MOVES`]. The Python twin does the same.
+
+use crate::astar::{check_endpoints, padded_state, AStarOptions, BucketQueue, GridPath, Open, MOVES};
+use crate::astar::{BLOCKED, CLOSED};
+use crate::error::{Error, Result};
+use crate::grid::{Cell, OccupancyGrid};
+use std::f64::consts::SQRT_2;
+
+const NONE: u32 = u32::MAX;
+
+struct Scan<'a> {
+    state: &'a [u8],
+    w: isize,
+    goal: usize,
+}
+
+impl Scan<'_> {
+    #[inline]
+    fn blocked(&self, p: isize) -> bool {
+        self.state[p as usize] == BLOCKED
+    }
+
+    /// Whether a straight move along `d` into `n` has a forced side.
+    #[inline]
+    fn forced_straight(&self, n: isize, d: isize, side: isize) -> bool {
+        (!self.blocked(n + side) && self.blocked(n - d + side))
+            || (!self.blocked(n - side) && self.blocked(n - d - side))
+    }
+
+    /// Straight scan from `p` along `d` (perpendicular unit `side`): the first jump point and
+    /// its distance in steps.
+    #[inline]
+    fn straight(&self, p: isize, d: isize, side: isize) -> Option<(isize, u32)> {
+        let (mut n, mut k) = (p, 0u32);
+        loop {
+            n += d;
+            k += 1;
+            if self.blocked(n) {
+                return None;
+            }
+            if n as usize == self.goal || self.forced_straight(n, d, side) {
+                return Some((n, k));
+            }
+        }
+    }
+
+    /// Diagonal scan from `p` along `(dr, dc)`.
+    fn diagonal(&self, p: isize, dr: isize, dc: isize) -> Option<(isize, u32)> {
+        let (vert, horiz) = (dr * self.w, dc);
+        let (mut n, mut k) = (p, 0u32);
+        loop {
+            if self.blocked(n + vert) || self.blocked(n + horiz) {
+                return None;
+            }
+            n += vert + horiz;
+            k += 1;
+            if self.blocked(n) {
+                return None;
+            }
+            if n as usize == self.goal
+                || self.straight(n, vert, 1).is_some()
+                || self.straight(n, horiz, self.w).is_some()
+            {
+                return Some((n, k));
+            }
+        }
+    }
+
+    /// Jump from `p` in direction `MOVES[k]`.
+    #[inline]
+    fn jump(&self, p: isize, k: usize) -> Option<(isize, u32)> {
+        let (dr, dc) = MOVES[k];
+        match (dr, dc) {
+            (0, _) => self.straight(p, dc, self.w),
+            (_, 0) => self.straight(p, dr * self.w, 1),
+            _ => self.diagonal(p, dr, dc),
+        }
+    }
+
+    /// Bit set of the directions (indices into [`MOVES`]) to search from `n`, reached by a
+    /// move along `MOVES[arrival]` (or `None` at the start).
+    fn successors(&self, n: isize, arrival: Option<usize>) -> u8 {
+        let Some(a) = arrival else { return 0xff };
+        let (dr, dc) = MOVES[a];
+        let dir = |r: isize, c: isize| MOVES.iter().position(|&m| m == (r, c)).expect("unit move");
+        let mut set = 1u8 << a;
+        if dr != 0 && dc != 0 {
+            set |= 1 << dir(dr, 0) | 1 << dir(0, dc);
+        } else {
+            let d = dr * self.w + dc;
+            // Perpendicular unit moves (row, col) of a straight move.
+            let sides = if dr == 0 {
+                [(1, 0), (-1, 0)]
+            } else {
+                [(0, 1), (0, -1)]
+            };
+            for (sr, sc) in sides {
+                let s = sr * self.w + sc;
+                if !self.blocked(n + s) && self.blocked(n - d + s) {
+                    set |= 1 << dir(sr, sc) | 1 << dir(sr + dr, sc + dc);
+                }
+            }
+        }
+        set
+    }
+}
+
+/// Shortest path by jump point search; same contract and errors as [`crate::astar()`].
+///
+/// # Errors
+/// [`Error::InvalidInput`] when `options.allow_corner_cutting` is set (the pruning rules
+/// assume no corner cutting); otherwise as [`crate::astar()`].
+pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
+    if options.allow_corner_cutting {
+        return Err(Error::InvalidInput(
+            "jump point search needs allow_corner_cutting = false; use plain A* to cut corners".into(),
+        ));
+    }
+    check_endpoints(grid, start, goal)?;
+    let res = grid.resolution();
+    let (mut state, w) = padded_state(grid);
+    let pad = |(r, c): Cell| ((r + 1) * w + c + 1) as isize;
+    let rc = |p: isize| (p / w as isize - 1, p % w as isize - 1);
+    let (s, t) = (pad(start), pad(goal));
+    let (gr, gc) = (goal.0 as isize, goal.1 as isize);
+    let heuristic = |p: isize| {
+        let (r, c) = rc(p);
+        options
+            .heuristic
+            .eval(res, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
+    };
+    let mut g = vec![f64::INFINITY; state.len()];
+    let mut parent = vec![NONE; state.len()];
+    let mut arrival = vec![u8::MAX; state.len()];
+    g[s as usize] = 0.0;
+    let hs = heuristic(s);
+    let mut open = BucketQueue::new(res, Open::new(hs, hs, s as u32));
+    let mut expanded = 0usize;
+
+    while let Some(Open { idx, .. }) = open.pop() {
+        let i = idx as usize;
+        if state[i] == CLOSED {
+            continue;
+        }
+        state[i] = CLOSED;
+        expanded += 1;
+        if i == t as usize {
+            break;
+        }
+        let scan = Scan {
+            state: &state,
+            w: w as isize,
+            goal: t as usize,
+        };
+        let came = (arrival[i] != u8::MAX).then_some(arrival[i] as usize);
+        let set = scan.successors(i as isize, came);
+        let mut found = [(0isize, 0u32, 0usize); 8];
+        let mut n_found = 0;
+        for k in (0..8).filter(|k| set & (1 << k) != 0) {
+            if let Some((j, steps)) = scan.jump(i as isize, k) {
+                found[n_found] = (j, steps, k);
+                n_found += 1;
+            }
+        }
+        for &(j, steps, k) in &found[..n_found] {
+            let ju = j as usize;
+            if state[ju] == CLOSED {
+                continue;
+            }
+            let (dr, dc) = MOVES[k];
+            let step = if dr != 0 && dc != 0 { res * SQRT_2 } else { res };
+            let ng = g[i] + steps as f64 * step;
+            if ng < g[ju] {
+                g[ju] = ng;
+                parent[ju] = i as u32;
+                arrival[ju] = k as u8;
+                let hj = heuristic(j);
+                open.push(Open::new(ng + hj, hj, j as u32));
+            }
+        }
+    }
+
+    if state[t as usize] != CLOSED {
+        return Err(Error::NoPath(format!(
+            "no path from start cell {start:?} to goal cell {goal:?}"
+        )));
+    }
+    // Walk back through the jump points, filling each straight or diagonal run.
+    let mut cells = vec![goal];
+    let mut cur = t;
+    while cur != s {
+        let p = parent[cur as usize] as isize;
+        let ((r1, c1), (r0, c0)) = (rc(cur), rc(p));
+        let (dr, dc) = ((r0 - r1).signum(), (c0 - c1).signum());
+        let (mut r, mut c) = (r1, c1);
+        while (r, c) != (r0, c0) {
+            r += dr;
+            c += dc;
+            cells.push((r as usize, c as usize));
+        }
+        cur = p;
+    }
+    cells.reverse();
+    Ok(GridPath {
+        cells,
+        cost: g[t as usize],
+        expanded,
+    })
+}

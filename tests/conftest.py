@@ -1,0 +1,111 @@
+"""Shared fixtures: the MovingAI data folder and a checker for A* paths.
+
+The MovingAI benchmark files are part of the project's contract (``shared/data/movingai``
+beside the repository, see ``shared/data/movingai/SOURCES.md``). Tests that need them fail,
+never skip, when the folder is missing. Set ``TRINAV_MOVINGAI_DIR`` to use another copy.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+MOVINGAI_ENV = "TRINAV_MOVINGAI_DIR"
+SQRT_2 = math.sqrt(2.0)
+
+
+def movingai_dir_path() -> Path:
+    """Where the MovingAI files are expected (whether or not they exist)."""
+    env = os.environ.get(MOVINGAI_ENV)
+    if env:
+        return Path(env).expanduser().resolve()
+    return (REPO_ROOT / ".." / "shared" / "data" / "movingai").resolve()
+
+
+@pytest.fixture(scope="session")
+def movingai_dir() -> Path:
+    """The MovingAI data folder; fails the requesting test loudly when it is absent."""
+    path = movingai_dir_path()
+    if not path.is_dir() or not any(path.glob("*.map")):
+        pytest.fail(
+            f"MovingAI benchmark data not found at {path} (no *.map files). It is part of the "
+            f"project's contract: expected <repo>/../shared/data/movingai, or set "
+            f"{MOVINGAI_ENV} to the folder.",
+            pytrace=False,
+        )
+    return path
+
+
+def pytest_generate_tests(metafunc):
+    """Parametrize `movingai_map` over the map file names: the module's ``EXPECTED_MAPS``
+    plus every ``*.map`` in the folder (an expected file that is missing then fails)."""
+    if "movingai_map" in metafunc.fixturenames:
+        names = set(getattr(metafunc.module, "EXPECTED_MAPS", ()))
+        folder = movingai_dir_path()
+        if folder.is_dir():
+            names.update(p.name for p in folder.glob("*.map"))
+        if not names:
+            names = {"<no MovingAI maps found>"}
+        metafunc.parametrize("movingai_map", sorted(names, key=str.lower))
+
+
+def _check_path(grid, path, start_cell, goal_cell, *, allow_corner_cutting=False):
+    """Assert that `path` is a legal 8-connected move sequence on `grid` from `start_cell` to
+    `goal_cell` (both ``(row, col)``), and that its cost is the recount of its moves.
+
+    Returns ``(n_straight, n_diagonal)``.
+    """
+    cells = np.asarray(path.cells)
+    occ = np.asarray(grid.occupied)
+    rows, cols = occ.shape
+    res = grid.resolution
+    assert cells.dtype == np.int64, cells.dtype
+    assert cells.ndim == 2 and cells.shape[1] == 2 and len(cells) >= 1, cells.shape
+    assert tuple(cells[0]) == tuple(start_cell), (cells[0], start_cell)
+    assert tuple(cells[-1]) == tuple(goal_cell), (cells[-1], goal_cell)
+    r, c = cells[:, 0], cells[:, 1]
+    assert ((r >= 0) & (r < rows) & (c >= 0) & (c < cols)).all(), "cell outside the grid"
+    assert not occ[r, c].any(), f"path visits occupied cells {cells[occ[r, c]].tolist()}"
+
+    d = np.diff(cells, axis=0)
+    adr, adc = np.abs(d[:, 0]), np.abs(d[:, 1])
+    assert (np.maximum(adr, adc) == 1).all(), "consecutive cells are not distinct 8-neighbours"
+    diag = (adr == 1) & (adc == 1)
+    if diag.any():
+        r0, c0 = r[:-1][diag], c[:-1][diag]
+        r1, c1 = r[1:][diag], c[1:][diag]
+        side_a = ~occ[r1, c0]  # (r + dr, c)
+        side_b = ~occ[r0, c1]  # (r, c + dc)
+        ok = (side_a | side_b) if allow_corner_cutting else (side_a & side_b)
+        bad = np.flatnonzero(diag)[~ok]
+        assert ok.all(), f"diagonal steps cut a corner at path indices {bad.tolist()}"
+    # A path never revisits a cell (it would not be shortest).
+    flat = r * cols + c
+    assert len(np.unique(flat)) == len(flat), "path revisits a cell"
+
+    n_diag = int(diag.sum())
+    n_straight = len(d) - n_diag
+    recount = res * (n_straight + n_diag * SQRT_2)
+    assert math.isclose(path.cost, recount, rel_tol=1e-12, abs_tol=1e-12 * res), (
+        path.cost,
+        recount,
+    )
+
+    # points are the cell centres: origin + ((col + 0.5) res, (row + 0.5) res).
+    pts = np.asarray(path.points)
+    assert pts.dtype == np.float64 and pts.shape == cells.shape
+    ox, oy = grid.origin
+    np.testing.assert_allclose(pts[:, 0], ox + (c + 0.5) * res, rtol=0, atol=1e-9 * res)
+    np.testing.assert_allclose(pts[:, 1], oy + (r + 0.5) * res, rtol=0, atol=1e-9 * res)
+    return n_straight, n_diag
+
+
+@pytest.fixture(scope="session")
+def check_path():
+    """The path checker (see ``_check_path``), as a fixture so test modules need no import."""
+    return _check_path

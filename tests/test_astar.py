@@ -1,0 +1,667 @@
+"""A* on occupancy grids: optimality against an independent solver, Rust/Python parity,
+properties, and errors.
+
+The independent solver builds the 8-connected move graph (no corner cutting, or corner
+cutting) as a SciPy sparse matrix with a plain loop over cells and moves, and runs
+``scipy.sparse.csgraph.dijkstra``; nothing of TriNav is used to build it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+import trinav as tn
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+from trinav import _core
+
+SQRT_2 = math.sqrt(2.0)
+BACKENDS = ("rust", "python")
+HEURISTICS = ("euclidean", "octile", "zero")
+RESOLUTIONS = (0.25, 1.0, 0.5, 0.1, 2.0, 0.3)
+# Property tests are derandomized so that CI runs are reproducible.
+PROPERTY = settings(
+    max_examples=300,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+OFFSETS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def move_graph(occ: np.ndarray, res: float, corner_cutting: bool) -> csr_matrix:
+    """Directed move graph of the free cells (flat index row * cols + col), weights in m.
+
+    A diagonal move from (r, c) by (dr, dc) passes between (r + dr, c) and (r, c + dc): it
+    needs both free, or with `corner_cutting` at least one.
+    """
+    rows, cols = occ.shape
+    src, dst, weight = [], [], []
+    for r in range(rows):
+        for c in range(cols):
+            if occ[r, c]:
+                continue
+            for dr, dc in OFFSETS:
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < rows and 0 <= nc < cols) or occ[nr, nc]:
+                    continue
+                if dr and dc:
+                    a, b = not occ[nr, c], not occ[r, nc]
+                    if not ((a or b) if corner_cutting else (a and b)):
+                        continue
+                    w = res * SQRT_2
+                else:
+                    w = res
+                src.append(r * cols + c)
+                dst.append(nr * cols + nc)
+                weight.append(w)
+    n = rows * cols
+    return csr_matrix((weight, (src, dst)), shape=(n, n))
+
+
+def random_grid(rng: np.random.Generator, max_side: int = 30) -> tn.OccupancyGrid:
+    rows, cols = (int(v) for v in rng.integers(2, max_side + 1, size=2))
+    density = float(rng.uniform(0.0, 0.5))
+    occ = rng.random((rows, cols)) < density
+    res = float(rng.choice(RESOLUTIONS))
+    origin = (float(rng.uniform(-10, 10)), float(rng.uniform(-10, 10)))
+    return tn.OccupancyGrid(occ, resolution=res, origin=origin)
+
+
+def random_free_cell(rng: np.random.Generator, grid: tn.OccupancyGrid) -> tuple[int, int]:
+    free = np.argwhere(~grid.occupied)
+    r, c = free[rng.integers(len(free))]
+    return int(r), int(c)
+
+
+def point_in_cell(rng: np.random.Generator, grid: tn.OccupancyGrid, cell) -> tuple[float, float]:
+    """A random world point well inside `cell` (not only its centre)."""
+    r, c = cell
+    fx, fy = rng.uniform(0.05, 0.95, size=2)
+    ox, oy = grid.origin
+    res = grid.resolution
+    return (ox + (c + fx) * res, oy + (r + fy) * res)
+
+
+def centre(grid: tn.OccupancyGrid, cell) -> tuple[float, float]:
+    x, y = grid.cells_to_points([cell])[0]
+    return float(x), float(y)
+
+
+def grid_from_rows(rows: list[str], **kw) -> tn.OccupancyGrid:
+    return tn.OccupancyGrid(np.array([[ch == "#" for ch in r] for r in rows]), **kw)
+
+
+def plan(grid, start_cell, goal_cell, **kw):
+    return tn.astar(grid, centre(grid, start_cell), centre(grid, goal_cell), **kw)
+
+
+def outcome(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` as ('ok', path) or ('err', type, message)."""
+    try:
+        return ("ok", fn(*args, **kwargs))
+    except tn.TrinavError as exc:
+        return ("err", type(exc), str(exc))
+
+
+# --------------------------------------------------------------------------- hand-made cases
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("heuristic", HEURISTICS)
+def test_open_grid_is_octile_distance(backend, heuristic, check_path):
+    grid = tn.OccupancyGrid(np.zeros((4, 6), bool), resolution=0.5, origin=(-1.0, 2.0))
+    for goal in [(3, 5), (0, 5), (3, 0), (2, 4), (0, 1)]:
+        path = plan(grid, (0, 0), goal, heuristic=heuristic, backend=backend)
+        dr, dc = goal
+        expect = 0.5 * (max(dr, dc) - min(dr, dc) + SQRT_2 * min(dr, dc))
+        assert path.cost == pytest.approx(expect, abs=1e-12)
+        assert len(path) == max(dr, dc) + 1  # a shortest path here has no wasted cell
+        check_path(grid, path, (0, 0), goal)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_corner_cutting_rule(backend, check_path):
+    one_corner = grid_from_rows([".#", ".."])
+    path = plan(one_corner, (0, 0), (1, 1), backend=backend)
+    assert path.cost == 2.0 and len(path) == 3
+    check_path(one_corner, path, (0, 0), (1, 1))
+    cut = plan(one_corner, (0, 0), (1, 1), backend=backend, allow_corner_cutting=True)
+    assert cut.cost == SQRT_2
+    assert cut.cells.tolist() == [[0, 0], [1, 1]]
+    # Never squeeze between two occupied cells, with or without corner cutting.
+    pinch = grid_from_rows([".#", "#."])
+    for cutting in (False, True):
+        with pytest.raises(tn.NoPathError):
+            plan(pinch, (0, 0), (1, 1), backend=backend, allow_corner_cutting=cutting)
+    # The other diagonal orientation too, in a larger grid.
+    g = grid_from_rows(["...", ".#.", "..."], resolution=0.25)
+    p = plan(g, (0, 1), (1, 2), backend=backend)
+    assert p.cost == pytest.approx(0.5)
+    p = plan(g, (0, 1), (1, 2), backend=backend, allow_corner_cutting=True)
+    assert p.cost == pytest.approx(0.25 * SQRT_2)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_wall_with_gap_and_corridor(backend, check_path):
+    g = grid_from_rows(
+        [
+            ".....",
+            "####.",
+            ".....",
+        ]
+    )
+    path = plan(g, (0, 0), (2, 0), backend=backend)
+    # The diagonals (0,3)->(1,4) and (1,4)->(2,3) would cut the wall cell (1,3): round it.
+    assert path.cost == pytest.approx(4 + 2 + 4)
+    check_path(g, path, (0, 0), (2, 0))
+    cut = plan(g, (0, 0), (2, 0), backend=backend, allow_corner_cutting=True)
+    assert cut.cost == pytest.approx(3 + 2 * SQRT_2 + 3)
+    corridor = tn.OccupancyGrid(np.zeros((1, 9), bool), resolution=0.5)
+    p = plan(corridor, (0, 8), (0, 0), backend=backend)
+    assert p.cost == 4.0
+    assert p.cells.tolist() == [[0, c] for c in range(8, -1, -1)]
+    column = tn.OccupancyGrid(np.zeros((7, 1), bool), resolution=2.0)
+    p = plan(column, (1, 0), (6, 0), backend=backend)
+    assert p.cost == 10.0 and len(p) == 6
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_single_cell_grid(backend):
+    g = tn.OccupancyGrid(np.zeros((1, 1), bool), resolution=0.5, origin=(3.0, -2.0))
+    p = tn.astar(g, (3.1, -1.9), (3.4, -1.6), backend=backend)
+    assert p.cost == 0.0 and p.cells.tolist() == [[0, 0]]
+    assert p.points.tolist() == [[3.25, -1.75]]
+
+
+# --------------------------------------------------------------------------- exact solver
+
+
+def _dijkstra_cases():
+    rng = np.random.default_rng(20240601)
+    for k in range(300):
+        grid = random_grid(rng)
+        if not (~grid.occupied).any():
+            continue
+        pairs = []
+        for _ in range(3):
+            s = random_free_cell(rng, grid)
+            t = s if rng.random() < 0.05 else random_free_cell(rng, grid)
+            pairs.append((s, point_in_cell(rng, grid, s), t, point_in_cell(rng, grid, t)))
+        yield k, grid, pairs
+
+
+DIJKSTRA_CASES = list(_dijkstra_cases())
+
+
+def test_dijkstra_cases_cover_what_they_should():
+    """Guard the generator: sizes, densities, resolutions and outcomes are varied."""
+    assert len(DIJKSTRA_CASES) >= 290
+    shapes = {g.shape for _, g, _ in DIJKSTRA_CASES}
+    assert min(min(s) for s in shapes) == 2 and max(max(s) for s in shapes) == 30
+    assert {g.resolution for _, g, _ in DIJKSTRA_CASES} == set(RESOLUTIONS)
+    n_unreachable = 0
+    for _, grid, pairs in DIJKSTRA_CASES[:100]:
+        graph = move_graph(grid.occupied, grid.resolution, False)
+        for s, _, t, _ in pairs:
+            cols = grid.shape[1]
+            d = dijkstra(graph, indices=s[0] * cols + s[1])
+            n_unreachable += bool(np.isinf(d[t[0] * cols + t[1]]))
+    assert 10 <= n_unreachable <= 250, n_unreachable
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_optimal_against_scipy_dijkstra(backend, check_path):
+    checked = unreachable = 0
+    for k, grid, pairs in DIJKSTRA_CASES:
+        res, cols = grid.resolution, grid.shape[1]
+        for cutting in (False, True) if k % 3 == 0 else (False,):
+            graph = move_graph(grid.occupied, res, cutting)
+            for s, s_xy, t, t_xy in pairs:
+                dist = dijkstra(graph, directed=True, indices=s[0] * cols + s[1])
+                want = dist[t[0] * cols + t[1]]
+                costs = {}
+                for h in HEURISTICS:
+                    kw = dict(heuristic=h, allow_corner_cutting=cutting, backend=backend)
+                    if np.isinf(want):
+                        with pytest.raises(tn.NoPathError):
+                            tn.astar(grid, s_xy, t_xy, **kw)
+                        continue
+                    path = tn.astar(grid, s_xy, t_xy, **kw)
+                    check_path(grid, path, s, t, allow_corner_cutting=cutting)
+                    assert abs(path.cost - want) <= 1e-9 * res, (k, s, t, h, cutting)
+                    costs[h] = path.cost
+                if np.isinf(want):
+                    unreachable += 1
+                else:
+                    checked += 1
+                    assert max(costs.values()) - min(costs.values()) <= 1e-9 * res
+    assert checked > 500 and unreachable > 20
+
+
+def test_corner_cutting_never_longer():
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        grid = random_grid(rng, max_side=20)
+        s, t = random_free_cell(rng, grid), random_free_cell(rng, grid)
+        strict = outcome(plan, grid, s, t)
+        loose = outcome(plan, grid, s, t, allow_corner_cutting=True)
+        if strict[0] == "ok":
+            assert loose[0] == "ok"
+            assert loose[1].cost <= strict[1].cost + 1e-12
+
+
+# --------------------------------------------------------------------------- Rust vs Python
+
+
+def _twin_cases():
+    rng = np.random.default_rng(777)
+    cases = []
+    for k in range(100):
+        if k < 10:  # empty grids: the most ties
+            rows, cols = (int(v) for v in rng.integers(5, 41, size=2))
+            grid = tn.OccupancyGrid(np.zeros((rows, cols), bool), float(rng.choice(RESOLUTIONS)))
+        else:
+            grid = random_grid(rng, max_side=40 if k % 10 == 0 else 25)
+        if not (~grid.occupied).any():
+            continue
+        s = random_free_cell(rng, grid)
+        t = random_free_cell(rng, grid)
+        cases.append((k, grid, point_in_cell(rng, grid, s), point_in_cell(rng, grid, t)))
+    return cases
+
+
+TWIN_CASES = _twin_cases()
+
+
+@pytest.mark.parametrize("cutting", [False, True])
+@pytest.mark.parametrize("heuristic", HEURISTICS)
+def test_rust_and_python_twins_agree(heuristic, cutting):
+    n_ok = n_err = 0
+    for k, grid, s_xy, t_xy in TWIN_CASES:
+        kw = dict(heuristic=heuristic, allow_corner_cutting=cutting)
+        rust = outcome(tn.astar, grid, s_xy, t_xy, backend="rust", **kw)
+        py = outcome(tn.astar, grid, s_xy, t_xy, backend="python", **kw)
+        assert rust[0] == py[0], (k, rust, py)
+        if rust[0] == "ok":
+            n_ok += 1
+            a, b = rust[1], py[1]
+            assert np.array_equal(a.cells, b.cells), k
+            assert a.cells.dtype == b.cells.dtype == np.int64
+            assert a.cost == b.cost, (k, a.cost, b.cost)
+            assert a.expanded == b.expanded, (k, a.expanded, b.expanded)
+            assert np.array_equal(a.points, b.points)
+        else:
+            n_err += 1
+            assert rust[1:] == py[1:], (k, rust, py)
+    assert n_ok >= 50 and n_err >= 3, (n_ok, n_err)
+
+
+def test_twins_agree_on_errors():
+    g = grid_from_rows(["..#..", "###..", "....."], resolution=0.5, origin=(1.0, 1.0))
+    cases = [
+        ((1.25, 1.25), (3.25, 1.25), {}),  # unreachable: NoPathError
+        ((2.25, 1.25), (1.25, 1.25), {}),  # occupied start
+        ((1.25, 1.25), (1.75, 1.75), {}),  # occupied goal
+        ((0.0, 1.25), (1.25, 1.25), {}),  # start outside
+        ((1.25, 1.25), (1.25, 9.0), {}),  # goal outside
+        ((2.25, 1.25), (3.25, 2.25), {"snap": True}),  # snapped start, then NoPath
+        ((float("nan"), 1.25), (1.25, 1.25), {}),
+        ((1.25, 1.25), (1.25, 1.25), {"heuristic": "manhattan"}),
+    ]
+    for s, t, kw in cases:
+        rust = outcome(tn.astar, g, s, t, backend="rust", **kw)
+        py = outcome(tn.astar, g, s, t, backend="python", **kw)
+        assert rust[0] == py[0] == "err", (s, t, rust, py)
+        assert rust[1:] == py[1:], (s, t, rust, py)
+    err = outcome(tn.astar, g, (1.25, 1.25), (3.25, 1.25), backend="python")
+    assert err[1] is tn.NoPathError
+    assert "(0, 0)" in err[2] and "(0, 4)" in err[2]
+
+
+def test_deterministic_repeat():
+    rng = np.random.default_rng(3)
+    grid = tn.OccupancyGrid(rng.random((40, 40)) < 0.2, resolution=0.25)
+    free = np.argwhere(~grid.occupied)
+    s, t = centre(grid, free[0]), centre(grid, free[-1])
+    first = tn.astar(grid, s, t)
+    for backend in BACKENDS:
+        again = tn.astar(grid, s, t, backend=backend)
+        assert np.array_equal(first.cells, again.cells)
+        assert first.cost == again.cost and first.expanded == again.expanded
+
+
+# --------------------------------------------------------------------------- properties
+
+
+@st.composite
+def grid_and_cells(draw, max_side=12):
+    rows = draw(st.integers(1, max_side))
+    cols = draw(st.integers(1, max_side))
+    occ = draw(hnp.arrays(np.bool_, (rows, cols)))
+    start = (draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1)))
+    goal = (draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1)))
+    occ[start] = False
+    occ[goal] = False
+    res = draw(st.sampled_from(RESOLUTIONS))
+    origin = (
+        draw(st.floats(-100, 100, allow_nan=False)),
+        draw(st.floats(-100, 100, allow_nan=False)),
+    )
+    return tn.OccupancyGrid(occ, resolution=res, origin=origin), start, goal
+
+
+@PROPERTY
+@given(
+    case=grid_and_cells(),
+    backend=st.sampled_from(BACKENDS),
+    heuristic=st.sampled_from(HEURISTICS),
+    cutting=st.booleans(),
+)
+def test_property_path_is_legal(case, backend, heuristic, cutting, check_path):
+    grid, s, t = case
+    kw = dict(heuristic=heuristic, allow_corner_cutting=cutting, backend=backend)
+    res = outcome(plan, grid, s, t, **kw)
+    cols = grid.shape[1]
+    dist = dijkstra(move_graph(grid.occupied, grid.resolution, cutting), indices=s[0] * cols + s[1])
+    want = dist[t[0] * cols + t[1]]
+    if res[0] == "err":
+        assert res[1] is tn.NoPathError, res
+        assert np.isinf(want)
+        return
+    path = res[1]
+    check_path(grid, path, s, t, allow_corner_cutting=cutting)
+    assert abs(path.cost - want) <= 1e-9 * grid.resolution
+    assert np.array_equal(path.points, grid.cells_to_points(path.cells))
+    assert path.length == pytest.approx(path.cost, rel=1e-12, abs=1e-12)
+    assert len(path) == len(path.cells) == len(path.points)
+    assert path.expanded >= len(path)  # every path cell was expanded
+
+
+@PROPERTY
+@given(case=grid_and_cells(), backend=st.sampled_from(BACKENDS))
+def test_property_start_equals_goal(case, backend):
+    grid, s, _ = case
+    path = plan(grid, s, s, backend=backend)
+    assert len(path) == 1 and path.cost == 0.0
+    assert path.cells.tolist() == [list(s)]
+    assert path.cells.shape == (1, 2) and path.points.shape == (1, 2)
+    np.testing.assert_array_equal(path.points, grid.cells_to_points([s]))
+    assert path.expanded == 1
+
+
+@PROPERTY
+@given(case=grid_and_cells(), backend=st.sampled_from(BACKENDS), cutting=st.booleans())
+def test_property_cost_is_symmetric(case, backend, cutting):
+    grid, s, t = case
+    there = outcome(plan, grid, s, t, backend=backend, allow_corner_cutting=cutting)
+    back = outcome(plan, grid, t, s, backend=backend, allow_corner_cutting=cutting)
+    assert there[0] == back[0]
+    if there[0] == "ok":
+        assert abs(there[1].cost - back[1].cost) <= 1e-9 * grid.resolution
+
+
+@PROPERTY
+@given(case=grid_and_cells(), shift=st.tuples(st.floats(-50, 50), st.floats(-50, 50)))
+def test_property_origin_changes_nothing_but_points(case, shift):
+    grid, s, t = case
+    moved = tn.OccupancyGrid(
+        grid.occupied,
+        resolution=grid.resolution,
+        origin=(grid.origin[0] + shift[0], grid.origin[1] + shift[1]),
+    )
+    a, b = outcome(plan, grid, s, t), outcome(plan, moved, s, t)
+    assert a[0] == b[0]
+    if a[0] == "ok":
+        assert np.array_equal(a[1].cells, b[1].cells)
+        assert a[1].cost == b[1].cost and a[1].expanded == b[1].expanded
+
+
+@PROPERTY
+@given(case=grid_and_cells(), data=st.data())
+def test_property_freeing_a_cell_never_lengthens(case, data):
+    grid, s, t = case
+    occupied = np.argwhere(grid.occupied)
+    assume(len(occupied) > 0)
+    r, c = occupied[data.draw(st.integers(0, len(occupied) - 1))]
+    occ = grid.occupied.copy()
+    occ[r, c] = False
+    freer = tn.OccupancyGrid(occ, resolution=grid.resolution, origin=grid.origin)
+    before, after = outcome(plan, grid, s, t), outcome(plan, freer, s, t)
+    if before[0] == "ok":
+        assert after[0] == "ok"
+        assert after[1].cost <= before[1].cost + 1e-9 * grid.resolution
+
+
+@PROPERTY
+@given(case=grid_and_cells(), data=st.data())
+def test_property_any_point_in_cell_plans_the_same(case, data):
+    grid, s, t = case
+    res = grid.resolution
+    ox, oy = grid.origin
+    fx, fy, gx, gy = (data.draw(st.floats(0.01, 0.99)) for _ in range(4))
+    s_xy = (ox + (s[1] + fx) * res, oy + (s[0] + fy) * res)
+    t_xy = (ox + (t[1] + gx) * res, oy + (t[0] + gy) * res)
+    assert grid.world_to_cell(*s_xy) == s
+    a, b = outcome(plan, grid, s, t), outcome(tn.astar, grid, s_xy, t_xy)
+    assert a[0] == b[0]
+    if a[0] == "ok":
+        assert np.array_equal(a[1].cells, b[1].cells) and a[1].cost == b[1].cost
+
+
+# --------------------------------------------------------------------------- errors
+
+
+@pytest.fixture
+def small_grid():
+    #   row 0: . . # .
+    #   row 1: . # # .
+    #   row 2: . . . .
+    return grid_from_rows(["..#.", ".##.", "...."], resolution=0.5, origin=(-1.0, 2.0))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["start", "goal"])
+@pytest.mark.parametrize(
+    "point",
+    [(-1.01, 2.25), (1.0, 2.25), (5.0, 2.25), (-0.75, 1.99), (-0.75, 3.5), (-50.0, 80.0)],
+)
+def test_out_of_grid(small_grid, backend, which, point):
+    inside = (-0.75, 2.25)
+    s, t = (point, inside) if which == "start" else (inside, point)
+    with pytest.raises(tn.OutOfGridError) as info:
+        tn.astar(small_grid, s, t, backend=backend)
+    msg = str(info.value)
+    assert which in msg
+    assert f"({float(point[0])}, {float(point[1])})" in msg, msg
+    assert isinstance(info.value, tn.InvalidInputError)
+    assert isinstance(info.value, ValueError) and isinstance(info.value, tn.TrinavError)
+    # The outside also stays outside with snap=True.
+    with pytest.raises(tn.OutOfGridError):
+        tn.astar(small_grid, s, t, backend=backend, snap=True)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_grid_edges_are_half_open(small_grid, backend):
+    # xmin and ymin belong to the grid; the lower-left corner is cell (0, 0).
+    p = tn.astar(small_grid, (-1.0, 2.0), (-0.5, 2.0), backend=backend)
+    assert p.cells.tolist() == [[0, 0], [0, 1]]
+    # Just inside the far corner is cell (2, 3).
+    p = tn.astar(small_grid, (0.9999, 3.4999), (0.9999, 3.4999), backend=backend)
+    assert p.cells.tolist() == [[2, 3]]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["start", "goal"])
+def test_occupied_endpoint(small_grid, backend, which):
+    blocked, free = (0.1, 2.7), (-0.75, 3.25)  # cell (1, 2) is occupied; (2, 0) is free
+    s, t = (blocked, free) if which == "start" else (free, blocked)
+    with pytest.raises(tn.OccupiedCellError) as info:
+        tn.astar(small_grid, s, t, backend=backend)
+    msg = str(info.value)
+    assert which in msg and "(1, 2)" in msg and "snap" in msg
+    assert isinstance(info.value, tn.InvalidInputError)
+
+
+def _brute_force_nearest_free(grid, x, y):
+    free = np.argwhere(~grid.occupied)  # row-major: lowest row, then col first
+    pts = grid.cells_to_points(free)
+    d2 = (pts[:, 0] - x) * (pts[:, 0] - x) + (pts[:, 1] - y) * (pts[:, 1] - y)
+    return tuple(int(v) for v in free[np.argmin(d2)])  # argmin: first of the ties
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_snap_moves_to_nearest_free_cell(backend, check_path):
+    rng = np.random.default_rng(99)
+    n_snapped = 0
+    for _ in range(60):
+        grid = random_grid(rng, max_side=15)
+        occupied, free = np.argwhere(grid.occupied), np.argwhere(~grid.occupied)
+        if len(occupied) == 0 or len(free) == 0:
+            continue
+        bad = tuple(occupied[rng.integers(len(occupied))])
+        good = random_free_cell(rng, grid)
+        bad_xy = point_in_cell(rng, grid, bad)
+        want = _brute_force_nearest_free(grid, *bad_xy)
+        with pytest.raises(tn.OccupiedCellError):
+            tn.astar(grid, bad_xy, centre(grid, good), backend=backend)
+        for as_start in (True, False):
+            s, t = (bad_xy, centre(grid, good)) if as_start else (centre(grid, good), bad_xy)
+            res = outcome(tn.astar, grid, s, t, snap=True, backend=backend)
+            ref = outcome(plan, grid, *((want, good) if as_start else (good, want)))
+            assert res[0] == ref[0]
+            if res[0] == "err":
+                assert res[1] is tn.NoPathError
+                continue
+            n_snapped += 1
+            path = res[1]
+            snapped = tuple(path.cells[0] if as_start else path.cells[-1])
+            assert snapped == want
+            check_path(grid, path, *((want, good) if as_start else (good, want)))
+            assert path.cost == ref[1].cost
+    assert n_snapped > 30
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_snap_ties_and_no_op(backend):
+    # Centre cell blocked; its four edge neighbours are equally near: lowest (row, col) wins.
+    g = grid_from_rows(["...", ".#.", "..."])
+    p = tn.astar(g, (1.5, 1.5), (0.5, 2.5), snap=True, backend=backend)
+    assert p.cells[0].tolist() == [0, 1]
+    # A free start is not moved by snap.
+    a = tn.astar(g, (0.5, 0.5), (2.5, 2.5), snap=True, backend=backend)
+    b = tn.astar(g, (0.5, 0.5), (2.5, 2.5), backend=backend)
+    assert np.array_equal(a.cells, b.cells) and a.cost == b.cost
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_all_blocked_grid(backend):
+    g = tn.OccupancyGrid(np.ones((3, 4), bool))
+    with pytest.raises(tn.OccupiedCellError):
+        tn.astar(g, (0.5, 0.5), (3.5, 2.5), backend=backend)
+    with pytest.raises(tn.NoPathError, match="no free cell"):
+        tn.astar(g, (0.5, 0.5), (3.5, 2.5), snap=True, backend=backend)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_walled_off_goal(backend):
+    g = grid_from_rows(["..#..", "..#..", "..#.."])
+    with pytest.raises(tn.NoPathError) as info:
+        tn.astar(g, (0.5, 0.5), (4.5, 2.5), backend=backend)
+    assert "(0, 0)" in str(info.value) and "(2, 4)" in str(info.value)
+    assert not isinstance(info.value, ValueError)
+    # A pinhole diagonal does not open it, even with corner cutting.
+    g = grid_from_rows(["..#..", "..#..", "...#."])
+    with pytest.raises(tn.NoPathError):
+        tn.astar(g, (0.5, 0.5), (4.5, 2.5), backend=backend, allow_corner_cutting=True)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["start", "goal"])
+@pytest.mark.parametrize(
+    "bad, word",
+    [
+        ((float("nan"), 0.5), "nan"),
+        ((0.5, float("nan")), "nan"),
+        ((float("inf"), 0.5), "inf"),
+        ((0.5, -float("inf")), "inf"),
+        (np.array([np.nan, np.inf]), "nan"),
+    ],
+)
+def test_non_finite_endpoint(backend, which, bad, word):
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    s, t = (bad, (0.5, 0.5)) if which == "start" else ((0.5, 0.5), bad)
+    with pytest.raises(tn.InvalidInputError) as info:
+        tn.astar(g, s, t, backend=backend)
+    assert not isinstance(info.value, tn.OutOfGridError)
+    msg = str(info.value).lower()
+    assert word in msg and which in msg, msg
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("bad", [(1.0, 2.0, 3.0), (1.0,), "ab", None, [[0.5, 0.5]]])
+def test_malformed_endpoint(backend, bad):
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    with pytest.raises(tn.InvalidInputError, match="start"):
+        tn.astar(g, bad, (0.5, 0.5), backend=backend)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("heuristic", ["manhattan", "Euclidean", "", "octile ", None, 3])
+def test_bad_heuristic(backend, heuristic):
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    with pytest.raises(tn.InvalidInputError, match="heuristic") as info:
+        tn.astar(g, (0.5, 0.5), (2.5, 2.5), heuristic=heuristic, backend=backend)
+    assert repr(heuristic) in str(info.value)
+
+
+@pytest.mark.parametrize("backend", ["cuda", "Rust", "", "numpy", None])
+def test_bad_backend(backend):
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    with pytest.raises(tn.InvalidInputError, match="backend") as info:
+        tn.astar(g, (0.5, 0.5), (2.5, 2.5), backend=backend)
+    assert repr(backend) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "not_a_grid",
+    [
+        np.zeros((3, 3), bool),
+        [[False, False], [False, False]],
+        None,
+        _core.OccupancyGrid(np.zeros((2, 2), bool), 1.0, (0.0, 0.0)),
+    ],
+    ids=["ndarray", "list", "None", "core-grid"],
+)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_wrong_grid_type(not_a_grid, backend):
+    with pytest.raises(TypeError, match="OccupancyGrid"):
+        tn.astar(not_a_grid, (0.5, 0.5), (1.5, 1.5), backend=backend)
+
+
+def test_error_hierarchy():
+    for cls in (tn.OutOfGridError, tn.OccupiedCellError):
+        assert issubclass(cls, tn.InvalidInputError)
+    assert issubclass(tn.InvalidInputError, ValueError)
+    assert issubclass(tn.InvalidInputError, tn.TrinavError)
+    assert issubclass(tn.NoPathError, tn.TrinavError)
+    assert not issubclass(tn.NoPathError, ValueError)
+
+
+def test_path_arrays():
+    g = tn.OccupancyGrid(np.zeros((5, 5), bool), resolution=0.25, origin=(1.0, -1.0))
+    p = tn.astar(g, (1.1, -0.9), (2.2, 0.2))
+    assert p.cells.dtype == np.int64 and p.points.dtype == np.float64
+    assert isinstance(p.cost, float) and isinstance(p.expanded, int)
+    assert p.points[0].tolist() == [1.125, -0.875]
+    assert p.points[-1].tolist() == [2.125, 0.125]
+    assert re.fullmatch(r"\d+", str(p.expanded))
