@@ -9,7 +9,6 @@ cutting) as a SciPy sparse matrix with a plain loop over cells and moves, and ru
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pytest
@@ -664,4 +663,4 @@ def test_path_arrays():
     assert isinstance(p.cost, float) and isinstance(p.expanded, int)
     assert p.points[0].tolist() == [1.125, -0.875]
     assert p.points[-1].tolist() == [2.125, 0.125]
-    assert re.fullmatch(r"\d+", str(p.expanded))
+    assert p.expanded >= len(p) == 5

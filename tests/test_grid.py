@@ -17,7 +17,7 @@ HALF_DIAG = math.sqrt(2.0) / 2.0
 TOL = 1e-9
 
 
-# --- an independent NumPy rasteriser ----------------------------------------------------------
+# --- an independent NumPy rasteriser -------------------------------------------------------------
 
 
 def reference_raster(circles, bounds, res, infl):
@@ -98,7 +98,7 @@ def far_from_centres(points, circles, tol=1e-6):
     return ok
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(rasterised_worlds())
 def test_from_world_shape_and_origin(case):
     world, res, infl = case
@@ -116,7 +116,7 @@ def test_from_world_shape_and_origin(case):
     assert ymax <= ex[3] + 1e-12 and ex[3] - ymax < res + 1e-12
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(rasterised_worlds())
 def test_from_world_matches_independent_rasteriser(case):
     world, res, infl = case
@@ -127,7 +127,7 @@ def test_from_world_matches_independent_rasteriser(case):
     assert not differ.any(), f"cells differ: {np.argwhere(differ)[:10].tolist()}"
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(rasterised_worlds())
 def test_from_world_is_conservative_and_tight(case):
     world, res, infl = case
@@ -144,7 +144,7 @@ def test_from_world_is_conservative_and_tight(case):
     assert not over.any(), np.argwhere(over)[:5].tolist()
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(rasterised_worlds(), st.integers(0, 2**32 - 1))
 def test_every_point_of_a_free_cell_has_inflation_clearance(case, seed):
     world, res, infl = case
@@ -248,7 +248,7 @@ def test_from_world_requires_a_world():
         tn.OccupancyGrid.from_world(np.zeros((3, 3)))
 
 
-# --- construction from arrays -----------------------------------------------------------------
+# --- construction from arrays --------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("dtype", [np.bool_, np.int8, np.uint8, np.int32, np.int64, np.uint16])

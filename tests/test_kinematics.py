@@ -17,7 +17,7 @@ PI = math.pi
 BACKENDS = ("rust", "python")
 
 
-# --- an independent NumPy model --------------------------------------------------------------
+# --- an independent NumPy model ------------------------------------------------------------------
 
 
 def np_wrap(a):
@@ -58,7 +58,7 @@ def assert_states_close(got, want, tol=1e-12):
     assert angle_gap(got[..., 2], want[..., 2]).max(initial=0.0) <= tol
 
 
-# --- strategies -----------------------------------------------------------------------------------
+# --- strategies ----------------------------------------------------------------------------------
 
 
 @st.composite
@@ -83,10 +83,10 @@ def model_cases(draw, max_steps=30, batch=None):
     return tn.UnicycleModel(tau_v, tau_omega), states, commands, dt
 
 
-# --- the update equations -------------------------------------------------------------------------
+# --- the update equations ------------------------------------------------------------------------
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=250, deadline=None)
 @given(model_cases(batch=1))
 def test_rollout_matches_numpy_model(case):
     model, states, commands, dt = case
@@ -98,7 +98,7 @@ def test_rollout_matches_numpy_model(case):
         assert_states_close(traj, want)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(model_cases())
 def test_rust_and_python_backends_agree(case):
     model, states, commands, dt = case
@@ -152,13 +152,14 @@ def test_hand_computed_step():
     v = 0.5 + (1.5 - 0.5) / 0.2 * 0.05  # 0.75
     w = 0.0 + 2.0 / 0.1 * 0.05  # 1.0
     np.testing.assert_allclose(
-        nxt, [1.0 + v * math.cos(PI / 2) * 0.05, 2.0 + v * 0.05, PI / 2 + w * 0.05, v, w],
+        nxt,
+        [1.0 + v * math.cos(PI / 2) * 0.05, 2.0 + v * 0.05, PI / 2 + w * 0.05, v, w],
         atol=1e-15,
     )
     assert v == 0.75 and w == 1.0
 
 
-# --- closed forms ------------------------------------------------------------------------------------
+# --- closed forms --------------------------------------------------------------------------------
 
 
 @settings(max_examples=100, deadline=None)
@@ -298,7 +299,7 @@ def test_inputs_are_not_modified_and_lists_work():
     assert "tau_v=0.2" in repr(model)
 
 
-# --- wrap_angle --------------------------------------------------------------------------------------
+# --- wrap_angle ----------------------------------------------------------------------------------
 
 
 @settings(max_examples=300, deadline=None)
@@ -329,8 +330,13 @@ def test_wrap_angle_values():
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize(
     ("taus", "dt"),
-    [((0.2, 0.1), 0.2), ((0.2, 0.1), 1.0), ((0.2, 0.1), 0.25), ((0.3, 0.05), 0.1),
-     ((0.04, 0.5), 0.08)],
+    [
+        ((0.2, 0.1), 0.2),
+        ((0.2, 0.1), 1.0),
+        ((0.2, 0.1), 0.25),
+        ((0.3, 0.05), 0.1),
+        ((0.04, 0.5), 0.08),
+    ],
 )
 def test_unstable_dt_rejected(backend, taus, dt):
     model = tn.UnicycleModel(*taus)

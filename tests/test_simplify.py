@@ -62,7 +62,7 @@ def test_supercover_checker_itself():
     assert supercover((0, 0), (2, 3)) == {(0, 0), (0, 1), (1, 1), (1, 2), (2, 2), (2, 3)}
 
 
-# --- segment_is_free -------------------------------------------------------------------------------
+# --- segment_is_free -----------------------------------------------------------------------------
 
 
 @settings(max_examples=80, deadline=None)
@@ -119,11 +119,11 @@ def test_segment_is_free_hand_cases():
     assert tn.segment_is_free(g, (2, 0), (2, 3)) is True
 
 
-# --- simplify_path on A* paths ----------------------------------------------------------------
+# --- simplify_path on A* paths -------------------------------------------------------------------
 
 
 def plan(grid, a, b):
-    return tn.astar(grid, grid.cell_center(*a), grid.cell_center(*b), backend="python")
+    return tn.astar(grid, grid.cell_center(*a), grid.cell_center(*b))
 
 
 def pick_reachable(occ, rng):
@@ -196,7 +196,7 @@ def world_plans(draw):
     return tn.World(np.array(circles).reshape(-1, 3), bounds=(0.0, w, 0.0, h)), res, infl, seed, eps
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(world_plans())
 def test_simplified_world_paths_are_safe_and_shorter(case):
     world, res, infl, seed, eps = case
@@ -329,7 +329,7 @@ def grids_and_cell_lists(draw):
     return occ, np.array(cells, dtype=np.int64), eps, res
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(grids_and_cell_lists())
 def test_rust_and_python_twins_agree_on_arbitrary_cell_lists(case):
     occ, cells, eps, res = case
@@ -342,7 +342,9 @@ def test_rust_and_python_twins_agree_on_arbitrary_cell_lists(case):
     # The kept indices themselves (the cells may repeat here), from both cores.
     e = math.inf if eps is None else eps
     keep = tn._core.simplify_cells(grid._inner, cells, e).tolist()
-    assert keep == reference.simplify_cells(occ.tolist(), res, [tuple(c) for c in cells.tolist()], e)
+    assert keep == reference.simplify_cells(
+        occ.tolist(), res, [tuple(c) for c in cells.tolist()], e
+    )
     assert keep[0] == 0 and keep[-1] == len(cells) - 1 and keep == sorted(set(keep))
     np.testing.assert_array_equal(rust.cells, cells[keep])
     # A larger epsilon keeps a subset of the cells kept by a smaller one.

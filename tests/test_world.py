@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from hypothesis.extra.numpy import arrays
 
 import trinav as tn
 
@@ -46,7 +45,7 @@ def worlds_and_points(draw):
     return circles, bounds, points
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(worlds_and_points())
 def test_distance_matches_brute_force(data):
     circles, bounds, points = data
@@ -131,7 +130,7 @@ def test_accessors_and_read_only_circles():
     assert "2 circles" in repr(world)
 
 
-# --- bad input ------------------------------------------------------------------------------
+# --- bad input -----------------------------------------------------------------------------------
 
 BOUNDS = (0.0, 10.0, 0.0, 10.0)
 

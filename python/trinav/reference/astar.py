@@ -1,5 +1,6 @@
 """Reference twin of ``trinav-core/src/astar.rs``: optimal 8-connected A* with the same
-ordering rules (open list by ``(f, h, flat index)``, neighbours in the order of MOVES)."""
+ordering rules (open list by ``(f, d2, flat index)`` where d2 is the squared cell distance to
+the goal, saturated at 2**32 - 1; neighbours in the order of MOVES)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGri
 MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 SQRT_2 = math.sqrt(2.0)
 HEURISTICS = ("euclidean", "octile", "zero")
+D2_MAX = 2**32 - 1
 
 
 def check_endpoints(
@@ -26,16 +28,18 @@ def check_endpoints(
 
 
 def heuristic_fn(heuristic: str, resolution: float, goal: tuple[int, int]):
-    """The heuristic (m) of a cell ``(row, col)`` as a function."""
+    """``(h, d2)`` of a cell ``(row, col)`` as a function: the heuristic (m) and the
+    saturated squared cell distance to the goal that breaks ties among equal f."""
     gr, gc = goal
 
-    def h(r: int, c: int) -> float:
+    def h(r: int, c: int) -> tuple[float, int]:
         dr, dc = abs(r - gr), abs(c - gc)
+        d2 = min(dr * dr + dc * dc, D2_MAX)
         if heuristic == "euclidean":
-            return resolution * math.sqrt(dr * dr + dc * dc)
+            return resolution * math.sqrt(dr * dr + dc * dc), d2
         if heuristic == "octile":
-            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc))
-        return 0.0
+            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc)), d2
+        return 0.0, d2
 
     return h
 
@@ -59,17 +63,14 @@ def astar_cells(
     straight, diagonal = resolution, resolution * SQRT_2
     h_of = heuristic_fn(heuristic, resolution, goal)
 
-    def h(idx: int) -> float:
-        return h_of(idx // cols, idx % cols)
-
     n = rows * cols
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
     g = [math.inf] * n
     closed = [False] * n
     parent = [-1] * n
     g[s] = 0.0
-    hs = h(s)
-    open_list = [(hs, hs, s)]
+    hs, ds = h_of(*start)
+    open_list = [(hs, ds, s)]
     expanded = 0
     while open_list:
         _, _, i = heapq.heappop(open_list)
@@ -101,8 +102,8 @@ def astar_cells(
             if ng < g[j]:
                 g[j] = ng
                 parent[j] = k
-                hj = h(j)
-                heapq.heappush(open_list, (ng + hj, hj, j))
+                hj, dj = h_of(nr, nc)
+                heapq.heappush(open_list, (ng + hj, dj, j))
     if not closed[t]:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     cells = [tuple(goal)]

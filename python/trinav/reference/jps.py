@@ -99,8 +99,8 @@ def jps_cells(
     parent: dict[int, int] = {}
     arrival: dict[int, int] = {}
     closed: set[int] = set()
-    hs = h_of(*rc(s))
-    open_list = [(hs, hs, s)]
+    hs, ds = h_of(*rc(s))
+    open_list = [(hs, ds, s)]
     expanded = 0
     while open_list:
         _, _, i = heapq.heappop(open_list)
@@ -127,8 +127,8 @@ def jps_cells(
                 g[j] = ng
                 parent[j] = i
                 arrival[j] = k
-                hj = h_of(*rc(j))
-                heapq.heappush(open_list, (ng + hj, hj, j))
+                hj, dj = h_of(*rc(j))
+                heapq.heappush(open_list, (ng + hj, dj, j))
     if t not in closed:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     cells = [tuple(goal)]

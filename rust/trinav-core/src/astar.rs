@@ -5,13 +5,13 @@
 //! MovingAI convention). With a consistent heuristic (Euclidean, octile or zero) the first
 //! time a cell is expanded its cost is optimal, so the returned path is a shortest path.
 //!
-//! Determinism: the open list is ordered by `(f, h, cell index)`: lowest `f` first, then the
-//! cell nearer the goal, then the lower flat index. Neighbours are generated in the fixed
+//! Determinism: the open list is ordered by `(f, d2, cell index)`: lowest `f` first, then the
+//! cell nearer the goal (squared distance in cells), then the lower flat index. Neighbours are generated in the fixed
 //! order of [`MOVES`]. The pure-Python twin follows the same rules and yields the same path.
 
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::f64::consts::SQRT_2;
 
@@ -102,44 +102,35 @@ pub const MOVES: [(isize, isize); 8] = [
 
 const NO_PARENT: u8 = u8::MAX;
 
-/// An open-list entry, popped in increasing `(f, h, idx)` order. `f` and `h` are
-/// non-negative, so their IEEE bit patterns order like the values: the keys compare as
-/// integers.
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Open {
-    f: u64,
-    h: u64,
-    pub idx: u32,
-}
+/// An open-list entry packed into one integer, popped in increasing order of
+/// `(f, d2, idx)`: `f = g + h` (m), then `d2`, the squared distance to the goal in cells
+/// (saturated at `u32::MAX`; the nearer cell first among equal `f`), then the padded cell
+/// index. `f >= 0`, so its IEEE bits order like its value and one `u128` comparison does.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct Open(u128);
 
 impl Open {
     #[inline]
-    pub(crate) fn new(f: f64, h: f64, idx: u32) -> Self {
-        debug_assert!(f >= 0.0 && h >= 0.0);
-        Self {
-            f: f.to_bits(),
-            h: h.to_bits(),
-            idx,
-        }
+    pub(crate) fn new(f: f64, d2: u64, idx: u32) -> Self {
+        debug_assert!(f >= 0.0);
+        Self(((f.to_bits() as u128) << 64) | ((d2.min(u32::MAX as u64) as u128) << 32) | idx as u128)
     }
 
     #[inline]
-    fn f(&self) -> f64 {
-        f64::from_bits(self.f)
+    fn f(self) -> f64 {
+        f64::from_bits((self.0 >> 64) as u64)
+    }
+
+    #[inline]
+    pub(crate) fn idx(self) -> u32 {
+        self.0 as u32
     }
 }
 
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Open {
-    // Reversed: BinaryHeap is a max-heap and we pop the smallest (f, h, idx).
-    #[inline]
-    fn cmp(&self, other: &Self) -> Ordering {
-        (other.f, other.h, other.idx).cmp(&(self.f, self.h, self.idx))
-    }
+/// Squared cell distance between `(r, c)` and the goal, the tie-breaker of [`Open`].
+#[inline]
+pub(crate) fn d2(dr: usize, dc: usize) -> u64 {
+    (dr as u64) * (dr as u64) + (dc as u64) * (dc as u64)
 }
 
 /// A monotone bucket queue with exactly the pop order of a binary heap on [`Open`].
@@ -148,13 +139,13 @@ impl Ord for Open {
 /// a ring of buckets of width `resolution / BUCKETS_PER_CELL` ahead of the current minimum:
 /// entries for future buckets are appended in O(1) and only the current bucket is a (small)
 /// binary heap. Entries beyond the ring (long jump-point edges) wait in an overflow heap and
-/// move into the ring as it advances. Pop order is the exact `(f, h, index)` order.
+/// move into the ring as it advances. Pop order is the exact order of [`Open`].
 pub(crate) struct BucketQueue {
     inv_width: f64,
     base: u64,
-    current: BinaryHeap<Open>,
-    ring: Vec<Vec<Open>>,
-    overflow: BinaryHeap<Open>,
+    current: BinaryHeap<Reverse<Open>>,
+    ring: Vec<Vec<Reverse<Open>>>,
+    overflow: BinaryHeap<Reverse<Open>>,
     len: usize,
 }
 
@@ -177,28 +168,28 @@ impl BucketQueue {
     }
 
     #[inline]
-    fn bucket(&self, e: &Open) -> u64 {
+    fn bucket(&self, e: Open) -> u64 {
         (e.f() * self.inv_width) as u64
     }
 
     #[inline]
     pub(crate) fn push(&mut self, e: Open) {
         self.len += 1;
-        let b = self.bucket(&e);
+        let b = self.bucket(e);
         // `b < base` only through rounding of f by an ulp: it still belongs to the minimum.
         if b <= self.base {
-            self.current.push(e);
+            self.current.push(Reverse(e));
         } else if b - self.base < RING {
-            self.ring[(b % RING) as usize].push(e);
+            self.ring[(b % RING) as usize].push(Reverse(e));
         } else {
-            self.overflow.push(e);
+            self.overflow.push(Reverse(e));
         }
     }
 
     #[inline]
     pub(crate) fn pop(&mut self) -> Option<Open> {
         loop {
-            if let Some(e) = self.current.pop() {
+            if let Some(Reverse(e)) = self.current.pop() {
                 self.len -= 1;
                 return Some(e);
             }
@@ -208,20 +199,20 @@ impl BucketQueue {
             self.base += 1;
             if self.len == self.overflow.len() {
                 // Only far entries are left: jump straight to the first of them.
-                let first = self.overflow.peek().map(|e| self.bucket(e)).expect("non-empty");
+                let first = self.overflow.peek().map(|e| self.bucket(e.0)).expect("non-empty");
                 self.base = self.base.max(first);
             }
             // The ring's far end moved: admit overflow entries that now fall inside it.
-            while let Some(e) = self.overflow.peek() {
+            while let Some(&Reverse(e)) = self.overflow.peek() {
                 let b = self.bucket(e);
                 if b >= self.base + RING {
                     break;
                 }
-                let e = self.overflow.pop().expect("peeked");
+                self.overflow.pop();
                 if b <= self.base {
-                    self.current.push(e);
+                    self.current.push(Reverse(e));
                 } else {
-                    self.ring[(b % RING) as usize].push(e);
+                    self.ring[(b % RING) as usize].push(Reverse(e));
                 }
             }
             let slot = (self.base % RING) as usize;
@@ -318,12 +309,13 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
     let mut parent = vec![NO_PARENT; state.len()];
     let (s, t) = (pad(start), pad(goal));
     g[s] = 0.0;
-    let hs = heuristic(start.0 as isize, start.1 as isize);
-    let mut open = BucketQueue::new(res, Open::new(hs, hs, s as u32));
+    let dist2 = |r: isize, c: isize| d2((r - gr).unsigned_abs(), (c - gc).unsigned_abs());
+    let (sr, sc) = (start.0 as isize, start.1 as isize);
+    let mut open = BucketQueue::new(res, Open::new(heuristic(sr, sc), dist2(sr, sc), s as u32));
     let mut expanded = 0usize;
 
-    while let Some(Open { idx, .. }) = open.pop() {
-        let i = idx as usize;
+    while let Some(top) = open.pop() {
+        let i = top.idx() as usize;
         if state[i] == CLOSED {
             continue;
         }
@@ -358,8 +350,8 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
             if ng < g[j] {
                 g[j] = ng;
                 parent[j] = k as u8;
-                let hj = heuristic(r + dr, c + dc);
-                open.push(Open::new(ng + hj, hj, j as u32));
+                let (nr, nc) = (r + dr, c + dc);
+                open.push(Open::new(ng + heuristic(nr, nc), dist2(nr, nc), j as u32));
             }
         }
     }

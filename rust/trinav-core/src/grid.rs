@@ -185,16 +185,29 @@ impl OccupancyGrid {
         self.contains(cell) && !self.occupied[self.index(cell)]
     }
 
-    /// The cell holding world point `(x, y)`, or `None` outside the grid (or for NaN).
+    /// World extent `(xmin, xmax, ymin, ymax)` (m) covered by the cells.
+    pub fn extent(&self) -> [f64; 4] {
+        let [ox, oy] = self.origin;
+        [
+            ox,
+            ox + self.cols as f64 * self.resolution,
+            oy,
+            oy + self.rows as f64 * self.resolution,
+        ]
+    }
+
+    /// The cell holding world point `(x, y)`, or `None` outside `[xmin, xmax) x [ymin, ymax)`
+    /// of [`OccupancyGrid::extent`] (or for NaN). The extent decides inside-ness, so a point
+    /// an ulp inside it always gets a cell even where the division rounds up.
     pub fn world_to_cell(&self, x: f64, y: f64) -> Option<Cell> {
-        let col = ((x - self.origin[0]) / self.resolution).floor();
-        let row = ((y - self.origin[1]) / self.resolution).floor();
+        let [xmin, xmax, ymin, ymax] = self.extent();
         // Written so that NaN fails the test.
-        if col >= 0.0 && row >= 0.0 && col < self.cols as f64 && row < self.rows as f64 {
-            Some((row as usize, col as usize))
-        } else {
-            None
+        if !(x >= xmin && x < xmax && y >= ymin && y < ymax) {
+            return None;
         }
+        let col = ((x - xmin) / self.resolution).floor() as usize;
+        let row = ((y - ymin) / self.resolution).floor() as usize;
+        Some((row.min(self.rows - 1), col.min(self.cols - 1)))
     }
 
     /// World coordinates (m) of the centre of `cell`.

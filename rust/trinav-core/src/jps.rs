@@ -13,10 +13,10 @@
 //!   forced; a cell is a jump point when a straight scan along either component finds one;
 //! - the goal is always a jump point; the start generates all eight directions.
 //!
-//! The open list is ordered like plain A*'s, by `(f, h, cell index)`; successor directions
+//! The open list is ordered like plain A*'s, by `(f, d2, cell index)`; successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::{check_endpoints, padded_state, AStarOptions, BucketQueue, GridPath, Open, MOVES};
+use crate::astar::{check_endpoints, d2, padded_state, AStarOptions, BucketQueue, GridPath, Open, MOVES};
 use crate::astar::{BLOCKED, CLOSED};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
@@ -139,22 +139,22 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     let rc = |p: isize| (p / w as isize - 1, p % w as isize - 1);
     let (s, t) = (pad(start), pad(goal));
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    let heuristic = |p: isize| {
+    // (heuristic, squared cell distance to the goal) of padded cell `p`.
+    let estimate = |p: isize| {
         let (r, c) = rc(p);
-        options
-            .heuristic
-            .eval(res, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
+        let (dr, dc) = ((r - gr).unsigned_abs(), (c - gc).unsigned_abs());
+        (options.heuristic.eval(res, dr, dc), d2(dr, dc))
     };
     let mut g = vec![f64::INFINITY; state.len()];
     let mut parent = vec![NONE; state.len()];
     let mut arrival = vec![u8::MAX; state.len()];
     g[s as usize] = 0.0;
-    let hs = heuristic(s);
-    let mut open = BucketQueue::new(res, Open::new(hs, hs, s as u32));
+    let (hs, ds) = estimate(s);
+    let mut open = BucketQueue::new(res, Open::new(hs, ds, s as u32));
     let mut expanded = 0usize;
 
-    while let Some(Open { idx, .. }) = open.pop() {
-        let i = idx as usize;
+    while let Some(top) = open.pop() {
+        let i = top.idx() as usize;
         if state[i] == CLOSED {
             continue;
         }
@@ -190,8 +190,8 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
                 g[ju] = ng;
                 parent[ju] = i as u32;
                 arrival[ju] = k as u8;
-                let hj = heuristic(j);
-                open.push(Open::new(ng + hj, hj, j as u32));
+                let (hj, dj) = estimate(j);
+                open.push(Open::new(ng + hj, dj, j as u32));
             }
         }
     }

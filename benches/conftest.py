@@ -1,0 +1,27 @@
+"""Shared cases of the benchmarks: each group holds the Rust core beside its pure-Python
+twin (and peers where installed), on the same inputs, so ratios come from one run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import trinav as tn
+
+
+def random_grid(n: int, density: float, seed: int) -> np.ndarray:
+    """An n x n grid with `density` random blocks and free 3 x 3 corners (seeded)."""
+    occ = np.random.default_rng(seed).random((n, n)) < density
+    occ[:3, :3] = False
+    occ[-3:, -3:] = False
+    return occ
+
+
+@pytest.fixture(scope="session")
+def grid_1024():
+    """1024 x 1024, 20 % random blocks, corner to corner (a path exists for this seed)."""
+    occ = random_grid(1024, 0.2, seed=1)
+    grid = tn.OccupancyGrid(occ)
+    start, goal = (0.5, 0.5), (1023.5, 1023.5)
+    tn.astar(grid, start, goal, heuristic="octile")  # raises if this seed had no path
+    return occ, grid, start, goal
