@@ -1,9 +1,14 @@
 """A* on occupancy grids: optimality against an independent solver, Rust/Python parity,
-properties, and errors.
+properties, and errors; for plain A* (``method="astar"``) and jump point search
+(``method="jps"``, which has no corner-cutting variant).
 
 The independent solver builds the 8-connected move graph (no corner cutting, or corner
 cutting) as a SciPy sparse matrix with a plain loop over cells and moves, and runs
 ``scipy.sparse.csgraph.dijkstra``; nothing of TriNav is used to build it.
+
+Both methods return an optimal path, but not necessarily the same one of the equally short
+paths, so paths are compared between methods only by cost; between the Rust and Python
+backends of one method they must be identical.
 """
 
 from __future__ import annotations
@@ -12,17 +17,21 @@ import math
 
 import numpy as np
 import pytest
-import trinav as tn
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+
+import trinav as tn
 from trinav import _core
 
 SQRT_2 = math.sqrt(2.0)
 BACKENDS = ("rust", "python")
 HEURISTICS = ("euclidean", "octile", "zero")
+METHODS = ("astar", "jps")
+# (method, allow_corner_cutting): jump point search exists only without corner cutting.
+MODES = [("astar", False), ("astar", True), ("jps", False)]
 RESOLUTIONS = (0.25, 1.0, 0.5, 0.1, 2.0, 0.3)
 # Property tests are derandomized so that CI runs are reproducible.
 PROPERTY = settings(
@@ -102,6 +111,17 @@ def grid_from_rows(rows: list[str], **kw) -> tn.OccupancyGrid:
 
 def plan(grid, start_cell, goal_cell, **kw):
     return tn.astar(grid, centre(grid, start_cell), centre(grid, goal_cell), **kw)
+
+
+def min_expanded(path, method: str) -> int:
+    """A lower bound on ``path.expanded``: plain A* expands every path cell; JPS expands at
+    least the start, the goal and every cell where the path changes direction (the path
+    between two consecutive jump points is one straight or diagonal run)."""
+    if method == "astar":
+        return len(path)
+    d = np.diff(np.asarray(path.cells), axis=0)
+    turns = int((d[1:] != d[:-1]).any(axis=1).sum())
+    return 1 + (len(path) > 1) + turns
 
 
 def outcome(fn, *args, **kwargs):

@@ -1,6 +1,6 @@
 """The one kinematic model: a unicycle with first-order velocity lags.
 
-``v' = v + (v_cmd - v) / tau_v * dt``, ``omega' = omega + (omega_cmd - omega) / tau_omega * dt``,
+``v' = v + (v_cmd - v) * dt / tau_v``, ``omega' = omega + (omega_cmd - omega) * dt / tau_omega``,
 ``x' = x + v' cos(theta) dt``, ``y' = y + v' sin(theta) dt``, ``theta' = wrap(theta + omega' dt)``.
 States are ``(x, y, theta, v, omega)`` in m, m, rad, m/s, rad/s; commands ``(v, omega)``.
 """

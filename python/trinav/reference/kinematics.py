@@ -36,9 +36,14 @@ def check_dt(dt: float, tau_v: float, tau_omega: float) -> None:
 
 def step(s: State, u: list[float], dt: float, tau_v: float, tau_omega: float) -> State:
     """One step from state `s` under command `u` for `dt` seconds."""
+    return advance(s, u, dt, dt / tau_v, dt / tau_omega)
+
+
+def advance(s: State, u: list[float], dt: float, kv: float, kw: float) -> State:
+    """One step with the lag gains ``kv = dt / tau_v`` and ``kw = dt / tau_omega``."""
     x, y, th, v, w = s
-    v = v + (u[0] - v) / tau_v * dt
-    w = w + (u[1] - w) / tau_omega * dt
+    v = v + (u[0] - v) * kv
+    w = w + (u[1] - w) * kw
     return [
         x + v * math.cos(th) * dt,
         y + v * math.sin(th) * dt,
@@ -52,9 +57,10 @@ def rollout(
     s: State, commands: list[list[float]], dt: float, tau_v: float, tau_omega: float
 ) -> list[State]:
     """States ``[s, s1, ..., sn]`` under the command sequence."""
+    kv, kw = dt / tau_v, dt / tau_omega
     out = [list(s)]
     for u in commands:
-        out.append(step(out[-1], u, dt, tau_v, tau_omega))
+        out.append(advance(out[-1], u, dt, kv, kw))
     return out
 
 

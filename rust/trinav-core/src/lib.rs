@@ -20,5 +20,5 @@ pub use astar::{astar, AStarOptions, GridPath, Heuristic, Method};
 pub use error::{Error, Result};
 pub use geometry::{Bounds, World};
 pub use grid::{Cell, OccupancyGrid};
-pub use kinematics::{wrap_angle, Command, State, UnicycleModel};
+pub use kinematics::{sin_cos, wrap_angle, Command, State, UnicycleModel};
 pub use simplify::{segment_is_free, simplify_cells};
