@@ -1,6 +1,5 @@
 """Reference twin of ``trinav-core/src/astar.rs``: optimal 8-connected A* with the same
-ordering rules (open list by ``(f, d2, flat index)`` where d2 is the squared cell distance to
-the goal, saturated at 2**32 - 1; neighbours in the order of MOVES)."""
+rules: neighbours in the order of MOVES, and the open list of :class:`OpenList`."""
 
 from __future__ import annotations
 
@@ -12,7 +11,31 @@ from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGri
 MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 SQRT_2 = math.sqrt(2.0)
 HEURISTICS = ("euclidean", "octile", "zero")
-D2_MAX = 2**32 - 1
+
+
+class OpenList:
+    """Twin of ``trinav-core/src/open_list.rs``: pops the lowest ``f`` first and, among equal
+    ``f``, the entry pushed last; an entry never ranks below the ``f`` popped before it was
+    pushed. Rust keeps that order with a stack and a bucket queue, this twin with heapq."""
+
+    __slots__ = ("_heap", "_seq", "_current")
+
+    def __init__(self, f: float, first: int):
+        self._heap: list[tuple[float, int, int]] = []
+        self._seq = 0
+        self._current = f
+        self.push(f, first)
+
+    def push(self, f: float, cell: int) -> None:
+        self._seq += 1
+        heapq.heappush(self._heap, (max(f, self._current), -self._seq, cell))
+
+    def pop(self) -> int | None:
+        if not self._heap:
+            return None
+        f, _, cell = heapq.heappop(self._heap)
+        self._current = f
+        return cell
 
 
 def check_endpoints(
@@ -28,18 +51,16 @@ def check_endpoints(
 
 
 def heuristic_fn(heuristic: str, resolution: float, goal: tuple[int, int]):
-    """``(h, d2)`` of a cell ``(row, col)`` as a function: the heuristic (m) and the
-    saturated squared cell distance to the goal that breaks ties among equal f."""
+    """The heuristic (m) of a cell ``(row, col)`` as a function."""
     gr, gc = goal
 
-    def h(r: int, c: int) -> tuple[float, int]:
+    def h(r: int, c: int) -> float:
         dr, dc = abs(r - gr), abs(c - gc)
-        d2 = min(dr * dr + dc * dc, D2_MAX)
         if heuristic == "euclidean":
-            return resolution * math.sqrt(dr * dr + dc * dc), d2
+            return resolution * math.sqrt(dr * dr + dc * dc)
         if heuristic == "octile":
-            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc)), d2
-        return 0.0, d2
+            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc))
+        return 0.0
 
     return h
 
@@ -69,11 +90,9 @@ def astar_cells(
     closed = [False] * n
     parent = [-1] * n
     g[s] = 0.0
-    hs, ds = h_of(*start)
-    open_list = [(hs, ds, s)]
+    open_list = OpenList(h_of(*start), s)
     expanded = 0
-    while open_list:
-        _, _, i = heapq.heappop(open_list)
+    while (i := open_list.pop()) is not None:
         if closed[i]:
             continue
         closed[i] = True
@@ -102,8 +121,7 @@ def astar_cells(
             if ng < g[j]:
                 g[j] = ng
                 parent[j] = k
-                hj, dj = h_of(nr, nc)
-                heapq.heappush(open_list, (ng + hj, dj, j))
+                open_list.push(ng + h_of(nr, nc), j)
     if not closed[t]:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     cells = [tuple(goal)]

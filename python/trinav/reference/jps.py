@@ -1,13 +1,12 @@
 """Reference twin of ``trinav-core/src/jps.rs``: jump point search with the pruning rules
-of the no-corner-cutting variant, the same open-list order and the same direction order."""
+of the no-corner-cutting variant, the same open list and the same direction order."""
 
 from __future__ import annotations
 
-import heapq
 import math
 
 from ..errors import InvalidInputError, NoPathError
-from .astar import HEURISTICS, MOVES, SQRT_2, check_endpoints, heuristic_fn
+from .astar import HEURISTICS, MOVES, SQRT_2, OpenList, check_endpoints, heuristic_fn
 
 
 def jps_cells(
@@ -99,11 +98,9 @@ def jps_cells(
     parent: dict[int, int] = {}
     arrival: dict[int, int] = {}
     closed: set[int] = set()
-    hs, ds = h_of(*rc(s))
-    open_list = [(hs, ds, s)]
+    open_list = OpenList(h_of(*rc(s)), s)
     expanded = 0
-    while open_list:
-        _, _, i = heapq.heappop(open_list)
+    while (i := open_list.pop()) is not None:
         if i in closed:
             continue
         closed.add(i)
@@ -127,8 +124,7 @@ def jps_cells(
                 g[j] = ng
                 parent[j] = i
                 arrival[j] = k
-                hj, dj = h_of(*rc(j))
-                heapq.heappush(open_list, (ng + hj, dj, j))
+                open_list.push(ng + h_of(*rc(j)), j)
     if t not in closed:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     cells = [tuple(goal)]

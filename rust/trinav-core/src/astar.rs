@@ -5,14 +5,13 @@
 //! MovingAI convention). With a consistent heuristic (Euclidean, octile or zero) the first
 //! time a cell is expanded its cost is optimal, so the returned path is a shortest path.
 //!
-//! Determinism: the open list is ordered by `(f, d2, cell index)`: lowest `f` first, then the
-//! cell nearer the goal (squared distance in cells), then the lower flat index. Neighbours are generated in the fixed
+//! Determinism: the open list pops the lowest `f` first and, among equal `f`, the entry
+//! pushed last ([`crate::open_list`]). Neighbours are generated in the fixed
 //! order of [`MOVES`]. The pure-Python twin follows the same rules and yields the same path.
 
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+use crate::open_list::OpenList;
 use std::f64::consts::SQRT_2;
 
 /// The admissible, consistent heuristics available to [`astar`].
@@ -102,131 +101,6 @@ pub const MOVES: [(isize, isize); 8] = [
 
 const NO_PARENT: u8 = u8::MAX;
 
-/// An open-list entry packed into one integer, popped in increasing order of
-/// `(f, d2, idx)`: `f = g + h` (m), then `d2`, the squared distance to the goal in cells
-/// (saturated at `u32::MAX`; the nearer cell first among equal `f`), then the padded cell
-/// index. `f >= 0`, so its IEEE bits order like its value and one `u128` comparison does.
-#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct Open(u128);
-
-impl Open {
-    #[inline]
-    pub(crate) fn new(f: f64, d2: u64, idx: u32) -> Self {
-        debug_assert!(f >= 0.0);
-        Self(((f.to_bits() as u128) << 64) | ((d2.min(u32::MAX as u64) as u128) << 32) | idx as u128)
-    }
-
-    #[inline]
-    fn f(self) -> f64 {
-        f64::from_bits((self.0 >> 64) as u64)
-    }
-
-    #[inline]
-    pub(crate) fn idx(self) -> u32 {
-        self.0 as u32
-    }
-}
-
-/// Squared cell distance between `(r, c)` and the goal, the tie-breaker of [`Open`].
-#[inline]
-pub(crate) fn d2(dr: usize, dc: usize) -> u64 {
-    (dr as u64) * (dr as u64) + (dc as u64) * (dc as u64)
-}
-
-/// A monotone bucket queue with exactly the pop order of a binary heap on [`Open`].
-///
-/// A* pops entries in non-decreasing `f` (the heuristic is consistent), so the queue keeps
-/// a ring of buckets of width `resolution / BUCKETS_PER_CELL` ahead of the current minimum:
-/// entries for future buckets are appended in O(1) and only the current bucket is a (small)
-/// binary heap. Entries beyond the ring (long jump-point edges) wait in an overflow heap and
-/// move into the ring as it advances. Pop order is the exact order of [`Open`].
-pub(crate) struct BucketQueue {
-    inv_width: f64,
-    base: u64,
-    current: BinaryHeap<Reverse<Open>>,
-    ring: Vec<Vec<Reverse<Open>>>,
-    overflow: BinaryHeap<Reverse<Open>>,
-    len: usize,
-}
-
-const RING: u64 = 256;
-const BUCKETS_PER_CELL: f64 = 64.0;
-
-impl BucketQueue {
-    pub(crate) fn new(resolution: f64, first: Open) -> Self {
-        let inv_width = BUCKETS_PER_CELL / resolution;
-        let mut q = Self {
-            inv_width,
-            base: (first.f() * inv_width) as u64,
-            current: BinaryHeap::with_capacity(256),
-            ring: (0..RING).map(|_| Vec::new()).collect(),
-            overflow: BinaryHeap::new(),
-            len: 0,
-        };
-        q.push(first);
-        q
-    }
-
-    #[inline]
-    fn bucket(&self, e: Open) -> u64 {
-        (e.f() * self.inv_width) as u64
-    }
-
-    #[inline]
-    pub(crate) fn push(&mut self, e: Open) {
-        self.len += 1;
-        let b = self.bucket(e);
-        // `b < base` only through rounding of f by an ulp: it still belongs to the minimum.
-        if b <= self.base {
-            self.current.push(Reverse(e));
-        } else if b - self.base < RING {
-            self.ring[(b % RING) as usize].push(Reverse(e));
-        } else {
-            self.overflow.push(Reverse(e));
-        }
-    }
-
-    #[inline]
-    pub(crate) fn pop(&mut self) -> Option<Open> {
-        loop {
-            if let Some(Reverse(e)) = self.current.pop() {
-                self.len -= 1;
-                return Some(e);
-            }
-            if self.len == 0 {
-                return None;
-            }
-            self.base += 1;
-            if self.len == self.overflow.len() {
-                // Only far entries are left: jump straight to the first of them.
-                let first = self.overflow.peek().map(|e| self.bucket(e.0)).expect("non-empty");
-                self.base = self.base.max(first);
-            }
-            // The ring's far end moved: admit overflow entries that now fall inside it.
-            while let Some(&Reverse(e)) = self.overflow.peek() {
-                let b = self.bucket(e);
-                if b >= self.base + RING {
-                    break;
-                }
-                self.overflow.pop();
-                if b <= self.base {
-                    self.current.push(Reverse(e));
-                } else {
-                    self.ring[(b % RING) as usize].push(Reverse(e));
-                }
-            }
-            let slot = (self.base % RING) as usize;
-            if !self.ring[slot].is_empty() {
-                let mut next = std::mem::take(&mut self.ring[slot]);
-                next.extend(self.current.drain());
-                let spent = std::mem::replace(&mut self.current, BinaryHeap::from(next));
-                // Recycle the emptied heap's allocation for a later bucket.
-                self.ring[slot] = spent.into_vec();
-            }
-        }
-    }
-}
-
 /// Cell states in the padded work grid.
 pub(crate) const FREE: u8 = 0;
 pub(crate) const BLOCKED: u8 = 1;
@@ -309,13 +183,11 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
     let mut parent = vec![NO_PARENT; state.len()];
     let (s, t) = (pad(start), pad(goal));
     g[s] = 0.0;
-    let dist2 = |r: isize, c: isize| d2((r - gr).unsigned_abs(), (c - gc).unsigned_abs());
-    let (sr, sc) = (start.0 as isize, start.1 as isize);
-    let mut open = BucketQueue::new(res, Open::new(heuristic(sr, sc), dist2(sr, sc), s as u32));
+    let mut open = OpenList::new(res, heuristic(start.0 as isize, start.1 as isize), s as u32);
     let mut expanded = 0usize;
 
-    while let Some(top) = open.pop() {
-        let i = top.idx() as usize;
+    while let Some(i) = open.pop() {
+        let i = i as usize;
         if state[i] == CLOSED {
             continue;
         }
@@ -350,8 +222,7 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
             if ng < g[j] {
                 g[j] = ng;
                 parent[j] = k as u8;
-                let (nr, nc) = (r + dr, c + dc);
-                open.push(Open::new(ng + heuristic(nr, nc), dist2(nr, nc), j as u32));
+                open.push(ng + heuristic(r + dr, c + dc), j as u32);
             }
         }
     }

@@ -26,8 +26,9 @@ pub struct OccupancyGrid {
     occupied: Vec<bool>,
 }
 
-/// Grids larger than this many cells are refused (A* stores padded cell indices as `u32`).
-pub const MAX_CELLS: usize = 1 << 31;
+/// Grids larger than this many cells (16384 x 16384) are refused: A* numbers its open-list
+/// pushes (at most 8 per cell) and padded cells with `u32`.
+pub const MAX_CELLS: usize = 1 << 28;
 
 impl OccupancyGrid {
     /// Wraps a row-major boolean array.

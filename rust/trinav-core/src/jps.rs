@@ -13,13 +13,14 @@
 //!   forced; a cell is a jump point when a straight scan along either component finds one;
 //! - the goal is always a jump point; the start generates all eight directions.
 //!
-//! The open list is ordered like plain A*'s, by `(f, d2, cell index)`; successor directions
+//! The open list is plain A*'s ([`crate::open_list`]); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::{check_endpoints, d2, padded_state, AStarOptions, BucketQueue, GridPath, Open, MOVES};
+use crate::astar::{check_endpoints, padded_state, AStarOptions, GridPath, MOVES};
 use crate::astar::{BLOCKED, CLOSED};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
+use crate::open_list::OpenList;
 use std::f64::consts::SQRT_2;
 
 const NONE: u32 = u32::MAX;
@@ -139,22 +140,21 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     let rc = |p: isize| (p / w as isize - 1, p % w as isize - 1);
     let (s, t) = (pad(start), pad(goal));
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    // (heuristic, squared cell distance to the goal) of padded cell `p`.
-    let estimate = |p: isize| {
+    let heuristic = |p: isize| {
         let (r, c) = rc(p);
-        let (dr, dc) = ((r - gr).unsigned_abs(), (c - gc).unsigned_abs());
-        (options.heuristic.eval(res, dr, dc), d2(dr, dc))
+        options
+            .heuristic
+            .eval(res, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
     };
     let mut g = vec![f64::INFINITY; state.len()];
     let mut parent = vec![NONE; state.len()];
     let mut arrival = vec![u8::MAX; state.len()];
     g[s as usize] = 0.0;
-    let (hs, ds) = estimate(s);
-    let mut open = BucketQueue::new(res, Open::new(hs, ds, s as u32));
+    let mut open = OpenList::new(res, heuristic(s), s as u32);
     let mut expanded = 0usize;
 
-    while let Some(top) = open.pop() {
-        let i = top.idx() as usize;
+    while let Some(i) = open.pop() {
+        let i = i as usize;
         if state[i] == CLOSED {
             continue;
         }
@@ -190,8 +190,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
                 g[ju] = ng;
                 parent[ju] = i as u32;
                 arrival[ju] = k as u8;
-                let (hj, dj) = estimate(j);
-                open.push(Open::new(ng + hj, dj, j as u32));
+                open.push(ng + heuristic(j), j as u32);
             }
         }
     }

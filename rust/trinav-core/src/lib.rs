@@ -14,6 +14,7 @@ pub mod geometry;
 pub mod grid;
 pub mod jps;
 pub mod kinematics;
+mod open_list;
 pub mod simplify;
 
 pub use astar::{astar, AStarOptions, GridPath, Heuristic, Method};
