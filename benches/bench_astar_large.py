@@ -10,14 +10,14 @@ just before planning (the interpreter, NumPy and the grid itself), read from
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
+from conftest import random_grid
 
 import trinav as tn
-
-from conftest import random_grid
 
 GROUP = "astar-4096x4096-20pct"
 N = 4096
@@ -37,7 +37,8 @@ def status(key):
 grid = tn.OccupancyGrid(random_grid({n}, 0.2, seed=4))
 before = status("VmRSS:")
 t = time.perf_counter()
-path = tn.astar(grid, (0.5, 0.5), ({n} - 0.5, {n} - 0.5), method={method!r})
+path = tn.astar(grid, (0.5, 0.5), ({n} - 0.5, {n} - 0.5), method={method!r},
+                heuristic={heuristic!r})
 seconds = time.perf_counter() - t
 print(json.dumps(dict(seconds=seconds, before_mb=before, peak_mb=status("VmHWM:"),
                       extra_mb=status("VmHWM:") - before, cost=path.cost,
@@ -45,10 +46,8 @@ print(json.dumps(dict(seconds=seconds, before_mb=before, peak_mb=status("VmHWM:"
 """
 
 
-def measure_memory(method: str) -> dict:
-    import os
-
-    code = CHILD.format(benches=os.path.dirname(__file__), n=N, method=method)
+def measure_memory(method: str, heuristic: str) -> dict:
+    code = CHILD.format(benches=os.path.dirname(__file__), n=N, method=method, heuristic=heuristic)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
 
@@ -59,11 +58,15 @@ def grid_4096():
 
 
 @pytest.mark.parametrize("method", ["astar", "jps"])
-def test_rust_4096(benchmark, grid_4096, method):
+@pytest.mark.parametrize("heuristic", ["euclidean", "octile"])
+def test_rust_4096(benchmark, grid_4096, method, heuristic):
     benchmark.group = GROUP
     start, goal = (0.5, 0.5), (N - 0.5, N - 0.5)
-    path = benchmark.pedantic(
-        tn.astar, args=(grid_4096, start, goal), kwargs=dict(method=method), rounds=3
+    benchmark.pedantic(
+        tn.astar,
+        args=(grid_4096, start, goal),
+        kwargs=dict(method=method, heuristic=heuristic),
+        rounds=3,
     )
-    mem = measure_memory(method)
+    mem = measure_memory(method, heuristic)
     benchmark.extra_info.update(mem)

@@ -135,12 +135,13 @@ def outcome(fn, *args, **kwargs):
 # --------------------------------------------------------------------------- hand-made cases
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("heuristic", HEURISTICS)
-def test_open_grid_is_octile_distance(backend, heuristic, check_path):
+def test_open_grid_is_octile_distance(backend, heuristic, method, check_path):
     grid = tn.OccupancyGrid(np.zeros((4, 6), bool), resolution=0.5, origin=(-1.0, 2.0))
     for goal in [(3, 5), (0, 5), (3, 0), (2, 4), (0, 1)]:
-        path = plan(grid, (0, 0), goal, heuristic=heuristic, backend=backend)
+        path = plan(grid, (0, 0), goal, heuristic=heuristic, method=method, backend=backend)
         dr, dc = goal
         expect = 0.5 * (max(dr, dc) - min(dr, dc) + SQRT_2 * min(dr, dc))
         assert path.cost == pytest.approx(expect, abs=1e-12)
@@ -170,8 +171,9 @@ def test_corner_cutting_rule(backend, check_path):
     assert p.cost == pytest.approx(0.25 * SQRT_2)
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_wall_with_gap_and_corridor(backend, check_path):
+def test_wall_with_gap_and_corridor(backend, method, check_path):
     g = grid_from_rows(
         [
             ".....",
@@ -179,27 +181,98 @@ def test_wall_with_gap_and_corridor(backend, check_path):
             ".....",
         ]
     )
-    path = plan(g, (0, 0), (2, 0), backend=backend)
+    path = plan(g, (0, 0), (2, 0), backend=backend, method=method)
     # The diagonals (0,3)->(1,4) and (1,4)->(2,3) would cut the wall cell (1,3): round it.
     assert path.cost == pytest.approx(4 + 2 + 4)
     check_path(g, path, (0, 0), (2, 0))
-    cut = plan(g, (0, 0), (2, 0), backend=backend, allow_corner_cutting=True)
-    assert cut.cost == pytest.approx(3 + 2 * SQRT_2 + 3)
+    if method == "astar":
+        cut = plan(g, (0, 0), (2, 0), backend=backend, allow_corner_cutting=True)
+        assert cut.cost == pytest.approx(3 + 2 * SQRT_2 + 3)
     corridor = tn.OccupancyGrid(np.zeros((1, 9), bool), resolution=0.5)
-    p = plan(corridor, (0, 8), (0, 0), backend=backend)
+    p = plan(corridor, (0, 8), (0, 0), backend=backend, method=method)
     assert p.cost == 4.0
     assert p.cells.tolist() == [[0, c] for c in range(8, -1, -1)]
     column = tn.OccupancyGrid(np.zeros((7, 1), bool), resolution=2.0)
-    p = plan(column, (1, 0), (6, 0), backend=backend)
+    p = plan(column, (1, 0), (6, 0), backend=backend, method=method)
     assert p.cost == 10.0 and len(p) == 6
+    assert p.cells.tolist() == [[r, 0] for r in range(1, 7)]
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_single_cell_grid(backend, method):
+    g = tn.OccupancyGrid(np.zeros((1, 1), bool), resolution=0.5, origin=(3.0, -2.0))
+    p = tn.astar(g, (3.1, -1.9), (3.4, -1.6), backend=backend, method=method)
+    assert p.cost == 0.0 and p.cells.tolist() == [[0, 0]]
+    assert p.points.tolist() == [[3.25, -1.75]]
+    assert p.expanded == 1
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_single_cell_grid(backend):
-    g = tn.OccupancyGrid(np.zeros((1, 1), bool), resolution=0.5, origin=(3.0, -2.0))
-    p = tn.astar(g, (3.1, -1.9), (3.4, -1.6), backend=backend)
-    assert p.cost == 0.0 and p.cells.tolist() == [[0, 0]]
-    assert p.points.tolist() == [[3.25, -1.75]]
+def test_jps_expands_only_jump_points(backend, check_path):
+    """Hand-traced searches: `expanded` counts the jump points, and the runs between them
+    are filled in cell by cell."""
+    # A corridor: the start's scan west reaches the goal, so start and goal only.
+    corridor = tn.OccupancyGrid(np.zeros((1, 9), bool), resolution=0.5)
+    p = plan(corridor, (0, 8), (0, 0), method="jps", backend=backend)
+    assert p.expanded == 2 and p.cost == 4.0
+    assert p.cells.tolist() == [[0, c] for c in range(8, -1, -1)]
+    assert plan(corridor, (0, 8), (0, 0), backend=backend).expanded == 9
+    # An open 4 x 6 grid: the start's only jump point is (3, 3), found by the diagonal
+    # scan (its scan east hits the goal); then the goal.
+    open_grid = tn.OccupancyGrid(np.zeros((4, 6), bool))
+    p = plan(open_grid, (0, 0), (3, 5), method="jps", backend=backend)
+    assert p.expanded == 3
+    assert p.cells.tolist() == [[0, 0], [1, 1], [2, 2], [3, 3], [3, 4], [3, 5]]
+    assert p.cost == pytest.approx(3 * SQRT_2 + 2, abs=1e-12)
+    check_path(open_grid, p, (0, 0), (3, 5))
+    # Around a blocked centre: the start's jump points are (0, 2) and (2, 0) (forced
+    # neighbours, equal f); from whichever pops first the scan reaches the goal.
+    ring = grid_from_rows(["...", ".#.", "..."])
+    p = plan(ring, (0, 0), (2, 2), method="jps", backend=backend)
+    assert p.expanded == 3 and p.cost == 4.0
+    assert p.cells.tolist() in (
+        [[0, 0], [0, 1], [0, 2], [1, 2], [2, 2]],
+        [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2]],
+    )
+    # A goal next to the start: the start's scan east stops on it at once.
+    p = plan(ring, (0, 0), (0, 1), method="jps", backend=backend)
+    assert p.cells.tolist() == [[0, 0], [0, 1]] and p.expanded == 2
+
+
+# --------------------------------------------------------------------------- ties
+
+
+def _tie_grids():
+    """Searches where many cells share one f: free grids with mirror-image shortest paths,
+    and a long 3-row strip where, with the octile heuristic, every cell of every shortest
+    path has the same f (d2 exceeds 2**32 there too)."""
+    strip = tn.OccupancyGrid(np.zeros((3, 65600), bool))
+    return [
+        (tn.OccupancyGrid(np.zeros((2, 3), bool)), (0, 0), (1, 2), "euclidean"),
+        (grid_from_rows(["...", ".#.", "..."]), (0, 0), (2, 2), "euclidean"),
+        (tn.OccupancyGrid(np.zeros((9, 9), bool), resolution=0.5), (4, 0), (4, 8), "octile"),
+        (tn.OccupancyGrid(np.zeros((9, 9), bool), resolution=0.5), (0, 0), (8, 8), "zero"),
+        (strip, (1, 0), (2, 65599), "octile"),
+    ]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_ties_are_broken_the_same_by_both_backends(method, check_path):
+    """Which of the equally short paths comes out is the open list's business (the tests do
+    not pin it), but it is deterministic and the same for both backends."""
+    for grid, s, t, h in _tie_grids():
+        rust = plan(grid, s, t, heuristic=h, method=method, backend="rust")
+        py = plan(grid, s, t, heuristic=h, method=method, backend="python")
+        assert np.array_equal(rust.cells, py.cells), (grid.shape, s, t)
+        assert rust.cost == py.cost and rust.expanded == py.expanded, (grid.shape, s, t)
+        check_path(grid, rust, s, t)
+        dr, dc = abs(t[0] - s[0]), abs(t[1] - s[1])
+        free_cost = grid.resolution * (max(dr, dc) - min(dr, dc) + SQRT_2 * min(dr, dc))
+        if not grid.occupied.any():
+            assert rust.cost == pytest.approx(free_cost, rel=1e-12)
+        again = plan(grid, s, t, heuristic=h, method=method, backend="rust")
+        assert np.array_equal(again.cells, rust.cells) and again.expanded == rust.expanded
 
 
 # --------------------------------------------------------------------------- exact solver
@@ -238,19 +311,24 @@ def test_dijkstra_cases_cover_what_they_should():
     assert 10 <= n_unreachable <= 250, n_unreachable
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_optimal_against_scipy_dijkstra(backend, check_path):
+def test_optimal_against_scipy_dijkstra(backend, method, check_path):
     checked = unreachable = 0
     for k, grid, pairs in DIJKSTRA_CASES:
         res, cols = grid.resolution, grid.shape[1]
-        for cutting in (False, True) if k % 3 == 0 else (False,):
+        # Jump point search has no corner-cutting variant (see test_jps_rejects_corner_cutting).
+        cuttings = (False, True) if k % 3 == 0 and method == "astar" else (False,)
+        for cutting in cuttings:
             graph = move_graph(grid.occupied, res, cutting)
             for s, s_xy, t, t_xy in pairs:
                 dist = dijkstra(graph, directed=True, indices=s[0] * cols + s[1])
                 want = dist[t[0] * cols + t[1]]
                 costs = {}
                 for h in HEURISTICS:
-                    kw = dict(heuristic=h, allow_corner_cutting=cutting, backend=backend)
+                    kw = dict(
+                        heuristic=h, allow_corner_cutting=cutting, method=method, backend=backend
+                    )
                     if np.isinf(want):
                         with pytest.raises(tn.NoPathError):
                             tn.astar(grid, s_xy, t_xy, **kw)
@@ -258,6 +336,7 @@ def test_optimal_against_scipy_dijkstra(backend, check_path):
                     path = tn.astar(grid, s_xy, t_xy, **kw)
                     check_path(grid, path, s, t, allow_corner_cutting=cutting)
                     assert abs(path.cost - want) <= 1e-9 * res, (k, s, t, h, cutting)
+                    assert path.expanded >= min_expanded(path, method), (k, s, t, h)
                     costs[h] = path.cost
                 if np.isinf(want):
                     unreachable += 1
@@ -265,6 +344,58 @@ def test_optimal_against_scipy_dijkstra(backend, check_path):
                     checked += 1
                     assert max(costs.values()) - min(costs.values()) <= 1e-9 * res
     assert checked > 500 and unreachable > 20
+
+
+def _jps_cases():
+    """Random grids up to 60 x 60 (larger than DIJKSTRA_CASES, so the jumps are long): free
+    ones (the most ties), sparse and dense ones; one start and four goals each."""
+    rng = np.random.default_rng(4242)
+    cases = []
+    for k in range(120):
+        rows, cols = (int(v) for v in rng.integers(2, 61, size=2))
+        density = 0.0 if k % 8 == 0 else float(rng.uniform(0.0, 0.45))
+        occ = rng.random((rows, cols)) < density
+        if occ.all():
+            continue
+        res = float(rng.choice(RESOLUTIONS))
+        grid = tn.OccupancyGrid(occ, resolution=res, origin=(float(rng.uniform(-5, 5)), 0.0))
+        s = random_free_cell(rng, grid)
+        goals = [random_free_cell(rng, grid) for _ in range(4)]
+        cases.append((k, grid, s, goals))
+    return cases
+
+
+JPS_CASES = _jps_cases()
+
+
+@pytest.mark.parametrize("heuristic", HEURISTICS)
+def test_jps_agrees_with_astar_on_random_grids(heuristic, check_path):
+    """JPS finds a legal path of the same (optimal) cost as plain A*, or neither finds one.
+    The paths themselves may differ, and JPS may expand more cells than A* or fewer: neither
+    is asserted."""
+    n_ok = n_none = 0
+    for k, grid, s, goals in JPS_CASES:
+        cols = grid.shape[1]
+        dist = dijkstra(
+            move_graph(grid.occupied, grid.resolution, False), indices=s[0] * cols + s[1]
+        )
+        for t in goals:
+            want = dist[t[0] * cols + t[1]]
+            ref = outcome(plan, grid, s, t, heuristic=heuristic)
+            jps = outcome(plan, grid, s, t, heuristic=heuristic, method="jps")
+            assert jps[0] == ref[0], (k, s, t, ref, jps)
+            if jps[0] == "err":
+                assert jps[1] is ref[1] is tn.NoPathError, (k, s, t, jps)
+                assert np.isinf(want)
+                n_none += 1
+                continue
+            n_ok += 1
+            path = jps[1]
+            check_path(grid, path, s, t)
+            assert math.isclose(path.cost, ref[1].cost, rel_tol=1e-9, abs_tol=1e-12), (k, s, t)
+            assert abs(path.cost - want) <= 1e-9 * max(want, grid.resolution), (k, s, t)
+            assert path.expanded >= min_expanded(path, "jps")
+    assert n_ok >= 300 and n_none >= 15, (n_ok, n_none)
 
 
 def test_corner_cutting_never_longer():
@@ -302,12 +433,12 @@ def _twin_cases():
 TWIN_CASES = _twin_cases()
 
 
-@pytest.mark.parametrize("cutting", [False, True])
+@pytest.mark.parametrize("method, cutting", MODES)
 @pytest.mark.parametrize("heuristic", HEURISTICS)
-def test_rust_and_python_twins_agree(heuristic, cutting):
+def test_rust_and_python_twins_agree(heuristic, method, cutting):
     n_ok = n_err = 0
     for k, grid, s_xy, t_xy in TWIN_CASES:
-        kw = dict(heuristic=heuristic, allow_corner_cutting=cutting)
+        kw = dict(heuristic=heuristic, allow_corner_cutting=cutting, method=method)
         rust = outcome(tn.astar, grid, s_xy, t_xy, backend="rust", **kw)
         py = outcome(tn.astar, grid, s_xy, t_xy, backend="python", **kw)
         assert rust[0] == py[0], (k, rust, py)
@@ -336,6 +467,12 @@ def test_twins_agree_on_errors():
         ((2.25, 1.25), (3.25, 2.25), {"snap": True}),  # snapped start, then NoPath
         ((float("nan"), 1.25), (1.25, 1.25), {}),
         ((1.25, 1.25), (1.25, 1.25), {"heuristic": "manhattan"}),
+        ((1.25, 1.25), (3.25, 1.25), {"method": "jps"}),  # unreachable
+        ((2.25, 1.25), (1.25, 1.25), {"method": "jps"}),  # occupied start
+        ((1.25, 1.25), (1.25, 9.0), {"method": "jps"}),  # goal outside
+        ((1.25, 1.25), (1.25, 1.25), {"method": "jps", "heuristic": "manhattan"}),
+        ((1.25, 1.25), (1.25, 1.25), {"method": "jps", "allow_corner_cutting": True}),
+        ((1.25, 1.25), (2.25, 2.25), {"method": "dijkstra"}),
     ]
     for s, t, kw in cases:
         rust = outcome(tn.astar, g, s, t, backend="rust", **kw)
@@ -347,14 +484,15 @@ def test_twins_agree_on_errors():
     assert "(0, 0)" in err[2] and "(0, 4)" in err[2]
 
 
-def test_deterministic_repeat():
+@pytest.mark.parametrize("method", METHODS)
+def test_deterministic_repeat(method):
     rng = np.random.default_rng(3)
     grid = tn.OccupancyGrid(rng.random((40, 40)) < 0.2, resolution=0.25)
     free = np.argwhere(~grid.occupied)
     s, t = centre(grid, free[0]), centre(grid, free[-1])
-    first = tn.astar(grid, s, t)
+    first = tn.astar(grid, s, t, method=method)
     for backend in BACKENDS:
-        again = tn.astar(grid, s, t, backend=backend)
+        again = tn.astar(grid, s, t, method=method, backend=backend)
         assert np.array_equal(first.cells, again.cells)
         assert first.cost == again.cost and first.expanded == again.expanded
 
@@ -379,16 +517,16 @@ def grid_and_cells(draw, max_side=12):
     return tn.OccupancyGrid(occ, resolution=res, origin=origin), start, goal
 
 
+@pytest.mark.parametrize("method, cutting", MODES)
 @PROPERTY
 @given(
     case=grid_and_cells(),
     backend=st.sampled_from(BACKENDS),
     heuristic=st.sampled_from(HEURISTICS),
-    cutting=st.booleans(),
 )
-def test_property_path_is_legal(case, backend, heuristic, cutting, check_path):
+def test_property_path_is_legal(case, backend, heuristic, method, cutting, check_path):
     grid, s, t = case
-    kw = dict(heuristic=heuristic, allow_corner_cutting=cutting, backend=backend)
+    kw = dict(heuristic=heuristic, allow_corner_cutting=cutting, method=method, backend=backend)
     res = outcome(plan, grid, s, t, **kw)
     cols = grid.shape[1]
     dist = dijkstra(move_graph(grid.occupied, grid.resolution, cutting), indices=s[0] * cols + s[1])
@@ -403,14 +541,15 @@ def test_property_path_is_legal(case, backend, heuristic, cutting, check_path):
     assert np.array_equal(path.points, grid.cells_to_points(path.cells))
     assert path.length == pytest.approx(path.cost, rel=1e-12, abs=1e-12)
     assert len(path) == len(path.cells) == len(path.points)
-    assert path.expanded >= len(path)  # every path cell was expanded
+    assert path.expanded >= min_expanded(path, method)
 
 
+@pytest.mark.parametrize("method", METHODS)
 @PROPERTY
 @given(case=grid_and_cells(), backend=st.sampled_from(BACKENDS))
-def test_property_start_equals_goal(case, backend):
+def test_property_start_equals_goal(case, backend, method):
     grid, s, _ = case
-    path = plan(grid, s, s, backend=backend)
+    path = plan(grid, s, s, method=method, backend=backend)
     assert len(path) == 1 and path.cost == 0.0
     assert path.cells.tolist() == [list(s)]
     assert path.cells.shape == (1, 2) and path.points.shape == (1, 2)
@@ -418,36 +557,40 @@ def test_property_start_equals_goal(case, backend):
     assert path.expanded == 1
 
 
+@pytest.mark.parametrize("method, cutting", MODES)
 @PROPERTY
-@given(case=grid_and_cells(), backend=st.sampled_from(BACKENDS), cutting=st.booleans())
-def test_property_cost_is_symmetric(case, backend, cutting):
+@given(case=grid_and_cells(), backend=st.sampled_from(BACKENDS))
+def test_property_cost_is_symmetric(case, backend, method, cutting):
     grid, s, t = case
-    there = outcome(plan, grid, s, t, backend=backend, allow_corner_cutting=cutting)
-    back = outcome(plan, grid, t, s, backend=backend, allow_corner_cutting=cutting)
+    kw = dict(backend=backend, allow_corner_cutting=cutting, method=method)
+    there = outcome(plan, grid, s, t, **kw)
+    back = outcome(plan, grid, t, s, **kw)
     assert there[0] == back[0]
     if there[0] == "ok":
         assert abs(there[1].cost - back[1].cost) <= 1e-9 * grid.resolution
 
 
+@pytest.mark.parametrize("method", METHODS)
 @PROPERTY
 @given(case=grid_and_cells(), shift=st.tuples(st.floats(-50, 50), st.floats(-50, 50)))
-def test_property_origin_changes_nothing_but_points(case, shift):
+def test_property_origin_changes_nothing_but_points(case, shift, method):
     grid, s, t = case
     moved = tn.OccupancyGrid(
         grid.occupied,
         resolution=grid.resolution,
         origin=(grid.origin[0] + shift[0], grid.origin[1] + shift[1]),
     )
-    a, b = outcome(plan, grid, s, t), outcome(plan, moved, s, t)
+    a, b = outcome(plan, grid, s, t, method=method), outcome(plan, moved, s, t, method=method)
     assert a[0] == b[0]
     if a[0] == "ok":
         assert np.array_equal(a[1].cells, b[1].cells)
         assert a[1].cost == b[1].cost and a[1].expanded == b[1].expanded
 
 
+@pytest.mark.parametrize("method", METHODS)
 @PROPERTY
 @given(case=grid_and_cells(), data=st.data())
-def test_property_freeing_a_cell_never_lengthens(case, data):
+def test_property_freeing_a_cell_never_lengthens(case, data, method):
     grid, s, t = case
     occupied = np.argwhere(grid.occupied)
     assume(len(occupied) > 0)
@@ -455,15 +598,17 @@ def test_property_freeing_a_cell_never_lengthens(case, data):
     occ = grid.occupied.copy()
     occ[r, c] = False
     freer = tn.OccupancyGrid(occ, resolution=grid.resolution, origin=grid.origin)
-    before, after = outcome(plan, grid, s, t), outcome(plan, freer, s, t)
+    before = outcome(plan, grid, s, t, method=method)
+    after = outcome(plan, freer, s, t, method=method)
     if before[0] == "ok":
         assert after[0] == "ok"
         assert after[1].cost <= before[1].cost + 1e-9 * grid.resolution
 
 
+@pytest.mark.parametrize("method", METHODS)
 @PROPERTY
 @given(case=grid_and_cells(), data=st.data())
-def test_property_any_point_in_cell_plans_the_same(case, data):
+def test_property_any_point_in_cell_plans_the_same(case, data, method):
     grid, s, t = case
     res = grid.resolution
     ox, oy = grid.origin
@@ -471,7 +616,8 @@ def test_property_any_point_in_cell_plans_the_same(case, data):
     s_xy = (ox + (s[1] + fx) * res, oy + (s[0] + fy) * res)
     t_xy = (ox + (t[1] + gx) * res, oy + (t[0] + gy) * res)
     assert grid.world_to_cell(*s_xy) == s
-    a, b = outcome(plan, grid, s, t), outcome(tn.astar, grid, s_xy, t_xy)
+    a = outcome(plan, grid, s, t, method=method)
+    b = outcome(tn.astar, grid, s_xy, t_xy, method=method)
     assert a[0] == b[0]
     if a[0] == "ok":
         assert np.array_equal(a[1].cells, b[1].cells) and a[1].cost == b[1].cost
@@ -538,8 +684,9 @@ def _brute_force_nearest_free(grid, x, y):
     return tuple(int(v) for v in free[np.argmin(d2)])  # argmin: first of the ties
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_snap_moves_to_nearest_free_cell(backend, check_path):
+def test_snap_moves_to_nearest_free_cell(backend, method, check_path):
     rng = np.random.default_rng(99)
     n_snapped = 0
     for _ in range(60):
@@ -552,11 +699,11 @@ def test_snap_moves_to_nearest_free_cell(backend, check_path):
         bad_xy = point_in_cell(rng, grid, bad)
         want = _brute_force_nearest_free(grid, *bad_xy)
         with pytest.raises(tn.OccupiedCellError):
-            tn.astar(grid, bad_xy, centre(grid, good), backend=backend)
+            tn.astar(grid, bad_xy, centre(grid, good), method=method, backend=backend)
         for as_start in (True, False):
             s, t = (bad_xy, centre(grid, good)) if as_start else (centre(grid, good), bad_xy)
-            res = outcome(tn.astar, grid, s, t, snap=True, backend=backend)
-            ref = outcome(plan, grid, *((want, good) if as_start else (good, want)))
+            res = outcome(tn.astar, grid, s, t, snap=True, method=method, backend=backend)
+            ref = outcome(plan, grid, *((want, good) if as_start else (good, want)), method=method)
             assert res[0] == ref[0]
             if res[0] == "err":
                 assert res[1] is tn.NoPathError
@@ -634,13 +781,48 @@ def test_malformed_endpoint(backend, bad):
         tn.astar(g, bad, (0.5, 0.5), backend=backend)
 
 
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("heuristic", ["manhattan", "Euclidean", "", "octile ", None, 3])
-def test_bad_heuristic(backend, heuristic):
+def test_bad_heuristic(backend, heuristic, method):
     g = tn.OccupancyGrid(np.zeros((3, 3), bool))
     with pytest.raises(tn.InvalidInputError, match="heuristic") as info:
-        tn.astar(g, (0.5, 0.5), (2.5, 2.5), heuristic=heuristic, backend=backend)
+        tn.astar(g, (0.5, 0.5), (2.5, 2.5), heuristic=heuristic, method=method, backend=backend)
     assert repr(heuristic) in str(info.value)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("method", ["JPS", "Jps", "a*", "A*", "", "jps ", "dijkstra", None, 3])
+def test_bad_method(backend, method):
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    with pytest.raises(tn.InvalidInputError, match="method") as info:
+        tn.astar(g, (0.5, 0.5), (2.5, 2.5), method=method, backend=backend)
+    assert repr(method) in str(info.value)
+    assert not isinstance(info.value, (tn.OutOfGridError, tn.OccupiedCellError))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("heuristic", HEURISTICS)
+def test_jps_rejects_corner_cutting(backend, heuristic):
+    """JPS's pruning assumes no corner cutting: asking for both is an input error, whatever
+    the endpoints (even start == goal, or an unreachable goal), never a silent fallback."""
+    g = grid_from_rows(["..#..", "..#..", "...#."], resolution=0.5)
+    cases = [
+        ((0.25, 0.25), (0.75, 1.25), "ok"),  # reachable
+        ((0.25, 0.25), (0.25, 0.25), "ok"),  # start == goal
+        ((0.25, 0.25), (2.25, 0.25), "err"),  # walled off (the pinhole is no way through)
+    ]
+    for s, t, expect in cases:
+        kw = dict(heuristic=heuristic, backend=backend)
+        with pytest.raises(tn.InvalidInputError, match=r"corner[ _]cutting") as info:
+            tn.astar(g, s, t, method="jps", allow_corner_cutting=True, **kw)
+        assert type(info.value) is tn.InvalidInputError
+        assert "jump point" in str(info.value)
+        # The same request without corner cutting, or by plain A*, is searched.
+        for other in (dict(method="jps"), dict(allow_corner_cutting=True)):
+            res = outcome(tn.astar, g, s, t, **other, **kw)
+            assert res[0] == expect, (s, t, other, res)
+            assert res[0] == "ok" or res[1] is tn.NoPathError
 
 
 @pytest.mark.parametrize("backend", ["cuda", "Rust", "", "numpy", None])

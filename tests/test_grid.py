@@ -357,22 +357,31 @@ def test_cell_centre_round_trip(case):
         assert grid.world_to_cell(*p) == (row, col)
 
 
-@settings(max_examples=150, deadline=None)
-@given(grids_and_cells(), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
-def test_world_to_cell_contains_the_point(case, fx, fy):
+@settings(max_examples=200, deadline=None)
+@given(
+    grids_and_cells(),
+    st.one_of(st.floats(-0.2, 1.2), st.sampled_from([0.0, 1.0])),
+    st.one_of(st.floats(-0.2, 1.2), st.sampled_from([0.0, 1.0])),
+    st.sampled_from([-1, 0, 1]),
+)
+def test_world_to_cell_contains_the_point(case, fx, fy, nudge):
+    """Inside the half-open extent [xmin, xmax) x [ymin, ymax) every point gets the cell whose
+    square holds it (to rounding); outside it, OutOfGridError."""
     grid, _ = case
     xmin, xmax, ymin, ymax = grid.extent
     x = xmin + fx * (xmax - xmin)
     y = ymin + fy * (ymax - ymin)
-    res = grid.resolution
-    try:
-        row, col = grid.world_to_cell(x, y)
-    except tn.OutOfGridError:
-        # Only the closed upper edges of the extent may be outside (within rounding).
-        assert x >= xmax - 1e-9 * max(1.0, abs(xmax)) or y >= ymax - 1e-9 * max(1.0, abs(ymax))
+    if nudge:  # one ulp off, to probe the edges
+        x = float(np.nextafter(x, nudge * np.inf))
+    inside = xmin <= x < xmax and ymin <= y < ymax
+    if not inside:
+        with pytest.raises(tn.OutOfGridError):
+            grid.world_to_cell(x, y)
         return
+    row, col = grid.world_to_cell(x, y)
     rows, cols = grid.shape
     assert 0 <= row < rows and 0 <= col < cols
+    res = grid.resolution
     eps = 1e-9 * max(1.0, abs(x), abs(y))
     xlo, ylo = grid.origin[0] + col * res, grid.origin[1] + row * res
     assert xlo - eps <= x <= xlo + res + eps
@@ -384,6 +393,8 @@ def test_world_to_cell_edges_and_outside():
     assert grid.world_to_cell(-1.0, 2.0) == (0, 0)  # lower corner is inside (half-open)
     assert grid.world_to_cell(0.9, 3.4) == (2, 3)
     assert grid.world_to_cell(-0.5, 2.5) == (1, 1)  # shared corner goes to the upper cell
+    # An ulp inside the upper edges still gets the last cell.
+    assert grid.world_to_cell(np.nextafter(1.0, 0.0), np.nextafter(3.5, 0.0)) == (2, 3)
     for x, y in [(1.0, 3.0), (1.0, 2.5), (0.0, 3.5), (-1.0001, 2.5), (0.0, 1.99), (50, 50)]:
         with pytest.raises(tn.OutOfGridError) as info:
             grid.world_to_cell(x, y)

@@ -1,4 +1,5 @@
-"""MovingAI grid benchmarks: the readers, and A* against the published optimal lengths.
+"""MovingAI grid benchmarks: the readers, and A* (plain and jump point search) against the
+published optimal lengths.
 
 The data (``shared/data/movingai``, see its SOURCES.md) is part of the project's contract:
 when it is missing these tests fail, they do not skip. Every map file in the folder is
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 import trinav as tn
 
 # name -> (width, height, scen rows), from SOURCES.md. Tests taking the `movingai_map`
@@ -36,8 +38,8 @@ CRLF_MAPS = {"Berlin_0_256.map": False, "Boston_0_512.map": True, "Berlin_0_1024
 PASSABLE = ".GS"
 SQRT_2 = math.sqrt(2.0)
 
-# Rows per map checked with A*: every row of the longest bucket, every start == goal row,
-# then seeded random rows up to this many.
+# Rows per map checked with A* and with JPS: every row of the longest bucket, every
+# start == goal row, then seeded random rows up to this many.
 ROWS_PER_MAP = 60
 OCTILE_ROWS_PER_MAP = 12
 TOLERANCE = 1e-4  # SOURCES.md: lengths are printed with 8 decimals, float error <= ~3e-7
@@ -310,7 +312,10 @@ def _sample_rows(scens: list, name: str) -> list[int]:
     return chosen
 
 
-def test_astar_matches_optimal_lengths(movingai_map, loaded, check_path):
+@pytest.mark.parametrize("method", ["astar", "jps"])
+def test_astar_matches_optimal_lengths(movingai_map, method, loaded, check_path):
+    """Both methods on the same sampled rows; the published lengths are for no corner
+    cutting, the only mode JPS has."""
     name = movingai_map
     grid, scens = loaded(name)
     rows = _sample_rows(scens, name)
@@ -324,7 +329,7 @@ def test_astar_matches_optimal_lengths(movingai_map, loaded, check_path):
         s = scens[i]
         heuristics = ["euclidean", "octile"] if i in octile_rows else ["euclidean"]
         for h in heuristics:
-            path = tn.astar(grid, s.start_xy, s.goal_xy, heuristic=h)
+            path = tn.astar(grid, s.start_xy, s.goal_xy, heuristic=h, method=method)
             start_cell, goal_cell = (s.start[1], s.start[0]), (s.goal[1], s.goal[0])
             n_straight, n_diag = check_path(grid, path, start_cell, goal_cell)
             if abs(path.cost - s.optimal_length) >= TOLERANCE:
@@ -335,19 +340,33 @@ def test_astar_matches_optimal_lengths(movingai_map, loaded, check_path):
             assert tuple(path.points[0]) == s.start_xy
             assert tuple(path.points[-1]) == s.goal_xy
             if s.start == s.goal:
-                assert len(path) == 1 and path.cost == 0.0
+                assert len(path) == 1 and path.cost == 0.0 and path.expanded == 1
     assert not failures, (
-        "rows where A* cost differs from optimal_length (row, heuristic, start, goal, "
-        f"expected, got): {failures}"
+        f"rows where the {method} cost differs from optimal_length (row, heuristic, start, "
+        f"goal, expected, got): {failures}"
     )
 
 
-def test_longest_arena2_row_python_backend_agrees(loaded):
+@pytest.mark.parametrize("method", ["astar", "jps"])
+def test_longest_arena2_row_python_backend_agrees(method, loaded):
     """The reference twin on a real map: same path, cost and expansions as Rust."""
     grid, scens = loaded("arena2.map")
     s = max(scens, key=lambda s: s.optimal_length)
-    rust = tn.astar(grid, s.start_xy, s.goal_xy, backend="rust")
-    py = tn.astar(grid, s.start_xy, s.goal_xy, backend="python")
+    rust = tn.astar(grid, s.start_xy, s.goal_xy, method=method, backend="rust")
+    py = tn.astar(grid, s.start_xy, s.goal_xy, method=method, backend="python")
+    assert abs(rust.cost - s.optimal_length) < TOLERANCE
+    assert np.array_equal(rust.cells, py.cells)
+    assert rust.cost == py.cost
+    assert rust.expanded == py.expanded
+
+
+def test_jps_python_twin_agrees_on_longest_row(movingai_map, loaded):
+    """The JPS reference twin is fast enough for the longest row of every map (the plain
+    A* twin is checked on arena2 only): same path, cost and expansions as Rust."""
+    grid, scens = loaded(movingai_map)
+    s = max(scens, key=lambda s: s.optimal_length)
+    rust = tn.astar(grid, s.start_xy, s.goal_xy, method="jps", backend="rust")
+    py = tn.astar(grid, s.start_xy, s.goal_xy, method="jps", backend="python")
     assert abs(rust.cost - s.optimal_length) < TOLERANCE
     assert np.array_equal(rust.cells, py.cells)
     assert rust.cost == py.cost
@@ -355,7 +374,8 @@ def test_longest_arena2_row_python_backend_agrees(loaded):
 
 
 def test_corner_cutting_never_longer_on_real_map(loaded, check_path):
-    """Allowing corner cutting relaxes the move set: never longer, and still legal."""
+    """Allowing corner cutting relaxes the move set: never longer, and still legal (plain
+    A* only: JPS refuses corner cutting)."""
     grid, scens = loaded("arena2.map")
     rng = np.random.default_rng(11)
     for i in rng.choice(len(scens), size=10, replace=False):

@@ -42,8 +42,16 @@ def non_negative(name: str, value: Any) -> float:
     return x
 
 
-def float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
-    """A C-contiguous finite float64 array of `shape` (None = any length), or raise."""
+def float_array(
+    name: str,
+    value: Any,
+    shape: tuple[int | None, ...],
+    components: tuple[str, ...] | None = None,
+) -> NDArray[np.float64]:
+    """A C-contiguous finite float64 array of `shape` (None = any length), or raise.
+
+    `components` names the entries of the last axis, for messages ("state theta ...").
+    """
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like
@@ -61,8 +69,17 @@ def float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDArray
     if not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         idx = tuple(int(i) for i in bad)
+        if components is not None:
+            where = f" at index {idx}" if len(idx) > 1 else ""
+            raise InvalidInputError(
+                f"{name} {components[idx[-1]]} must be finite, got {arr[idx]}{where}"
+            )
         raise InvalidInputError(f"{name} must be finite, got {arr[idx]} at index {idx}")
     return arr
+
+
+STATE = ("x", "y", "theta", "v", "omega")
+COMMAND = ("v", "omega")
 
 
 def point(name: str, value: Any) -> tuple[float, float]:

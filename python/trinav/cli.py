@@ -37,10 +37,9 @@ def _plan(args: argparse.Namespace) -> int:
         f"{path.expanded} expanded ({(t2 - t1) * 1e3:.2f} ms)"
     )
     print(
-        f"simplified: {len(short)} waypoints, length {short.cost:.4f} m "
-        f"({(t3 - t2) * 1e3:.2f} ms)"
+        f"simplified: {len(short)} waypoints, length {short.cost:.4f} m ({(t3 - t2) * 1e3:.2f} ms)"
     )
-    clearance = sc.world.distance(short.points) if len(short) else np.array([])
+    clearance = np.atleast_1d(sc.world.distance(short.points))
     print(f"min waypoint clearance {clearance.min():.3f} m")
     for x, y in short.points:
         print(f"  {x:8.3f} {y:8.3f}")

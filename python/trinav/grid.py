@@ -78,7 +78,8 @@ class OccupancyGrid:
     @property
     def shape(self) -> tuple[int, int]:
         """``(rows, cols)``."""
-        return self._occupied.shape  # type: ignore[return-value]
+        rows, cols = self._occupied.shape
+        return rows, cols
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
@@ -104,7 +105,8 @@ class OccupancyGrid:
         if cell is None:
             xmin, xmax, ymin, ymax = self.extent
             raise OutOfGridError(
-                f"point ({fx}, {fy}) is outside the grid x in [{xmin}, {xmax}), y in [{ymin}, {ymax})"
+                f"point ({fx}, {fy}) is outside the grid "
+                f"x in [{xmin}, {xmax}), y in [{ymin}, {ymax})"
             )
         return cell
 
@@ -114,8 +116,14 @@ class OccupancyGrid:
         return self._inner.cell_center(int(row), int(col))
 
     def cells_to_points(self, cells: ArrayLike) -> NDArray[np.float64]:
-        """World coordinates ``(n, 2)`` of the centres of cells ``(n, 2)`` given as (row, col)."""
-        c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        """World coordinates ``(n, 2)`` of the centres of cells ``(n, 2)`` given as (row, col).
+
+        Cells need not lie inside the grid (the formula extends it); they must be integers.
+        """
+        raw = np.asarray(cells)
+        if raw.size and not np.issubdtype(raw.dtype, np.integer):
+            raise InvalidInputError(f"cells must be integers (row, col), got dtype {raw.dtype}")
+        c = raw.astype(np.int64, copy=False).reshape(-1, 2)
         ox, oy = self._origin
         res = self._resolution
         return np.column_stack((ox + (c[:, 1] + 0.5) * res, oy + (c[:, 0] + 0.5) * res))

@@ -11,8 +11,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._validate import COMMAND, STATE, finite, float_array, positive
 from ._validate import backend as check_backend
-from ._validate import finite, float_array, positive
 from .reference import kinematics as reference
 
 wrap_angle = reference.wrap_angle
@@ -53,7 +53,7 @@ class UnicycleModel:
 
     def step(self, state: ArrayLike, command: ArrayLike, dt: float, *, backend: str = "rust"):
         """Next state ``(5,)`` after `dt` (s) under `command` ``(2,)``."""
-        u = float_array("command", command, (2,)).reshape(1, 2)
+        u = float_array("command", command, (2,), COMMAND).reshape(1, 2)
         return self.rollout(state, u, dt, backend=backend)[1]
 
     def rollout(
@@ -61,8 +61,8 @@ class UnicycleModel:
     ) -> NDArray[np.float64]:
         """States ``(n + 1, 5)`` from `state` ``(5,)`` under `commands` ``(n, 2)``."""
         be = check_backend(backend)
-        s = float_array("state", state, (5,))
-        u = float_array("commands", commands, (None, 2))
+        s = float_array("state", state, (5,), STATE)
+        u = float_array("commands", commands, (None, 2), COMMAND)
         d = self.check_dt(dt)
         if be == "rust":
             return self._inner.rollout(s, u, d)
@@ -77,13 +77,13 @@ class UnicycleModel:
         `states` is one start state ``(5,)`` shared by all sequences, or ``(m, 5)``.
         """
         be = check_backend(backend)
-        u = float_array("commands", commands, (None, None, 2))
+        u = float_array("commands", commands, (None, None, 2), COMMAND)
         m, n = u.shape[0], u.shape[1]
         raw = np.asarray(states)
         s = (
-            float_array("states", raw, (5,)).reshape(1, 5)
+            float_array("states", raw, (5,), STATE).reshape(1, 5)
             if raw.ndim == 1
-            else float_array("states", raw, (m, 5))
+            else float_array("states", raw, (m, 5), STATE)
         )
         d = self.check_dt(dt)
         if m == 0 or n == 0:

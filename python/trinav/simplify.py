@@ -37,14 +37,17 @@ def simplify_path(
     if not isinstance(grid, OccupancyGrid):
         raise InvalidInputError(f"grid must be a trinav.OccupancyGrid, got {type(grid).__name__}")
     be = check_backend(backend)
-    eps = math.inf if epsilon is None else non_negative("epsilon", epsilon)
+    if epsilon is None or (isinstance(epsilon, (int, float)) and epsilon == math.inf):
+        eps = math.inf
+    else:
+        eps = non_negative("epsilon", epsilon)
     cells = np.ascontiguousarray(path.cells, dtype=np.int64).reshape(-1, 2)
     if be == "rust":
         keep = _core.simplify_cells(grid._inner, cells, eps)
     else:
         keep = np.asarray(
             reference.simplify_cells(
-                grid.occupied.tolist(), grid.resolution, [tuple(c) for c in cells.tolist()], eps
+                grid.occupied.tolist(), grid.resolution, [(r, c) for r, c in cells.tolist()], eps
             ),
             dtype=np.int64,
         )
@@ -53,5 +56,19 @@ def simplify_path(
 
 
 def segment_is_free(grid: OccupancyGrid, a: tuple[int, int], b: tuple[int, int]) -> bool:
-    """Whether the segment between the centres of cells `a` and `b` touches only free cells."""
-    return bool(_core.segment_is_free(grid._inner, tuple(a), tuple(b)))
+    """Whether the segment between the centres of cells `a` and `b` (``(row, col)``) touches
+    only free cells; False when either cell is outside the grid."""
+    if not isinstance(grid, OccupancyGrid):
+        raise InvalidInputError(f"grid must be a trinav.OccupancyGrid, got {type(grid).__name__}")
+    ca, cb = _cell("a", a), _cell("b", b)
+    rows, cols = grid.shape
+    if not all(0 <= r < rows and 0 <= c < cols for r, c in (ca, cb)):
+        return False
+    return bool(_core.segment_is_free(grid._inner, ca, cb))
+
+
+def _cell(name: str, value: object) -> tuple[int, int]:
+    arr = np.asarray(value)
+    if arr.shape != (2,) or not np.issubdtype(arr.dtype, np.integer):
+        raise InvalidInputError(f"{name} must be a (row, col) pair of integers, got {value!r}")
+    return int(arr[0]), int(arr[1])

@@ -40,6 +40,7 @@ class World:
             raise InvalidInputError(
                 f"bounds must satisfy xmin < xmax and ymin < ymax, got {tuple(b.tolist())}"
             )
+        c = c.copy()  # never freeze the caller's array
         c.setflags(write=False)
         self._circles = c
         self._bounds: Bounds = (float(b[0]), float(b[1]), float(b[2]), float(b[3]))

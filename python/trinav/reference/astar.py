@@ -124,7 +124,7 @@ def astar_cells(
                 open_list.push(ng + h_of(nr, nc), j)
     if not closed[t]:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
-    cells = [tuple(goal)]
+    cells: list[tuple[int, int]] = [(goal[0], goal[1])]
     cur = goal
     while cur != start:
         dr, dc = MOVES[parent[cur[0] * cols + cur[1]]]

@@ -127,7 +127,7 @@ def jps_cells(
                 open_list.push(ng + h_of(*rc(j)), j)
     if t not in closed:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
-    cells = [tuple(goal)]
+    cells: list[tuple[int, int]] = [(goal[0], goal[1])]
     cur = t
     while cur != s:
         p = parent[cur]

@@ -17,7 +17,9 @@ def wrap_angle(a: float) -> float:
     """Wrap an angle (rad) to (-pi, pi]; angles already in range are returned unchanged."""
     if -PI < a <= PI:
         return a
-    return PI - (PI - a) % TAU
+    # The modulo may round up to TAU itself, which would give -pi: map that to pi.
+    r = PI - (PI - a) % TAU
+    return r if r > -PI else PI
 
 
 def check_dt(dt: float, tau_v: float, tau_omega: float) -> None:

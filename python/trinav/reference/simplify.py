@@ -8,9 +8,7 @@ import math
 from ..errors import InvalidInputError
 
 
-def segment_is_free(
-    occupied: list[list[bool]], a: tuple[int, int], b: tuple[int, int]
-) -> bool:
+def segment_is_free(occupied: list[list[bool]], a: tuple[int, int], b: tuple[int, int]) -> bool:
     """Whether the segment between the centres of cells `a` and `b` touches only free cells."""
     rows, cols = len(occupied), len(occupied[0])
 
@@ -62,9 +60,7 @@ def simplify_cells(
     rows, cols = len(occupied), len(occupied[0])
     for i, (r, c) in enumerate(cells):
         if not (0 <= r < rows and 0 <= c < cols):
-            raise InvalidInputError(
-                f"path cell {i} ({r}, {c}) is outside the {rows} x {cols} grid"
-            )
+            raise InvalidInputError(f"path cell {i} ({r}, {c}) is outside the {rows} x {cols} grid")
     n = len(cells)
     keep = [False] * n
     keep[0] = keep[n - 1] = True

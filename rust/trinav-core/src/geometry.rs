@@ -4,7 +4,6 @@
 
 use crate::error::{check_finite, Error, Result};
 use nalgebra::{Isometry2, Point2, Vector2};
-use parry2d_f64::query::PointQuery;
 use parry2d_f64::shape::Ball;
 
 /// Axis-aligned map bounds in metres, `xmin < xmax`, `ymin < ymax`.
@@ -111,15 +110,11 @@ impl World {
         (0..self.len()).map(|i| self.circle(i))
     }
 
-    /// Signed distance (m) from `p` to the surface of circle `i`: negative inside it.
+    /// Signed distance (m) from `p` to the surface of circle `i`: negative inside it. Computed
+    /// from the centre directly, exact also at the centre itself (where a surface projection
+    /// has no direction).
     fn circle_distance(&self, i: usize, p: &Point2<f64>) -> f64 {
-        let proj = self.balls[i].project_point(&self.centers[i], p, false);
-        let d = (p - proj.point).norm();
-        if proj.is_inside {
-            -d
-        } else {
-            d
-        }
+        (p.coords - self.centers[i].translation.vector).norm() - self.balls[i].radius
     }
 
     /// Signed clearance (m) of point `p`: the distance to the nearest circle surface or wall,
@@ -198,6 +193,13 @@ mod tests {
         assert!((w.distance(Point2::new(9.5, 9.0)) - 0.5).abs() < 1e-12);
         assert!(w.distance(Point2::new(11.0, 0.0)) < 0.0);
         assert!((w.distance_disk(Point2::new(2.0, 0.0), 0.3).unwrap() - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn distance_at_a_centre_is_minus_the_radius() {
+        let w = world();
+        assert_eq!(w.distance(Point2::new(0.0, 0.0)), -1.0);
+        assert_eq!(w.distance(Point2::new(5.0, 0.0)), -0.5);
     }
 
     #[test]

@@ -27,7 +27,13 @@ pub fn wrap_angle(a: f64) -> f64 {
     if a > -PI && a <= PI {
         a
     } else {
-        PI - (PI - a).rem_euclid(TAU)
+        // rem_euclid may round up to TAU itself, which would give -pi: map that to pi.
+        let r = PI - (PI - a).rem_euclid(TAU);
+        if r > -PI {
+            r
+        } else {
+            PI
+        }
     }
 }
 
@@ -431,6 +437,8 @@ mod tests {
             assert_eq!(wrap_angle(a), a);
         }
         assert_eq!(wrap_angle(-PI), PI);
+        let just_above_pi = f64::from_bits(PI.to_bits() + 1);
+        assert_eq!(wrap_angle(just_above_pi), PI);
         assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
         assert!((wrap_angle(-7.0) - (-7.0 + TAU)).abs() < 1e-12);
     }
