@@ -52,6 +52,89 @@ pub struct World {
     centers: Vec<Isometry2<f64>>,
     balls: Vec<Ball>,
     bounds: Bounds,
+    index: NearestIndex,
+}
+
+/// Exact nearest-circle lookup: a uniform grid of cells over the bounds, each listing only
+/// the circles that can be nearest to some point of the cell (circle `j` is listed when its
+/// lowest possible distance over the cell does not exceed the smallest highest possible
+/// distance of any circle). A query inside the bounds then scans a handful of circles, so
+/// its cost does not grow with the number of obstacles at constant density.
+#[derive(Debug, Clone, Default)]
+struct NearestIndex {
+    origin: [f64; 2],
+    cell: f64,
+    cols: usize,
+    rows: usize,
+    /// Circles of cell `k` are `items[starts[k]..starts[k + 1]]`.
+    starts: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl NearestIndex {
+    fn new(circles: &[[f64; 3]], b: Bounds) -> Self {
+        if circles.is_empty() {
+            return Self::default();
+        }
+        let (w, h) = (b.xmax - b.xmin, b.ymax - b.ymin);
+        // About eight cells per circle: few candidates per cell, a cheap build.
+        let target = (8 * circles.len()).clamp(64, 1 << 16) as f64;
+        let cell = (w * h / target).sqrt();
+        let cols = ((w / cell).ceil() as usize).clamp(1, 1 << 10);
+        let rows = ((h / cell).ceil() as usize).clamp(1, 1 << 10);
+        let cell = (w / cols as f64).max(h / rows as f64);
+        let mut starts = Vec::with_capacity(rows * cols + 1);
+        let mut items = Vec::new();
+        starts.push(0);
+        for row in 0..rows {
+            let (y0, y1) = (b.ymin + row as f64 * cell, b.ymin + (row + 1) as f64 * cell);
+            for col in 0..cols {
+                let (x0, x1) = (b.xmin + col as f64 * cell, b.xmin + (col + 1) as f64 * cell);
+                let lowest = |&[x, y, r]: &[f64; 3]| {
+                    let (dx, dy) = (x.clamp(x0, x1) - x, y.clamp(y0, y1) - y);
+                    (dx * dx + dy * dy).sqrt() - r
+                };
+                let highest = |&[x, y, r]: &[f64; 3]| {
+                    let (dx, dy) = (
+                        (x - x0).abs().max((x - x1).abs()),
+                        (y - y0).abs().max((y - y1).abs()),
+                    );
+                    (dx * dx + dy * dy).sqrt() - r
+                };
+                let bound = circles.iter().map(highest).fold(f64::INFINITY, f64::min);
+                items.extend(
+                    (0..circles.len())
+                        .filter(|&j| lowest(&circles[j]) <= bound)
+                        .map(|j| j as u32),
+                );
+                starts.push(items.len() as u32);
+            }
+        }
+        Self {
+            origin: [b.xmin, b.ymin],
+            cell,
+            cols,
+            rows,
+            starts,
+            items,
+        }
+    }
+
+    /// Candidate circles for a point, or `None` outside the indexed area (or no index).
+    #[inline]
+    fn candidates(&self, p: &Point2<f64>) -> Option<&[u32]> {
+        if self.cols == 0 {
+            return None;
+        }
+        let col = ((p.x - self.origin[0]) / self.cell).floor();
+        let row = ((p.y - self.origin[1]) / self.cell).floor();
+        // Written so that NaN fails the test.
+        if !(col >= 0.0 && row >= 0.0 && col < self.cols as f64 && row < self.rows as f64) {
+            return None;
+        }
+        let k = row as usize * self.cols + col as usize;
+        Some(&self.items[self.starts[k] as usize..self.starts[k + 1] as usize])
+    }
 }
 
 impl World {
@@ -74,10 +157,12 @@ impl World {
             centers.push(Isometry2::translation(x, y));
             balls.push(Ball::new(r));
         }
+        let index = NearestIndex::new(circles, bounds);
         Ok(Self {
             centers,
             balls,
             bounds,
+            index,
         })
     }
 
@@ -120,9 +205,16 @@ impl World {
     /// Signed clearance (m) of point `p`: the distance to the nearest circle surface or wall,
     /// negative when `p` is inside a circle or outside the bounds.
     pub fn distance(&self, p: Point2<f64>) -> f64 {
-        (0..self.len())
-            .map(|i| self.circle_distance(i, &p))
-            .fold(self.bounds.wall_distance(p), f64::min)
+        let wall = self.bounds.wall_distance(p);
+        match self.index.candidates(&p) {
+            Some(near) => near
+                .iter()
+                .map(|&i| self.circle_distance(i as usize, &p))
+                .fold(wall, f64::min),
+            None => (0..self.len())
+                .map(|i| self.circle_distance(i, &p))
+                .fold(wall, f64::min),
+        }
     }
 
     /// Signed clearance (m) of a disk of `radius` centred at `p`: [`World::distance`] minus
@@ -193,6 +285,31 @@ mod tests {
         assert!((w.distance(Point2::new(9.5, 9.0)) - 0.5).abs() < 1e-12);
         assert!(w.distance(Point2::new(11.0, 0.0)) < 0.0);
         assert!((w.distance_disk(Point2::new(2.0, 0.0), 0.3).unwrap() - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn indexed_distance_equals_brute_force() {
+        let mut seed = 3u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [1, 5, 40, 300] {
+            let circles: Vec<[f64; 3]> = (0..n)
+                .map(|_| [rnd() * 30.0 - 5.0, rnd() * 20.0 - 2.0, rnd() * 1.5])
+                .collect();
+            let w = World::new(&circles, Bounds::new(-3.0, 24.0, -1.0, 17.0).unwrap()).unwrap();
+            for _ in 0..2000 {
+                let p = Point2::new(rnd() * 33.0 - 6.0, rnd() * 24.0 - 4.0);
+                let brute = circles
+                    .iter()
+                    .map(|&[x, y, r]| ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt() - r)
+                    .fold(w.bounds().wall_distance(p), f64::min);
+                assert_eq!(w.distance(p), brute, "n = {n}, p = {p:?}");
+            }
+        }
     }
 
     #[test]

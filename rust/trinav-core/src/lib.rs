@@ -9,6 +9,7 @@
 //! Grids are row-major `occupied[row * cols + col]`, row = y index, col = x index.
 
 pub mod astar;
+pub mod dwa;
 pub mod error;
 pub mod geometry;
 pub mod grid;
@@ -18,6 +19,7 @@ mod open_list;
 pub mod simplify;
 
 pub use astar::{astar, AStarOptions, GridPath, Heuristic, Method};
+pub use dwa::{DwaConfig, DwaPlan, Weights};
 pub use error::{Error, Result};
 pub use geometry::{Bounds, World};
 pub use grid::{Cell, OccupancyGrid};

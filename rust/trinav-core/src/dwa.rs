@@ -1,0 +1,574 @@
+//! The Dynamic Window Approach (Fox, Burgard and Thrun, 1997) for a unicycle with velocity
+//! lags: sample the commands reachable within one planning period, roll each out with the
+//! one kinematic model, reject those that collide (or could not brake in the free space
+//! left at the end), score the rest with weighted critics and take the best.
+//!
+//! Critics (each a plain number per candidate, in the units given; the score adds them with
+//! the signs shown, so every weight is >= 0 and pulls the way its sign says):
+//!
+//! | critic     | sign | value                                                              |
+//! |------------|------|--------------------------------------------------------------------|
+//! | `goal`     | +    | minus the distance (m) from the rollout's end to the local goal    |
+//! | `speed`    | +    | the candidate's linear velocity command (m/s)                      |
+//! | `heading`  | +    | cosine of the angle between the end heading and the end-to-goal ray |
+//! | `obstacle` | -    | `1 - min(c, range) / range` for the smallest clearance `c` (m) of  |
+//! |            |      | the robot disk over the rollout: 0 far from obstacles, 1 touching   |
+//! | `path`     | -    | absolute angle (rad) between the end heading and the global path's |
+//! |            |      | direction at the lookahead point (0 without a path)                |
+//!
+//! No feasible candidate: a recovery command reverses as fast as the window allows while
+//! turning the front away from the nearest obstacle, and the result says so.
+
+use crate::error::{check_finite, check_positive, Error, Result};
+use crate::geometry::World;
+use crate::kinematics::{check_state, sin_cos, wrap_angle, State, UnicycleModel};
+use nalgebra::Point2;
+
+/// Number of built-in critics.
+pub const N_CRITICS: usize = 5;
+/// Names of the critics, in the order of [`Candidate::critics`] and [`Weights::as_array`].
+pub const CRITICS: [&str; N_CRITICS] = ["goal", "speed", "heading", "obstacle", "path"];
+
+/// Weights of the critics (all >= 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    pub goal: f64,
+    pub speed: f64,
+    pub heading: f64,
+    pub obstacle: f64,
+    pub path: f64,
+}
+
+impl Weights {
+    /// Weights in the order of [`CRITICS`], signed as the score uses them.
+    pub fn signed(&self) -> [f64; N_CRITICS] {
+        [self.goal, self.speed, self.heading, -self.obstacle, -self.path]
+    }
+
+    /// Weights in the order of [`CRITICS`].
+    pub fn as_array(&self) -> [f64; N_CRITICS] {
+        [self.goal, self.speed, self.heading, self.obstacle, self.path]
+    }
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self {
+            goal: 1.0,
+            speed: 0.6,
+            heading: 0.3,
+            obstacle: 1.5,
+            path: 0.3,
+        }
+    }
+}
+
+/// DWA parameters. Units: m, s, rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DwaConfig {
+    /// Radius (m) of the robot disk checked against obstacles.
+    pub robot_radius: f64,
+    /// Slowest linear velocity (m/s); negative allows reversing.
+    pub v_min: f64,
+    /// Fastest linear velocity (m/s).
+    pub v_max: f64,
+    /// Largest angular speed (rad/s), both ways.
+    pub omega_max: f64,
+    /// Linear acceleration limit (m/s^2), also the braking deceleration.
+    pub accel_v: f64,
+    /// Angular acceleration limit (rad/s^2).
+    pub accel_omega: f64,
+    /// Planning period (s): the window holds what is reachable within it.
+    pub period: f64,
+    /// Rollout time step (s).
+    pub dt: f64,
+    /// Rollout horizon (s).
+    pub predict_time: f64,
+    /// Linear velocity samples across the window.
+    pub n_v: usize,
+    /// Angular velocity samples across the window.
+    pub n_omega: usize,
+    /// Distance (m) below which clearance is penalised by the obstacle critic.
+    pub obstacle_range: f64,
+    /// Lookahead (m) along the global path at standstill ...
+    pub lookahead: f64,
+    /// ... growing by this many metres per m/s of speed (s).
+    pub lookahead_gain: f64,
+    /// Linear velocity (m/s, < 0) of the recovery command.
+    pub recovery_v: f64,
+    /// Angular speed (rad/s) of the recovery command.
+    pub recovery_omega: f64,
+    /// Critic weights.
+    pub weights: Weights,
+}
+
+impl Default for DwaConfig {
+    fn default() -> Self {
+        Self {
+            robot_radius: 0.3,
+            v_min: -0.2,
+            v_max: 0.8,
+            omega_max: 1.2,
+            accel_v: 1.0,
+            accel_omega: 3.0,
+            period: 0.1,
+            dt: 0.1,
+            predict_time: 2.0,
+            n_v: 11,
+            n_omega: 21,
+            obstacle_range: 0.6,
+            lookahead: 1.0,
+            lookahead_gain: 1.0,
+            recovery_v: -0.15,
+            recovery_omega: 0.8,
+            weights: Weights::default(),
+        }
+    }
+}
+
+impl DwaConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the first bad field.
+    pub fn validate(&self, model: &UnicycleModel) -> Result<()> {
+        let non_negative = |what: &str, v: f64| -> Result<()> {
+            check_finite(what, v)?;
+            if v < 0.0 {
+                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
+            }
+            Ok(())
+        };
+        non_negative("robot_radius", self.robot_radius)?;
+        check_finite("v_min", self.v_min)?;
+        check_finite("v_max", self.v_max)?;
+        if self.v_min > self.v_max {
+            return Err(Error::InvalidInput(format!(
+                "v_min must be <= v_max, got v_min = {} and v_max = {}",
+                self.v_min, self.v_max
+            )));
+        }
+        non_negative("omega_max", self.omega_max)?;
+        check_positive("accel_v", self.accel_v)?;
+        check_positive("accel_omega", self.accel_omega)?;
+        check_positive("period", self.period)?;
+        check_positive("predict_time", self.predict_time)?;
+        model.check_dt(self.dt)?;
+        if self.predict_time < self.dt {
+            return Err(Error::InvalidInput(format!(
+                "predict_time must be >= dt, got predict_time = {} and dt = {}",
+                self.predict_time, self.dt
+            )));
+        }
+        if self.n_v == 0 || self.n_omega == 0 {
+            return Err(Error::InvalidInput(format!(
+                "n_v and n_omega must be >= 1, got n_v = {} and n_omega = {}",
+                self.n_v, self.n_omega
+            )));
+        }
+        check_positive("obstacle_range", self.obstacle_range)?;
+        non_negative("lookahead", self.lookahead)?;
+        non_negative("lookahead_gain", self.lookahead_gain)?;
+        check_finite("recovery_v", self.recovery_v)?;
+        non_negative("recovery_omega", self.recovery_omega)?;
+        for (name, w) in CRITICS.iter().zip(self.weights.as_array()) {
+            non_negative(&format!("weight {name}"), w)?;
+        }
+        Ok(())
+    }
+
+    /// Rollout steps: `round(predict_time / dt)`, at least 1.
+    pub fn steps(&self) -> usize {
+        ((self.predict_time / self.dt).round() as usize).max(1)
+    }
+}
+
+/// The window of reachable commands `[v_lo, v_hi] x [w_lo, w_hi]` from velocities `(v, w)`.
+pub fn window(cfg: &DwaConfig, v: f64, w: f64) -> [f64; 4] {
+    let dv = cfg.accel_v * cfg.period;
+    let dw = cfg.accel_omega * cfg.period;
+    // Clip to the limits; a robot moving beyond them gets the nearest reachable band.
+    let v_lo = (v - dv).clamp(cfg.v_min, cfg.v_max);
+    let v_hi = (v + dv).clamp(cfg.v_min, cfg.v_max).max(v_lo);
+    let w_lo = (w - dw).clamp(-cfg.omega_max, cfg.omega_max);
+    let w_hi = (w + dw).clamp(-cfg.omega_max, cfg.omega_max).max(w_lo);
+    [v_lo, v_hi, w_lo, w_hi]
+}
+
+/// The sampled commands: an `n_v x n_omega` lattice over the window (v-major), then the
+/// current velocities and a stop, each clipped into the window and added unless present.
+pub fn sample_commands(cfg: &DwaConfig, v: f64, w: f64) -> Vec<[f64; 2]> {
+    let [v_lo, v_hi, w_lo, w_hi] = window(cfg, v, w);
+    let lin = |lo: f64, hi: f64, n: usize, k: usize| {
+        if n == 1 {
+            0.5 * (lo + hi)
+        } else {
+            lo + (hi - lo) * k as f64 / (n - 1) as f64
+        }
+    };
+    let mut out = Vec::with_capacity(cfg.n_v * cfg.n_omega + 2);
+    for i in 0..cfg.n_v {
+        for j in 0..cfg.n_omega {
+            out.push([lin(v_lo, v_hi, cfg.n_v, i), lin(w_lo, w_hi, cfg.n_omega, j)]);
+        }
+    }
+    for extra in [
+        [v.clamp(v_lo, v_hi), w.clamp(w_lo, w_hi)],
+        [0.0f64.clamp(v_lo, v_hi), 0.0f64.clamp(w_lo, w_hi)],
+    ] {
+        if !out.contains(&extra) {
+            out.push(extra);
+        }
+    }
+    out
+}
+
+/// The point the DWA steers to and the path direction there (rad), if any.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalGoal {
+    pub point: [f64; 2],
+    pub path_heading: Option<f64>,
+}
+
+/// The lookahead point on `path` (m, polyline): from the point of the path nearest to `p`,
+/// `distance` metres further along it (the path's end if shorter); with the direction of
+/// the segment it lies on. A single-point path is its point, without direction.
+pub fn lookahead_point(path: &[[f64; 2]], p: [f64; 2], distance: f64) -> LocalGoal {
+    if path.len() < 2 {
+        return LocalGoal {
+            point: path[0],
+            path_heading: None,
+        };
+    }
+    // Nearest point: segment index and fraction (the first of equally near ones).
+    let (mut best, mut seg, mut frac) = (f64::INFINITY, 0usize, 0.0f64);
+    for (k, s) in path.windows(2).enumerate() {
+        let (ax, ay, dx, dy) = (s[0][0], s[0][1], s[1][0] - s[0][0], s[1][1] - s[0][1]);
+        let len2 = dx * dx + dy * dy;
+        let t = if len2 > 0.0 {
+            (((p[0] - ax) * dx + (p[1] - ay) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (qx, qy) = (ax + t * dx, ay + t * dy);
+        let d2 = (p[0] - qx) * (p[0] - qx) + (p[1] - qy) * (p[1] - qy);
+        if d2 < best {
+            (best, seg, frac) = (d2, k, t);
+        }
+    }
+    // Walk `distance` along the path from there.
+    let mut left = distance;
+    let mut k = seg;
+    let mut t = frac;
+    loop {
+        let (a, b) = (path[k], path[k + 1]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = (dx * dx + dy * dy).sqrt();
+        let remaining = (1.0 - t) * len;
+        if left <= remaining || k + 2 == path.len() {
+            let u = if len > 0.0 { (t + left / len).min(1.0) } else { 1.0 };
+            let heading = (len > 0.0).then(|| dy.atan2(dx));
+            return LocalGoal {
+                point: [a[0] + u * dx, a[1] + u * dy],
+                path_heading: heading,
+            };
+        }
+        left -= remaining;
+        k += 1;
+        t = 0.0;
+    }
+}
+
+/// One scored candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Command `[v (m/s), omega (rad/s)]`.
+    pub command: [f64; 2],
+    /// Neither colliding within the horizon nor unable to brake at its end.
+    pub feasible: bool,
+    /// Smallest clearance (m) of the robot disk over the rollout (up to the first collision).
+    pub min_clearance: f64,
+    /// Critic values in the order of [`CRITICS`].
+    pub critics: [f64; N_CRITICS],
+    /// Weighted score (`-inf` when infeasible).
+    pub score: f64,
+}
+
+/// What [`plan`] decided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DwaPlan {
+    /// Chosen command `[v, omega]`.
+    pub command: [f64; 2],
+    /// Index of the chosen candidate, `None` in recovery.
+    pub best: Option<usize>,
+    /// True when nothing was feasible and the recovery command was chosen.
+    pub recovery: bool,
+    /// Every candidate, in sampling order.
+    pub candidates: Vec<Candidate>,
+    /// Rollout of the chosen command, `steps + 1` states.
+    pub trajectory: Vec<State>,
+    /// The local goal used.
+    pub local_goal: LocalGoal,
+}
+
+impl DwaPlan {
+    /// Number of feasible candidates.
+    pub fn n_feasible(&self) -> usize {
+        self.candidates.iter().filter(|c| c.feasible).count()
+    }
+}
+
+/// Rolls the constant command `u` out from `s`, tracking clearance; stops at the first
+/// collision. Returns (final state, smallest clearance, collided, steps taken).
+#[inline]
+fn simulate(
+    model: &UnicycleModel,
+    world: &World,
+    cfg: &DwaConfig,
+    s: &State,
+    u: [f64; 2],
+    steps: usize,
+) -> (State, f64, bool) {
+    let mut st = *s;
+    let mut min_c = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
+    if min_c < 0.0 {
+        return (st, min_c, true);
+    }
+    for _ in 0..steps {
+        st = model.step(&st, &u, cfg.dt);
+        let c = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
+        min_c = min_c.min(c);
+        if c < 0.0 {
+            return (st, min_c, true);
+        }
+    }
+    (st, min_c, false)
+}
+
+/// One DWA planning step from `state` towards `goal` (m), following `path` (m, polyline
+/// from start to goal) when given.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for a bad configuration, a non-finite state, goal or path point,
+/// or an empty path.
+pub fn plan(
+    cfg: &DwaConfig,
+    model: &UnicycleModel,
+    state: &State,
+    goal: [f64; 2],
+    world: &World,
+    path: Option<&[[f64; 2]]>,
+) -> Result<DwaPlan> {
+    cfg.validate(model)?;
+    check_state(state)?;
+    check_finite("goal x", goal[0])?;
+    check_finite("goal y", goal[1])?;
+    if let Some(p) = path {
+        if p.is_empty() {
+            return Err(Error::InvalidInput("path must hold at least one point".into()));
+        }
+        if let Some(k) = p.iter().position(|q| !(q[0].is_finite() && q[1].is_finite())) {
+            return Err(Error::InvalidInput(format!(
+                "path point {k} must be finite, got {:?}",
+                p[k]
+            )));
+        }
+    }
+    let local_goal = match path {
+        Some(p) => lookahead_point(
+            p,
+            [state[0], state[1]],
+            cfg.lookahead + cfg.lookahead_gain * state[3].abs(),
+        ),
+        None => LocalGoal {
+            point: goal,
+            path_heading: None,
+        },
+    };
+    let steps = cfg.steps();
+    let weights = cfg.weights.signed();
+    let commands = sample_commands(cfg, state[3], state[4]);
+    let mut candidates = Vec::with_capacity(commands.len());
+    let mut best: Option<(usize, f64)> = None;
+    for (k, &u) in commands.iter().enumerate() {
+        let (end, min_c, collided) = simulate(model, world, cfg, state, u, steps);
+        let end_c = world.distance(Point2::new(end[0], end[1])) - cfg.robot_radius;
+        let braking = end[3] * end[3] / (2.0 * cfg.accel_v);
+        let feasible = !collided && braking <= end_c;
+        let (gx, gy) = (local_goal.point[0] - end[0], local_goal.point[1] - end[1]);
+        let (sin_e, cos_e) = sin_cos(end[2]);
+        let dist = (gx * gx + gy * gy).sqrt();
+        let heading = if dist > 0.0 {
+            (cos_e * gx + sin_e * gy) / dist
+        } else {
+            1.0
+        };
+        let obstacle = 1.0 - min_c.clamp(0.0, cfg.obstacle_range) / cfg.obstacle_range;
+        let path_term = local_goal
+            .path_heading
+            .map_or(0.0, |h| wrap_angle(end[2] - h).abs());
+        let critics = [-dist, u[0], heading, obstacle, path_term];
+        let score = if feasible {
+            critics.iter().zip(weights).map(|(c, w)| c * w).sum()
+        } else {
+            f64::NEG_INFINITY
+        };
+        if feasible && best.is_none_or(|(_, b)| score > b) {
+            best = Some((k, score));
+        }
+        candidates.push(Candidate {
+            command: u,
+            feasible,
+            min_clearance: min_c,
+            critics,
+            score,
+        });
+    }
+    let (command, recovery) = match best {
+        Some((k, _)) => (commands[k], false),
+        None => (recovery_command(cfg, state, world), true),
+    };
+    let trajectory = model.rollout(state, &vec![command; steps], cfg.dt)?;
+    Ok(DwaPlan {
+        command,
+        best: best.map(|b| b.0),
+        recovery,
+        candidates,
+        trajectory,
+        local_goal,
+    })
+}
+
+/// Reverse as fast as the window allows, turning the front away from the nearest obstacle.
+fn recovery_command(cfg: &DwaConfig, state: &State, world: &World) -> [f64; 2] {
+    let [v_lo, v_hi, w_lo, w_hi] = window(cfg, state[3], state[4]);
+    let v = cfg.recovery_v.clamp(v_lo, v_hi);
+    let turn = match world.escape_direction(Point2::new(state[0], state[1])) {
+        Some(away) => {
+            // Bearing of the obstacle seen from the robot (rad, + = on the left).
+            let bearing = wrap_angle((-away.y).atan2(-away.x) - state[2]);
+            if bearing > 0.0 {
+                -cfg.recovery_omega
+            } else {
+                cfg.recovery_omega
+            }
+        }
+        None => cfg.recovery_omega,
+    };
+    [v, turn.clamp(w_lo, w_hi)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Bounds;
+
+    fn open_world() -> World {
+        World::new(&[], Bounds::new(-20.0, 20.0, -20.0, 20.0).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn window_respects_limits() {
+        let cfg = DwaConfig::default();
+        let [v_lo, v_hi, w_lo, w_hi] = window(&cfg, 0.5, 0.0);
+        assert!((v_lo - 0.4).abs() < 1e-12 && (v_hi - 0.6).abs() < 1e-12);
+        assert!((w_lo + 0.3).abs() < 1e-12 && (w_hi - 0.3).abs() < 1e-12);
+        let [_, v_hi, _, w_hi] = window(&cfg, 0.8, 1.2);
+        assert_eq!((v_hi, w_hi), (0.8, 1.2));
+        let cmds = sample_commands(&cfg, 0.5, 0.0);
+        assert!(cmds.len() >= cfg.n_v * cfg.n_omega);
+        assert!(cmds.contains(&[0.5, 0.0]));
+    }
+
+    #[test]
+    fn drives_toward_the_goal_in_free_space() {
+        let cfg = DwaConfig::default();
+        let model = UnicycleModel::default();
+        let p = plan(
+            &cfg,
+            &model,
+            &[0.0, 0.0, 0.0, 0.5, 0.0],
+            [5.0, 0.0],
+            &open_world(),
+            None,
+        )
+        .unwrap();
+        assert!(!p.recovery);
+        assert!(p.command[0] > 0.5, "{:?}", p.command);
+        assert!(p.command[1].abs() < 0.1);
+        assert_eq!(p.trajectory.len(), cfg.steps() + 1);
+    }
+
+    #[test]
+    fn boxed_in_robot_recovers_backwards() {
+        let cfg = DwaConfig::default();
+        let model = UnicycleModel::default();
+        // Touching a circle ahead and slightly left.
+        let world = World::new(&[[0.55, 0.1, 0.3]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
+        let p = plan(&cfg, &model, &[0.0, 0.0, 0.0, 0.0, 0.0], [3.0, 0.0], &world, None).unwrap();
+        assert!(p.recovery && p.best.is_none() && p.n_feasible() == 0);
+        assert!(p.command[0] < 0.0);
+        assert!(
+            p.command[1] < 0.0,
+            "turns right, away from the obstacle on the left"
+        );
+    }
+
+    #[test]
+    fn lookahead_walks_along_the_path() {
+        let path = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]];
+        let g = lookahead_point(&path, [0.5, 0.3], 1.0);
+        assert!((g.point[0] - 1.5).abs() < 1e-12 && g.point[1].abs() < 1e-12);
+        let g = lookahead_point(&path, [1.9, 0.0], 1.0);
+        assert!((g.point[0] - 2.0).abs() < 1e-12 && (g.point[1] - 0.9).abs() < 1e-12);
+        assert!((g.path_heading.unwrap() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let g = lookahead_point(&path, [0.0, 0.0], 100.0);
+        assert_eq!(g.point, [2.0, 2.0]);
+    }
+
+    #[test]
+    fn bad_config_is_rejected() {
+        let model = UnicycleModel::default();
+        for cfg in [
+            DwaConfig {
+                dt: 0.0,
+                ..Default::default()
+            },
+            DwaConfig {
+                predict_time: -1.0,
+                ..Default::default()
+            },
+            DwaConfig {
+                n_v: 0,
+                ..Default::default()
+            },
+            DwaConfig {
+                accel_v: -1.0,
+                ..Default::default()
+            },
+            DwaConfig {
+                weights: Weights {
+                    goal: -1.0,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            DwaConfig {
+                v_min: 1.0,
+                v_max: 0.5,
+                ..Default::default()
+            },
+        ] {
+            assert!(cfg.validate(&model).is_err(), "{cfg:?}");
+        }
+        let e = plan(
+            &DwaConfig::default(),
+            &model,
+            &[f64::NAN, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 1.0],
+            &open_world(),
+            None,
+        );
+        assert!(matches!(e, Err(Error::InvalidInput(m)) if m.contains("x")));
+    }
+}
