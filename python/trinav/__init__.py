@@ -9,6 +9,7 @@ from __future__ import annotations
 from . import movingai, scenarios
 from ._core import __version__
 from .astar import Path, astar
+from .dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult
 from .errors import (
     InvalidInputError,
     NoPathError,
@@ -31,6 +32,11 @@ __all__ = [
     "simplify_path",
     "segment_is_free",
     "UnicycleModel",
+    "DWAConfig",
+    "DWAPlanner",
+    "DWAResult",
+    "DWACandidates",
+    "CRITICS",
     "wrap_angle",
     "Scenario",
     "scenarios",

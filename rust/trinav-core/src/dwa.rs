@@ -54,10 +54,10 @@ impl Weights {
 impl Default for Weights {
     fn default() -> Self {
         Self {
-            goal: 1.0,
+            goal: 2.0,
             speed: 0.6,
             heading: 0.3,
-            obstacle: 1.5,
+            obstacle: 1.0,
             path: 0.3,
         }
     }
@@ -116,7 +116,7 @@ impl Default for DwaConfig {
             predict_time: 2.0,
             n_v: 11,
             n_omega: 21,
-            obstacle_range: 0.6,
+            obstacle_range: 0.45,
             lookahead: 1.0,
             lookahead_gain: 1.0,
             recovery_v: -0.15,

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod astar;
+mod dwa;
 mod errors;
 mod geometry;
 mod grid;
@@ -19,6 +20,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<geometry::PyWorld>()?;
     m.add_class::<grid::PyOccupancyGrid>()?;
     m.add_class::<kinematics::PyUnicycleModel>()?;
+    m.add_class::<dwa::PyDwaPlanner>()?;
     m.add_function(wrap_pyfunction!(astar::astar, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;

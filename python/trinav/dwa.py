@@ -1,0 +1,223 @@
+"""DWA local planner: sample the dynamic window, roll out, score with weighted critics.
+
+The critics, each a number per candidate rollout (the score adds them with these signs):
+
+=========  ====  ===================================================================
+critic     sign  value
+=========  ====  ===================================================================
+goal       \\+    minus the distance (m) from the rollout's end to the local goal
+speed      \\+    the candidate's linear velocity command (m/s)
+heading    \\+    cosine of the angle between the end heading and the end-to-goal ray
+obstacle   \\-    ``1 - min(c, obstacle_range) / obstacle_range`` for the smallest
+                 clearance ``c`` (m) of the robot disk over the rollout
+path       \\-    absolute angle (rad) between the end heading and the global path's
+                 direction at the lookahead point (0 without a path)
+=========  ====  ===================================================================
+
+Candidates that collide within the horizon, or end with less free space than their braking
+distance ``v**2 / (2 * accel_v)``, are infeasible. When none is feasible the planner commands
+a recovery (reverse while turning the front away from the nearest obstacle) and says so;
+after ``max_recovery_cycles`` consecutive recoveries the result is flagged ``stuck``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from ._validate import STATE, float_array, point
+from ._validate import backend as check_backend
+from .errors import InvalidInputError
+from .reference import dwa as reference
+from .world import World
+
+#: The built-in critics, in the column order of :attr:`DWACandidates.critics`.
+CRITICS: tuple[str, ...] = reference.CRITICS
+#: Default critic weights (all >= 0; the sign is the critic's, see the module docs).
+DEFAULT_WEIGHTS: Mapping[str, float] = {
+    "goal": 2.0,
+    "speed": 0.6,
+    "heading": 0.3,
+    "obstacle": 1.0,
+    "path": 0.3,
+}
+
+
+@dataclass(frozen=True)
+class DWAConfig:
+    """DWA parameters (m, s, rad). The defaults suit a 0.3 m robot at up to 0.8 m/s."""
+
+    robot_radius: float = 0.3
+    v_min: float = -0.2
+    v_max: float = 0.8
+    omega_max: float = 1.2
+    accel_v: float = 1.0
+    accel_omega: float = 3.0
+    period: float = 0.1
+    """Planning period (s): the window holds the commands reachable within it."""
+    dt: float = 0.1
+    """Rollout time step (s)."""
+    predict_time: float = 2.0
+    """Rollout horizon (s)."""
+    n_v: int = 11
+    n_omega: int = 21
+    obstacle_range: float = 0.45
+    """Clearance (m) below which the obstacle critic grows."""
+    lookahead: float = 1.0
+    """Lookahead (m) along the global path at standstill, ..."""
+    lookahead_gain: float = 1.0
+    """... plus this many metres per m/s of speed."""
+    recovery_v: float = -0.15
+    recovery_omega: float = 0.8
+    max_recovery_cycles: int = 30
+    """Consecutive recovery cycles after which results are flagged ``stuck``."""
+    weights: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
+    tau_v: float = 0.2
+    tau_omega: float = 0.1
+
+    def __post_init__(self) -> None:
+        unknown = set(self.weights) - set(CRITICS)
+        if unknown:
+            raise InvalidInputError(
+                f"unknown critic weights {sorted(unknown)}; the critics are {CRITICS}"
+            )
+        merged = {**DEFAULT_WEIGHTS, **self.weights}
+        object.__setattr__(self, "weights", merged)
+        for name in ("n_v", "n_omega", "max_recovery_cycles"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
+
+    def weight_vector(self) -> tuple[float, ...]:
+        """Weights in the order of :data:`CRITICS`."""
+        return tuple(float(self.weights[name]) for name in CRITICS)
+
+    def core_kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of ``trinav._core.DwaPlanner``."""
+        skip = {"weights", "max_recovery_cycles"}
+        kw: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+        kw["weights"] = self.weight_vector()
+        return kw
+
+
+@dataclass(frozen=True, eq=False)
+class DWACandidates:
+    """Every candidate of one planning step (n rows), for plots and tuning."""
+
+    commands: NDArray[np.float64]
+    """``(n, 2)`` commands ``(v, omega)``."""
+    feasible: NDArray[np.bool_]
+    min_clearance: NDArray[np.float64]
+    """Smallest clearance (m) of the robot disk over each rollout."""
+    critics: NDArray[np.float64]
+    """``(n, len(CRITICS))`` raw critic values."""
+    scores: NDArray[np.float64]
+    """Weighted scores, ``-inf`` where infeasible."""
+    names: tuple[str, ...] = CRITICS
+
+
+@dataclass(frozen=True, eq=False)
+class DWAResult:
+    """The outcome of :meth:`DWAPlanner.plan`."""
+
+    v: float
+    omega: float
+    trajectory: NDArray[np.float64]
+    """``(steps + 1, 5)`` rollout of the chosen command."""
+    score: float
+    """Score of the chosen candidate (``-inf`` in recovery)."""
+    n_candidates: int
+    n_feasible: int
+    recovery: bool
+    """True when nothing was feasible and the recovery command was chosen."""
+    recovery_cycles: int
+    """Consecutive recovery cycles up to this one."""
+    stuck: bool
+    """True once ``recovery_cycles`` exceeds ``max_recovery_cycles``."""
+    local_goal: tuple[float, float]
+    candidates: DWACandidates | None = None
+
+
+class DWAPlanner:
+    """Dynamic Window Approach planner; ``backend="python"`` runs the reference twin.
+
+    The planner keeps one piece of state, the count of consecutive recovery cycles, so that
+    repeated failure is reported (``stuck``) instead of spinning silently; :meth:`reset`
+    clears it.
+    """
+
+    def __init__(self, config: DWAConfig | None = None, backend: str = "rust"):
+        self.config = config if config is not None else DWAConfig()
+        if not isinstance(self.config, DWAConfig):
+            raise InvalidInputError(f"config must be a DWAConfig, got {type(config).__name__}")
+        self.backend = check_backend(backend)
+        kw = self.config.core_kwargs()
+        # Both backends validate the same way (the core's checks, messages and all).
+        self._core = _core.DwaPlanner(**kw)
+        self._reference = reference.ReferenceDWA(**kw) if self.backend == "python" else None
+        self._recovery_cycles = 0
+
+    def reset(self) -> None:
+        """Forget past recovery cycles."""
+        self._recovery_cycles = 0
+
+    def plan(
+        self,
+        state: ArrayLike,
+        goal: Any,
+        world: World,
+        path: ArrayLike | None = None,
+        *,
+        return_candidates: bool = False,
+    ) -> DWAResult:
+        """One planning step from `state` ``(x, y, theta, v, omega)`` toward `goal` (m).
+
+        `path` is the global path ``(m, 2)`` to follow (its lookahead point becomes the local
+        goal); without it the DWA steers to `goal` itself.
+        """
+        s = float_array("state", state, (5,), STATE)
+        g = point("goal", goal)
+        if not isinstance(world, World):
+            raise InvalidInputError(f"world must be a trinav.World, got {type(world).__name__}")
+        p = None if path is None else float_array("path", path, (None, 2))
+        if p is not None and len(p) == 0:
+            raise InvalidInputError("path must hold at least one point")
+        if self._reference is None:
+            out = self._core.plan(s, g, world._inner, p)
+        else:
+            out = self._reference.plan(
+                s.tolist(), g, world.circles.tolist(), world.bounds, None if p is None else p.tolist()
+            )
+        self._recovery_cycles = self._recovery_cycles + 1 if out["recovery"] else 0
+        best = out["best"]
+        scores = np.asarray(out["scores"], dtype=np.float64)
+        cands = None
+        if return_candidates:
+            cands = DWACandidates(
+                commands=np.asarray(out["commands"], dtype=np.float64).reshape(-1, 2),
+                feasible=np.asarray(out["feasible"], dtype=bool),
+                min_clearance=np.asarray(out["min_clearance"], dtype=np.float64),
+                critics=np.asarray(out["critics"], dtype=np.float64).reshape(-1, len(CRITICS)),
+                scores=scores,
+            )
+        v, w = (float(x) for x in out["command"])
+        lg = out["local_goal"]
+        return DWAResult(
+            v=v,
+            omega=w,
+            trajectory=np.asarray(out["trajectory"], dtype=np.float64).reshape(-1, 5),
+            score=float(scores[best]) if best is not None else -math.inf,
+            n_candidates=len(scores),
+            n_feasible=int(np.count_nonzero(np.asarray(out["feasible"]))),
+            recovery=bool(out["recovery"]),
+            recovery_cycles=self._recovery_cycles,
+            stuck=self._recovery_cycles > self.config.max_recovery_cycles,
+            local_goal=(float(lg[0]), float(lg[1])),
+            candidates=cands,
+        )
