@@ -14,10 +14,13 @@ path       \\-    absolute angle (rad) between the end heading and the global pa
                  direction at the lookahead point (0 without a path)
 =========  ====  ===================================================================
 
-Candidates that collide within the horizon, or end with less free space than their braking
-distance ``v**2 / (2 * accel_v)``, are infeasible. When none is feasible the planner commands
-a recovery (reverse while turning the front away from the nearest obstacle) and says so;
-after ``max_recovery_cycles`` consecutive recoveries the result is flagged ``stuck``.
+Candidates that come closer than ``safety_margin`` to an obstacle within the horizon (on
+the rollout polyline, not only at its samples: both ends of every chord need the margin plus
+half the chord's length of clearance), or end with less free space than
+their braking distance ``v**2 / (2 * accel_v)``, are infeasible. When none is feasible the
+planner commands a recovery (reverse while turning the front away from the nearest obstacle)
+and says so; after ``max_recovery_cycles`` consecutive recoveries the result is flagged
+``stuck``.
 """
 
 from __future__ import annotations
@@ -54,6 +57,8 @@ class DWAConfig:
     """DWA parameters (m, s, rad). The defaults suit a 0.3 m robot at up to 0.8 m/s."""
 
     robot_radius: float = 0.3
+    safety_margin: float = 0.02
+    """Clearance (m) every feasible rollout keeps from obstacles, beyond the radius."""
     v_min: float = -0.2
     v_max: float = 0.8
     omega_max: float = 1.2
@@ -101,7 +106,9 @@ class DWAConfig:
     def core_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of ``trinav._core.DwaPlanner``."""
         skip = {"weights", "max_recovery_cycles"}
-        kw: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+        kw: dict[str, Any] = {
+            f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip
+        }
         kw["weights"] = self.weight_vector()
         return kw
 
@@ -191,8 +198,9 @@ class DWAPlanner:
         if self._reference is None:
             out = self._core.plan(s, g, world._inner, p)
         else:
+            path_list = None if p is None else p.tolist()
             out = self._reference.plan(
-                s.tolist(), g, world.circles.tolist(), world.bounds, None if p is None else p.tolist()
+                s.tolist(), g, world.circles.tolist(), world.bounds, path_list
             )
         self._recovery_cycles = self._recovery_cycles + 1 if out["recovery"] else 0
         best = out["best"]

@@ -139,16 +139,19 @@ class ReferenceDWA:
         best = None
         for k, u in enumerate(commands):
             st = list(state)
-            min_c = clearance(st)
-            collided = min_c < 0.0
+            prev = clearance(st)
+            min_c = prev
+            collided = min_c < self.safety_margin
             if not collided:
                 for _ in range(steps):
                     st = advance(st, u, self.dt, kv, kw)
                     c = clearance(st)
                     min_c = min(min_c, c)
-                    if c < 0.0:
+                    # Both ends of each chord need the margin plus half its length.
+                    if min(prev, c) < self.safety_margin + 0.5 * abs(st[3]) * self.dt:
                         collided = True
                         break
+                    prev = c
             end_c = clearance(st)
             braking = st[3] * st[3] / (2.0 * self.accel_v)
             feasible = not collided and braking <= end_c

@@ -1,7 +1,8 @@
 //! The Dynamic Window Approach (Fox, Burgard and Thrun, 1997) for a unicycle with velocity
 //! lags: sample the commands reachable within one planning period, roll each out with the
 //! one kinematic model, reject those that collide (or could not brake in the free space
-//! left at the end), score the rest with weighted critics and take the best.
+//! left at the end), score the rest with weighted critics and take the best. Collision is
+//! decided on the rollout polyline itself, not only at its samples (see [`simulate`]).
 //!
 //! Critics (each a plain number per candidate, in the units given; the score adds them with
 //! the signs shown, so every weight is >= 0 and pulls the way its sign says):
@@ -21,7 +22,7 @@
 
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
-use crate::kinematics::{check_state, sin_cos, wrap_angle, State, UnicycleModel};
+use crate::kinematics::{advance, check_state, sin_cos, wrap_angle, State, UnicycleModel};
 use nalgebra::Point2;
 
 /// Number of built-in critics.
@@ -68,6 +69,8 @@ impl Default for Weights {
 pub struct DwaConfig {
     /// Radius (m) of the robot disk checked against obstacles.
     pub robot_radius: f64,
+    /// Clearance (m) a feasible rollout keeps from every obstacle, on top of the radius.
+    pub safety_margin: f64,
     /// Slowest linear velocity (m/s); negative allows reversing.
     pub v_min: f64,
     /// Fastest linear velocity (m/s).
@@ -106,6 +109,7 @@ impl Default for DwaConfig {
     fn default() -> Self {
         Self {
             robot_radius: 0.3,
+            safety_margin: 0.02,
             v_min: -0.2,
             v_max: 0.8,
             omega_max: 1.2,
@@ -140,6 +144,7 @@ impl DwaConfig {
             Ok(())
         };
         non_negative("robot_radius", self.robot_radius)?;
+        non_negative("safety_margin", self.safety_margin)?;
         check_finite("v_min", self.v_min)?;
         check_finite("v_max", self.v_max)?;
         if self.v_min > self.v_max {
@@ -318,8 +323,11 @@ impl DwaPlan {
     }
 }
 
-/// Rolls the constant command `u` out from `s`, tracking clearance; stops at the first
-/// collision. Returns (final state, smallest clearance, collided, steps taken).
+/// Rolls the constant command `u` out from `s`, tracking the clearance of the robot disk;
+/// stops at the first collision. The model moves along straight chords between samples, and
+/// clearance is 1-Lipschitz, so a chord of length `l` keeps the safety margin when both its
+/// ends have clearance >= `margin + l / 2`: that is the test. Returns (final state, smallest sampled
+/// clearance, collided).
 #[inline]
 fn simulate(
     model: &UnicycleModel,
@@ -329,18 +337,21 @@ fn simulate(
     u: [f64; 2],
     steps: usize,
 ) -> (State, f64, bool) {
+    let g = model.gains(cfg.dt);
     let mut st = *s;
-    let mut min_c = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
-    if min_c < 0.0 {
+    let mut prev = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
+    let mut min_c = prev;
+    if prev < cfg.safety_margin {
         return (st, min_c, true);
     }
     for _ in 0..steps {
-        st = model.step(&st, &u, cfg.dt);
+        st = advance(&st, &u, g);
         let c = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
         min_c = min_c.min(c);
-        if c < 0.0 {
+        if prev.min(c) < cfg.safety_margin + 0.5 * st[3].abs() * cfg.dt {
             return (st, min_c, true);
         }
+        prev = c;
     }
     (st, min_c, false)
 }

@@ -101,7 +101,7 @@ fn sin_cos_kernel(a: f64) -> (f64, f64) {
 
 /// The constants of one time step: `dt` and the lag gains `dt / tau`.
 #[derive(Debug, Clone, Copy)]
-struct Gains {
+pub(crate) struct Gains {
     kv: f64,
     kw: f64,
     dt: f64,
@@ -110,7 +110,7 @@ struct Gains {
 /// One step of the model with precomputed gains (the same operations, in the same order, as
 /// the Python twin's `step`).
 #[inline(always)]
-fn advance(s: &State, u: &Command, g: Gains) -> State {
+pub(crate) fn advance(s: &State, u: &Command, g: Gains) -> State {
     let v = s[3] + (u[0] - s[3]) * g.kv;
     let w = s[4] + (u[1] - s[4]) * g.kw;
     let (sin, cos) = sin_cos(s[2]);
@@ -215,7 +215,7 @@ impl UnicycleModel {
         advance(s, u, self.gains(dt))
     }
 
-    fn gains(&self, dt: f64) -> Gains {
+    pub(crate) fn gains(&self, dt: f64) -> Gains {
         Gains {
             kv: dt / self.tau_v,
             kw: dt / self.tau_omega,

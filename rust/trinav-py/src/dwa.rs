@@ -20,12 +20,13 @@ pub struct PyDwaPlanner {
 #[pymethods]
 impl PyDwaPlanner {
     #[new]
-    #[pyo3(signature = (*, robot_radius, v_min, v_max, omega_max, accel_v, accel_omega, period, dt,
+    #[pyo3(signature = (*, robot_radius, safety_margin, v_min, v_max, omega_max, accel_v, accel_omega, period, dt,
         predict_time, n_v, n_omega, obstacle_range, lookahead, lookahead_gain, recovery_v,
         recovery_omega, weights, tau_v, tau_omega))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot_radius: f64,
+        safety_margin: f64,
         v_min: f64,
         v_max: f64,
         omega_max: f64,
@@ -48,6 +49,7 @@ impl PyDwaPlanner {
         let [goal, speed, heading, obstacle, path] = weights;
         let config = DwaConfig {
             robot_radius,
+            safety_margin,
             v_min,
             v_max,
             omega_max,
