@@ -121,7 +121,9 @@ class DWACandidates:
     """``(n, 2)`` commands ``(v, omega)``."""
     feasible: NDArray[np.bool_]
     min_clearance: NDArray[np.float64]
-    """Smallest clearance (m) of the robot disk over each rollout."""
+    """Smallest clearance (m) of the robot disk over each rollout, capped at the largest
+    clearance any decision looks at (``max(obstacle_range, safety_margin + v dt / 2,
+    v**2 / (2 accel_v))`` for the fastest v)."""
     critics: NDArray[np.float64]
     """``(n, len(CRITICS))`` raw critic values."""
     scores: NDArray[np.float64]

@@ -119,12 +119,21 @@ class ReferenceDWA:
     def steps(self) -> int:
         return max(round(self.predict_time / self.dt), 1)
 
+    def clearance_cap(self) -> float:
+        """Clearance (m) beyond which no decision changes; clearances are capped at it."""
+        fastest = max(abs(self.v_min), abs(self.v_max))
+        return max(
+            max(self.obstacle_range, self.safety_margin + 0.5 * fastest * self.dt),
+            fastest * fastest / (2.0 * self.accel_v),
+        )
+
     def plan(self, state, goal, circles, bounds, path):
         kv, kw = self.dt / self.tau_v, self.dt / self.tau_omega
         r = self.robot_radius
+        cap = self.clearance_cap() + r
 
         def clearance(s):
-            return world_distance(circles, bounds, s[0], s[1]) - r
+            return min(world_distance(circles, bounds, s[0], s[1]), cap) - r
 
         if path is not None:
             dist = self.lookahead + self.lookahead_gain * abs(state[3])

@@ -22,7 +22,9 @@
 
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
-use crate::kinematics::{advance, check_state, sin_cos, wrap_angle, State, UnicycleModel};
+use crate::kinematics::{
+    advance, advance_lanes, check_state, sin_cos, wrap_angle, Gains, State, UnicycleModel,
+};
 use nalgebra::Point2;
 
 /// Number of built-in critics.
@@ -182,6 +184,16 @@ impl DwaConfig {
         Ok(())
     }
 
+    /// Clearance (m) beyond which no decision of the planner changes: the obstacle critic's
+    /// range, the largest chord test and the largest braking distance. Clearances are
+    /// computed up to it ([`World::distance_capped`]) and reported capped at it.
+    pub fn clearance_cap(&self) -> f64 {
+        let fastest = self.v_min.abs().max(self.v_max.abs());
+        self.obstacle_range
+            .max(self.safety_margin + 0.5 * fastest * self.dt)
+            .max(fastest * fastest / (2.0 * self.accel_v))
+    }
+
     /// Rollout steps: `round(predict_time / dt)`, at least 1.
     pub fn steps(&self) -> usize {
         ((self.predict_time / self.dt).round() as usize).max(1)
@@ -291,7 +303,8 @@ pub struct Candidate {
     pub command: [f64; 2],
     /// Neither colliding within the horizon nor unable to brake at its end.
     pub feasible: bool,
-    /// Smallest clearance (m) of the robot disk over the rollout (up to the first collision).
+    /// Smallest clearance (m) of the robot disk over the rollout (up to the first collision),
+    /// capped at [`DwaConfig::clearance_cap`].
     pub min_clearance: f64,
     /// Critic values in the order of [`CRITICS`].
     pub critics: [f64; N_CRITICS],
@@ -323,37 +336,163 @@ impl DwaPlan {
     }
 }
 
+/// What rolling one candidate out found.
+#[derive(Debug, Clone, Copy)]
+struct Outcome {
+    /// Last state simulated (at the collision, if any).
+    end: State,
+    /// Smallest clearance (m) of the robot disk at the samples.
+    min_c: f64,
+    /// Clearance (m) at `end`.
+    end_c: f64,
+    collided: bool,
+}
+
 /// Rolls the constant command `u` out from `s`, tracking the clearance of the robot disk;
 /// stops at the first collision. The model moves along straight chords between samples, and
 /// clearance is 1-Lipschitz, so a chord of length `l` keeps the safety margin when both its
-/// ends have clearance >= `margin + l / 2`: that is the test. Returns (final state, smallest sampled
-/// clearance, collided).
-#[inline]
-fn simulate(
-    model: &UnicycleModel,
-    world: &World,
-    cfg: &DwaConfig,
-    s: &State,
-    u: [f64; 2],
-    steps: usize,
-) -> (State, f64, bool) {
-    let g = model.gains(cfg.dt);
+/// ends have clearance >= `margin + l / 2`: that is the test.
+#[inline(always)]
+fn simulate(world: &World, cfg: &DwaConfig, g: Gains, s: &State, u: [f64; 2], steps: usize) -> Outcome {
+    let cap = cfg.clearance_cap() + cfg.robot_radius;
+    let clearance = |st: &State| world.distance_capped(Point2::new(st[0], st[1]), cap) - cfg.robot_radius;
     let mut st = *s;
-    let mut prev = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
+    let mut prev = clearance(&st);
     let mut min_c = prev;
     if prev < cfg.safety_margin {
-        return (st, min_c, true);
+        return Outcome {
+            end: st,
+            min_c,
+            end_c: prev,
+            collided: true,
+        };
     }
     for _ in 0..steps {
         st = advance(&st, &u, g);
-        let c = world.distance(Point2::new(st[0], st[1])) - cfg.robot_radius;
+        let c = clearance(&st);
         min_c = min_c.min(c);
         if prev.min(c) < cfg.safety_margin + 0.5 * st[3].abs() * cfg.dt {
-            return (st, min_c, true);
+            return Outcome {
+                end: st,
+                min_c,
+                end_c: c,
+                collided: true,
+            };
         }
         prev = c;
     }
-    (st, min_c, false)
+    Outcome {
+        end: st,
+        min_c,
+        end_c: prev,
+        collided: false,
+    }
+}
+
+/// [`simulate`] for `L` candidates in lockstep, with identical results: the kinematics of
+/// all lanes advance together (and vectorise), the clearance queries of different lanes
+/// overlap in the pipeline. A lane that collides keeps its outcome and idles.
+#[inline(always)]
+fn simulate_lanes<const L: usize>(
+    world: &World,
+    cfg: &DwaConfig,
+    g: Gains,
+    s: &State,
+    u: &[[f64; 2]; L],
+    steps: usize,
+) -> [Outcome; L] {
+    let cap = cfg.clearance_cap() + cfg.robot_radius;
+    let clearance = |x: f64, y: f64| world.distance_capped(Point2::new(x, y), cap) - cfg.robot_radius;
+    let c0 = clearance(s[0], s[1]);
+    let mut out = [Outcome {
+        end: *s,
+        min_c: c0,
+        end_c: c0,
+        collided: c0 < cfg.safety_margin,
+    }; L];
+    if c0 < cfg.safety_margin {
+        return out;
+    }
+    let mut st: [[f64; L]; 5] = std::array::from_fn(|c| [s[c]; L]);
+    let mut alive = L;
+    for _ in 0..steps {
+        advance_lanes(&mut st, u, g);
+        for (l, o) in out.iter_mut().enumerate() {
+            if o.collided {
+                continue;
+            }
+            let c = clearance(st[0][l], st[1][l]);
+            o.min_c = o.min_c.min(c);
+            let here = [st[0][l], st[1][l], st[2][l], st[3][l], st[4][l]];
+            if o.end_c.min(c) < cfg.safety_margin + 0.5 * here[3].abs() * cfg.dt {
+                o.collided = true;
+                alive -= 1;
+            }
+            o.end = here;
+            o.end_c = c;
+        }
+        if alive == 0 {
+            break;
+        }
+    }
+    out
+}
+
+const LANES: usize = 4;
+
+/// Outcomes of all `commands`, groups of [`LANES`] in lockstep and the rest one by one.
+#[inline(always)]
+fn simulate_all_generic(
+    world: &World,
+    cfg: &DwaConfig,
+    g: Gains,
+    s: &State,
+    commands: &[[f64; 2]],
+    steps: usize,
+) -> Vec<Outcome> {
+    let mut out = Vec::with_capacity(commands.len());
+    let mut groups = commands.chunks_exact(LANES);
+    for group in groups.by_ref() {
+        let u: [[f64; 2]; LANES] = std::array::from_fn(|l| group[l]);
+        out.extend(simulate_lanes(world, cfg, g, s, &u, steps));
+    }
+    out.extend(
+        groups
+            .remainder()
+            .iter()
+            .map(|&u| simulate(world, cfg, g, s, u, steps)),
+    );
+    out
+}
+
+/// [`simulate_all_generic`] compiled for AVX2; same operations, bit-identical results.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn simulate_all_avx2(
+    world: &World,
+    cfg: &DwaConfig,
+    g: Gains,
+    s: &State,
+    commands: &[[f64; 2]],
+    steps: usize,
+) -> Vec<Outcome> {
+    simulate_all_generic(world, cfg, g, s, commands, steps)
+}
+
+fn simulate_all(
+    world: &World,
+    cfg: &DwaConfig,
+    g: Gains,
+    s: &State,
+    commands: &[[f64; 2]],
+    steps: usize,
+) -> Vec<Outcome> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { simulate_all_avx2(world, cfg, g, s, commands, steps) };
+    }
+    simulate_all_generic(world, cfg, g, s, commands, steps)
 }
 
 /// One DWA planning step from `state` towards `goal` (m), following `path` (m, polyline
@@ -401,11 +540,11 @@ pub fn plan(
     let commands = sample_commands(cfg, state[3], state[4]);
     let mut candidates = Vec::with_capacity(commands.len());
     let mut best: Option<(usize, f64)> = None;
-    for (k, &u) in commands.iter().enumerate() {
-        let (end, min_c, collided) = simulate(model, world, cfg, state, u, steps);
-        let end_c = world.distance(Point2::new(end[0], end[1])) - cfg.robot_radius;
+    let outcomes = simulate_all(world, cfg, model.gains(cfg.dt), state, &commands, steps);
+    for (k, (&u, o)) in commands.iter().zip(&outcomes).enumerate() {
+        let (end, min_c) = (o.end, o.min_c);
         let braking = end[3] * end[3] / (2.0 * cfg.accel_v);
-        let feasible = !collided && braking <= end_c;
+        let feasible = !o.collided && braking <= o.end_c;
         let (gx, gy) = (local_goal.point[0] - end[0], local_goal.point[1] - end[1]);
         let (sin_e, cos_e) = sin_cos(end[2]);
         let dist = (gx * gx + gy * gy).sqrt();

@@ -58,17 +58,19 @@ pub struct World {
 /// Exact nearest-circle lookup: a uniform grid of cells over the bounds, each listing only
 /// the circles that can be nearest to some point of the cell (circle `j` is listed when its
 /// lowest possible distance over the cell does not exceed the smallest highest possible
-/// distance of any circle). A query inside the bounds then scans a handful of circles, so
-/// its cost does not grow with the number of obstacles at constant density.
+/// distance of any circle), sorted by that lowest distance. A query scans its cell's list
+/// and stops at the first circle whose lowest distance cannot beat the best found, so it
+/// reads one or two circles, however many obstacles the world has.
 #[derive(Debug, Clone, Default)]
 struct NearestIndex {
     origin: [f64; 2],
-    cell: f64,
+    inv_cell: f64,
     cols: usize,
     rows: usize,
-    /// Circles of cell `k` are `items[starts[k]..starts[k + 1]]`.
+    /// Circles of cell `k` are `items[starts[k]..starts[k + 1]]`, as
+    /// `[x, y, r, lowest distance over the cell]`.
     starts: Vec<u32>,
-    items: Vec<u32>,
+    items: Vec<[f64; 4]>,
 }
 
 impl NearestIndex {
@@ -86,10 +88,15 @@ impl NearestIndex {
         let mut starts = Vec::with_capacity(rows * cols + 1);
         let mut items = Vec::new();
         starts.push(0);
+        // Each list is exact for its cell grown by a hair, so that a point that rounding puts
+        // into a neighbouring cell still finds its nearest circle there.
+        let hair = 1e-9 * cell;
         for row in 0..rows {
-            let (y0, y1) = (b.ymin + row as f64 * cell, b.ymin + (row + 1) as f64 * cell);
+            let y0 = b.ymin + row as f64 * cell - hair;
+            let y1 = b.ymin + (row + 1) as f64 * cell + hair;
             for col in 0..cols {
-                let (x0, x1) = (b.xmin + col as f64 * cell, b.xmin + (col + 1) as f64 * cell);
+                let x0 = b.xmin + col as f64 * cell - hair;
+                let x1 = b.xmin + (col + 1) as f64 * cell + hair;
                 let lowest = |&[x, y, r]: &[f64; 3]| {
                     let (dx, dy) = (x.clamp(x0, x1) - x, y.clamp(y0, y1) - y);
                     (dx * dx + dy * dy).sqrt() - r
@@ -102,17 +109,20 @@ impl NearestIndex {
                     (dx * dx + dy * dy).sqrt() - r
                 };
                 let bound = circles.iter().map(highest).fold(f64::INFINITY, f64::min);
+                let first = items.len();
                 items.extend(
-                    (0..circles.len())
-                        .filter(|&j| lowest(&circles[j]) <= bound)
-                        .map(|j| j as u32),
+                    circles
+                        .iter()
+                        .map(|c| [c[0], c[1], c[2], lowest(c)])
+                        .filter(|it| it[3] <= bound),
                 );
+                items[first..].sort_by(|a, b| a[3].total_cmp(&b[3]));
                 starts.push(items.len() as u32);
             }
         }
         Self {
             origin: [b.xmin, b.ymin],
-            cell,
+            inv_cell: 1.0 / cell,
             cols,
             rows,
             starts,
@@ -121,14 +131,14 @@ impl NearestIndex {
     }
 
     /// Candidate circles for a point, or `None` outside the indexed area (or no index).
-    #[inline]
-    fn candidates(&self, p: &Point2<f64>) -> Option<&[u32]> {
+    #[inline(always)]
+    fn candidates(&self, p: &Point2<f64>) -> Option<&[[f64; 4]]> {
         if self.cols == 0 {
             return None;
         }
-        let col = ((p.x - self.origin[0]) / self.cell).floor();
-        let row = ((p.y - self.origin[1]) / self.cell).floor();
-        // Written so that NaN fails the test.
+        let col = (p.x - self.origin[0]) * self.inv_cell;
+        let row = (p.y - self.origin[1]) * self.inv_cell;
+        // Written so that NaN fails the test; truncation is floor for these non-negatives.
         if !(col >= 0.0 && row >= 0.0 && col < self.cols as f64 && row < self.rows as f64) {
             return None;
         }
@@ -205,15 +215,41 @@ impl World {
     /// Signed clearance (m) of point `p`: the distance to the nearest circle surface or wall,
     /// negative when `p` is inside a circle or outside the bounds.
     pub fn distance(&self, p: Point2<f64>) -> f64 {
-        let wall = self.bounds.wall_distance(p);
+        self.distance_capped(p, f64::INFINITY)
+    }
+
+    /// `min(self.distance(p), cap)`, exactly, and faster for a small `cap` (m): the scan of
+    /// the candidate circles stops as soon as none can come closer than the best so far.
+    #[inline(always)]
+    pub fn distance_capped(&self, p: Point2<f64>, cap: f64) -> f64 {
+        // Plain comparisons instead of f64::min (one minsd each): past the check below no
+        // operand is NaN.
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return f64::NAN;
+        }
+        let least = |a: f64, b: f64| if b < a { b } else { a };
+        let b = &self.bounds;
+        let mut best = least(
+            least(
+                least(p.x - b.xmin, b.xmax - p.x),
+                least(p.y - b.ymin, b.ymax - p.y),
+            ),
+            cap,
+        );
         match self.index.candidates(&p) {
-            Some(near) => near
-                .iter()
-                .map(|&i| self.circle_distance(i as usize, &p))
-                .fold(wall, f64::min),
+            Some(near) => {
+                for &[x, y, r, lowest] in near {
+                    if lowest >= best {
+                        break;
+                    }
+                    let (dx, dy) = (p.x - x, p.y - y);
+                    best = least(best, (dx * dx + dy * dy).sqrt() - r);
+                }
+                best
+            }
             None => (0..self.len())
                 .map(|i| self.circle_distance(i, &p))
-                .fold(wall, f64::min),
+                .fold(best, f64::min),
         }
     }
 

@@ -127,7 +127,7 @@ pub(crate) fn advance(s: &State, u: &Command, g: Gains) -> State {
 /// arithmetic is [`advance`]'s, written lane-wise and branch-free so that it vectorises;
 /// lanes whose angle needs the slow paths are redone by [`advance`].
 #[inline(always)]
-fn advance_lanes<const L: usize>(st: &mut [[f64; L]; 5], u: &[Command; L], g: Gains) {
+pub(crate) fn advance_lanes<const L: usize>(st: &mut [[f64; L]; 5], u: &[Command; L], g: Gains) {
     let th = st[2];
     if th.iter().any(|a| !(a.abs() <= SIN_COS_RANGE)) {
         for (l, ul) in u.iter().enumerate() {

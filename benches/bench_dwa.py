@@ -1,0 +1,76 @@
+"""One DWA planning step: 800 candidates (20 x 40 samples) x 40 steps (dt 0.1 s, 4 s).
+
+Random forests of 25, 100 and 400 circles at the same density (the map grows with the
+count), the robot at the centre heading to a goal 8 m away: the cost per simulated state
+should stay flat as obstacles are added, which the nearest-circle index of ``tn.World``
+makes so. Rust beside the pure-Python twin.
+
+    pytest benches/bench_dwa.py --benchmark-json=bench-dwa.json
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import trinav as tn
+
+CONFIG = tn.DWAConfig(n_v=20, n_omega=40, predict_time=4.0, dt=0.1)
+COUNTS = (25, 100, 400)
+AREA_PER_CIRCLE = 12.0  # m^2, about the reference scenario's clutter
+
+
+def forest(n: int, seed: int = 0) -> tn.World:
+    """`n` circles (r 0.2..0.5 m) in a square sized for the density, none within 1.5 m of
+    the centre (where the robot stands)."""
+    rng = np.random.default_rng(seed)
+    half = np.sqrt(n * AREA_PER_CIRCLE) / 2
+    circles = []
+    while len(circles) < n:
+        x, y = rng.uniform(-half, half, 2)
+        if np.hypot(x, y) > 1.5:
+            circles.append((x, y, rng.uniform(0.2, 0.5)))
+    return tn.World(np.array(circles), bounds=(-half - 2, half + 2, -half - 2, half + 2))
+
+
+@pytest.fixture(scope="module", params=COUNTS, ids=lambda n: f"{n}circles")
+def case(request):
+    world = forest(request.param)
+    state = np.array([0.0, 0.0, 0.3, 0.4, 0.0])
+    goal = (8.0 * np.cos(0.3), 8.0 * np.sin(0.3))
+    return request.param, world, state, goal
+
+
+def simulated_states(planner, state, goal, world) -> int:
+    """States the planner simulates: each candidate's rollout up to its first collision."""
+    out = planner.plan(state, goal, world, return_candidates=True)
+    model = tn.UnicycleModel(CONFIG.tau_v, CONFIG.tau_omega)
+    steps = round(CONFIG.predict_time / CONFIG.dt)
+    total = 0
+    for u in out.candidates.commands:
+        traj = model.rollout(state, np.tile(u, (steps, 1)), CONFIG.dt)
+        clear = world.distance(traj[:, :2]) - CONFIG.robot_radius
+        chord = np.abs(traj[1:, 3]) * CONFIG.dt / 2 + CONFIG.safety_margin
+        bad = np.flatnonzero(np.minimum(clear[:-1], clear[1:]) < chord)
+        total += (bad[0] + 1) if bad.size else steps
+    return total
+
+
+def test_rust(benchmark, case):
+    n, world, state, goal = case
+    benchmark.group = f"dwa-800x40-{n}circles"
+    planner = tn.DWAPlanner(CONFIG)
+    out = benchmark(planner.plan, state, goal, world)
+    states = simulated_states(planner, state, goal, world)
+    benchmark.extra_info.update(
+        states=states,
+        ns_per_state=benchmark.stats.stats.median / states * 1e9,
+        n_feasible=out.n_feasible,
+    )
+
+
+def test_python_twin(benchmark, case):
+    n, world, state, goal = case
+    benchmark.group = f"dwa-800x40-{n}circles"
+    planner = tn.DWAPlanner(CONFIG, backend="python")
+    benchmark.pedantic(planner.plan, args=(state, goal, world), rounds=1, iterations=1)
