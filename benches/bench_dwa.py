@@ -52,7 +52,7 @@ def simulated_states(planner, state, goal, world) -> int:
         clear = world.distance(traj[:, :2]) - CONFIG.robot_radius
         chord = np.abs(traj[1:, 3]) * CONFIG.dt / 2 + CONFIG.safety_margin
         bad = np.flatnonzero(np.minimum(clear[:-1], clear[1:]) < chord)
-        total += (bad[0] + 1) if bad.size else steps
+        total += int(bad[0] + 1) if bad.size else steps
     return total
 
 

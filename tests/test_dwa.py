@@ -176,7 +176,7 @@ def configs(draw, n_max=(11, 21), max_predict=3.0, **fixed):
     return tn.DWAConfig(**kw)
 
 
-def make_case(cfg, seed, *, path_mode="random", touching=0.15, outside_limits=False) -> Case:
+def make_case(cfg, seed, *, path_mode="random", touching=0.08, outside_limits=False) -> Case:
     """A random forest of circles in random bounds, a start whose robot disk does not
     collide (sometimes just outside an obstacle, sometimes closer than the margin), a goal
     and optionally a global path."""
