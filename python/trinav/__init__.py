@@ -9,7 +9,7 @@ from __future__ import annotations
 from . import movingai, scenarios
 from ._core import __version__
 from .astar import Path, astar
-from .dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult
+from .dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult, ExtraCritic
 from .errors import (
     InvalidInputError,
     NoPathError,
@@ -37,6 +37,7 @@ __all__ = [
     "DWAResult",
     "DWACandidates",
     "CRITICS",
+    "ExtraCritic",
     "wrap_angle",
     "Scenario",
     "scenarios",

@@ -3,6 +3,8 @@
 Units: metres, seconds, radians. Errors are raised as the classes of ``trinav.errors``.
 """
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -49,6 +51,41 @@ class UnicycleModel:
     def rollout_batch(
         self, states: NDArray[np.float64], commands: NDArray[np.float64], dt: float
     ) -> NDArray[np.float64]: ...
+
+class DwaPlanner:
+    def __init__(
+        self,
+        *,
+        robot_radius: float,
+        safety_margin: float,
+        v_min: float,
+        v_max: float,
+        omega_max: float,
+        accel_v: float,
+        accel_omega: float,
+        period: float,
+        dt: float,
+        predict_time: float,
+        n_v: int,
+        n_omega: int,
+        obstacle_range: float,
+        lookahead: float,
+        lookahead_gain: float,
+        recovery_v: float,
+        recovery_omega: float,
+        weights: tuple[float, ...],
+        tau_v: float,
+        tau_omega: float,
+    ) -> None: ...
+    def plan(
+        self,
+        state: NDArray[np.float64],
+        goal: tuple[float, float],
+        world: World,
+        path: NDArray[np.float64] | None = None,
+    ) -> dict[str, Any]: ...
+    @staticmethod
+    def critic_names() -> list[str]: ...
 
 def astar(
     grid: OccupancyGrid,

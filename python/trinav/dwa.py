@@ -26,7 +26,7 @@ and says so; after ``max_recovery_cycles`` consecutive recoveries the result is 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -37,6 +37,7 @@ from . import _core
 from ._validate import STATE, float_array, point
 from ._validate import backend as check_backend
 from .errors import InvalidInputError
+from .kinematics import UnicycleModel
 from .reference import dwa as reference
 from .world import World
 
@@ -127,8 +128,25 @@ class DWACandidates:
     critics: NDArray[np.float64]
     """``(n, len(CRITICS))`` raw critic values."""
     scores: NDArray[np.float64]
-    """Weighted scores, ``-inf`` where infeasible."""
+    """Weighted scores, ``-inf`` where infeasible (extra critics included)."""
+    trajectories: NDArray[np.float64]
+    """``(n, steps + 1, 5)`` rollouts of every candidate over the whole horizon (the planner
+    stops a rollout at its first collision; these go on)."""
     names: tuple[str, ...] = CRITICS
+    """Names of the columns of `critics`: the built-ins, then any extra critics."""
+
+
+@dataclass(frozen=True)
+class ExtraCritic:
+    """A user critic: ``weight * fn(candidates)`` is added to each feasible score.
+
+    `fn` receives the :class:`DWACandidates` of the step (built-in critics, trajectories) and
+    returns one number per candidate, higher meaning better; `weight` >= 0.
+    """
+
+    name: str
+    weight: float
+    fn: Callable[[DWACandidates], ArrayLike]
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,7 +179,12 @@ class DWAPlanner:
     clears it.
     """
 
-    def __init__(self, config: DWAConfig | None = None, backend: str = "rust"):
+    def __init__(
+        self,
+        config: DWAConfig | None = None,
+        backend: str = "rust",
+        extra_critics: Sequence[ExtraCritic] = (),
+    ):
         self.config = config if config is not None else DWAConfig()
         if not isinstance(self.config, DWAConfig):
             raise InvalidInputError(f"config must be a DWAConfig, got {type(config).__name__}")
@@ -170,6 +193,15 @@ class DWAPlanner:
         # Both backends validate the same way (the core's checks, messages and all).
         self._core = _core.DwaPlanner(**kw)
         self._reference = reference.ReferenceDWA(**kw) if self.backend == "python" else None
+        self._model = UnicycleModel(self.config.tau_v, self.config.tau_omega)
+        self.extra_critics = tuple(extra_critics)
+        for c in self.extra_critics:
+            if not isinstance(c, ExtraCritic):
+                raise InvalidInputError(f"extra critics must be ExtraCritic, got {c!r}")
+            if c.name in CRITICS or not (math.isfinite(c.weight) and c.weight >= 0):
+                raise InvalidInputError(
+                    f"extra critic {c.name!r} needs a new name and a weight >= 0, got {c.weight}"
+                )
         self._recovery_cycles = 0
 
     def reset(self) -> None:
@@ -204,30 +236,70 @@ class DWAPlanner:
             out = self._reference.plan(
                 s.tolist(), g, world.circles.tolist(), world.bounds, path_list
             )
-        self._recovery_cycles = self._recovery_cycles + 1 if out["recovery"] else 0
         best = out["best"]
         scores = np.asarray(out["scores"], dtype=np.float64)
+        command = np.asarray(out["command"], dtype=np.float64)
+        trajectory = np.asarray(out["trajectory"], dtype=np.float64).reshape(-1, 5)
         cands = None
-        if return_candidates:
-            cands = DWACandidates(
-                commands=np.asarray(out["commands"], dtype=np.float64).reshape(-1, 2),
-                feasible=np.asarray(out["feasible"], dtype=bool),
-                min_clearance=np.asarray(out["min_clearance"], dtype=np.float64),
-                critics=np.asarray(out["critics"], dtype=np.float64).reshape(-1, len(CRITICS)),
-                scores=scores,
-            )
-        v, w = (float(x) for x in out["command"])
+        if return_candidates or self.extra_critics:
+            cands = self._candidates(s, out, scores)
+            if self.extra_critics:
+                cands, best = self._rescore(cands)
+                scores = cands.scores
+                if best is not None:
+                    command = cands.commands[best]
+                    trajectory = cands.trajectories[best]
+        recovery = best is None
+        self._recovery_cycles = self._recovery_cycles + 1 if recovery else 0
         lg = out["local_goal"]
         return DWAResult(
-            v=v,
-            omega=w,
-            trajectory=np.asarray(out["trajectory"], dtype=np.float64).reshape(-1, 5),
+            v=float(command[0]),
+            omega=float(command[1]),
+            trajectory=trajectory,
             score=float(scores[best]) if best is not None else -math.inf,
             n_candidates=len(scores),
             n_feasible=int(np.count_nonzero(np.asarray(out["feasible"]))),
-            recovery=bool(out["recovery"]),
+            recovery=recovery,
             recovery_cycles=self._recovery_cycles,
             stuck=self._recovery_cycles > self.config.max_recovery_cycles,
             local_goal=(float(lg[0]), float(lg[1])),
-            candidates=cands,
+            candidates=cands if return_candidates else None,
         )
+
+    def _candidates(self, state, out, scores) -> DWACandidates:
+        commands = np.asarray(out["commands"], dtype=np.float64).reshape(-1, 2)
+        steps = len(out["trajectory"]) - 1
+        seqs = np.repeat(commands[:, None, :], steps, axis=1)
+        trajectories = self._model.rollout_batch(state, seqs, self.config.dt, backend=self.backend)
+        return DWACandidates(
+            commands=commands,
+            feasible=np.asarray(out["feasible"], dtype=bool),
+            min_clearance=np.asarray(out["min_clearance"], dtype=np.float64),
+            critics=np.asarray(out["critics"], dtype=np.float64).reshape(-1, len(CRITICS)),
+            scores=scores,
+            trajectories=trajectories,
+        )
+
+    def _rescore(self, cands: DWACandidates) -> tuple[DWACandidates, int | None]:
+        """Adds the extra critics to the feasible scores and picks the best again (first
+        index on ties, as the core does)."""
+        columns, scores = [cands.critics], cands.scores.copy()
+        for c in self.extra_critics:
+            values = np.asarray(c.fn(cands), dtype=np.float64).reshape(-1)
+            if values.shape != scores.shape or not np.isfinite(values[cands.feasible]).all():
+                raise InvalidInputError(
+                    f"extra critic {c.name!r} must return {len(scores)} finite values"
+                )
+            columns.append(values[:, None])
+            scores[cands.feasible] += c.weight * values[cands.feasible]
+        best = int(np.argmax(scores)) if cands.feasible.any() else None
+        rescored = DWACandidates(
+            commands=cands.commands,
+            feasible=cands.feasible,
+            min_clearance=cands.min_clearance,
+            critics=np.hstack(columns),
+            scores=scores,
+            trajectories=cands.trajectories,
+            names=CRITICS + tuple(c.name for c in self.extra_critics),
+        )
+        return rescored, best

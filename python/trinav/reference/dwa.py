@@ -86,8 +86,41 @@ class ReferenceDWA:
     """The DWA of ``trinav-core``, statement by statement. Takes the keyword arguments of
     ``trinav._core.DwaPlanner`` (already validated there)."""
 
-    def __init__(self, **kw):
-        self.__dict__.update(kw)
+    def __init__(
+        self,
+        *,
+        robot_radius: float,
+        safety_margin: float,
+        v_min: float,
+        v_max: float,
+        omega_max: float,
+        accel_v: float,
+        accel_omega: float,
+        period: float,
+        dt: float,
+        predict_time: float,
+        n_v: int,
+        n_omega: int,
+        obstacle_range: float,
+        lookahead: float,
+        lookahead_gain: float,
+        recovery_v: float,
+        recovery_omega: float,
+        weights: tuple[float, ...],
+        tau_v: float,
+        tau_omega: float,
+    ):
+        self.robot_radius, self.safety_margin = robot_radius, safety_margin
+        self.v_min, self.v_max, self.omega_max = v_min, v_max, omega_max
+        self.accel_v, self.accel_omega, self.period = accel_v, accel_omega, period
+        self.dt, self.predict_time, self.n_v, self.n_omega = dt, predict_time, n_v, n_omega
+        self.obstacle_range, self.lookahead, self.lookahead_gain = (
+            obstacle_range,
+            lookahead,
+            lookahead_gain,
+        )
+        self.recovery_v, self.recovery_omega = recovery_v, recovery_omega
+        self.weights, self.tau_v, self.tau_omega = weights, tau_v, tau_omega
 
     def window(self, v: float, w: float):
         dv, dw = self.accel_v * self.period, self.accel_omega * self.period
