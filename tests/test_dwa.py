@@ -6,7 +6,7 @@ recovery, lookahead), and between the Rust core and its pure-Python twin."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -113,6 +113,12 @@ def lookahead(path, p, distance):
 # --- cases -----------------------------------------------------------------------------------
 
 
+def steps_of(cfg) -> int:
+    """Rollout steps, round(predict_time / dt) and at least 1 (half-integer ratios, where the
+    twins round apart, are kept out of the strategies)."""
+    return max(int(math.floor(cfg.predict_time / cfg.dt + 0.5)), 1)
+
+
 @dataclass
 class Case:
     cfg: tn.DWAConfig
@@ -128,8 +134,7 @@ class Case:
 
     @property
     def steps(self) -> int:
-        # round(predict_time / dt); the strategies keep the ratio away from half-integers.
-        return max(int(math.floor(self.cfg.predict_time / self.cfg.dt + 0.5)), 1)
+        return steps_of(self.cfg)
 
     @property
     def model(self) -> tn.UnicycleModel:
@@ -141,14 +146,15 @@ class Case:
 
 
 @st.composite
-def configs(draw, n_max=(11, 21), max_predict=3.0, **fixed):
+def configs(draw, n_max=(11, 21), max_predict=3.0):
     tau_v = draw(st.floats(0.08, 0.5))
     tau_omega = draw(st.floats(0.05, 0.4))
     dt = min(draw(st.floats(0.02, 0.2)), 1.9 * min(tau_v, tau_omega))
     predict_time = draw(st.floats(dt, max_predict))
-    frac = (predict_time / dt) % 1.0
-    # (predict_time / dt exactly at a half-integer: see the report; the twins round apart.)
-    assume(abs(frac - 0.5) > 1e-6)
+    # Known defect, kept out: at a ratio predict_time / dt of exactly k + 1/2 the core rounds
+    # half away from zero (f64::round) and the Python twin half to even (round), so the
+    # twins roll out different numbers of steps (e.g. predict_time=0.25, dt=0.1: 3 against 2).
+    assume(abs((predict_time / dt) % 1.0 - 0.5) > 1e-6)
     v_min = draw(st.floats(-0.5, 0.0))
     kw = dict(
         robot_radius=draw(st.floats(0.1, 0.45)),
@@ -172,14 +178,15 @@ def configs(draw, n_max=(11, 21), max_predict=3.0, **fixed):
         tau_v=tau_v,
         tau_omega=tau_omega,
     )
-    kw.update(fixed)
     return tn.DWAConfig(**kw)
 
 
 def make_case(cfg, seed, *, path_mode="random", touching=0.08, outside_limits=False) -> Case:
     """A random forest of circles in random bounds, a start whose robot disk does not
     collide (sometimes just outside an obstacle, sometimes closer than the margin), a goal
-    and optionally a global path."""
+    and optionally a global path. Start velocities are within the limits unless
+    `outside_limits` (known defect, kept out elsewhere: beyond the limits the clearance cap,
+    computed from the limits, can make feasible candidates infeasible)."""
     rng = np.random.default_rng(seed)
     r = cfg.robot_radius
     hw, hh = rng.uniform(2.5, 7.0, size=2)
@@ -236,6 +243,17 @@ def cases(draw, n_max=(11, 21), max_predict=3.0, path_mode="random", **kw):
 # --- the oracle ------------------------------------------------------------------------------
 
 
+def clearance_cap(cfg) -> float:
+    """The documented cap of the reported clearances: the largest clearance any decision looks
+    at (obstacle range, chord test and braking distance at the fastest limit speed)."""
+    fastest = max(abs(cfg.v_min), abs(cfg.v_max))
+    return max(
+        cfg.obstacle_range,
+        cfg.safety_margin + 0.5 * fastest * cfg.dt,
+        fastest**2 / (2.0 * cfg.accel_v),
+    )
+
+
 def window(cfg, v, w):
     """The reachable commands within one period, clipped to the limits."""
     dv, dw = cfg.accel_v * cfg.period, cfg.accel_omega * cfg.period
@@ -253,9 +271,7 @@ def expected_commands(case, got):
     v_lo, v_hi, w_lo, w_hi = window(cfg, v0, w0)
     vs = np.linspace(v_lo, v_hi, cfg.n_v) if cfg.n_v > 1 else np.array([0.5 * (v_lo + v_hi)])
     ws = (
-        np.linspace(w_lo, w_hi, cfg.n_omega)
-        if cfg.n_omega > 1
-        else np.array([0.5 * (w_lo + w_hi)])
+        np.linspace(w_lo, w_hi, cfg.n_omega) if cfg.n_omega > 1 else np.array([0.5 * (w_lo + w_hi)])
     )
     lattice = np.array([[v, w] for v in vs for w in ws])
     m = cfg.n_v * cfg.n_omega
@@ -280,12 +296,15 @@ class Brute:
     critics: np.ndarray
     scores: np.ndarray
     local_goal: np.ndarray
+    trajectories: np.ndarray  # full-horizon rollouts
 
 
 def brute_force(case, commands) -> Brute:
     """Every candidate recomputed from the documented semantics: rollout with the one model,
     clearance by brute force, the chord rule (both ends of a chord of length l need
-    margin + l / 2), braking at the end, the critics of the table and the weighted score."""
+    margin + l / 2), braking at the end, the critics of the table and the weighted score.
+    For start velocities within the limits the clearance cap changes no decision, so the
+    decisions here use exact clearances; only the reported `min_clearance` is capped."""
     cfg, s = case.cfg, case.state
     r, margin = cfg.robot_radius, cfg.safety_margin
     if case.path is None:
@@ -297,7 +316,13 @@ def brute_force(case, commands) -> Brute:
     model, steps = case.model, case.steps
     n = len(commands)
     out = Brute(
-        np.zeros(n, bool), np.zeros(n, bool), np.zeros(n), np.zeros((n, 5)), np.zeros(n), lg
+        np.zeros(n, bool),
+        np.zeros(n, bool),
+        np.zeros(n),
+        np.zeros((n, 5)),
+        np.zeros(n),
+        lg,
+        np.zeros((n, steps + 1, 5)),
     )
     for k, u in enumerate(commands):
         traj = model.rollout(s, np.tile(u, (steps, 1)), cfg.dt)
@@ -322,9 +347,10 @@ def brute_force(case, commands) -> Brute:
         obstacle = 1.0 - np.clip(min_c, 0.0, cfg.obstacle_range) / cfg.obstacle_range
         path = 0.0 if path_dir is None else abs(wrap(end[2] - path_dir))
         critics = np.array([-dist, u[0], heading, obstacle, path])
+        out.trajectories[k] = traj
         out.feasible[k] = feasible
         out.knife[k] = min(gaps) < KNIFE
-        out.min_clearance[k] = min_c
+        out.min_clearance[k] = min(min_c, clearance_cap(cfg))
         out.critics[k] = critics
         out.scores[k] = float(critics @ signed) if feasible else -math.inf
     return out
@@ -343,7 +369,7 @@ def chosen_index(out) -> int:
 # --- 1. safety with exact geometry -----------------------------------------------------------
 
 
-@settings(max_examples=400, **PROPERTY)
+@settings(max_examples=1000, **PROPERTY)
 @given(cases())
 def test_chosen_trajectory_is_safe_with_exact_geometry(case):
     cfg = case.cfg
@@ -356,6 +382,10 @@ def test_chosen_trajectory_is_safe_with_exact_geometry(case):
     # Recovery exactly when nothing is feasible.
     assert out.recovery == (out.n_feasible == 0)
     assert out.n_feasible <= out.n_candidates
+    start = world_dist(case.circles, case.bounds, case.state[:2])[0] - cfg.robot_radius
+    if case.state[3] == 0.0 and start >= cfg.safety_margin + 1e-9:
+        # At rest with the margin kept, the stop (v stays 0) is always feasible.
+        assert not out.recovery
     if out.recovery:
         assert out.score == -math.inf
         return
@@ -378,7 +408,7 @@ def test_chosen_trajectory_is_safe_with_exact_geometry(case):
 # --- 2. the best-scoring feasible candidate, by brute force ----------------------------------
 
 
-@settings(max_examples=300, **PROPERTY)
+@settings(max_examples=600, **PROPERTY)
 @given(cases(n_max=(3, 5)))
 def test_candidates_match_brute_force_and_best_is_chosen(case):
     out = case.plan(return_candidates=True)
@@ -390,6 +420,9 @@ def test_candidates_match_brute_force_and_best_is_chosen(case):
     assert cands.feasible.dtype == np.bool_
     expected_commands(case, cands.commands)
     bf = brute_force(case, cands.commands)
+    # Every candidate's rollout over the whole horizon, with the one model.
+    assert cands.trajectories.shape == (n, case.steps + 1, 5)
+    np.testing.assert_allclose(cands.trajectories, bf.trajectories, rtol=0, atol=1e-12)
     np.testing.assert_allclose(out.local_goal, bf.local_goal, rtol=0, atol=1e-9)
     ok = ~bf.knife
     np.testing.assert_array_equal(cands.feasible[ok], bf.feasible[ok])
@@ -405,6 +438,7 @@ def test_candidates_match_brute_force_and_best_is_chosen(case):
     assert not out.recovery
     j = chosen_index(out)
     assert out.score == cands.scores[j]
+    np.testing.assert_array_equal(out.trajectory, cands.trajectories[j])
     # The argmax among the feasible, the first one on ties.
     assert (cands.scores[:j] < cands.scores[j]).all()
     assert (cands.scores[j:] <= cands.scores[j]).all()
@@ -454,10 +488,11 @@ def assert_twins_agree(case):
         assert (rust.v, rust.omega) == (py.v, py.omega)
         assert rust.score == py.score == -math.inf
     elif (rust.v, rust.omega) != (py.v, py.omega):
-        # Only a near tie may be decided differently.
-        j = chosen_index(rust)
+        # Only a near tie may be decided differently; an exact tie in both goes to the first.
+        j, k = chosen_index(rust), chosen_index(py)
         best = pc.scores[pc.feasible].max()
         assert pc.feasible[j] and pc.scores[j] >= best - 1e-9, (pc.scores[j], best)
+        assert not (rc.scores[j] == rc.scores[k] and pc.scores[j] == pc.scores[k]), (j, k)
     else:
         assert rust.score == pytest.approx(py.score, abs=1e-9)
     if (rust.v, rust.omega) == (py.v, py.omega):
@@ -465,7 +500,7 @@ def assert_twins_agree(case):
     return rust
 
 
-@settings(max_examples=150, **PROPERTY)
+@settings(max_examples=400, **PROPERTY)
 @given(cases(n_max=(3, 5), max_predict=2.0, touching=0.3))
 def test_rust_and_python_twins_agree(case):
     assert_twins_agree(case)
@@ -478,3 +513,471 @@ def test_twins_agree_on_recoveries():
         case = make_case(cfg, seed, touching=1.0)
         seen += assert_twins_agree(case).recovery
     assert seen >= 5, seen
+
+
+# --- 4. the dynamic window -------------------------------------------------------------------
+
+
+@settings(max_examples=300, **PROPERTY)
+@given(cases(outside_limits=True))
+def test_window_respects_acceleration_and_velocity_limits(case):
+    cfg = case.cfg
+    v0, w0 = case.state[3:5]
+    out = case.plan(return_candidates=True)
+    cmd = out.candidates.commands
+    v, w = cmd[:, 0], cmd[:, 1]
+    # Within 1e-12, not exactly (known defect): the lattice point lo + (hi - lo) * k / (n - 1)
+    # at k = n - 1 can overshoot the limit by an ulp, e.g. v_max=0.8, accel_v=5, n_v=7 from
+    # v = 0.5 samples v = 0.8000000000000002.
+    assert (v >= cfg.v_min - 1e-12).all() and (v <= cfg.v_max + 1e-12).all(), (v.min(), v.max())
+    assert (np.abs(w) <= cfg.omega_max + 1e-12).all(), np.abs(w).max()
+    dv, dw = cfg.accel_v * cfg.period, cfg.accel_omega * cfg.period
+    inside = cfg.v_min <= v0 <= cfg.v_max and abs(w0) <= cfg.omega_max
+    if inside:
+        assert (np.abs(v - v0) <= dv + 1e-12).all(), np.abs(v - v0).max() - dv
+        assert (np.abs(w - w0) <= dw + 1e-12).all(), np.abs(w - w0).max() - dw
+        # The current command itself is a candidate.
+        assert ((v == v0) & (w == w0)).any()
+    else:
+        # Beyond the limits: the nearest reachable band.
+        gap_v = max(cfg.v_min - v0, v0 - cfg.v_max, 0.0)
+        gap_w = max(abs(w0) - cfg.omega_max, 0.0)
+        assert (np.abs(v - v0) <= max(dv, gap_v) + 1e-12).all()
+        assert (np.abs(w - w0) <= max(dw, gap_w) + 1e-12).all()
+    # The stop, clipped into the window, is a candidate.
+    v_lo, v_hi, w_lo, w_hi = window(cfg, v0, w0)
+    stop = (min(max(0.0, v_lo), v_hi), min(max(0.0, w_lo), w_hi))
+    assert ((v == stop[0]) & (w == stop[1])).any(), stop
+    # n_v x n_omega lattice spanning the window (v-major), then up to two extras.
+    m = cfg.n_v * cfg.n_omega
+    assert m <= out.n_candidates <= m + 2
+    grid = cmd[:m].reshape(cfg.n_v, cfg.n_omega, 2)
+    assert (grid[:, :, 0] == grid[:, :1, 0]).all() and (grid[:, :, 1] == grid[:1, :, 1]).all()
+    for axis, (lo, hi, n) in enumerate([(v_lo, v_hi, cfg.n_v), (w_lo, w_hi, cfg.n_omega)]):
+        values = grid[:, 0, 0] if axis == 0 else grid[0, :, 1]
+        if n == 1:
+            assert values[0] == pytest.approx(0.5 * (lo + hi), abs=1e-12)
+        else:
+            np.testing.assert_allclose(values[[0, -1]], [lo, hi], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(np.diff(values), (hi - lo) / (n - 1), rtol=0, atol=1e-12)
+    expected_commands(case, cmd)
+
+
+# --- 5. recovery -----------------------------------------------------------------------------
+
+
+def nearest_obstacle(circles, bounds, p):
+    """(clearance, bearing in the world frame of the nearest point of the nearest obstacle)
+    by brute force over circles and walls."""
+    xmin, xmax, ymin, ymax = bounds
+    options = [
+        (p[0] - xmin, PI),
+        (xmax - p[0], 0.0),
+        (p[1] - ymin, -PI / 2),
+        (ymax - p[1], PI / 2),
+    ]
+    for cx, cy, r in circles:
+        options.append((math.hypot(p[0] - cx, p[1] - cy) - r, math.atan2(cy - p[1], cx - p[0])))
+    options.sort(key=lambda o: o[0])
+    return options[0], options[1]
+
+
+def boxed_in(rng, cfg, *, ring=False, wall=False):
+    """A robot at rest closer than the safety margin to one obstacle (the nearest, at a
+    bearing clearly left or right of its heading), possibly among a ring of other ones."""
+    r, margin = cfg.robot_radius, cfg.safety_margin
+    p = rng.uniform(-1.0, 1.0, 2)
+    theta = rng.uniform(-PI, PI)
+    side = rng.choice([-1.0, 1.0])
+    bearing = side * rng.uniform(0.25, PI - 0.25)
+    gap = rng.uniform(0.0, 0.8 * margin)
+    circles = []
+    bounds = (-6.0, 6.0, -6.0, 6.0)
+    if wall:
+        # Turn the robot so that the wall x = xmax is at the wanted bearing.
+        theta = -bearing
+        p[0] = bounds[1] - r - gap
+    else:
+        cr = rng.uniform(0.1, 0.6)
+        a = theta + bearing
+        circles.append(
+            [p[0] + (r + cr + gap) * math.cos(a), p[1] + (r + cr + gap) * math.sin(a), cr]
+        )
+    if ring:
+        for a in np.linspace(0, 2 * PI, 7)[:-1] + rng.uniform(0, 2 * PI):
+            if abs(wrap(a - theta - bearing)) < 0.9:
+                continue
+            cr = rng.uniform(0.05, 0.3)
+            d = r + cr + rng.uniform(gap + 0.01, gap + 0.15)
+            circles.append([p[0] + d * math.cos(a), p[1] + d * math.sin(a), cr])
+    circles = np.array(circles, float).reshape(-1, 3)
+    state = np.array([p[0], p[1], theta, 0.0, 0.0])
+    return state, circles, bounds, bearing
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("layout", ["circle", "ring", "wall"])
+def test_boxed_in_robot_backs_away_turning_its_front_away(backend, layout):
+    rng = np.random.default_rng(sum(map(ord, backend + layout)))
+    for _ in range(25):
+        cfg = tn.DWAConfig(
+            n_v=5,
+            n_omega=7,
+            safety_margin=rng.uniform(0.02, 0.1),
+            recovery_v=rng.uniform(-0.3, -0.05),
+            recovery_omega=rng.uniform(0.1, 1.0),
+        )
+        state, circles, bounds, bearing = boxed_in(
+            rng, cfg, ring=layout == "ring", wall=layout == "wall"
+        )
+        (clear, world_bearing), second = nearest_obstacle(circles, bounds, state[:2])
+        assert clear - cfg.robot_radius < cfg.safety_margin and second[0] > clear + 0.005
+        rel = wrap(world_bearing - state[2])
+        assert abs(rel - bearing) < 1e-9
+        out = tn.DWAPlanner(cfg, backend=backend).plan(
+            state, (5.0, 0.0), tn.World(circles, bounds), return_candidates=True
+        )
+        assert out.recovery and out.n_feasible == 0 and out.score == -math.inf
+        assert not out.candidates.feasible.any()
+        assert (out.candidates.scores == -math.inf).all()
+        v_lo, v_hi, w_lo, w_hi = window(cfg, 0.0, 0.0)
+        # Moves away from the obstacle as fast as the window allows: reversing from one in
+        # front, driving on from one behind ...
+        away = cfg.recovery_v if abs(bearing) <= PI / 2 else -cfg.recovery_v
+        assert (out.v < 0.0) == (abs(bearing) <= PI / 2)
+        assert out.v == pytest.approx(min(max(away, v_lo), v_hi), abs=1e-12)
+        # ... turning the front away from the obstacle: right (omega < 0) when it is on the
+        # left (bearing > 0), and the other way round.
+        assert np.sign(out.omega) == -np.sign(bearing), (out.omega, bearing)
+        assert abs(out.omega) == pytest.approx(min(cfg.recovery_omega, w_hi), abs=1e-12)
+        want = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega).rollout(
+            state, np.tile([out.v, out.omega], (steps_of(cfg), 1)), cfg.dt
+        )
+        np.testing.assert_allclose(out.trajectory, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("behind", [False, True])
+def test_recovery_increases_clearance(backend, behind):
+    rng = np.random.default_rng((7 if backend == "rust" else 8) + 2 * behind)
+    for _ in range(20):
+        cfg = tn.DWAConfig(n_v=5, n_omega=7, safety_margin=rng.uniform(0.03, 0.1))
+        state, circles, bounds, bearing = boxed_in(rng, cfg)
+        # Put the obstacle clearly in the front half (reversing moves away) or clearly in
+        # the back half (driving on does): both must gain clearance every cycle.
+        if behind and abs(bearing) < PI / 2 + 0.2:
+            state[2] = wrap(
+                state[2] + bearing - np.sign(bearing) * rng.uniform(PI / 2 + 0.25, PI - 0.1)
+            )
+        if not behind and abs(bearing) > PI / 2 - 0.2:
+            state[2] = wrap(state[2] + bearing - np.sign(bearing) * rng.uniform(0.25, 1.2))
+        world = tn.World(circles, bounds)
+        planner = tn.DWAPlanner(cfg, backend=backend)
+        model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
+        per_period = max(int(round(cfg.period / cfg.dt)), 1)
+        clearances = [world_dist(circles, bounds, state[:2])[0]]
+        recoveries = 0
+        for _cycle in range(6):
+            out = planner.plan(state, (5.0, 5.0), world)
+            if not out.recovery:
+                break
+            recoveries += 1
+            state = model.rollout(state, np.tile([out.v, out.omega], (per_period, 1)), cfg.dt)[-1]
+            clearances.append(world_dist(circles, bounds, state[:2])[0])
+        assert recoveries >= 2
+        assert (np.diff(clearances) > 0).all(), clearances
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("max_cycles", [1, 3])
+def test_repeated_recovery_counts_cycles_and_flags_stuck(backend, max_cycles):
+    cfg = tn.DWAConfig(n_v=3, n_omega=5, max_recovery_cycles=max_cycles)
+    rng = np.random.default_rng(max_cycles)
+    boxed, circles, bounds, _ = boxed_in(rng, cfg)
+    world = tn.World(circles, bounds)
+    free = np.array([-4.0, -4.0, 0.0, 0.0, 0.0])
+    planner = tn.DWAPlanner(cfg, backend=backend)
+    other = tn.DWAPlanner(cfg, backend=backend)
+    for k in range(1, max_cycles + 4):
+        out = planner.plan(boxed, (5.0, 0.0), world)
+        assert out.recovery and out.recovery_cycles == k
+        assert out.stuck == (k >= max_cycles + 1), (k, out.stuck)
+    # Each planner counts its own cycles.
+    assert other.plan(boxed, (5.0, 0.0), world).recovery_cycles == 1
+    # A feasible plan resets the count.
+    out = planner.plan(free, (5.0, 0.0), world)
+    assert not out.recovery and out.recovery_cycles == 0 and not out.stuck
+    assert planner.plan(boxed, (5.0, 0.0), world).recovery_cycles == 1
+    assert planner.plan(boxed, (5.0, 0.0), world).recovery_cycles == 2
+    # reset() clears it.
+    planner.reset()
+    out = planner.plan(boxed, (5.0, 0.0), world)
+    assert out.recovery_cycles == 1 and not out.stuck
+    for _ in range(max_cycles + 2):
+        out = planner.plan(boxed, (5.0, 0.0), world)
+    assert out.stuck
+    planner.reset()
+    assert not planner.plan(boxed, (5.0, 0.0), world).stuck
+
+
+# --- 6. the weights pull the way their signs say ---------------------------------------------
+
+WEIGHT_GRID = (0.0, 0.05, 0.2, 0.5, 1.0, 2.0, 5.0, 20.0)
+
+
+@settings(max_examples=400, **PROPERTY)
+@given(cases(n_max=(7, 9)), st.sampled_from(tn.CRITICS))
+def test_raising_a_weight_moves_the_chosen_critic_its_way(case, name):
+    # For a fixed feasible set, a1 = argmax(f + w1 g) and a2 = argmax(f + w2 g) with w1 < w2
+    # give (w2 - w1) (g(a2) - g(a1)) >= 0 (add the two optimality inequalities): the chosen
+    # g never falls as its weight rises. Critics with sign - are g = -critic.
+    col = tn.CRITICS.index(name)
+    chosen = []
+    for wt in WEIGHT_GRID:
+        cfg = replace(case.cfg, weights={**case.cfg.weights, name: wt})
+        out = Case(cfg, case.state, case.goal, case.circles, case.bounds, case.path).plan(
+            return_candidates=True
+        )
+        if out.recovery:
+            return  # nothing to choose (the feasible set does not depend on the weights)
+        chosen.append(out.candidates.critics[chosen_index(out), col])
+    pulled = SIGNS[name] * np.array(chosen)
+    # (speed: the chosen v never drops; obstacle: the chosen min(min_clearance,
+    # obstacle_range) never drops; goal: the chosen end-to-goal distance never grows.)
+    assert (np.diff(pulled) >= -1e-9).all(), (name, chosen)
+
+
+def test_speed_weight_changes_the_choice():
+    # A goal right behind the robot: the goal critic pulls back, the speed critic forward.
+    cfg = tn.DWAConfig(v_min=-0.5, weights={"heading": 0.0, "obstacle": 0.0})
+    state = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+    world = tn.World(None, (-10, 10, -10, 10))
+    vs = []
+    for wt in (0.0, 100.0):
+        c = replace(cfg, weights={**cfg.weights, "speed": wt})
+        vs.append(tn.DWAPlanner(c).plan(state, (-3.0, 0.0), world).v)
+    assert vs[0] < 0.0 < vs[1], vs
+
+
+# --- 7. local goal and free space ------------------------------------------------------------
+
+
+@settings(max_examples=300, **PROPERTY)
+@given(cases(n_max=(2, 2), path_mode="always"))
+def test_local_goal_is_the_lookahead_point_on_the_path(case):
+    cfg, s = case.cfg, case.state
+    out = case.plan()
+    lg = np.array(out.local_goal)
+    want, _, s0, s1 = lookahead(case.path, s[:2], cfg.lookahead + cfg.lookahead_gain * abs(s[3]))
+    np.testing.assert_allclose(lg, want, rtol=0, atol=1e-9)
+    assert polyline_distance(case.path, lg) <= 1e-9
+    total = float(np.hypot(*np.diff(case.path, axis=0).T).sum())
+    d = cfg.lookahead + cfg.lookahead_gain * abs(s[3])
+    assert s1 - s0 == pytest.approx(min(d, total - s0), abs=1e-9)
+    # Without a path the local goal is the goal itself.
+    no_path = tn.DWAPlanner(cfg).plan(s, case.goal, case.world)
+    assert no_path.local_goal == case.goal
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_local_goal_known_values(backend):
+    world = tn.World(None, (-10, 10, -10, 10))
+    path = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    cases_ = [
+        # (position, v, lookahead, gain, expected local goal): worked out by hand.
+        ((0.5, 0.3), 0.0, 1.0, 0.0, (1.5, 0.0)),
+        ((1.9, 0.0), 0.0, 1.0, 0.0, (2.0, 0.9)),
+        ((0.5, 0.3), 0.6, 1.0, 1.0, (2.0, 0.1)),
+        ((0.5, -0.3), -0.5, 0.5, 2.0, (2.0, 0.0)),
+        ((0.0, 0.0), 0.0, 100.0, 0.0, (2.0, 2.0)),
+        ((-3.0, 1.0), 0.0, 0.5, 0.0, (0.5, 0.0)),
+        ((5.0, 5.0), 0.0, 0.5, 0.0, (2.0, 2.0)),
+    ]
+    for (x, y), v, la, gain, want in cases_:
+        cfg = tn.DWAConfig(n_v=2, n_omega=2, lookahead=la, lookahead_gain=gain, v_min=-0.5)
+        out = tn.DWAPlanner(cfg, backend=backend).plan([x, y, 0.3, v, 0.0], (9, 9), world, path)
+        np.testing.assert_allclose(out.local_goal, want, rtol=0, atol=1e-12)
+    # Equally near to two segments (out and back): the first one counts.
+    cfg = tn.DWAConfig(n_v=2, n_omega=2, lookahead=0.5, lookahead_gain=0.0)
+    u_turn = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]
+    out = tn.DWAPlanner(cfg, backend=backend).plan([1.0, 0.5, 0.0, 0.0, 0.0], (9, 9), world, u_turn)
+    np.testing.assert_allclose(out.local_goal, (1.5, 0.0), rtol=0, atol=1e-12)
+    # A single-point path is its point.
+    out = tn.DWAPlanner(cfg, backend=backend).plan([0, 0, 0, 0, 0], (9, 9), world, [[3.0, -1.0]])
+    assert out.local_goal == (3.0, -1.0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_free_space_goal_straight_ahead_speeds_up_and_goes_straight(backend):
+    rng = np.random.default_rng(11 if backend == "rust" else 12)
+    world = tn.World(None, (-50, 50, -50, 50))
+    for _ in range(12 if backend == "rust" else 4):
+        cfg = tn.DWAConfig()
+        theta = rng.uniform(-PI, PI)
+        v0 = rng.uniform(0.0, cfg.v_max - cfg.accel_v * cfg.period - 0.05)
+        p = rng.uniform(-5, 5, 2)
+        goal = p + rng.uniform(3.0, 8.0) * np.array([math.cos(theta), math.sin(theta)])
+        out = tn.DWAPlanner(cfg, backend=backend).plan([p[0], p[1], theta, v0, 0.0], goal, world)
+        assert not out.recovery and out.n_feasible == out.n_candidates
+        assert out.v > v0 + 1e-9, (out.v, v0)
+        assert abs(out.omega) <= 0.05, out.omega
+
+
+# --- 8. bad input ----------------------------------------------------------------------------
+
+
+def raised_by(fn, *args, **kwargs) -> BaseException:
+    """The exception `fn` raises, caught as BaseException so that a pyo3 PanicException is
+    reported as such."""
+    try:
+        fn(*args, **kwargs)
+    except BaseException as exc:  # noqa: B036 - we want to see panics too
+        assert type(exc).__name__ != "PanicException", f"Rust panic: {exc}"
+        return exc
+    pytest.fail(f"{getattr(fn, '__name__', fn)} raised nothing")
+
+
+def expect_invalid(fragment, fn, *args, **kwargs):
+    exc = raised_by(fn, *args, **kwargs)
+    assert isinstance(exc, tn.InvalidInputError), f"{type(exc).__name__}: {exc}"
+    assert isinstance(exc, ValueError)
+    assert fragment in str(exc), str(exc)
+
+
+BAD_CONFIGS = [
+    ({"dt": 0.0}, "dt"),
+    ({"dt": -0.1}, "dt"),
+    ({"dt": math.nan}, "dt"),
+    ({"dt": 0.2}, "dt"),  # = 2 * tau_omega: the lag would oscillate
+    ({"dt": 0.25, "tau_omega": 0.1}, "dt"),
+    ({"predict_time": 0.0}, "predict_time"),
+    ({"predict_time": -1.0}, "predict_time"),
+    ({"predict_time": 0.05}, "predict_time"),  # < dt
+    ({"n_v": 0}, "n_v"),
+    ({"n_omega": 0}, "n_omega"),
+    ({"n_v": -3}, "n_v"),
+    ({"n_v": 2.5}, "n_v"),
+    ({"n_omega": "7"}, "n_omega"),
+    ({"n_v": True}, "n_v"),
+    ({"max_recovery_cycles": 0}, "max_recovery_cycles"),
+    ({"accel_v": -1.0}, "accel_v"),
+    ({"accel_v": 0.0}, "accel_v"),
+    ({"accel_omega": -3.0}, "accel_omega"),
+    ({"robot_radius": -0.1}, "robot_radius"),
+    ({"safety_margin": -0.01}, "safety_margin"),
+    ({"omega_max": -1.0}, "omega_max"),
+    ({"v_max": math.inf}, "v_max"),
+    ({"v_min": math.nan}, "v_min"),
+    ({"v_min": 0.9, "v_max": 0.5}, "v_min"),
+    ({"period": 0.0}, "period"),
+    ({"obstacle_range": 0.0}, "obstacle_range"),
+    ({"lookahead": -1.0}, "lookahead"),
+    ({"lookahead_gain": -0.5}, "lookahead_gain"),
+    ({"recovery_omega": -0.5}, "recovery_omega"),
+    ({"recovery_v": math.inf}, "recovery_v"),
+    ({"tau_v": 0.0}, "tau_v"),
+    ({"tau_omega": -0.1}, "tau_omega"),
+    ({"weights": {"goal": -1.0}}, "goal"),
+    ({"weights": {"obstacle": -0.5}}, "obstacle"),
+    ({"weights": {"path": math.nan}}, "path"),
+    ({"weights": {"speed": math.inf}}, "speed"),
+    ({"weights": {"clearance": 1.0}}, "clearance"),
+    ({"weights": {"goal": 1.0, "Goal": 1.0}}, "Goal"),
+]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("kw, fragment", BAD_CONFIGS)
+def test_bad_config_raises_invalid_input(backend, kw, fragment):
+    expect_invalid(fragment, lambda: tn.DWAPlanner(tn.DWAConfig(**kw), backend=backend))
+
+
+WORLD = tn.World([[2.0, 2.0, 0.5]], (-5.0, 5.0, -5.0, 5.0))
+OK_STATE = [0.0, 0.0, 0.0, 0.1, 0.0]
+BAD_PLANS = [
+    ((OK_STATE[:2] + [math.nan] + OK_STATE[3:], (1, 1), WORLD, None), "theta"),
+    (([math.nan] + OK_STATE[1:], (1, 1), WORLD, None), "state x"),
+    ((OK_STATE[:1] + [math.inf] + OK_STATE[2:], (1, 1), WORLD, None), "state y"),
+    ((OK_STATE[:3] + [-math.inf, 0.0], (1, 1), WORLD, None), "state v"),
+    ((OK_STATE[:4] + [math.nan], (1, 1), WORLD, None), "omega"),
+    ((OK_STATE[:4], (1, 1), WORLD, None), "state"),
+    ((OK_STATE + [0.0], (1, 1), WORLD, None), "state"),
+    ((["a"] * 5, (1, 1), WORLD, None), "state"),
+    ((OK_STATE, (math.nan, 1.0), WORLD, None), "goal"),
+    ((OK_STATE, (1.0, math.inf), WORLD, None), "goal"),
+    ((OK_STATE, (1.0, 2.0, 3.0), WORLD, None), "goal"),
+    ((OK_STATE, 1.0, WORLD, None), "goal"),
+    ((OK_STATE, (1, 1), WORLD, np.zeros((0, 2))), "path"),
+    ((OK_STATE, (1, 1), WORLD, []), "path"),
+    ((OK_STATE, (1, 1), WORLD, [[0.0, 0.0], [math.nan, 1.0]]), "path"),
+    ((OK_STATE, (1, 1), WORLD, [[0.0, 0.0], [1.0, -math.inf]]), "path"),
+    ((OK_STATE, (1, 1), WORLD, np.zeros((3, 3))), "path"),
+    ((OK_STATE, (1, 1), WORLD, [1.0, 2.0]), "path"),
+    ((OK_STATE, (1, 1), [[2.0, 2.0, 0.5]], None), "world"),
+    ((OK_STATE, (1, 1), None, None), "world"),
+    ((OK_STATE, (1, 1), WORLD._inner, None), "world"),
+]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("args, fragment", BAD_PLANS)
+def test_bad_plan_input_raises_invalid_input(backend, args, fragment):
+    planner = tn.DWAPlanner(tn.DWAConfig(n_v=2, n_omega=2), backend=backend)
+    expect_invalid(fragment, planner.plan, *args)
+    # A failed call leaves the planner usable and its recovery count alone.
+    assert planner.plan(OK_STATE, (1, 1), WORLD).recovery_cycles == 0
+
+
+def test_bad_planner_arguments():
+    expect_invalid("config", tn.DWAPlanner, {"n_v": 3})
+    expect_invalid("backend", tn.DWAPlanner, tn.DWAConfig(), backend="cuda")
+
+
+@settings(max_examples=300, **PROPERTY)
+@given(
+    st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=5, max_size=5),
+    st.tuples(st.floats(allow_nan=False), st.floats(allow_nan=False)),
+    st.sampled_from(BACKENDS),
+    st.booleans(),
+)
+def test_extreme_finite_inputs_never_panic(state, goal, backend, with_path):
+    # Any finite state and goal either plans or raises InvalidInputError; nothing else.
+    planner = tn.DWAPlanner(tn.DWAConfig(n_v=3, n_omega=3), backend=backend)
+    path = [[0.0, 0.0], list(goal)] if with_path else None
+    try:
+        out = planner.plan(state, goal, WORLD, path)
+    except BaseException as exc:  # noqa: B036 - a panic must show up as a failure
+        assert isinstance(exc, tn.InvalidInputError), f"{type(exc).__name__}: {exc}"
+        return
+    assert out.trajectory.shape == (steps_of(planner.config) + 1, 5)
+    assert out.recovery == (out.n_feasible == 0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_half_step_horizons_round_alike(backend):
+    # predict_time / dt = 2.5: both backends take floor(2.5 + 1/2) = 3 steps.
+    cfg = tn.DWAConfig(n_v=3, n_omega=5, dt=0.1, predict_time=0.25)
+    world = tn.World([[2.0, 0.3, 0.5]], (-5, 5, -5, 5))
+    out = tn.DWAPlanner(cfg, backend=backend).plan([0, 0, 0, 0.3, 0.1], (4.0, 0.0), world)
+    assert out.trajectory.shape == (4, 5)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_robot_faster_than_the_limits_can_still_brake(backend):
+    # Braking room is judged from the rollout's real end speed, which starts above v_max.
+    cfg = tn.DWAConfig(tau_v=1.0, predict_time=1.0)
+    world = tn.World(None, (-20, 20, -20, 20))
+    out = tn.DWAPlanner(cfg, backend=backend).plan([0, 0, 0, 1.5, 0], (10.0, 0.0), world)
+    assert not out.recovery and out.n_feasible > 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_samples_never_pass_the_limits(backend):
+    cfg = tn.DWAConfig(v_max=0.8, accel_v=5.0, accel_omega=30.0, n_v=7, n_omega=9)
+    world = tn.World(None, (-20, 20, -20, 20))
+    out = tn.DWAPlanner(cfg, backend=backend).plan(
+        [0, 0, 0, 0.5, 0.3], (10.0, 0.0), world, return_candidates=True
+    )
+    v, w = out.candidates.commands.T
+    assert v.max() <= cfg.v_max and v.min() >= cfg.v_min
+    assert np.abs(w).max() <= cfg.omega_max

@@ -15,10 +15,14 @@ from .errors import (
     NoPathError,
     OccupiedCellError,
     OutOfGridError,
+    ScenarioError,
     TrinavError,
 )
 from .grid import OccupancyGrid
 from .kinematics import UnicycleModel, wrap_angle
+from .mpc import MPCConfig, MPCController, MPCResult
+from .pid import PID, LoopGains, PIDConfig, PIDState, VelocityController, VelocityControllerConfig
+from .plant import Collision, DifferentialDrive, PlantConfig
 from .scenarios import Scenario
 from .simplify import segment_is_free, simplify_path
 from .world import World
@@ -39,6 +43,9 @@ __all__ = [
     "CRITICS",
     "ExtraCritic",
     "wrap_angle",
+    "MPCConfig",
+    "MPCController",
+    "MPCResult",
     "Scenario",
     "scenarios",
     "movingai",
@@ -47,4 +54,14 @@ __all__ = [
     "OutOfGridError",
     "OccupiedCellError",
     "NoPathError",
+    "ScenarioError",
+    "PID",
+    "PIDConfig",
+    "PIDState",
+    "LoopGains",
+    "VelocityController",
+    "VelocityControllerConfig",
+    "DifferentialDrive",
+    "PlantConfig",
+    "Collision",
 ]

@@ -1,10 +1,19 @@
-"""Command line: ``trinav plan`` plans the reference scenario (or a given start/goal)."""
+"""Command line.
+
+``trinav run [SCENARIO.yaml] [--architecture ...] [--out DIR]`` drives a scenario (the
+reference scenario by default), prints the metrics, writes the report figure (PNG) and the
+metrics (JSON) into DIR, and exits non-zero with the reason when the run fails.
+``trinav plan`` only plans the global path.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +55,52 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _json_safe(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    return value
+
+
+def _run(args: argparse.Namespace) -> int:
+    from . import plot
+    from .navigator import NavConfig, Navigator
+
+    sc = scenarios.load(args.scenario) if args.scenario else scenarios.seed()
+    config = NavConfig(architecture=args.architecture, robot_radius=args.radius, seed=args.seed)
+    t0 = time.perf_counter()
+    result = Navigator(config).run(sc)
+    wall = time.perf_counter() - t0
+    m = result.metrics
+    print(f"trinav {__version__}: {sc.name}, architecture {args.architecture}")
+    print(f"{'result':<24} {result.reason}")
+    for key, value in m.items():
+        if key in ("time_per_layer", "reason"):
+            continue
+        shown = f"{value:.4f}" if isinstance(value, float) else str(value)
+        print(f"{key:<24} {shown}")
+    for layer, stats in m["time_per_layer"].items():
+        if stats["mean"] > 0:
+            print(
+                f"{'time ' + layer:<24} mean {stats['mean'] * 1e3:.3f} ms, "
+                f"p50 {stats['p50'] * 1e3:.3f} ms, p99 {stats['p99'] * 1e3:.3f} ms"
+            )
+    print(f"{'wall time':<24} {wall:.3f} s for {m['sim_time']:.1f} s simulated")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{sc.name}-{args.architecture}"
+    figure = out / f"{stem}.png"
+    plot.report(result, sc, figure)
+    report = out / f"{stem}.json"
+    report.write_text(json.dumps(_json_safe({"scenario": sc.name, **m}), indent=2))
+    print(f"wrote {figure} and {report}")
+    if not result.success:
+        print(f"trinav: run failed: {result.reason}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="trinav", description=__doc__)
     parser.add_argument("--version", action="version", version=f"trinav {__version__}")
@@ -59,6 +114,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--heuristic", default="euclidean", choices=("euclidean", "octile", "zero"))
     p.add_argument("--backend", default="rust", choices=("rust", "python"))
     p.set_defaults(func=_plan)
+    r = sub.add_parser("run", help="drive a scenario (default: the reference scenario)")
+    r.add_argument("scenario", nargs="?", help="scenario file (.yaml or .json)")
+    r.add_argument("--architecture", default="full", choices=("astar", "dwa", "dwa_mpc", "full"))
+    r.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the robot's noise")
+    r.add_argument("--out", default=".", help="folder for the figure and the metrics")
+    r.set_defaults(func=_run)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))

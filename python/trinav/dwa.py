@@ -18,9 +18,9 @@ Candidates that come closer than ``safety_margin`` to an obstacle within the hor
 the rollout polyline, not only at its samples: both ends of every chord need the margin plus
 half the chord's length of clearance), or end with less free space than
 their braking distance ``v**2 / (2 * accel_v)``, are infeasible. When none is feasible the
-planner commands a recovery (reverse while turning the front away from the nearest obstacle)
-and says so; after ``max_recovery_cycles`` consecutive recoveries the result is flagged
-``stuck``.
+planner commands a recovery (away from the nearest obstacle: reversing from one in front,
+driving on from one behind, while turning the front away from it) and says so; after
+``max_recovery_cycles`` consecutive recoveries the result is flagged ``stuck``.
 """
 
 from __future__ import annotations
@@ -99,6 +99,17 @@ class DWAConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
+            if value > 100_000:
+                raise InvalidInputError(f"{name} must be <= 100000, got {value!r}")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("n_v", "n_omega", "max_recovery_cycles", "weights"):
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise InvalidInputError(f"{f.name} must be a number, got {value!r}")
+        for key, value in merged.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise InvalidInputError(f"weight {key} must be a number, got {value!r}")
 
     def weight_vector(self) -> tuple[float, ...]:
         """Weights in the order of :data:`CRITICS`."""

@@ -35,3 +35,11 @@ class OccupiedCellError(InvalidInputError):
 
 class NoPathError(TrinavError):
     """The goal cannot be reached from the start on the grid."""
+
+
+class ScenarioError(InvalidInputError):
+    """A malformed or infeasible scenario or scenario file; the message names the field
+    (``start``, ``world.circles[3][2]``, ...) and, for a file, its path."""
+
+
+__all__.append("ScenarioError")

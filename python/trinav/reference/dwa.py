@@ -134,7 +134,7 @@ class ReferenceDWA:
         v_lo, v_hi, w_lo, w_hi = self.window(v, w)
 
         def lin(lo, hi, n, k):
-            return 0.5 * (lo + hi) if n == 1 else lo + (hi - lo) * k / (n - 1)
+            return 0.5 * (lo + hi) if n == 1 else min(lo + (hi - lo) * k / (n - 1), hi)
 
         out = [
             [lin(v_lo, v_hi, self.n_v, i), lin(w_lo, w_hi, self.n_omega, j)]
@@ -150,11 +150,11 @@ class ReferenceDWA:
         return out
 
     def steps(self) -> int:
-        return max(round(self.predict_time / self.dt), 1)
+        return max(math.floor(self.predict_time / self.dt + 0.5), 1)
 
-    def clearance_cap(self) -> float:
+    def clearance_cap(self, v0: float) -> float:
         """Clearance (m) beyond which no decision changes; clearances are capped at it."""
-        fastest = max(abs(self.v_min), abs(self.v_max))
+        fastest = max(max(abs(self.v_min), abs(self.v_max)), abs(v0))
         return max(
             max(self.obstacle_range, self.safety_margin + 0.5 * fastest * self.dt),
             fastest * fastest / (2.0 * self.accel_v),
@@ -163,7 +163,7 @@ class ReferenceDWA:
     def plan(self, state, goal, circles, bounds, path):
         kv, kw = self.dt / self.tau_v, self.dt / self.tau_omega
         r = self.robot_radius
-        cap = self.clearance_cap() + r
+        cap = self.clearance_cap(state[3]) + r
 
         def clearance(s):
             return min(world_distance(circles, bounds, s[0], s[1]), cap) - r
@@ -233,11 +233,11 @@ class ReferenceDWA:
 
     def recovery_command(self, state, circles, bounds):
         v_lo, v_hi, w_lo, w_hi = self.window(state[3], state[4])
-        v = _clamp(self.recovery_v, v_lo, v_hi)
         away = escape_direction(circles, bounds, state[0], state[1])
         if away is None:
-            turn = self.recovery_omega
-        else:
-            bearing = wrap_angle(math.atan2(-away[1], -away[0]) - state[2])
-            turn = -self.recovery_omega if bearing > 0.0 else self.recovery_omega
-        return [v, _clamp(turn, w_lo, w_hi)]
+            return [_clamp(self.recovery_v, v_lo, v_hi), _clamp(self.recovery_omega, w_lo, w_hi)]
+        bearing = wrap_angle(math.atan2(-away[1], -away[0]) - state[2])
+        # Back off an obstacle in front, drive off one behind; turn the front away.
+        v = self.recovery_v if abs(bearing) <= math.pi / 2 else -self.recovery_v
+        turn = -self.recovery_omega if bearing > 0.0 else self.recovery_omega
+        return [_clamp(v, v_lo, v_hi), _clamp(turn, w_lo, w_hi)]

@@ -17,8 +17,9 @@
 //! | `path`     | -    | absolute angle (rad) between the end heading and the global path's |
 //! |            |      | direction at the lookahead point (0 without a path)                |
 //!
-//! No feasible candidate: a recovery command reverses as fast as the window allows while
-//! turning the front away from the nearest obstacle, and the result says so.
+//! No feasible candidate: a recovery command moves away from the nearest obstacle (reversing
+//! from one in front, driving on from one behind) while turning the front away from it, and
+//! the result says so.
 
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
@@ -26,6 +27,7 @@ use crate::kinematics::{
     advance, advance_lanes, check_state, sin_cos, wrap_angle, Gains, State, UnicycleModel,
 };
 use nalgebra::Point2;
+use std::f64::consts::FRAC_PI_2;
 
 /// Number of built-in critics.
 pub const N_CRITICS: usize = 5;
@@ -177,6 +179,18 @@ impl DwaConfig {
         non_negative("lookahead", self.lookahead)?;
         non_negative("lookahead_gain", self.lookahead_gain)?;
         check_finite("recovery_v", self.recovery_v)?;
+        if self.recovery_v > 0.0 {
+            return Err(Error::InvalidInput(format!(
+                "recovery_v must be <= 0, got {}",
+                self.recovery_v
+            )));
+        }
+        if self.n_v.saturating_mul(self.n_omega) > 1_000_000 {
+            return Err(Error::InvalidInput(format!(
+                "n_v * n_omega must be <= 1e6, got n_v = {} and n_omega = {}",
+                self.n_v, self.n_omega
+            )));
+        }
         non_negative("recovery_omega", self.recovery_omega)?;
         for (name, w) in CRITICS.iter().zip(self.weights.as_array()) {
             non_negative(&format!("weight {name}"), w)?;
@@ -187,16 +201,18 @@ impl DwaConfig {
     /// Clearance (m) beyond which no decision of the planner changes: the obstacle critic's
     /// range, the largest chord test and the largest braking distance. Clearances are
     /// computed up to it ([`World::distance_capped`]) and reported capped at it.
-    pub fn clearance_cap(&self) -> f64 {
-        let fastest = self.v_min.abs().max(self.v_max.abs());
+    /// The rollouts' speeds move monotonically from the current speed `v0` (m/s) towards
+    /// commands inside the limits, so the fastest of `v0` and the limits bounds them all.
+    pub fn clearance_cap(&self, v0: f64) -> f64 {
+        let fastest = self.v_min.abs().max(self.v_max.abs()).max(v0.abs());
         self.obstacle_range
             .max(self.safety_margin + 0.5 * fastest * self.dt)
             .max(fastest * fastest / (2.0 * self.accel_v))
     }
 
-    /// Rollout steps: `round(predict_time / dt)`, at least 1.
+    /// Rollout steps: `floor(predict_time / dt + 1/2)` (halves round up), at least 1.
     pub fn steps(&self) -> usize {
-        ((self.predict_time / self.dt).round() as usize).max(1)
+        ((self.predict_time / self.dt + 0.5).floor() as usize).max(1)
     }
 }
 
@@ -216,11 +232,12 @@ pub fn window(cfg: &DwaConfig, v: f64, w: f64) -> [f64; 4] {
 /// current velocities and a stop, each clipped into the window and added unless present.
 pub fn sample_commands(cfg: &DwaConfig, v: f64, w: f64) -> Vec<[f64; 2]> {
     let [v_lo, v_hi, w_lo, w_hi] = window(cfg, v, w);
+    // Rounding must not carry a sample past the window's edge.
     let lin = |lo: f64, hi: f64, n: usize, k: usize| {
         if n == 1 {
             0.5 * (lo + hi)
         } else {
-            lo + (hi - lo) * k as f64 / (n - 1) as f64
+            (lo + (hi - lo) * k as f64 / (n - 1) as f64).min(hi)
         }
     };
     let mut out = Vec::with_capacity(cfg.n_v * cfg.n_omega + 2);
@@ -354,7 +371,7 @@ struct Outcome {
 /// ends have clearance >= `margin + l / 2`: that is the test.
 #[inline(always)]
 fn simulate(world: &World, cfg: &DwaConfig, g: Gains, s: &State, u: [f64; 2], steps: usize) -> Outcome {
-    let cap = cfg.clearance_cap() + cfg.robot_radius;
+    let cap = cfg.clearance_cap(s[3]) + cfg.robot_radius;
     let clearance = |st: &State| world.distance_capped(Point2::new(st[0], st[1]), cap) - cfg.robot_radius;
     let mut st = *s;
     let mut prev = clearance(&st);
@@ -401,7 +418,7 @@ fn simulate_lanes<const L: usize>(
     u: &[[f64; 2]; L],
     steps: usize,
 ) -> [Outcome; L] {
-    let cap = cfg.clearance_cap() + cfg.robot_radius;
+    let cap = cfg.clearance_cap(s[3]) + cfg.robot_radius;
     let clearance = |x: f64, y: f64| world.distance_capped(Point2::new(x, y), cap) - cfg.robot_radius;
     let c0 = clearance(s[0], s[1]);
     let mut out = [Outcome {
@@ -592,20 +609,28 @@ pub fn plan(
 /// Reverse as fast as the window allows, turning the front away from the nearest obstacle.
 fn recovery_command(cfg: &DwaConfig, state: &State, world: &World) -> [f64; 2] {
     let [v_lo, v_hi, w_lo, w_hi] = window(cfg, state[3], state[4]);
-    let v = cfg.recovery_v.clamp(v_lo, v_hi);
-    let turn = match world.escape_direction(Point2::new(state[0], state[1])) {
+    match world.escape_direction(Point2::new(state[0], state[1])) {
         Some(away) => {
             // Bearing of the obstacle seen from the robot (rad, + = on the left).
             let bearing = wrap_angle((-away.y).atan2(-away.x) - state[2]);
-            if bearing > 0.0 {
+            // Back off an obstacle in front, drive off one behind; turn the front away.
+            let v = if bearing.abs() <= FRAC_PI_2 {
+                cfg.recovery_v
+            } else {
+                -cfg.recovery_v
+            };
+            let w = if bearing > 0.0 {
                 -cfg.recovery_omega
             } else {
                 cfg.recovery_omega
-            }
+            };
+            [v.clamp(v_lo, v_hi), w.clamp(w_lo, w_hi)]
         }
-        None => cfg.recovery_omega,
-    };
-    [v, turn.clamp(w_lo, w_hi)]
+        None => [
+            cfg.recovery_v.clamp(v_lo, v_hi),
+            cfg.recovery_omega.clamp(w_lo, w_hi),
+        ],
+    }
 }
 
 #[cfg(test)]

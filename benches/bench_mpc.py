@@ -1,0 +1,148 @@
+"""MPC refinement: one SLSQP solve (N = 2, 5, 10) and a full DWA + MPC planning cycle.
+
+Inputs come from closed-loop runs (DWA + MPC driving the unicycle model) through random
+forests of 30 circles with the default configs, so each solve sees what it would see in a
+navigation loop: the previous command, the warm start, obstacles nearby. "cold" forgets the
+warm start before each solve (the DWA command is the SLSQP start).
+
+    pytest benches/bench_mpc.py --benchmark-json=bench-mpc.json
+    python benches/bench_mpc.py            # timeit medians, no pytest-benchmark needed
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import timeit
+
+import numpy as np
+import pytest
+
+import trinav as tn
+
+SEEDS = range(4)
+STEPS = 100
+GOAL = (10.0, 10.0)
+
+
+def forest(seed: int, n: int = 30) -> tn.World:
+    rng = np.random.default_rng(seed)
+    circles: list[tuple[float, float, float]] = []
+    while len(circles) < n:
+        x, y = rng.uniform(-1, 12, 2)
+        if math.hypot(x, y) > 1.0 and math.hypot(x - 10, y - 10) > 1.0:
+            circles.append((x, y, rng.uniform(0.2, 0.6)))
+    return tn.World(np.array(circles), bounds=(-3, 14, -3, 14))
+
+
+def loop_cases(horizon: int) -> list[tuple]:
+    """``(world, state, dwa_result, previous_command, previous_solution)`` per cycle."""
+    cases = []
+    model = tn.UnicycleModel()
+    for seed in SEEDS:
+        world = forest(seed)
+        dwa, mpc = tn.DWAPlanner(), tn.MPCController(tn.MPCConfig(horizon=horizon))
+        state = np.array([0.0, 0.0, math.pi / 4, 0.0, 0.0])
+        for _ in range(STEPS):
+            out = dwa.plan(state, GOAL, world)
+            cases.append((world, state, out, mpc._previous, mpc._solution))
+            res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+            state = model.step(state, (res.v, res.omega), 0.1)
+    return cases
+
+
+class Replay:
+    """Solves the recorded cycles in turn, restoring each cycle's controller memory."""
+
+    def __init__(self, horizon: int, cold: bool = False):
+        self.cases = loop_cases(horizon)
+        self.mpc = tn.MPCController(tn.MPCConfig(horizon=horizon))
+        self.cold = cold
+        self._it = itertools.cycle(self.cases)
+        self.iterations: list[int] = []
+
+    def __call__(self):
+        world, state, out, previous, solution = next(self._it)
+        self.mpc._previous = previous
+        self.mpc._solution = None if self.cold else solution
+        res = self.mpc.solve(state, out.trajectory, out.v, out.omega, world)
+        self.iterations.append(res.iterations)
+        return res
+
+
+class Cycle:
+    """One planning cycle of the navigation loop: DWA plan, then MPC refinement."""
+
+    def __init__(self):
+        self.world = forest(0)
+        self.dwa, self.mpc = tn.DWAPlanner(), tn.MPCController()
+        self.model = tn.UnicycleModel()
+        self.start = np.array([0.0, 0.0, math.pi / 4, 0.0, 0.0])
+        self.state = self.start.copy()
+        self.n = 0
+
+    def __call__(self):
+        out = self.dwa.plan(self.state, GOAL, self.world)
+        res = self.mpc.solve(self.state, out.trajectory, out.v, out.omega, self.world)
+        self.state = self.model.step(self.state, (res.v, res.omega), 0.1)
+        self.n += 1
+        if self.n % STEPS == 0:  # restart the run before it reaches the goal
+            self.state = self.start.copy()
+            self.mpc.reset()
+        return res
+
+
+@pytest.mark.parametrize("horizon", [2, 5, 10])
+@pytest.mark.parametrize("mode", ["warm", "cold"])
+def test_mpc_solve(benchmark, horizon, mode):
+    benchmark.group = f"mpc-solve-N{horizon}"
+    replay = Replay(horizon, cold=mode == "cold")
+    benchmark.pedantic(replay, rounds=len(replay.cases), iterations=1, warmup_rounds=20)
+    its = np.array(replay.iterations)
+    benchmark.extra_info.update(
+        median_iterations=float(np.median(its)), max_iterations=int(its.max())
+    )
+    assert replay.mpc.fallbacks == 0
+
+
+def test_dwa_plus_mpc_cycle(benchmark):
+    benchmark.group = "dwa-mpc-cycle"
+    cycle = Cycle()
+    benchmark.pedantic(cycle, rounds=4 * STEPS, iterations=1, warmup_rounds=20)
+
+
+def test_dwa_alone(benchmark):
+    benchmark.group = "dwa-mpc-cycle"
+    world = forest(0)
+    dwa = tn.DWAPlanner()
+    state = np.array([0.0, 0.0, math.pi / 4, 0.3, 0.0])
+    benchmark(dwa.plan, state, GOAL, world)
+
+
+def _median_us(fn, repeat: int) -> float:
+    return float(np.median(timeit.repeat(fn, number=1, repeat=repeat)) * 1e6)
+
+
+def main() -> None:
+    for horizon in (2, 5, 10):
+        for cold in (False, True):
+            replay = Replay(horizon, cold=cold)
+            for _ in range(50):
+                replay()
+            replay.iterations.clear()
+            t = _median_us(replay, 3 * len(replay.cases))
+            its = np.median(replay.iterations)
+            mode = "cold" if cold else "warm"
+            print(f"MPC solve N={horizon:2d} {mode}: median {t:6.0f} us, median nit {its:.0f}")
+    cycle = Cycle()
+    for _ in range(50):
+        cycle()
+    print(f"DWA + MPC cycle (N=2): median {_median_us(cycle, 1200):6.0f} us")
+    world, dwa = forest(0), tn.DWAPlanner()
+    state = np.array([0.0, 0.0, math.pi / 4, 0.3, 0.0])
+    t = _median_us(lambda: dwa.plan(state, GOAL, world), 1200)
+    print(f"DWA plan alone:        median {t:6.0f} us")
+
+
+if __name__ == "__main__":
+    main()

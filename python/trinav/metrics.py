@@ -1,0 +1,98 @@
+"""Metrics of a navigation run, computed from its logs (never from the navigator's flags).
+
+Units: s, m, m/s, rad. Jerk is the second time derivative of the robot's measured linear
+velocity (m/s^3); angular jerk that of its angular velocity (rad/s^3); both RMS over the run.
+Total variation of a command stream is the sum of the absolute changes between consecutive
+planning cycles, per component.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .reference.kinematics import wrap_angle
+
+if TYPE_CHECKING:
+    from .navigator import NavResult
+    from .scenarios import Scenario
+
+
+def clearance(states: NDArray[np.float64], scenario: Scenario, robot_radius: float):
+    """Clearance (m) of the robot disk at each logged state, from exact geometry."""
+    if len(states) == 0:
+        return np.zeros(0)
+    return np.atleast_1d(scenario.world.distance(states[:, :2])) - robot_radius
+
+
+def total_variation(commands: NDArray[np.float64]) -> tuple[float, float]:
+    """Sum of |change| of (v, omega) between consecutive commands."""
+    if len(commands) < 2:
+        return 0.0, 0.0
+    tv = np.abs(np.diff(commands, axis=0)).sum(axis=0)
+    return float(tv[0]), float(tv[1])
+
+
+def rms_jerk(times: NDArray[np.float64], values: NDArray[np.float64]) -> float:
+    """RMS of the second derivative of `values` over `times` (uniform steps)."""
+    if len(values) < 3:
+        return 0.0
+    dt = float(np.median(np.diff(times)))
+    second = np.diff(values, n=2) / (dt * dt)
+    return float(np.sqrt(np.mean(second**2)))
+
+
+def timing_summary(samples: NDArray[np.float64]) -> dict[str, float]:
+    """Mean, median and 99th percentile (s) of per-call compute times."""
+    if len(samples) == 0:
+        return {"mean": 0.0, "p50": 0.0, "p99": 0.0}
+    return {
+        "mean": float(np.mean(samples)),
+        "p50": float(np.percentile(samples, 50)),
+        "p99": float(np.percentile(samples, 99)),
+    }
+
+
+def compute(result: NavResult, scenario: Scenario, robot_radius: float) -> dict[str, Any]:
+    """The metrics of one run (see the module docs for definitions)."""
+    states, times = result.states, result.times
+    steps = np.diff(states[:, :2], axis=0) if len(states) > 1 else np.zeros((0, 2))
+    length = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+    clear = clearance(states, scenario, robot_radius)
+    goal = np.asarray(scenario.goal)
+    final = states[-1] if len(states) else np.array([*scenario.start, 0.0, 0.0])
+    ref_heading = result.final_path_heading
+    dwa_tv = total_variation(result.dwa_commands)
+    mpc_tv = total_variation(result.mpc_commands)
+    astar_length = result.astar_length
+    return {
+        "success": result.success,
+        "collided": result.collided,
+        "reason": result.reason,
+        "time_to_goal": float(times[-1]) if result.success and len(times) else math.nan,
+        "sim_time": float(times[-1]) if len(times) else 0.0,
+        "path_length": length,
+        "astar_length": astar_length,
+        "path_length_ratio": length / astar_length if astar_length else math.nan,
+        "min_clearance": float(clear.min()) if len(clear) else math.nan,
+        "mean_speed": float(np.mean(np.abs(states[:, 3]))) if len(states) else 0.0,
+        "max_speed": float(np.max(np.abs(states[:, 3]))) if len(states) else 0.0,
+        "rms_jerk": rms_jerk(times, states[:, 3]) if len(states) else 0.0,
+        "rms_angular_jerk": rms_jerk(times, states[:, 4]) if len(states) else 0.0,
+        "dwa_tv_v": dwa_tv[0],
+        "dwa_tv_omega": dwa_tv[1],
+        "mpc_tv_v": mpc_tv[0],
+        "mpc_tv_omega": mpc_tv[1],
+        "final_position_error": float(np.hypot(*(final[:2] - goal))),
+        "final_heading_error": abs(wrap_angle(float(final[2]) - ref_heading))
+        if ref_heading is not None
+        else math.nan,
+        "replans": result.replans,
+        "recoveries": result.recoveries,
+        "mpc_fallbacks": result.mpc_fallbacks,
+        "planning_cycles": len(result.plan_times),
+        "time_per_layer": {k: timing_summary(v) for k, v in result.layer_times.items()},
+    }

@@ -1,0 +1,683 @@
+"""tn.MPCController: the SLSQP refinement of DWA commands (DESIGN.md sections 1 and 4).
+
+Checked against an independent NumPy oracle of the documented cost (rollouts with
+tn.UnicycleModel, brute-force clearances), central finite differences of the analytic
+gradients and constraint Jacobians, closed-loop runs behind tn.DWAPlanner on random worlds
+(never worse than DWA, bounds and rate limits kept), a grid search (converges to the
+optimum), and the warm start, fallback, smoothing and validation rules of the module docs.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import trinav as tn
+import trinav.mpc as mpc_module
+from trinav.mpc import MPCProblem
+
+PI = math.pi
+PROPERTY = {
+    "deadline": None,
+    "derandomize": True,
+    "suppress_health_check": [HealthCheck.too_slow],
+}
+TOL = 1e-9  # the feasibility tolerance of the module docs
+# Besides the defaults (where dt / tau_v = 1 - dt / tau_v and dt / tau_omega = 1, which hide
+# mistakes in the lag sensitivities), slower and faster lags, other weights and ranges.
+CONFIGS = {
+    "default": {},
+    "lags": {
+        "tau_v": 0.35,
+        "tau_omega": 0.07,
+        "w_head": 1.0,
+        "w_w": 0.5,
+        "w_dw": 1.0,
+        "obstacle_range": 0.6,
+        "eps": 3e-3,
+    },
+}
+
+
+# --- an independent oracle of the documented cost --------------------------------------------
+
+
+def clearances(p, circles, bounds, radius):
+    """Robot-disk clearance to every circle and to the four walls (brute force)."""
+    xmin, xmax, ymin, ymax = bounds
+    d = [math.hypot(p[0] - cx, p[1] - cy) - r - radius for cx, cy, r in circles]
+    d += [p[0] - xmin - radius, xmax - p[0] - radius, p[1] - ymin - radius, ymax - p[1] - radius]
+    return d
+
+
+def oracle_cost(cfg, state, traj, v_dwa, omega_dwa, previous, world, commands):
+    """The cost of the module docs, written from the formulas."""
+    commands = np.asarray(commands, float)
+    n = cfg.horizon
+    pred = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega).rollout(state, commands, cfg.dt)
+    eps = cfg.eps
+    total = 0.0
+    for k in range(n):
+        p, ref = pred[k + 1], traj[k + 1]
+        e = math.hypot(p[0] - ref[0], p[1] - ref[1])
+        total += cfg.w_pos * (math.sqrt(e * e + eps * eps) - eps)
+        a = tn.wrap_angle(p[2] - ref[2])
+        total += cfg.w_head * (math.sqrt(a * a + eps * eps) - eps)
+        for d in clearances(p, world.circles, world.bounds, cfg.robot_radius):
+            total += cfg.w_obs * max(0.0, 1.0 - d / cfg.obstacle_range) ** 2
+    prev = np.asarray(previous, float)
+    for k in range(n):
+        du = commands[k] - prev
+        total += cfg.w_dv * du[0] ** 2 + cfg.w_dw * du[1] ** 2
+        total += (
+            cfg.w_v * (commands[k, 0] - v_dwa) ** 2 + cfg.w_w * (commands[k, 1] - omega_dwa) ** 2
+        )
+        prev = commands[k]
+    return total
+
+
+def feasible(cfg, commands, previous, tol=TOL):
+    """Bounds and rate limits, checked directly."""
+    c = np.asarray(commands, float)
+    du = np.diff(np.vstack([previous, c]), axis=0)
+    return bool(
+        (c[:, 0] >= cfg.v_min - tol).all()
+        and (c[:, 0] <= cfg.v_max + tol).all()
+        and (np.abs(c[:, 1]) <= cfg.omega_max + tol).all()
+        and (np.abs(du[:, 0]) <= cfg.dv_max + tol).all()
+        and (np.abs(du[:, 1]) <= cfg.dw_max + tol).all()
+    )
+
+
+# --- random cases ------------------------------------------------------------------------------
+
+
+def random_case(rng, cfg, *, obstacles=True, walls=False):
+    """A state, a DWA-like reference (rollout of a random command, plus noise so that the
+    tracking errors are not zero), a DWA command, a previous command and a world whose
+    obstacles (when asked) sit within obstacle range of the robot's path."""
+    theta = rng.uniform(-PI, PI)
+    state = np.array([1.0, 2.0, theta, rng.uniform(-0.2, 0.8), rng.uniform(-1.2, 1.2)])
+    v_dwa, omega_dwa = rng.uniform(-0.2, 0.8), rng.uniform(-1.2, 1.2)
+    model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
+    traj = model.rollout(state, np.tile([v_dwa, omega_dwa], (cfg.horizon + 3, 1)), cfg.dt)
+    traj[1:, :2] += rng.normal(0, 0.02, (len(traj) - 1, 2))
+    traj[1:, 2] = [tn.wrap_angle(t) for t in traj[1:, 2] + rng.normal(0, 0.1, len(traj) - 1)]
+    previous = (rng.uniform(-0.2, 0.8), rng.uniform(-1.2, 1.2))
+    circles = np.zeros((0, 3))
+    if obstacles:
+        # Circles whose surface is 0.05 .. 0.3 m beyond the robot disk from the start.
+        ang = rng.uniform(-PI, PI, 4)
+        r = rng.uniform(0.1, 0.5, 4)
+        dist = cfg.robot_radius + r + rng.uniform(0.05, 0.3, 4)
+        circles = np.column_stack([1.0 + dist * np.cos(ang), 2.0 + dist * np.sin(ang), r])
+    bounds = (0.5, 4.0, 1.6, 5.0) if walls else (-20.0, 20.0, -20.0, 20.0)
+    return state, traj, v_dwa, omega_dwa, previous, tn.World(circles, bounds)
+
+
+def random_z(rng, cfg):
+    n = cfg.horizon
+    return np.concatenate(
+        [rng.uniform(cfg.v_min, cfg.v_max, n), rng.uniform(-cfg.omega_max, cfg.omega_max, n)]
+    )
+
+
+def central_diff(f, z, h=1e-6):
+    out = []
+    for i in range(len(z)):
+        e = np.zeros_like(z)
+        e[i] = h
+        out.append((np.asarray(f(z + e)) - np.asarray(f(z - e))) / (2 * h))
+    return np.array(out)
+
+
+def problem(cfg, case, **kw) -> MPCProblem:
+    state, traj, vd, wd, prev, world = case
+    return tn.MPCController(cfg).problem(state, traj, vd, wd, world, previous=prev, **kw)
+
+
+def forest(seed, n=30):
+    """Random circles (r 0.2 .. 0.6 m) in [-1, 12]^2, none within 1 m of the start (0, 0)
+    or the goal (10, 10)."""
+    rng = np.random.default_rng(seed)
+    circles = []
+    while len(circles) < n:
+        x, y = rng.uniform(-1, 12, 2)
+        if math.hypot(x, y) > 1.0 and math.hypot(x - 10, y - 10) > 1.0:
+            circles.append((x, y, rng.uniform(0.2, 0.6)))
+    return tn.World(np.array(circles), bounds=(-3, 14, -3, 14))
+
+
+# --- the cost and its gradient -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 3, 5, 8])
+@pytest.mark.parametrize("scene", ["open", "obstacles", "walls"])
+@pytest.mark.parametrize("variant", CONFIGS)
+def test_cost_matches_the_documented_formula(horizon, scene, variant):
+    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(horizon * 7 + len(scene))
+    for _ in range(20):
+        case = random_case(rng, cfg, obstacles=scene != "open", walls=scene == "walls")
+        p = problem(cfg, case)
+        z = random_z(rng, cfg)
+        want = oracle_cost(cfg, *case[:5], case[5], p.commands(z))
+        assert p.cost(z) == pytest.approx(want, rel=1e-12, abs=1e-14)
+        assert sum(p.terms(z).values()) == pytest.approx(want, rel=1e-12, abs=1e-14)
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 3, 5, 8, 20])
+@pytest.mark.parametrize("scene", ["open", "obstacles", "walls"])
+@pytest.mark.parametrize("variant", CONFIGS)
+def test_gradient_matches_central_differences(horizon, scene, variant):
+    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(100 + horizon + len(scene))
+    active = 0
+    for _ in range(25):
+        case = random_case(rng, cfg, obstacles=scene != "open", walls=scene == "walls")
+        p = problem(cfg, case)
+        z = random_z(rng, cfg)
+        active += p.terms(z)["obstacle"] > 0
+        for fun in (p.cost_grad, p.cost_grad_vector):
+            f, g = fun(z)
+            fd = central_diff(lambda q, fun=fun: fun(q)[0], z)
+            np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * (1 + np.abs(g).max()))
+            assert f == pytest.approx(p.cost(z), rel=1e-12, abs=1e-15)
+    if scene != "open":
+        assert active >= 10, "the obstacle term should be active in most cases"
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 3, 8, 16])
+@pytest.mark.parametrize("variant", CONFIGS)
+def test_scalar_and_vector_evaluators_agree(horizon, variant):
+    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        p = problem(cfg, random_case(rng, cfg, walls=True))
+        z = random_z(rng, cfg)
+        (f1, g1), (f2, g2) = p.cost_grad(z), p.cost_grad_vector(z)
+        assert f1 == pytest.approx(f2, rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(g1, g2, rtol=1e-10, atol=1e-13)
+
+
+def test_heading_error_is_wrapped():
+    """A reference heading just across +-pi from the prediction is a small error."""
+    cfg = tn.MPCConfig(horizon=1, w_pos=0, w_obs=0, w_dv=0, w_dw=0, w_v=0, w_w=0, w_head=1)
+    state = np.array([0.0, 0.0, PI - 0.01, 0.0, 0.0])
+    traj = np.zeros((2, 5))
+    traj[1, 2] = -PI + 0.01  # 0.02 rad ahead once wrapped
+    p = tn.MPCController(cfg).problem(state, traj, 0.0, 0.0, tn.World())
+    f, g = p.cost_grad(np.array([0.0, 0.0]))
+    assert f == pytest.approx(math.sqrt(0.02**2 + cfg.eps**2) - cfg.eps, rel=1e-9)
+    assert g[1] < 0  # turning left (towards +pi and across it) is the short way
+    np.testing.assert_allclose(g, central_diff(lambda q: p.cost_grad(q)[0], np.zeros(2)))
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 5])
+@pytest.mark.parametrize("variant", CONFIGS)
+def test_sensitivities_match_the_model_and_finite_differences(horizon, variant):
+    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(11)
+    model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
+    for _ in range(10):
+        case = random_case(rng, cfg)
+        p = problem(cfg, case)
+        z = random_z(rng, cfg)
+        states, jac = p.sensitivities(z)
+        want = model.rollout(case[0], p.commands(z), cfg.dt)[1:]
+        np.testing.assert_allclose(states[:, [0, 1, 3, 4]], want[:, [0, 1, 3, 4]], atol=1e-12)
+        gap = np.abs((states[:, 2] - want[:, 2] + PI) % (2 * PI) - PI)
+        assert gap.max() < 1e-12
+        fd = central_diff(lambda q, p=p: p.sensitivities(q)[0], z)  # (2N, N, 5)
+        np.testing.assert_allclose(jac, np.moveaxis(fd, 0, -1), rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("horizon", [2, 5])
+def test_obstacle_cutoff_does_not_change_the_cost(horizon):
+    cfg = tn.MPCConfig(horizon=horizon)
+    rng = np.random.default_rng(3)
+    world = forest(0, n=200)
+    kept = dropped = 0
+    for _ in range(40):
+        state = np.array(
+            [*rng.uniform(0, 11, 2), rng.uniform(-PI, PI), *rng.uniform(-0.2, 0.8, 1), 0]
+        )
+        traj = tn.UnicycleModel().rollout(state, np.tile([0.5, 0.3], (6, 1)), cfg.dt)
+        ctl = tn.MPCController(cfg)
+        fast = ctl.problem(state, traj, 0.5, 0.3, world)
+        full = ctl.problem(state, traj, 0.5, 0.3, world, cutoff=False)
+        kept += len(fast.circles)
+        dropped += len(world) - len(fast.circles)
+        for _ in range(5):
+            z = random_z(rng, cfg)
+            (f1, g1), (f2, g2) = fast.cost_grad(z), full.cost_grad(z)
+            assert f1 == pytest.approx(f2, rel=1e-13, abs=1e-15)
+            np.testing.assert_allclose(g1, g2, rtol=1e-12, atol=1e-15)
+    assert kept > 0 and dropped > 10 * kept
+
+
+# --- constraints -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 5])
+@pytest.mark.parametrize("variant", CONFIGS)
+def test_constraints_and_their_jacobian(horizon, variant):
+    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(21)
+    for _ in range(30):
+        case = random_case(rng, cfg)
+        p = problem(cfg, case)
+        # Points around the feasible set: about half of them violate something.
+        z = random_z(rng, cfg) * rng.uniform(0.9, 1.1)
+        g = p.constraints(z)
+        assert g.shape == (8 * horizon,)
+        assert (g.min() >= -TOL) == feasible(cfg, p.commands(z), case[4])
+        assert p.violation(z) == pytest.approx(max(0.0, -g.min()))
+        fd = central_diff(p.constraints, z).T
+        np.testing.assert_allclose(p.constraint_jacobian(z), fd, atol=1e-8)
+        # What SLSQP gets: the same function of y, z = start + L y, and exact derivatives.
+        start = p.dwa_z()
+        fun_y, con, to_z = p.scaled(start)
+        y = rng.normal(0, 0.1, 2 * horizon)
+        np.testing.assert_allclose(con["fun"](y), p.constraints(to_z(y)), atol=1e-12)
+        np.testing.assert_allclose(con["jac"](y), central_diff(con["fun"], y).T, atol=1e-8)
+        f, gy = fun_y(y)
+        assert f == pytest.approx(p.cost(to_z(y)), rel=1e-12)
+        fd = central_diff(lambda q, fun_y=fun_y: fun_y(q)[0], y)
+        np.testing.assert_allclose(gy, fd, rtol=1e-5, atol=1e-7 * (1 + np.abs(gy).max()))
+        np.testing.assert_array_equal(to_z(np.zeros(2 * horizon)), start)
+
+
+# --- closed loop behind the DWA ----------------------------------------------------------------
+
+
+def check_result(cfg, res, previous, v_dwa, omega_dwa, state):
+    n = cfg.horizon
+    assert res.commands.shape == (n, 2) and res.predicted.shape == (n + 1, 5)
+    assert res.start.shape == (n, 2)
+    assert (res.v, res.omega) == (res.commands[0, 0], res.commands[0, 1])
+    assert res.success is not res.fallback
+    assert res.cost_after <= res.cost_before
+    if res.fallback:
+        np.testing.assert_array_equal(res.commands, np.tile([v_dwa, omega_dwa], (n, 1)))
+        assert res.cost_after == res.cost_before
+    else:
+        assert res.status == 0 and res.iterations >= 1
+        assert feasible(cfg, res.commands, previous)
+    model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
+    np.testing.assert_allclose(
+        res.predicted, model.rollout(state, res.commands, cfg.dt), atol=1e-12
+    )
+
+
+@settings(max_examples=60, **PROPERTY)
+@given(seed=st.integers(0, 2**31 - 1), horizon=st.sampled_from([1, 2, 2, 4]))
+def test_never_worse_than_dwa_and_within_limits(seed, horizon):
+    rng = np.random.default_rng(seed)
+    world = forest(seed, n=40)
+    cfg = tn.MPCConfig(horizon=horizon)
+    dwa, mpc = tn.DWAPlanner(), tn.MPCController(cfg)
+    model = tn.UnicycleModel()
+    state = np.array([*rng.uniform(0, 9, 2), rng.uniform(-PI, PI), rng.uniform(0, 0.6), 0.0])
+    for _ in range(8):
+        out = dwa.plan(state, (10.0, 10.0), world)
+        previous = mpc.previous_command or (state[3], state[4])
+        res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+        check_result(cfg, res, previous, out.v, out.omega, state)
+        # cost_before / cost_after are the documented cost of the DWA / returned commands.
+        dwa_cmds = np.tile([out.v, out.omega], (horizon, 1))
+        args = (cfg, state, out.trajectory, out.v, out.omega, previous, world)
+        assert res.cost_before == pytest.approx(oracle_cost(*args, dwa_cmds), rel=1e-9, abs=1e-12)
+        assert res.cost_after == pytest.approx(
+            oracle_cost(*args, res.commands), rel=1e-9, abs=1e-12
+        )
+        state = model.step(state, (res.v, res.omega), 0.1)
+
+
+def test_closed_loop_converges_and_rarely_falls_back():
+    cfg = tn.MPCConfig()
+    model = tn.UnicycleModel()
+    iterations, improved = [], 0
+    for seed in range(3):
+        world = forest(seed)
+        dwa, mpc = tn.DWAPlanner(), tn.MPCController(cfg)
+        state = np.array([0.0, 0.0, PI / 4, 0.0, 0.0])
+        for _ in range(100):
+            out = dwa.plan(state, (10.0, 10.0), world)
+            res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+            assert res.success, res.message
+            assert res.status == 0 and "terminated successfully" in res.message
+            iterations.append(res.iterations)
+            improved += res.cost_after < res.cost_before - 1e-9
+            state = model.step(state, (res.v, res.omega), 0.1)
+        assert mpc.solves == 100 and mpc.fallbacks == 0
+    assert min(iterations) >= 1 and np.median(iterations) <= 10 and max(iterations) < 50
+    assert improved > 50  # the MPC does refine, not just echo the DWA command
+
+
+@pytest.mark.parametrize("horizon", [1, 2])
+def test_solution_is_the_optimum(horizon):
+    """A grid search over the feasible commands finds nothing better (N = 1: a 2-D grid;
+    N = 2: the solver's own solution perturbed on a 4-D grid)."""
+    cfg = tn.MPCConfig(horizon=horizon)
+    rng = np.random.default_rng(8)
+    for _ in range(6):
+        state, traj, vd, wd, prev, world = random_case(rng, cfg)
+        prev = (
+            float(np.clip(vd + rng.uniform(-0.15, 0.15), -0.2, 0.8)),
+            wd + rng.uniform(-0.4, 0.4),
+        )
+        mpc = tn.MPCController(cfg)
+        p = mpc.problem(state, traj, vd, wd, world, previous=prev)
+        mpc._previous = prev  # the remembered previous command (what a loop would have set)
+        res = mpc.solve(state, traj, vd, wd, world)
+        assert res.success, res.message
+        best = res.cost_after
+        if horizon == 1:
+            vs = np.linspace(
+                max(cfg.v_min, prev[0] - cfg.dv_max), min(cfg.v_max, prev[0] + cfg.dv_max), 101
+            )
+            lo, hi = (
+                max(-cfg.omega_max, prev[1] - cfg.dw_max),
+                min(cfg.omega_max, prev[1] + cfg.dw_max),
+            )
+            ws = np.linspace(lo, hi, 101)
+            grid = [np.array([v, w]) for v in vs for w in ws]
+        else:
+            z0 = p.to_z(res.commands)
+            steps = np.linspace(-0.01, 0.01, 7)
+            grid = [
+                z0 + np.array(d) for d in np.stack(np.meshgrid(*[steps] * 4), -1).reshape(-1, 4)
+            ]
+        costs = [p.cost(z) for z in grid if p.violation(z) <= 0]
+        assert min(costs) >= best - 1e-7
+
+
+@pytest.mark.parametrize("horizon", [5, 10, 20])
+def test_long_horizons_converge(horizon):
+    world = forest(1)
+    cfg = tn.MPCConfig(horizon=horizon)
+    dwa, mpc = tn.DWAPlanner(), tn.MPCController(cfg)
+    state = np.array([0.0, 0.0, PI / 4, 0.2, 0.0])
+    out = dwa.plan(state, (10.0, 10.0), world)
+    for _ in range(3):
+        res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+        assert res.success, res.message
+        assert res.cost_after <= res.cost_before
+
+
+def test_obstacle_term_pushes_away():
+    """With the reference grazing a circle, a heavy obstacle weight buys clearance."""
+    cfg = tn.MPCConfig(horizon=3, w_obs=20.0)
+    state = np.array([0.0, 0.0, 0.0, 0.5, 0.0])
+    traj = tn.UnicycleModel().rollout(state, np.tile([0.5, 0.0], (5, 1)), 0.1)
+    world = tn.World(np.array([[0.15, 0.45, 0.1]]), bounds=(-5, 5, -5, 5))
+    res = tn.MPCController(cfg).solve(state, traj, 0.5, 0.0, world)
+    assert res.success
+    before = world.distance_disk(traj[1:4, :2], 0.3).min()
+    after = world.distance_disk(res.predicted[1:, :2], 0.3).min()
+    assert after > before + 1e-3
+    assert res.omega < 0  # turning away (the circle is on the left)
+
+
+# --- warm start ---------------------------------------------------------------------------------
+
+
+def jump_case():
+    """At rest-free cruise (0.4 m/s straight), the DWA command jumps to (0.5, 0.3)."""
+    state = np.array([0.0, 0.0, 0.0, 0.4, 0.0])
+    traj = tn.UnicycleModel().rollout(state, np.tile([0.5, 0.3], (20, 1)), 0.1)
+    return state, traj, 0.5, 0.3, tn.World()
+
+
+def test_warm_start_is_the_shifted_solution():
+    mpc = tn.MPCController(tn.MPCConfig(horizon=3))
+    assert mpc.warm_start is None and mpc.previous_command is None
+    state, traj, vd, wd, world = jump_case()
+    first = mpc.solve(state, traj, vd, wd, world)
+    assert first.start_kind == "dwa" and first.success
+    assert mpc.previous_command == (first.v, first.omega)
+    shifted = np.vstack([first.commands[1:], first.commands[-1:]])
+    np.testing.assert_array_equal(mpc.warm_start, shifted)
+    # Same inputs again: the DWA command (a jump from the previous command) costs more
+    # than the shifted solution, which is feasible: the solve starts from it.
+    second = mpc.solve(state, traj, vd, wd, world)
+    assert second.start_kind == "warm"
+    np.testing.assert_array_equal(second.start, shifted)
+    assert second.success
+    mpc.reset()
+    assert mpc.warm_start is None and mpc.previous_command is None
+    third = mpc.solve(state, traj, vd, wd, world)
+    assert third.start_kind == "dwa"
+    np.testing.assert_allclose(third.commands, first.commands, atol=1e-12)
+    assert mpc.solves == 3  # reset keeps the counters
+
+
+def test_warm_start_falls_back_to_dwa():
+    state, traj, vd, wd, world = jump_case()
+    mpc = tn.MPCController(tn.MPCConfig(horizon=2))
+    mpc.solve(state, traj, vd, wd, world)
+    # An infeasible previous solution (its shift leaves the rate limit of the new previous
+    # command): the solve starts from the DWA command.
+    mpc._solution = np.array([[0.4, 0.0], [0.8, 0.0]])
+    mpc._previous = (0.4, 0.0)
+    res = mpc.solve(state, traj, vd, wd, world)
+    # The DWA command (0.5, 0.3) is just within the rate limits (0.1, 0.3) of (0.4, 0.0).
+    assert res.start_kind == "dwa"
+    np.testing.assert_array_equal(res.start, [[0.5, 0.3], [0.5, 0.3]])
+    # When the DWA command cannot be reached within one period, the start is clamped.
+    mpc.reset()
+    mpc._previous = (0.0, 0.0)
+    res = mpc.solve(state, traj, vd, wd, world)
+    assert res.start_kind == "dwa_clamped"
+    np.testing.assert_allclose(res.start, [[0.1, 0.3], [0.2, 0.3]])
+    assert feasible(mpc.config, res.commands, (0.0, 0.0)) or res.fallback
+
+
+def test_warm_start_loses_to_a_cheaper_dwa_command():
+    """When the DWA command held is feasible and cheaper than the shifted solution, the
+    solve starts from the DWA command."""
+    state, traj, vd, wd, world = jump_case()
+    mpc = tn.MPCController(tn.MPCConfig(horizon=2))
+    mpc._previous = (0.5, 0.3)  # the DWA command is then free of smoothness cost
+    mpc._solution = np.array([[0.5, 0.3], [0.45, 0.2]])  # shift (0.45, 0.2) x2: feasible
+    res = mpc.solve(state, traj, vd, wd, world)
+    assert res.start_kind == "dwa"
+    assert res.success
+
+
+# --- fallback ------------------------------------------------------------------------------------
+
+
+def test_fallback_when_the_iteration_limit_hits():
+    state, traj, vd, wd, world = jump_case()
+    mpc = tn.MPCController(tn.MPCConfig(maxiter=1))
+    res = mpc.solve(state, traj, vd, wd, world)
+    assert not res.success and res.fallback
+    assert (res.v, res.omega) == (vd, wd)
+    np.testing.assert_array_equal(res.commands, [[vd, wd], [vd, wd]])
+    assert res.status == 9 and res.message.startswith("fallback to DWA (solver failed)")
+    assert res.cost_after == res.cost_before
+    assert (mpc.solves, mpc.fallbacks) == (1, 1)
+    assert mpc.warm_start is None and mpc.previous_command == (vd, wd)
+    # The full iteration budget converges on the same input.
+    ok = tn.MPCController().solve(state, traj, vd, wd, world)
+    assert ok.success and ok.iterations > 1
+
+
+def test_fallback_when_the_solver_raises(monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(mpc_module, "minimize", broken)
+    state, traj, vd, wd, world = jump_case()
+    mpc = tn.MPCController()
+    res = mpc.solve(state, traj, vd, wd, world)
+    assert res.fallback and not res.success and (res.v, res.omega) == (vd, wd)
+    assert res.status == -1 and "RuntimeError: boom" in res.message
+    assert math.isnan(res.solver_cost)
+    assert (mpc.solves, mpc.fallbacks) == (1, 1)
+
+
+def test_fallback_when_the_solution_costs_more(monkeypatch):
+    real = mpc_module.minimize
+
+    def worse(fun, x0, **kwargs):
+        res = real(fun, x0, **kwargs)
+        res.x = res.x + 5.0  # "converged", somewhere far worse (and infeasible)
+        return res
+
+    monkeypatch.setattr(mpc_module, "minimize", worse)
+    state, traj, vd, wd, world = jump_case()
+    mpc = tn.MPCController()
+    res = mpc.solve(state, traj, vd, wd, world)
+    assert res.fallback and (res.v, res.omega) == (vd, wd)
+    assert "> DWA cost" in res.message and res.solver_cost > res.cost_before
+    assert mpc.fallbacks == 1
+
+
+def test_fallback_when_the_solution_breaks_a_limit(monkeypatch):
+    real = mpc_module.minimize
+
+    def unconstrained(fun, x0, **kwargs):
+        kwargs.pop("constraints")
+        return real(fun, x0, **kwargs)
+
+    monkeypatch.setattr(mpc_module, "minimize", unconstrained)
+    state, traj, vd, wd, world = jump_case()
+    mpc = tn.MPCController(tn.MPCConfig(dv_max=0.01, dw_max=0.01))
+    res = mpc.solve(state, traj, vd, wd, world)
+    assert res.fallback and (res.v, res.omega) == (vd, wd)
+    assert "constraint violation" in res.message
+    assert res.solver_cost <= res.cost_before
+    assert mpc.fallbacks == 1
+
+
+# --- smoothing ----------------------------------------------------------------------------------
+
+
+def run_jump(cfg):
+    """Cruise at (0.4, 0) for five cycles, then the DWA command jumps to (0.5, 0.3)."""
+    model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
+    mpc = tn.MPCController(cfg)
+    state = np.array([0.0, 0.0, 0.0, 0.4, 0.0])
+    out = []
+    for vd, wd in [(0.4, 0.0)] * 5 + [(0.5, 0.3)] * 15:
+        traj = model.rollout(state, np.tile([vd, wd], (20, 1)), cfg.dt)
+        res = mpc.solve(state, traj, vd, wd, tn.World())
+        assert res.success, res.message
+        out.append((res.v, res.omega))
+        state = model.step(state, (res.v, res.omega), cfg.dt)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 5])
+def test_smoothing_a_jump(horizon):
+    u = run_jump(tn.MPCConfig(horizon=horizon))
+    np.testing.assert_allclose(u[:5], [[0.4, 0.0]] * 5, atol=1e-9)
+    step = np.abs(np.diff(u, axis=0))
+    # The DWA command jumps by (0.1, 0.3) at once; the MPC command moves less per cycle ...
+    assert step[4, 0] < 0.1 * 0.8 and step[4, 1] < 0.3 * 0.8
+    assert (step[:, 0] < 0.1 * 0.8).all() and (step[:, 1] < 0.3 * 0.8).all()
+    # ... and settles on the DWA command.
+    np.testing.assert_allclose(u[-1], [0.5, 0.3], atol=0.03)
+
+
+def test_without_smoothing_weights_the_jump_passes():
+    u = run_jump(tn.MPCConfig(w_dv=0.0, w_dw=0.0))
+    np.testing.assert_allclose(u[5], [0.5, 0.3], atol=1e-4)
+
+
+# --- configuration and validation ---------------------------------------------------------------
+
+
+def test_config_defaults_match_the_dwa():
+    cfg, dwa = tn.MPCConfig(), tn.DWAConfig()
+    assert cfg.horizon == 2 and cfg.dt == dwa.dt
+    assert (cfg.v_min, cfg.v_max, cfg.omega_max) == (dwa.v_min, dwa.v_max, dwa.omega_max)
+    assert cfg.dv_max == pytest.approx(dwa.accel_v * dwa.period)
+    assert cfg.dw_max == pytest.approx(dwa.accel_omega * dwa.period)
+    assert (cfg.tau_v, cfg.tau_omega, cfg.robot_radius) == (
+        dwa.tau_v,
+        dwa.tau_omega,
+        dwa.robot_radius,
+    )
+    other = tn.MPCConfig.from_dwa(
+        tn.DWAConfig(accel_v=2.0, period=0.05, robot_radius=0.2, dt=0.05), horizon=4
+    )
+    assert other.dv_max == pytest.approx(0.1) and other.dw_max == pytest.approx(0.15)
+    assert (other.robot_radius, other.dt, other.horizon) == (0.2, 0.05, 4)
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"horizon": 0}, "horizon"),
+        ({"horizon": 51}, "horizon"),
+        ({"horizon": 2.0}, "horizon"),
+        ({"horizon": True}, "horizon"),
+        ({"dt": 0.0}, "dt"),
+        ({"dt": -0.1}, "dt"),
+        ({"dt": 0.2}, "2 * min(tau_v, tau_omega)"),
+        ({"tau_v": 0.0}, "tau_v"),
+        ({"w_pos": -1.0}, "w_pos"),
+        ({"w_obs": float("nan")}, "w_obs"),
+        ({"w_dw": -0.1}, "w_dw"),
+        ({"eps": 0.0}, "eps"),
+        ({"eps": -1e-3}, "eps"),
+        ({"v_min": 1.0}, "v_min"),
+        ({"dv_max": 0.0}, "dv_max"),
+        ({"omega_max": -1.0}, "omega_max"),
+        ({"obstacle_range": 0.0}, "obstacle_range"),
+        ({"maxiter": 0}, "maxiter"),
+        ({"ftol": 0.0}, "ftol"),
+        ({"robot_radius": float("inf")}, "robot_radius"),
+    ],
+)
+def test_bad_config(kwargs, words):
+    with pytest.raises(tn.InvalidInputError, match=re.escape(words)):
+        tn.MPCConfig(**kwargs)
+
+
+def test_bad_inputs():
+    mpc = tn.MPCController()
+    state, traj, vd, wd, world = jump_case()
+    bad_state = state.copy()
+    bad_state[2] = np.nan
+    bad_traj = traj.copy()
+    bad_traj[3, 1] = np.inf
+    cases = [
+        ((bad_state, traj, vd, wd, world), "state theta"),
+        ((state[:4], traj, vd, wd, world), "state must have shape"),
+        ((state, bad_traj, vd, wd, world), "trajectory y"),
+        ((state, traj[:2], vd, wd, world), "at least horizon \\+ 1 = 3 rows"),
+        ((state, traj[:, :4], vd, wd, world), "trajectory must have shape"),
+        ((state, traj, np.nan, wd, world), "v_dwa"),
+        ((state, traj, vd, "fast", world), "omega_dwa"),
+        ((state, traj, vd, np.inf, world), "omega_dwa"),
+        ((state, traj, vd, wd, None), "world"),
+        (([0, 0, 0, 0, "x"], traj, vd, wd, world), "state"),
+    ]
+    for args, words in cases:
+        with pytest.raises(tn.InvalidInputError, match=words):
+            mpc.solve(*args)
+    assert mpc.solves == 0
+    with pytest.raises(tn.InvalidInputError, match="previous v"):
+        mpc.problem(state, traj, vd, wd, world, previous=(np.nan, 0.0))
+    with pytest.raises(tn.InvalidInputError, match="config"):
+        tn.MPCController(tn.DWAConfig())  # type: ignore[arg-type]
+    with pytest.raises(tn.InvalidInputError, match="dwa"):
+        tn.MPCConfig.from_dwa(tn.MPCConfig())  # type: ignore[arg-type]
+    # Lists and integer arrays are accepted like float arrays.
+    res = mpc.solve(state.tolist(), traj.tolist(), 0.5, 0, world)
+    assert res.success
+
+
+def test_exports():
+    for name in ("MPCConfig", "MPCController", "MPCResult"):
+        assert name in tn.__all__ and getattr(tn, name) is getattr(mpc_module, name)
