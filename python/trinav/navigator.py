@@ -210,8 +210,11 @@ class _Episode:
                         reason, success = "goal reached", True
                         break
                 else:
-                    if dist < best_dist - cfg.progress_distance:
-                        best_dist, last_progress, recovering = dist, t, False
+                    # Progress is measured along the global path where there is one: leaving
+                    # a trap means moving away from the goal for a while.
+                    togo = _remaining_length(state, self.path) if self.uses_path else dist
+                    if togo < best_dist - cfg.progress_distance:
+                        best_dist, last_progress, recovering = togo, t, False
                     elif t - last_progress > cfg.progress_timeout:
                         if recovering:
                             reason = f"no progress for {2 * cfg.progress_timeout:.0f} s"
@@ -220,10 +223,11 @@ class _Episode:
                         self.recoveries += 1
                         if self.dwa is not None:
                             self.dwa.reset()
-                        if self.uses_path:
-                            self.replan()
+                        if self.uses_path and self.replan():
+                            best_dist = math.inf  # remaining lengths change with the path
                     if self.uses_path and _distance_to_path(state, self.path) > cfg.replan_distance:
-                        self.replan()
+                        if self.replan():
+                            best_dist, last_progress = math.inf, t
                     setpoint = self.plan_local(t)
             t0 = time.perf_counter()
             u = self.controller.step(setpoint, (state[3], state[4]))
@@ -307,6 +311,19 @@ class _Episode:
         )
         result.metrics = metrics.compute(result, self.scenario, self.cfg.robot_radius)
         return result
+
+
+def _remaining_length(state: NDArray[np.float64], path: NDArray[np.float64]) -> float:
+    """Length (m) of `path` from the point nearest to the robot to its end."""
+    if len(path) < 2:
+        return float(np.hypot(*(state[:2] - path[-1]))) if len(path) else 0.0
+    a, b = path[:-1], path[1:]
+    d = b - a
+    seg = np.hypot(d[:, 0], d[:, 1])
+    t = np.clip(((state[:2] - a) * d).sum(axis=1) / np.maximum(seg**2, 1e-18), 0.0, 1.0)
+    q = a + t[:, None] * d
+    k = int(np.argmin(np.hypot(*(state[:2] - q).T)))
+    return float((1.0 - t[k]) * seg[k] + seg[k + 1 :].sum())
 
 
 def _distance_to_path(state: NDArray[np.float64], path: NDArray[np.float64]) -> float:

@@ -1,0 +1,180 @@
+"""The navigation loop end to end: reached, collision-free (judged from the logged states
+against exact geometry, not from the navigator's own flags), deterministic, and measured."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import trinav as tn
+from trinav.cli import main
+from trinav.navigator import NavConfig, Navigator
+from trinav.plant import PlantConfig
+from trinav.plot import report
+
+RADIUS = 0.3
+
+
+def clearance(scenario: tn.Scenario, states: np.ndarray) -> np.ndarray:
+    """Clearance (m) of the robot disk at every logged state, by brute force."""
+    p = states[:, :2]
+    c = scenario.world.circles
+    xmin, xmax, ymin, ymax = scenario.world.bounds
+    walls = np.min([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]], axis=0)
+    if len(c) == 0:
+        return walls - RADIUS
+    d = np.hypot(p[:, None, 0] - c[None, :, 0], p[:, None, 1] - c[None, :, 1]) - c[None, :, 2]
+    return np.minimum(walls, d.min(axis=1)) - RADIUS
+
+
+def assert_reached_safely(scenario: tn.Scenario, result) -> None:
+    assert result.success, result.reason
+    assert clearance(scenario, result.states).min() >= 0.0
+    assert np.hypot(*(result.states[-1, :2] - scenario.goal)) < NavConfig().goal_tolerance
+
+
+@pytest.fixture(scope="module")
+def seed_runs():
+    sc = tn.scenarios.seed()
+    return sc, {a: Navigator(NavConfig(architecture=a)).run(sc) for a in ("full", "astar_dwa")}
+
+
+def test_reference_scenario_is_reached_without_collision(seed_runs):
+    sc, runs = seed_runs
+    result = runs["full"]
+    assert_reached_safely(sc, result)
+    assert not result.collided
+    assert result.metrics["min_clearance"] == pytest.approx(
+        clearance(sc, result.states).min(), abs=1e-12
+    )
+    # The report's envelope: linear velocity within 0..v_max, angular within the limits.
+    v, w = result.states[:, 3], result.states[:, 4]
+    assert v.min() >= -1e-9 and v.max() <= NavConfig().dwa_config().v_max + 0.02
+    assert np.abs(w).max() <= NavConfig().dwa_config().omega_max + 0.05
+
+
+def test_full_stack_reaches_a_suite_of_forests_gaps_and_traps():
+    suite = tn.scenarios.suite("all", n=2, seed=11)
+    assert len(suite) == 18
+    for sc in suite:
+        assert_reached_safely(sc, Navigator(NavConfig()).run(sc))
+
+
+def test_dwa_alone_is_trapped_where_the_full_stack_escapes():
+    sc = tn.scenarios.u_trap(seed=1, depth=4.0, width=3.0)
+    assert not Navigator(NavConfig(architecture="dwa")).run(sc).success
+    assert_reached_safely(sc, Navigator(NavConfig()).run(sc))
+
+
+def test_mpc_commands_are_smoother_than_dwa_at_the_same_pace(seed_runs):
+    sc, runs = seed_runs
+    full, no_mpc = runs["full"], runs["astar_dwa"]
+    m = full.metrics
+    assert m["mpc_tv_omega"] < m["dwa_tv_omega"]
+    assert m["mpc_fallbacks"] == 0
+    assert (
+        abs(m["time_to_goal"] - no_mpc.metrics["time_to_goal"])
+        <= 0.05 * no_mpc.metrics["time_to_goal"]
+    )
+    for sc in tn.scenarios.suite("forest", n=1, seed=2):
+        m = Navigator(NavConfig()).run(sc).metrics
+        assert m["mpc_tv_omega"] < m["dwa_tv_omega"]
+
+
+def test_runs_are_deterministic_for_a_seed():
+    sc = tn.scenarios.random_forest(density=0.1, seed=4)
+    noisy = PlantConfig(velocity_noise_std=0.01, slip_fraction=0.05)
+    runs = [Navigator(NavConfig(plant=noisy, seed=s)).run(sc) for s in (7, 7, 8)]
+    assert np.array_equal(runs[0].states, runs[1].states)
+    assert np.array_equal(runs[0].mpc_commands, runs[1].mpc_commands)
+    assert not np.array_equal(runs[0].states, runs[2].states)
+
+
+def test_metrics_follow_their_definitions(seed_runs):
+    sc, runs = seed_runs
+    r = runs["full"]
+    m = r.metrics
+    steps = np.diff(r.states[:, :2], axis=0)
+    assert m["path_length"] == pytest.approx(np.hypot(*steps.T).sum(), rel=1e-12)
+    assert m["path_length_ratio"] == pytest.approx(m["path_length"] / m["astar_length"])
+    tv = np.abs(np.diff(r.mpc_commands, axis=0)).sum(axis=0)
+    assert (m["mpc_tv_v"], m["mpc_tv_omega"]) == pytest.approx(tuple(tv))
+    dt = 1.0 / NavConfig().control_rate
+    jerk = np.diff(r.states[:, 3], n=2) / dt**2
+    assert m["rms_jerk"] == pytest.approx(math.sqrt(np.mean(jerk**2)))
+    assert m["time_to_goal"] == pytest.approx(r.times[-1])
+    assert m["final_position_error"] == pytest.approx(np.hypot(*(r.states[-1, :2] - sc.goal)))
+    assert len(r.dwa_commands) == len(r.mpc_commands) == len(r.plan_times)
+    assert len(r.states) == len(r.times) == len(r.motor_signals) + 1
+    assert np.abs(r.motor_signals).max() <= 1.0
+    for layer in ("astar", "dwa", "mpc", "pid", "plant"):
+        t = m["time_per_layer"][layer]
+        assert 0 < t["p50"] <= t["p99"]
+
+
+def test_layers_used_by_each_architecture():
+    sc = tn.scenarios.seed()
+    for arch, path, mpc in (
+        ("astar", True, False),
+        ("dwa", False, False),
+        ("dwa_mpc", False, True),
+        ("full", True, True),
+    ):
+        r = Navigator(NavConfig(architecture=arch, timeout=5.0)).run(sc)
+        assert (len(r.simplified_path) > 0) == path, arch
+        assert (len(r.mpc_commands) > 0) == mpc, arch
+        assert len(r.dwa_commands) == len(r.plan_times) > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        ({"architecture": "teleport"}, "teleport"),
+        ({"planning_rate": 0.0}, "planning_rate"),
+        ({"timeout": float("nan")}, "timeout"),
+        ({"control_rate": 45.0}, "multiple"),
+        ({"goal_tolerance": -1.0}, "goal_tolerance"),
+    ],
+)
+def test_bad_configs_raise(kwargs, word):
+    with pytest.raises(tn.InvalidInputError, match=word):
+        NavConfig(**kwargs)
+
+
+def test_bad_arguments_raise():
+    with pytest.raises(tn.InvalidInputError):
+        Navigator(NavConfig()).run("seed")
+    with pytest.raises(tn.InvalidInputError):
+        Navigator("full")
+
+
+def test_cli_run_writes_figure_and_metrics(tmp_path, capsys):
+    assert main(["run", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "goal reached" in printed
+    data = json.loads((tmp_path / "seed-full.json").read_text())
+    assert data["success"] is True and data["collided"] is False
+    assert (tmp_path / "seed-full.png").stat().st_size > 10_000
+
+
+def test_cli_run_fails_with_the_reason(tmp_path, capsys):
+    trap = tn.scenarios.u_trap(seed=1, depth=4.0, width=3.0)
+    path = tn.scenarios.save(trap, tmp_path / "trap.yaml")
+    code = main(["run", str(path), "--architecture", "dwa", "--out", str(tmp_path)])
+    assert code != 0
+    assert "no progress" in capsys.readouterr().err
+
+
+def test_report_figure_has_every_panel(seed_runs, tmp_path):
+    sc, runs = seed_runs
+    fig = report(runs["full"], sc, tmp_path / "r.png")
+    titles = " ".join(ax.get_title() for ax in fig.axes)
+    for word in ("heading", "velocities", "motor signals", "linear command", "angular command"):
+        assert word in titles
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    for name in ("A* path", "simplified", "actual", "start", "goal"):
+        assert name in labels
+    assert (tmp_path / "r.png").stat().st_size > 10_000
