@@ -833,7 +833,7 @@ class MPCController:
             reason = f"cost {solver_cost:.6g} > DWA cost {cost_before:.6g}"
         else:
             viol = p.violation(z) if finite_z else math.inf
-            if False:
+            if not viol <= FEASIBILITY_TOL:
                 reason = f"constraint violation {viol:.3g}"
         if reason is None:
             commands = p.commands(z)

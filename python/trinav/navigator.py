@@ -89,7 +89,8 @@ class NavConfig:
         return replace(base, robot_radius=self.robot_radius, period=1.0 / self.planning_rate)
 
     def mpc_config(self) -> MPCConfig:
-        return self.mpc or MPCConfig(robot_radius=self.robot_radius)
+        """MPC parameters; None derives them from the DWA's (limits, rates, radius)."""
+        return self.mpc or MPCConfig.from_dwa(self.dwa_config())
 
 
 @dataclass(eq=False)
@@ -175,14 +176,16 @@ class _Episode:
         self.timings["astar"].append(time.perf_counter() - t0)
         return raw.points, np.vstack([start, short.points[1:-1], self.scenario.goal])
 
-    def replan(self) -> None:
+    def replan(self) -> bool:
+        """Plans again from the current pose; False (keeping the old path) if that fails."""
         try:
             self.raw_path, self.path = self.plan_global(
                 (float(self.state[0]), float(self.state[1]))
             )
-            self.replans += 1
         except NoPathError:
-            pass  # keep following the old path; the progress checker decides
+            return False  # the progress checker decides what happens next
+        self.replans += 1
+        return True
 
     def run(self) -> NavResult:
         cfg, goal = self.cfg, self.scenario.goal

@@ -1,0 +1,77 @@
+"""The navigation stack's per-cycle and per-episode cost on the reference scenario.
+
+- one planning cycle: DWA (default config, 231 candidates x 20 steps) then the N=2 MPC, from
+  states logged along a real run (so the MPC warm start is what it would be);
+- the MPC solve alone, from the same states;
+- a whole episode (about 23 s of simulated driving, 10 Hz planning, 50 Hz control).
+
+    pytest benches/bench_navigation.py --benchmark-json=bench-nav.json
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+import trinav as tn
+from trinav.navigator import NavConfig, Navigator
+
+GROUP_CYCLE = "planning-cycle"
+GROUP_EPISODE = "episode"
+
+
+@pytest.fixture(scope="module")
+def logged():
+    sc = tn.scenarios.seed()
+    result = Navigator(NavConfig()).run(sc)
+    states = result.states[:: round(NavConfig().control_rate / NavConfig().planning_rate)]
+    return sc, states[5:-5]
+
+
+def test_dwa_plus_mpc_cycle(benchmark, logged):
+    sc, states = logged
+    benchmark.group = GROUP_CYCLE
+    dwa = tn.DWAPlanner(NavConfig().dwa_config())
+    mpc = tn.MPCController(NavConfig().mpc_config())
+    cycle = itertools.cycle(states)
+
+    def one_cycle():
+        s = next(cycle)
+        out = dwa.plan(s, sc.goal, sc.world)
+        return mpc.solve(s, out.trajectory, out.v, out.omega, sc.world)
+
+    benchmark(one_cycle)
+
+
+def test_dwa_only_cycle(benchmark, logged):
+    sc, states = logged
+    benchmark.group = GROUP_CYCLE
+    dwa = tn.DWAPlanner(NavConfig().dwa_config())
+    cycle = itertools.cycle(states)
+    benchmark(lambda: dwa.plan(next(cycle), sc.goal, sc.world))
+
+
+def test_mpc_solve(benchmark, logged):
+    sc, states = logged
+    benchmark.group = GROUP_CYCLE
+    dwa = tn.DWAPlanner(NavConfig().dwa_config())
+    cases = [(s, dwa.plan(s, sc.goal, sc.world)) for s in states]
+    mpc = tn.MPCController(NavConfig().mpc_config())
+    cycle = itertools.cycle(cases)
+
+    def solve():
+        s, out = next(cycle)
+        return mpc.solve(s, out.trajectory, out.v, out.omega, sc.world)
+
+    benchmark(solve)
+    benchmark.extra_info.update(fallbacks=mpc.fallbacks, solves=mpc.solves)
+
+
+@pytest.mark.parametrize("architecture", ["full", "astar_dwa", "astar"])
+def test_reference_episode(benchmark, architecture):
+    benchmark.group = GROUP_EPISODE
+    sc = tn.scenarios.seed()
+    nav = Navigator(NavConfig(architecture=architecture))
+    result = benchmark.pedantic(nav.run, args=(sc,), rounds=5, iterations=1)
+    benchmark.extra_info.update(simulated_s=result.metrics["sim_time"], success=result.success)
