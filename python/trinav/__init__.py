@@ -21,11 +21,22 @@ from .errors import (
 from .grid import OccupancyGrid
 from .kinematics import UnicycleModel, wrap_angle
 from .mpc import MPCConfig, MPCController, MPCResult
+from .navigator import ARCHITECTURES, NavConfig, Navigator, NavResult
 from .pid import PID, LoopGains, PIDConfig, PIDState, VelocityController, VelocityControllerConfig
 from .plant import Collision, DifferentialDrive, PlantConfig
 from .scenarios import Scenario
 from .simplify import segment_is_free, simplify_path
 from .world import World
+
+
+def __getattr__(name: str):
+    # The figures pull in matplotlib: load them on first use of ``tn.plot``.
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module(".plot", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "__version__",
@@ -43,6 +54,10 @@ __all__ = [
     "CRITICS",
     "ExtraCritic",
     "wrap_angle",
+    "Navigator",
+    "NavConfig",
+    "NavResult",
+    "ARCHITECTURES",
     "MPCConfig",
     "MPCController",
     "MPCResult",
