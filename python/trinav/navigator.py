@@ -95,7 +95,8 @@ class NavConfig:
 
 @dataclass(eq=False)
 class NavResult:
-    """Logs of one run. Per control step: `times`, `states`, `setpoints`, `motor_signals`;
+    """Logs of one run. Per control step: `times`, `states`, `setpoints` (the command the
+    planners sent), `filtered_setpoints` (after the PID's setpoint smoothing), `motor_signals`;
     per planning cycle: `plan_times`, `dwa_commands`, `mpc_commands` (empty where unused)."""
 
     success: bool
@@ -104,6 +105,7 @@ class NavResult:
     times: NDArray[np.float64]
     states: NDArray[np.float64]
     setpoints: NDArray[np.float64]
+    filtered_setpoints: NDArray[np.float64]
     motor_signals: NDArray[np.float64]
     plan_times: NDArray[np.float64]
     dwa_commands: NDArray[np.float64]
@@ -166,6 +168,7 @@ class _Episode:
         self.dwa_trajs: list[NDArray[np.float64]] = []
         self.mpc_trajs: list[NDArray[np.float64]] = []
         self.fan: list[tuple[float, NDArray[np.float64]]] = []
+        self.filtered: list[tuple[float, float]] = []
 
     def plan_global(self, start: tuple[float, float]) -> tuple[NDArray, NDArray]:
         """A* from `start` (snapped to a free cell), simplified; the drivable polyline runs
@@ -200,6 +203,7 @@ class _Episode:
             self.raw_path, self.path = raw, pts
         per_plan = round(cfg.control_rate / cfg.planning_rate)
         times, states, setpoints, motors = [0.0], [self.state.copy()], [], []
+        filtered: list[tuple[float, float]] = []
         setpoint = (0.0, 0.0)
         best_dist, last_progress, recovering = math.inf, 0.0, False
         reason, success, step, t = "timeout", False, 0, 0.0
@@ -243,10 +247,17 @@ class _Episode:
             times.append(t)
             states.append(self.state.copy())
             setpoints.append(setpoint)
+            filtered.append(
+                (
+                    self.controller.linear.filtered_setpoint,
+                    self.controller.angular.filtered_setpoint,
+                )
+            )
             motors.append(tuple(u))
             if self.plant.collided:
                 reason = "collision"
                 break
+        self.filtered = filtered
         return self.result(success, reason, times, states, setpoints, motors, astar_length)
 
     def plan_local(self, t: float) -> tuple[float, float]:
@@ -268,6 +279,9 @@ class _Episode:
         self.dwa_trajs.append(out.trajectory)
         if want_fan and out.candidates is not None:
             self.fan.append((t, out.candidates.trajectories[out.candidates.feasible]))
+        if out.stuck and self.uses_path and self.replan():
+            # The DWA keeps failing along this path: take a fresh one from here.
+            self.dwa.reset()
         if self.mpc is None:
             return out.v, out.omega
         if out.recovery:
@@ -296,6 +310,7 @@ class _Episode:
             times=np.asarray(times, dtype=np.float64),
             states=np.asarray(states, dtype=np.float64).reshape(-1, 5),
             setpoints=np.asarray(setpoints, dtype=np.float64).reshape(-1, 2),
+            filtered_setpoints=np.asarray(self.filtered, dtype=np.float64).reshape(-1, 2),
             motor_signals=np.asarray(motors, dtype=np.float64).reshape(-1, 2),
             plan_times=np.asarray(self.plan_times, dtype=np.float64),
             dwa_commands=np.asarray(self.dwa_cmds, dtype=np.float64).reshape(-1, 2),
