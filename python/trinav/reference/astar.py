@@ -51,7 +51,11 @@ def check_endpoints(
 
 
 def heuristic_fn(heuristic: str, resolution: float, goal: tuple[int, int]):
-    """The heuristic (m) of a cell ``(row, col)`` as a function."""
+    """The heuristic (m) of a cell ``(row, col)`` as a function; raises for unknown names."""
+    if heuristic not in HEURISTICS:
+        raise InvalidInputError(
+            f"heuristic must be 'euclidean', 'octile' or 'zero', got {heuristic!r}"
+        )
     gr, gc = goal
 
     def h(r: int, c: int) -> float:
@@ -74,15 +78,11 @@ def astar_cells(
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells ``(row, col)``: ``(cells, cost_m, expanded)``."""
-    if heuristic not in HEURISTICS:
-        raise InvalidInputError(
-            f"heuristic must be 'euclidean', 'octile' or 'zero', got {heuristic!r}"
-        )
+    h_of = heuristic_fn(heuristic, resolution, goal)
     check_endpoints(occupied, start, goal)
     rows, cols = len(occupied), len(occupied[0])
     occ = [bool(v) for row in occupied for v in row]
     straight, diagonal = resolution, resolution * SQRT_2
-    h_of = heuristic_fn(heuristic, resolution, goal)
 
     n = rows * cols
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ..errors import InvalidInputError, NoPathError
-from .astar import HEURISTICS, MOVES, SQRT_2, OpenList, check_endpoints, heuristic_fn
+from .astar import MOVES, SQRT_2, OpenList, check_endpoints, heuristic_fn
 
 
 def jps_cells(
@@ -22,10 +22,7 @@ def jps_cells(
         raise InvalidInputError(
             "jump point search needs allow_corner_cutting = false; use plain A* to cut corners"
         )
-    if heuristic not in HEURISTICS:
-        raise InvalidInputError(
-            f"heuristic must be 'euclidean', 'octile' or 'zero', got {heuristic!r}"
-        )
+    h_of = heuristic_fn(heuristic, resolution, goal)
     check_endpoints(occupied, start, goal)
     rows, cols = len(occupied), len(occupied[0])
     w = cols + 2
@@ -34,7 +31,6 @@ def jps_cells(
     for r, line in enumerate(occupied):
         for c, o in enumerate(line):
             blocked[(r + 1) * w + c + 1] = bool(o)
-    h_of = heuristic_fn(heuristic, resolution, goal)
 
     def rc(p: int) -> tuple[int, int]:
         return p // w - 1, p % w - 1
