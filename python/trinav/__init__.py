@@ -9,6 +9,7 @@ from __future__ import annotations
 from . import movingai, scenarios
 from ._core import __version__
 from .astar import Path, astar
+from .compare import compare
 from .dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult, ExtraCritic
 from .errors import (
     InvalidInputError,
@@ -58,6 +59,7 @@ __all__ = [
     "NavConfig",
     "NavResult",
     "ARCHITECTURES",
+    "compare",
     "MPCConfig",
     "MPCController",
     "MPCResult",

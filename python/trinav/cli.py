@@ -4,6 +4,10 @@
 reference scenario by default), prints the metrics, writes the report figure (PNG) and the
 metrics (JSON) into DIR, and exits non-zero with the reason when the run fails.
 ``trinav plan`` only plans the global path.
+``trinav compare`` runs several architectures on a suite of scenarios in parallel and writes
+a markdown table, a JSON of every run and figures (see ``trinav.compare``).
+``trinav bench`` times the Rust hot loops against their pure-Python twins (see
+``trinav.bench``).
 """
 
 from __future__ import annotations
@@ -101,7 +105,60 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import compare
+    from .plant import PlantConfig
+
+    if args.scenarios:
+        scs = [scenarios.load(f) for f in args.scenarios]
+        what = f"{len(scs)} scenario files"
+    else:
+        radius = 0.3 if args.radius is None else args.radius
+        scs = scenarios.suite(args.suite, n=args.n, seed=args.seed, robot_radius=radius)
+        what = f"suite {args.suite}, n = {args.n}, seed {args.seed}"
+    overrides: dict[str, object] = {}
+    if args.radius is not None:  # the planners' robot and the simulated one
+        overrides["robot_radius"] = args.radius
+        overrides["plant"] = PlantConfig(robot_radius=args.radius)
+    if args.timeout is not None:
+        overrides["timeout"] = args.timeout
+    if args.progress_timeout is not None:
+        overrides["progress_timeout"] = args.progress_timeout
+    archs = tuple(args.architectures)
+    print(
+        f"trinav {__version__}: {what}: {len(scs)} scenarios x {len(archs)} architectures "
+        f"({', '.join(archs)})",
+        file=sys.stderr,
+    )
+    result = compare(
+        scs,
+        archs,
+        config=overrides,
+        workers=args.workers,
+        progress=not args.quiet,
+    )
+    paths = result.save(args.out, figures=not args.no_figures)
+    print(result.table())
+    errors = sum(r["outcome"] == "error" for r in result.records)
+    print(
+        f"{len(result.records)} runs in {result.elapsed:.1f} s ({result.mode}); "
+        f"{errors} raised; wrote {', '.join(str(p) for p in paths.values())}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from . import bench
+
+    report = bench.run(quick=args.quick, runner=args.runner, out=args.out)
+    print(bench.table(report))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .navigator import ARCHITECTURES
+
     parser = argparse.ArgumentParser(prog="trinav", description=__doc__)
     parser.add_argument("--version", action="version", version=f"trinav {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -116,15 +173,44 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_plan)
     r = sub.add_parser("run", help="drive a scenario (default: the reference scenario)")
     r.add_argument("scenario", nargs="?", help="scenario file (.yaml or .json)")
-    r.add_argument("--architecture", default="full", choices=("astar", "dwa", "dwa_mpc", "full"))
+    r.add_argument("--architecture", default="full", choices=ARCHITECTURES)
     r.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
     r.add_argument("--seed", type=int, default=0, help="seed of the robot's noise")
     r.add_argument("--out", default=".", help="folder for the figure and the metrics")
     r.set_defaults(func=_run)
+    c = sub.add_parser("compare", help="compare architectures on a suite of scenarios")
+    c.add_argument("--suite", default="all", choices=scenarios.SUITE_KINDS)
+    c.add_argument("--n", type=int, default=10, help="seeds per suite parameter")
+    c.add_argument("--seed", type=int, default=0, help="first seed of the suite")
+    c.add_argument("--scenarios", nargs="+", metavar="FILE", help="scenario files (no suite)")
+    c.add_argument(
+        "--architectures",
+        nargs="+",
+        default=["astar", "dwa", "dwa_mpc", "full"],
+        choices=ARCHITECTURES,
+    )
+    c.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
+    c.add_argument("--radius", type=float, default=None, help="robot radius (m; default 0.3)")
+    c.add_argument("--timeout", type=float, default=None, help="run timeout (s)")
+    c.add_argument("--progress-timeout", type=float, default=None, help="no-progress timeout (s)")
+    c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
+    c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
+    c.add_argument("--quiet", action="store_true", help="no progress line")
+    c.set_defaults(func=_compare)
+    b = sub.add_parser("bench", help="time the Rust hot loops against their Python twins")
+    b.add_argument("--quick", action="store_true", help="smaller sizes (built-in runner)")
+    b.add_argument(
+        "--runner",
+        default="auto",
+        choices=("auto", "pytest", "builtin"),
+        help="auto: pytest-benchmark on benches/ beside the package if present, else built-in",
+    )
+    b.add_argument("--out", default=".", help="folder for bench.json")
+    b.set_defaults(func=_bench)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except TrinavError as exc:
+    except (TrinavError, OSError) as exc:
         print(f"trinav: error: {exc}", file=sys.stderr)
         return 1
 

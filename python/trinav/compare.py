@@ -1,0 +1,833 @@
+"""Architecture comparison: every architecture on every scenario, in parallel, summarised.
+
+:func:`compare` runs :class:`~trinav.navigator.Navigator` for each ``(scenario,
+architecture)`` pair and returns a :class:`Comparison`: one record per run, sorted by
+(scenario, architecture) in the order given, and the tables and figures built from them.
+
+Parallelism: each run is one task of a :class:`concurrent.futures.Executor`. The task,
+:func:`run_one`, is a module-level function of plain arguments (the scenario as
+:meth:`Scenario.to_dict`, the architecture name, a :class:`NavConfig`), so it pickles under
+``fork``, ``spawn`` and ``forkserver`` and can be shipped by any executor: pass
+``executor=`` (e.g. ``dask.distributed.Client(...).get_executor()``) to spread a sweep over a
+cluster; otherwise a :class:`~concurrent.futures.ProcessPoolExecutor` of `workers` processes
+is used, and ``workers=1`` runs everything in this process. A task returns only the metrics,
+the timings and a downsampled trajectory (for the overlay figure), a few kB.
+
+Failures never stop the sweep. A run that fails has ``success`` False, its navigator reason
+(``"timeout"``, ``"no progress for 16 s"``, ``"collision"``, ``"no global path: ..."``) and
+an ``outcome`` class (:data:`OUTCOMES`); an exception inside a run (or a worker that died)
+becomes a record with reason ``"error: <type>: <message>"`` and outcome ``"error"``.
+
+Determinism: the navigator is deterministic and the scenario dicts round-trip floats
+exactly, so every record's ``metrics`` (and reason, outcome, trajectory) is identical
+whatever the number of workers or the executor. Only ``timing`` (measured compute and wall
+times) varies from run to run.
+
+Table conventions (:meth:`Comparison.table`): each cell is the **median [p10, p90] over
+scenarios**. Time to goal, path length ratio, RMS jerks and command total variation are
+taken over the architecture's *successful* runs (a failed run has no time to goal, and a
+trapped robot's path or commands say little about smoothness); success, collisions, the
+smallest clearance and the compute time over *all* its runs. A second table restricts the
+same columns to the scenarios that *every* compared architecture reached, so that
+architectures are compared on the same scenarios.
+
+Metrics (see :mod:`trinav.metrics`): path length ratio is the driven length over the
+simplified A* path's length from the start; RMS jerk is that of the measured linear
+velocity (m/s^3), angular jerk that of the measured angular velocity (rad/s^3); command
+total variation (``cmd_tv_omega``, rad/s) is the summed absolute change of the angular
+command *actually sent* to the velocity loops, planning cycle to planning cycle: the MPC's
+stream for ``dwa_mpc`` and ``full`` (recovery commands included, they bypass the MPC), the
+DWA's for ``dwa`` and ``astar_dwa``, pure pursuit's for ``astar``. ``rms_jerk_cruise``
+and ``rms_angular_jerk_cruise`` (JSON only) are the RMS jerks without the first and last
+:data:`CRUISE_EDGE` (3) seconds of the run, i.e. without start-up and arrival. Compute per planning
+cycle (``timing.per_cycle``, s) is the time spent in the architecture's planning layers
+(A* including replans, for the architectures that use a global path; DWA; MPC) divided by
+the number of planning cycles. The navigator plans A* once for every architecture (its
+length is the yardstick of the path length ratio); that plan is not counted for ``dwa``
+and ``dwa_mpc``, which do not use it. Pure pursuit (``astar``) is not timed by the
+navigator; it costs a few microseconds per cycle.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import math
+import numbers
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from os import PathLike
+from pathlib import Path as FsPath
+from typing import Any, Callable, TextIO, Union, cast
+
+import numpy as np
+
+from . import metrics as _metrics
+from .errors import InvalidInputError
+from .navigator import NavConfig, Navigator, NavResult
+from .scenarios import Scenario
+
+__all__ = [
+    "compare",
+    "run_one",
+    "Comparison",
+    "DEFAULT_ARCHITECTURES",
+    "OUTCOMES",
+    "TABLE_METRICS",
+    "outcome",
+]
+
+DEFAULT_ARCHITECTURES = ("astar", "dwa", "dwa_mpc", "full")
+
+#: Outcome classes of a run, in table order.
+OUTCOMES = ("goal", "collision", "timeout", "no progress", "no path", "error", "other")
+
+#: Metrics copied from :attr:`NavResult.metrics` into a record (all deterministic).
+RECORD_METRICS = (
+    "time_to_goal",
+    "sim_time",
+    "path_length",
+    "astar_length",
+    "path_length_ratio",
+    "min_clearance",
+    "mean_speed",
+    "max_speed",
+    "rms_jerk",
+    "rms_angular_jerk",
+    "dwa_tv_v",
+    "dwa_tv_omega",
+    "mpc_tv_v",
+    "mpc_tv_omega",
+    "final_position_error",
+    "replans",
+    "recoveries",
+    "mpc_fallbacks",
+    "planning_cycles",
+)
+
+#: Columns of the tables: (key, header, scale, format, over successful runs only).
+#: Keys are record metrics, except ``per_cycle`` (from the timing) and ``cmd_tv_omega``.
+TABLE_METRICS: tuple[tuple[str, str, float, str, bool], ...] = (
+    ("time_to_goal", "time to goal (s)", 1.0, "{:.1f}", True),
+    ("path_length_ratio", "path length ratio", 1.0, "{:.3f}", True),
+    ("min_clearance", "min clearance (m)", 1.0, "{:.3f}", False),
+    ("rms_jerk", "RMS jerk (m/s³)", 1.0, "{:.2f}", True),
+    ("rms_angular_jerk", "RMS angular jerk (rad/s³)", 1.0, "{:.1f}", True),
+    ("cmd_tv_omega", "angular command TV (rad/s)", 1.0, "{:.2f}", True),
+    ("per_cycle", "compute / cycle (ms)", 1e3, "{:.3f}", False),
+)
+
+_MPC_ARCHITECTURES = ("dwa_mpc", "full")
+_PATH_ARCHITECTURES = ("astar", "full", "astar_dwa")
+TRAJECTORY_POINTS = 150
+#: Seconds left out at each end of a run by the ``*_cruise`` jerk metrics.
+CRUISE_EDGE = 3.0
+_COLORS = {
+    "astar": "tab:blue",
+    "dwa": "tab:orange",
+    "dwa_mpc": "tab:green",
+    "full": "tab:red",
+    "astar_dwa": "tab:purple",
+}
+_OUTCOME_COLORS = {
+    "goal": "tab:green",
+    "collision": "tab:red",
+    "timeout": "tab:olive",
+    "no progress": "tab:orange",
+    "no path": "tab:gray",
+    "error": "k",
+    "other": "tab:brown",
+}
+
+PathArg = Union[str, "PathLike[str]"]
+Record = dict[str, Any]
+
+
+def outcome(reason: str) -> str:
+    """The outcome class (one of :data:`OUTCOMES`) of a navigator reason."""
+    if reason == "goal reached":
+        return "goal"
+    for prefix, kind in (
+        ("collision", "collision"),
+        ("timeout", "timeout"),
+        ("no progress", "no progress"),
+        ("no global path", "no path"),
+        ("error", "error"),
+    ):
+        if reason.startswith(prefix):
+            return kind
+    return "other"
+
+
+def scenario_kind(name: str) -> str:
+    """``forest``, ``gap`` or ``utrap`` for the generators' names, else ``other``."""
+    for kind in ("forest", "gap", "utrap"):
+        if name.startswith(kind + "_"):
+            return kind
+    return "other"
+
+
+# --- one run (the worker task) ----------------------------------------------------------------
+
+
+def run_one(
+    scenario: Mapping[str, Any],
+    architecture: str,
+    config: NavConfig | None = None,
+    trajectory_points: int = TRAJECTORY_POINTS,
+) -> Record:
+    """Run one architecture on one scenario (given as :meth:`Scenario.to_dict`) and return
+    its record: ``scenario``, ``kind``, ``architecture``, ``success``, ``collided``,
+    ``reason``, ``outcome``, ``metrics`` (deterministic), ``timing`` (measured) and
+    ``trajectory`` (at most `trajectory_points` ``[x, y]``, 1e-4 m). Never raises: an
+    exception becomes a record with reason ``"error: <type>: <message>"``."""
+    name = str(scenario.get("name", "?")) if isinstance(scenario, Mapping) else "?"
+    t0 = time.perf_counter()
+    try:
+        sc = Scenario.from_dict(scenario)
+        cfg = replace(config if config is not None else NavConfig(), architecture=architecture)
+        result = Navigator(cfg).run(sc)
+        return _record(name, architecture, result, time.perf_counter() - t0, trajectory_points)
+    except Exception as exc:  # noqa: BLE001 - a failed run must not stop the sweep
+        return error_record(name, architecture, exc)
+
+
+def error_record(scenario: str, architecture: str, exc: BaseException) -> Record:
+    """The record of a run that raised `exc` (or whose worker failed)."""
+    message = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    reason = f"error: {type(exc).__name__}" + (f": {message}" if message else "")
+    return {
+        "scenario": scenario,
+        "kind": scenario_kind(scenario),
+        "architecture": architecture,
+        "success": False,
+        "collided": False,
+        "reason": reason,
+        "outcome": "error",
+        "metrics": {},
+        "timing": {},
+        "trajectory": [],
+    }
+
+
+def _record(name: str, architecture: str, result: NavResult, wall: float, points: int) -> Record:
+    m = result.metrics
+    metrics: dict[str, Any] = {k: _plain(m[k]) for k in RECORD_METRICS}
+    sent = "mpc" if architecture in _MPC_ARCHITECTURES else "dwa"
+    metrics["cmd_tv_v"] = metrics[f"{sent}_tv_v"]
+    metrics["cmd_tv_omega"] = metrics[f"{sent}_tv_omega"]
+    metrics["rms_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 3])
+    metrics["rms_angular_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 4])
+    layers = {k: float(np.sum(v)) for k, v in result.layer_times.items()}
+    counted = ("dwa", "mpc") + (("astar",) if architecture in _PATH_ARCHITECTURES else ())
+    cycles = len(result.plan_times)
+    planning = sum(layers.get(k, 0.0) for k in counted)
+    timing = {
+        "wall": wall,
+        "per_cycle": planning / cycles if cycles else math.nan,
+        "layers_total": layers,
+        "layers": m.get("time_per_layer", {}),
+    }
+    xy = result.states[:, :2]
+    if len(xy) > points:
+        idx = np.unique(np.linspace(0, len(xy) - 1, max(2, points)).round().astype(int))
+        xy = xy[idx]
+    return {
+        "scenario": name,
+        "kind": scenario_kind(name),
+        "architecture": architecture,
+        "success": bool(result.success),
+        "collided": bool(result.collided),
+        "reason": result.reason,
+        "outcome": outcome(result.reason),
+        "metrics": metrics,
+        "timing": timing,
+        "trajectory": np.round(xy, 4).tolist(),
+    }
+
+
+def _cruise_jerk(times: Any, values: Any, edge: float = CRUISE_EDGE) -> float:
+    """RMS jerk (as :func:`trinav.metrics.rms_jerk`) leaving out the first and last `edge`
+    seconds of the run (start-up and arrival); NaN for runs shorter than 2 edges + 1 s."""
+    if len(times) < 3 or times[-1] - times[0] < 2 * edge + 1.0:
+        return math.nan
+    keep = (times >= times[0] + edge) & (times <= times[-1] - edge)
+    return float(_metrics.rms_jerk(times[keep], values[keep]))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    return value
+
+
+# --- the sweep --------------------------------------------------------------------------------
+
+
+def compare(
+    scenarios: Iterable[Scenario | Mapping[str, Any]],
+    architectures: Sequence[str] = DEFAULT_ARCHITECTURES,
+    *,
+    config: NavConfig | Mapping[str, Any] | None = None,
+    workers: int | None = None,
+    executor: cf.Executor | None = None,
+    progress: bool | TextIO = True,
+    trajectory_points: int = TRAJECTORY_POINTS,
+) -> Comparison:
+    """Run every architecture on every scenario; see the module docs.
+
+    `scenarios`: :class:`Scenario` objects or their dicts. `config`: the base
+    :class:`NavConfig` (its architecture is replaced per run) or a mapping of NavConfig
+    field overrides, e.g. ``{"timeout": 30.0}``. `workers`: processes of the default
+    ProcessPoolExecutor (None: the CPU count; 1: run in this process). `executor`: any
+    :class:`concurrent.futures.Executor` to use instead (not shut down here). `progress`:
+    True writes a progress line to stderr, or give a text stream; False is silent.
+    """
+    scs = [s if isinstance(s, Scenario) else Scenario.from_dict(s) for s in scenarios]
+    if not scs:
+        raise InvalidInputError("scenarios must not be empty")
+    if isinstance(architectures, str):
+        architectures = (architectures,)
+    archs = tuple(architectures)
+    if not archs or not all(isinstance(a, str) for a in archs):
+        raise InvalidInputError(f"architectures must be a non-empty list of names, got {archs!r}")
+    if len(set(archs)) != len(archs):
+        raise InvalidInputError(f"architectures must not repeat, got {archs!r}")
+    base = _base_config(config)
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1
+    ):
+        raise InvalidInputError(f"workers must be an integer >= 1, got {workers!r}")
+    dicts = [s.to_dict() for s in scs]
+    names = [d["name"] for d in dicts]
+    tasks = [(i, j) for i in range(len(dicts)) for j in range(len(archs))]
+    stream: TextIO | None = sys.stderr if progress is True else (progress or None)
+    bar = _Progress(len(tasks), stream)
+    results: dict[tuple[int, int], Record] = {}
+    n_workers = workers if workers is not None else _cpu_count()
+    t0 = time.perf_counter()
+
+    def done(key: tuple[int, int], rec: Record) -> None:
+        i, j = key
+        rec["scenario"], rec["architecture"] = names[i], archs[j]  # trust the task list
+        results[key] = rec
+        bar.update(rec)
+
+    if executor is None and n_workers == 1:
+        mode = "in-process"
+        for key in tasks:
+            done(key, run_one(dicts[key[0]], archs[key[1]], base, trajectory_points))
+    elif executor is None:
+        mode = f"{min(n_workers, len(tasks))} processes"
+        with cf.ProcessPoolExecutor(max_workers=min(n_workers, len(tasks))) as pool:
+            _drain(pool, tasks, dicts, names, archs, base, trajectory_points, done)
+    else:
+        mode = type(executor).__name__
+        _drain(executor, tasks, dicts, names, archs, base, trajectory_points, done)
+    bar.close()
+    records = [results[key] for key in tasks]
+    return Comparison(
+        records=records,
+        architectures=archs,
+        scenarios=dicts,
+        config=_config_summary(base),
+        elapsed=time.perf_counter() - t0,
+        mode=mode,
+    )
+
+
+def _cpu_count() -> int:
+    """CPUs this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on every platform
+        return os.cpu_count() or 1
+
+
+def _drain(
+    executor: cf.Executor,
+    tasks: list[tuple[int, int]],
+    dicts: list[dict[str, Any]],
+    names: list[str],
+    archs: tuple[str, ...],
+    base: NavConfig,
+    points: int,
+    done: Callable[[tuple[int, int], Record], None],
+) -> None:
+    futures: dict[cf.Future[Record], tuple[int, int]] = {}
+    for key in tasks:
+        i, j = key
+        try:
+            futures[executor.submit(run_one, dicts[i], archs[j], base, points)] = key
+        except Exception as exc:  # noqa: BLE001 - e.g. a broken pool: record and go on
+            done(key, error_record(names[i], archs[j], exc))
+    for fut in cf.as_completed(futures):
+        key = futures[fut]
+        try:
+            rec = fut.result()
+            if not isinstance(rec, dict):
+                raise TypeError(f"the task returned {type(rec).__name__}, not a record")
+        except Exception as exc:  # noqa: BLE001 - a dead worker, an unpicklable result
+            rec = error_record(names[key[0]], archs[key[1]], exc)
+        done(key, rec)
+
+
+def _base_config(config: NavConfig | Mapping[str, Any] | None) -> NavConfig:
+    if config is None:
+        return NavConfig()
+    if isinstance(config, NavConfig):
+        return config
+    if not isinstance(config, Mapping):
+        raise InvalidInputError(
+            f"config must be a NavConfig or a mapping of its fields, got {type(config).__name__}"
+        )
+    known = {f.name for f in fields(NavConfig)} - {"architecture"}
+    unknown = sorted(set(config) - known)
+    if unknown:
+        raise InvalidInputError(
+            f"config: unknown NavConfig field(s) {unknown} (architecture is set per run)"
+        )
+    return NavConfig(**dict(config))
+
+
+def _config_summary(cfg: NavConfig) -> dict[str, Any]:
+    """The NavConfig fields that differ from the defaults (architecture aside)."""
+    default = NavConfig(architecture=cfg.architecture)
+    out: dict[str, Any] = {}
+    for f in fields(NavConfig):
+        if f.name == "architecture":
+            continue
+        value = getattr(cfg, f.name)
+        if value != getattr(default, f.name):
+            out[f.name] = value if isinstance(value, (int, float, str, bool)) else repr(value)
+    return out
+
+
+class _Progress:
+    """``[ 37/180] 12.3 s, 2 failed  full  forest_...`` on one line (a tty) or every 10 %."""
+
+    def __init__(self, total: int, stream: TextIO | None):
+        self.total, self.stream, self.count, self.failed = total, stream, 0, 0
+        self.t0 = time.perf_counter()
+        self.tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+        self.step = max(1, total // 10)
+
+    def update(self, rec: Record) -> None:
+        self.count += 1
+        self.failed += not rec["success"]
+        if self.stream is None:
+            return
+        width = len(str(self.total))
+        line = (
+            f"[{self.count:>{width}}/{self.total}] {time.perf_counter() - self.t0:6.1f} s, "
+            f"{self.failed} failed  {rec['architecture']:<9} {rec['scenario'][:48]}"
+        )
+        if self.tty:
+            self.stream.write("\r" + line.ljust(100)[:100])
+        elif self.count % self.step == 0 or self.count == self.total:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.stream is not None and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# --- the result -------------------------------------------------------------------------------
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def _spread(values: Sequence[float]) -> dict[str, float]:
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if len(v) == 0:
+        nan = math.nan
+        return {"n": 0, "median": nan, "p10": nan, "p90": nan, "mean": nan, "std": nan}
+    p10, p50, p90 = np.percentile(v, [10, 50, 90])
+    return {
+        "n": int(len(v)),
+        "median": float(p50),
+        "p10": float(p10),
+        "p90": float(p90),
+        "mean": float(v.mean()),
+        "std": float(v.std()),
+    }
+
+
+def _value(rec: Record, key: str) -> float:
+    if key == "per_cycle":
+        return float(rec.get("timing", {}).get("per_cycle", math.nan))
+    value = rec.get("metrics", {}).get(key, math.nan)
+    return math.nan if value is None else float(value)
+
+
+@dataclass
+class Comparison:
+    """The records of a sweep (sorted by scenario, then architecture, in the given order)
+    and what is built from them."""
+
+    records: list[Record]
+    architectures: tuple[str, ...]
+    scenarios: list[dict[str, Any]]
+    config: dict[str, Any] = field(default_factory=dict)
+    elapsed: float = 0.0
+    mode: str = ""
+
+    def of(self, architecture: str) -> list[Record]:
+        """The records of one architecture, in scenario order."""
+        return [r for r in self.records if r["architecture"] == architecture]
+
+    def outcomes(self) -> dict[str, dict[str, int]]:
+        """Per architecture: the count of each outcome class (all of :data:`OUTCOMES`)."""
+        out = {}
+        for arch in self.architectures:
+            c = Counter(r["outcome"] for r in self.of(arch))
+            out[arch] = {k: int(c.get(k, 0)) for k in OUTCOMES}
+        return out
+
+    def failures(self) -> dict[str, dict[str, int]]:
+        """Per architecture: the count of each failure reason, as the navigator gave it."""
+        return {
+            arch: dict(
+                sorted(Counter(r["reason"] for r in self.of(arch) if not r["success"]).items())
+            )
+            for arch in self.architectures
+        }
+
+    def common_successes(self) -> list[str]:
+        """Scenarios that every compared architecture reached."""
+        ok: dict[str, int] = Counter(r["scenario"] for r in self.records if r["success"])
+        n = len(self.architectures)
+        return [d["name"] for d in self.scenarios if ok.get(d["name"], 0) == n]
+
+    def summary(self, scenarios: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+        """Per architecture: runs, successes, collisions, outcomes and the spread
+        (:func:`median`, p10, p90, mean, std, n) of each :data:`TABLE_METRICS` key, over
+        the runs said in the module docs; restricted to `scenarios` when given."""
+        keep = None if scenarios is None else set(scenarios)
+        out: dict[str, dict[str, Any]] = {}
+        for arch in self.architectures:
+            recs = [r for r in self.of(arch) if keep is None or r["scenario"] in keep]
+            ok = [r for r in recs if r["success"]]
+            entry: dict[str, Any] = {
+                "runs": len(recs),
+                "successes": len(ok),
+                "success_rate": len(ok) / len(recs) if recs else math.nan,
+                "collisions": sum(bool(r["collided"]) for r in recs),
+                "outcomes": {k: sum(r["outcome"] == k for r in recs) for k in OUTCOMES},
+            }
+            for key, _, _, _, success_only in TABLE_METRICS:
+                entry[key] = _spread([_value(r, key) for r in (ok if success_only else recs)])
+            out[arch] = entry
+        return out
+
+    def by_kind(self) -> dict[str, dict[str, tuple[int, int]]]:
+        """Per architecture and scenario kind: (successes, runs)."""
+        kinds = [
+            k
+            for k in ("forest", "gap", "utrap", "other")
+            if any(r["kind"] == k for r in self.records)
+        ]
+        return {
+            arch: {
+                k: (
+                    sum(r["success"] for r in self.of(arch) if r["kind"] == k),
+                    sum(r["kind"] == k for r in self.of(arch)),
+                )
+                for k in kinds
+            }
+            for arch in self.architectures
+        }
+
+    def pairs(self, metric: str, a: str, b: str) -> list[tuple[str, float, float]]:
+        """``(scenario, value of a, value of b)`` of `metric` over the scenarios both
+        architectures reached (`metric` a record metric or ``per_cycle``)."""
+        va = {r["scenario"]: r for r in self.of(a) if r["success"]}
+        vb = {r["scenario"]: r for r in self.of(b) if r["success"]}
+        return [
+            (name, _value(va[name], metric), _value(vb[name], metric))
+            for name in (d["name"] for d in self.scenarios)
+            if name in va and name in vb
+        ]
+
+    # --- text ---------------------------------------------------------------------------------
+
+    def table(self) -> str:
+        """The markdown tables (see the module docs for what each cell is)."""
+        n_sc, n_ar = len(self.scenarios), len(self.architectures)
+        lines = [
+            f"{n_sc} scenarios x {n_ar} architectures = {len(self.records)} runs. "
+            "Cells: median [p10, p90] over scenarios; time to goal, path length ratio, jerks "
+            "and command TV over each architecture's successful runs, clearance and compute "
+            "over all its runs." + (f" NavConfig overrides: {self.config}." if self.config else ""),
+            "",
+        ]
+        lines += self._metric_table(self.summary(), with_counts=True)
+        common = self.common_successes()
+        lines += [
+            "",
+            "Outcomes (runs per class; failure reasons as the navigator gave them):",
+            "",
+        ]
+        lines += self._outcome_table()
+        kinds = self.by_kind()
+        kind_names = list(next(iter(kinds.values())).keys()) if kinds else []
+        lines += ["", "Success by scenario kind:", ""]
+        lines.append("| architecture | " + " | ".join(kind_names) + " |")
+        lines.append("|---|" + "---:|" * len(kind_names))
+        for arch, row in kinds.items():
+            cells = [f"{s}/{n}" for s, n in row.values()]
+            lines.append(f"| {arch} | " + " | ".join(cells) + " |")
+        lines += [
+            "",
+            f"Same columns over the {len(common)} scenarios that all {n_ar} architectures reached:",
+            "",
+        ]
+        if common:
+            lines += self._metric_table(self.summary(common), with_counts=False)
+        else:
+            lines.append("(none)")
+        return "\n".join(lines) + "\n"
+
+    def _metric_table(self, summary: dict[str, dict[str, Any]], with_counts: bool) -> list[str]:
+        heads = ["architecture"]
+        if with_counts:
+            heads += ["success", "collisions"]
+        heads += [h for _, h, _, _, _ in TABLE_METRICS]
+        out = ["| " + " | ".join(heads) + " |", "|---|" + "---:|" * (len(heads) - 1)]
+        for arch, s in summary.items():
+            cells = [arch]
+            if with_counts:
+                rate = 100 * s["success_rate"] if s["runs"] else math.nan
+                cells += [f"{s['successes']}/{s['runs']} ({rate:.0f} %)", str(s["collisions"])]
+            for key, _, scale, fmt, _ in TABLE_METRICS:
+                st = s[key]
+                if st["n"] == 0:
+                    cells.append("n/a")
+                    continue
+                f = [fmt.format(st[k] * scale) for k in ("median", "p10", "p90")]
+                cells.append(f"{f[0]} [{f[1]}, {f[2]}]")
+            out.append("| " + " | ".join(cells) + " |")
+        return out
+
+    def _outcome_table(self) -> list[str]:
+        counts = self.outcomes()
+        used = [k for k in OUTCOMES if k == "goal" or any(c[k] for c in counts.values())]
+        out = ["| architecture | " + " | ".join(used) + " | failure reasons |"]
+        out.append("|---|" + "---:|" * len(used) + "---|")
+        fails = self.failures()
+        for arch in self.architectures:
+            reasons = "; ".join(f"{reason} x{n}" for reason, n in fails[arch].items()) or "-"
+            cells = [str(counts[arch][k]) for k in used]
+            out.append(f"| {arch} | " + " | ".join(cells) + f" | {_md(reasons)} |")
+        return out
+
+    def to_json(self, trajectories: bool = False) -> dict[str, Any]:
+        """Everything as plain JSON types (NaN as null); trajectories only on request."""
+        runs = [
+            {k: v for k, v in r.items() if trajectories or k != "trajectory"} for r in self.records
+        ]
+        return _json_safe(
+            {
+                "architectures": list(self.architectures),
+                "scenarios": [d["name"] for d in self.scenarios],
+                "config": self.config,
+                "mode": self.mode,
+                "elapsed": self.elapsed,
+                "summary": self.summary(),
+                "runs": runs,
+            }
+        )
+
+    # --- files --------------------------------------------------------------------------------
+
+    def save(
+        self, out: PathArg, *, figures: bool = True, overlays: Sequence[str] | None = None
+    ) -> dict[str, FsPath]:
+        """Write ``table.md``, ``runs.json`` and (with `figures`) ``metrics.png`` and
+        ``overlays.png`` into the folder `out`; returns the paths by kind."""
+        d = FsPath(out)
+        d.mkdir(parents=True, exist_ok=True)
+        paths = {"table": d / "table.md", "json": d / "runs.json"}
+        paths["table"].write_text(self.table(), encoding="utf-8")
+        paths["json"].write_text(_dump(self.to_json()), encoding="utf-8")
+        if figures:
+            paths["metrics"] = self.plot_metrics(d / "metrics.png")
+            paths["overlays"] = self.plot_overlays(d / "overlays.png", overlays)
+        return paths
+
+    @classmethod
+    def load(cls, path: PathArg) -> Comparison:
+        """A comparison back from its ``runs.json``, for the tables, :meth:`summary` and
+        :meth:`pairs` (the JSON holds no worlds or trajectories, so no figures)."""
+        data = json.loads(FsPath(path).read_text(encoding="utf-8"))
+        records = []
+        for r in data["runs"]:
+            rec = dict(r)
+            rec["metrics"] = {k: math.nan if v is None else v for k, v in r["metrics"].items()}
+            rec["timing"] = {k: math.nan if v is None else v for k, v in r["timing"].items()}
+            rec.setdefault("trajectory", [])
+            records.append(rec)
+        return cls(
+            records=records,
+            architectures=tuple(data["architectures"]),
+            scenarios=[{"name": n} for n in data["scenarios"]],
+            config=data.get("config", {}),
+            elapsed=float(data.get("elapsed", 0.0)),
+            mode=str(data.get("mode", "")),
+        )
+
+    def plot_metrics(self, path: PathArg) -> FsPath:
+        """Bar charts: outcomes per architecture (stacked), then one panel per table metric
+        (bar at the median, whiskers p10..p90, over the runs said in the module docs)."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        summary = self.summary()
+        archs = list(self.architectures)
+        x = np.arange(len(archs))
+        panels = 1 + len(TABLE_METRICS)
+        ncol = 4
+        nrow = math.ceil(panels / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.9 * nrow), squeeze=False)
+        colors = [_COLORS.get(a, "0.4") for a in archs]
+        ax = axes[0][0]
+        bottom = np.zeros(len(archs))
+        for kind in OUTCOMES:
+            h = np.array([summary[a]["outcomes"][kind] for a in archs], dtype=float)
+            if h.any():
+                ax.bar(x, h, bottom=bottom, color=_OUTCOME_COLORS[kind], label=kind)
+                bottom += h
+        ax.set_title("outcomes (runs)", fontsize=9)
+        ax.legend(fontsize=6, loc="lower left")
+        for k, (key, head, scale, _, success_only) in enumerate(TABLE_METRICS, start=1):
+            ax = axes[k // ncol][k % ncol]
+            med = np.array([summary[a][key]["median"] for a in archs]) * scale
+            lo = np.array([summary[a][key]["p10"] for a in archs]) * scale
+            hi = np.array([summary[a][key]["p90"] for a in archs]) * scale
+            ok = np.isfinite(med)
+            err = np.vstack([np.where(ok, med - lo, 0), np.where(ok, hi - med, 0)])
+            ax.bar(x, np.where(ok, med, 0), color=colors, yerr=err, capsize=3)
+            ax.set_title(head + (" (successes)" if success_only else ""), fontsize=9)
+        for k in range(panels, nrow * ncol):
+            axes[k // ncol][k % ncol].axis("off")
+        for row in axes:
+            for ax in row:
+                ax.set_xticks(x)
+                ax.set_xticklabels(archs, fontsize=7, rotation=20)
+                ax.tick_params(axis="y", labelsize=7)
+        fig.suptitle(f"{len(self.scenarios)} scenarios: median, whiskers p10..p90", fontsize=10)
+        fig.tight_layout()
+        p = FsPath(path)
+        fig.savefig(p, dpi=90)
+        plt.close(fig)
+        return p
+
+    def overlay_scenarios(self, count: int = 3) -> list[str]:
+        """A few scenarios for the overlay: per kind (forest, gap, utrap, other), the first
+        with the most failed architectures, up to `count`."""
+        picks: list[str] = []
+        for kind in ("forest", "gap", "utrap", "other"):
+            names = [d["name"] for d in self.scenarios if scenario_kind(d["name"]) == kind]
+            if not names:
+                continue
+            fails = Counter(
+                r["scenario"] for r in self.records if not r["success"] and r["kind"] == kind
+            )
+            picks.append(max(names, key=lambda n: (fails.get(n, 0), -names.index(n))))
+        return picks[:count]
+
+    def plot_overlays(self, path: PathArg, scenarios: Sequence[str] | None = None) -> FsPath:
+        """The architectures' trajectories overlaid on a few scenarios (one panel each),
+        drawn with :func:`trinav.plot.trajectory`; a cross marks where a failed run ended."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from . import plot
+
+        names = list(scenarios) if scenarios is not None else self.overlay_scenarios()
+        by_name = {d["name"]: d for d in self.scenarios}
+        for n in names:
+            if n not in by_name:
+                raise InvalidInputError(f"no scenario named {n!r} in this comparison")
+        fig, axes = plt.subplots(
+            1, max(1, len(names)), figsize=(5.2 * max(1, len(names)), 4.6), squeeze=False
+        )
+        for ax, name in zip(axes[0], names):
+            sc = Scenario.from_dict(by_name[name])
+            recs = {r["architecture"]: r for r in self.records if r["scenario"] == name}
+            handles: dict[str, Any] = {}
+            for arch in self.architectures:
+                rec = recs.get(arch)
+                if rec is None or len(rec["trajectory"]) == 0:
+                    continue
+                label = f"{arch}: {rec['reason'][:24]}"
+                plot.trajectory(ax, _trace(rec["trajectory"]), sc, fans=False, label=label)
+                line = next(ln for ln in reversed(ax.get_lines()) if ln.get_label() == label)
+                line.set_color(_COLORS.get(arch, "0.3"))
+                line.set_linewidth(1.4)
+                handles[label] = line
+                if not rec["success"]:
+                    end = rec["trajectory"][-1]
+                    ax.plot(*end, "x", color=line.get_color(), ms=9, mew=2, zorder=5)
+            for ln in ax.get_lines():
+                if ln.get_label() in ("start", "goal"):
+                    handles.setdefault(ln.get_label(), ln)
+            ax.legend(handles.values(), handles.keys(), fontsize=6, loc="best")
+            ax.set_title(name[:60], fontsize=8)
+        fig.tight_layout()
+        p = FsPath(path)
+        fig.savefig(p, dpi=80)
+        plt.close(fig)
+        return p
+
+
+class _Trace:
+    """Just a driven path, in the shape :func:`trinav.plot.trajectory` reads from a
+    :class:`NavResult` (no global path, no DWA/MPC predictions, no fans)."""
+
+    def __init__(self, points: Sequence[Sequence[float]]):
+        xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        self.states = np.zeros((len(xy), 5))
+        self.states[:, :2] = xy
+        self.global_path = np.zeros((0, 2))
+        self.simplified_path = np.zeros((0, 2))
+        self.dwa_trajectories: list[Any] = []
+        self.mpc_trajectories: list[Any] = []
+        self.fan: list[Any] = []
+
+
+def _trace(points: Sequence[Sequence[float]]) -> NavResult:
+    return cast(NavResult, _Trace(points))
+
+
+def _dump(data: dict[str, Any]) -> str:
+    """JSON text with one run per line."""
+    head = json.dumps({k: v for k, v in data.items() if k != "runs"}, indent=1, allow_nan=False)
+    runs = ",\n".join("  " + json.dumps(r, allow_nan=False) for r in data["runs"])
+    return head[:-2] + ',\n "runs": [\n' + runs + "\n ]\n}\n"
+
+
+def _md(text: str) -> str:
+    return text.replace("|", "\\|")
