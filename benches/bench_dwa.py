@@ -14,28 +14,16 @@ import numpy as np
 import pytest
 
 import trinav as tn
+from trinav.bench import dwa_forest
 
 CONFIG = tn.DWAConfig(n_v=20, n_omega=40, predict_time=4.0, dt=0.1)
 COUNTS = (25, 100, 400)
 AREA_PER_CIRCLE = 12.0  # m^2, about the reference scenario's clutter
 
 
-def forest(n: int, seed: int = 0) -> tn.World:
-    """`n` circles (r 0.2..0.5 m) in a square sized for the density, none within 1.5 m of
-    the centre (where the robot stands)."""
-    rng = np.random.default_rng(seed)
-    half = np.sqrt(n * AREA_PER_CIRCLE) / 2
-    circles = []
-    while len(circles) < n:
-        x, y = rng.uniform(-half, half, 2)
-        if np.hypot(x, y) > 1.5:
-            circles.append((x, y, rng.uniform(0.2, 0.5)))
-    return tn.World(np.array(circles), bounds=(-half - 2, half + 2, -half - 2, half + 2))
-
-
 @pytest.fixture(scope="module", params=COUNTS, ids=lambda n: f"{n}circles")
 def case(request):
-    world = forest(request.param)
+    world = dwa_forest(request.param, area_per_circle=AREA_PER_CIRCLE)
     state = np.array([0.0, 0.0, 0.3, 0.4, 0.0])
     goal = (8.0 * np.cos(0.3), 8.0 * np.sin(0.3))
     return request.param, world, state, goal
@@ -62,11 +50,9 @@ def test_rust(benchmark, case):
     planner = tn.DWAPlanner(CONFIG)
     out = benchmark(planner.plan, state, goal, world)
     states = simulated_states(planner, state, goal, world)
-    benchmark.extra_info.update(
-        states=states,
-        ns_per_state=benchmark.stats.stats.median / states * 1e9,
-        n_feasible=out.n_feasible,
-    )
+    benchmark.extra_info.update(states=states, n_feasible=out.n_feasible)
+    if benchmark.stats is not None:  # None under --benchmark-disable
+        benchmark.extra_info["ns_per_state"] = benchmark.stats.stats.median / states * 1e9
 
 
 def test_python_twin(benchmark, case):

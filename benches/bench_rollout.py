@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import trinav as tn
+from trinav.bench import numpy_rollout
 
 GROUP = "rollout-1000x40"
 M, N, DT = 1000, 40, 0.05
@@ -25,22 +26,6 @@ def case():
     ).reshape(M, N, 2)
     state = np.array([0.0, 0.0, 0.3, 0.2, 0.0])
     return tn.UnicycleModel(), state, commands
-
-
-def numpy_rollout(model, state, commands, dt):
-    """Vectorised over sequences, looped over time: the same update as the core."""
-    m, n, _ = commands.shape
-    out = np.empty((m, n + 1, 5))
-    out[:, 0] = state
-    x, y, th, v, w = (np.full(m, s) for s in state)
-    for k in range(n):
-        v = v + (commands[:, k, 0] - v) / model.tau_v * dt
-        w = w + (commands[:, k, 1] - w) / model.tau_omega * dt
-        x = x + v * np.cos(th) * dt
-        y = y + v * np.sin(th) * dt
-        th = np.arctan2(np.sin(th + w * dt), np.cos(th + w * dt))
-        out[:, k + 1] = np.column_stack((x, y, th, v, w))
-    return out
 
 
 def test_rust(benchmark, case):

@@ -3,18 +3,12 @@ twin (and peers where installed), on the same inputs, so ratios come from one ru
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 import trinav as tn
+from trinav.bench import random_grid
 
-
-def random_grid(n: int, density: float, seed: int) -> np.ndarray:
-    """An n x n grid with `density` random blocks and free 3 x 3 corners (seeded)."""
-    occ = np.random.default_rng(seed).random((n, n)) < density
-    occ[:3, :3] = False
-    occ[-3:, -3:] = False
-    return occ
+__all__ = ["random_grid"]
 
 
 @pytest.fixture(scope="session")

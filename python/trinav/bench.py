@@ -295,7 +295,8 @@ def _time(
 
 
 def random_grid(n: int, density: float, seed: int) -> np.ndarray:
-    """As ``benches/conftest.py``: n x n, `density` random blocks, free 3 x 3 corners."""
+    """An n x n grid with `density` random blocks and free 3 x 3 corners (seeded); the
+    benchmark suite in ``benches/`` uses this one too."""
     occ = np.random.default_rng(seed).random((n, n)) < density
     occ[:3, :3] = False
     occ[-3:, -3:] = False
@@ -303,7 +304,8 @@ def random_grid(n: int, density: float, seed: int) -> np.ndarray:
 
 
 def dwa_forest(n: int, seed: int = 0, area_per_circle: float = 12.0) -> Any:
-    """As ``benches/bench_dwa.py``: `n` circles around a free centre at constant density."""
+    """`n` circles (r 0.2..0.5 m) around a free centre at constant density (shared with
+    ``benches/bench_dwa.py``)."""
     import trinav as tn
 
     rng = np.random.default_rng(seed)
@@ -373,7 +375,7 @@ def builtin_cases(
         add(group, "rust", "rust", fast(partial(model.rollout_batch, state, commands, 0.05)))
         twin_rollout = partial(model.rollout_batch, state, commands, 0.05, backend="python")
         add(group, "python_twin", "python", slow(twin_rollout, 3 if quick else 5))
-        vec = partial(_numpy_rollout, model, state, commands, 0.05)
+        vec = partial(numpy_rollout, model, state, commands, 0.05)
         add(group, "numpy_vectorised", "numpy", fast(vec))
 
     if want("dwa"):
@@ -484,8 +486,9 @@ def _rollout_case(m: int) -> tuple[Any, np.ndarray, np.ndarray]:
     return tn.UnicycleModel(), np.array([0.0, 0.0, 0.3, 0.2, 0.0]), commands
 
 
-def _numpy_rollout(model: Any, state: np.ndarray, commands: np.ndarray, dt: float) -> np.ndarray:
-    """As ``benches/bench_rollout.py``: vectorised over sequences, looped over time."""
+def numpy_rollout(model: Any, state: np.ndarray, commands: np.ndarray, dt: float) -> np.ndarray:
+    """The model vectorised over sequences with NumPy, looped over time: the peer a Python
+    user would write (shared with ``benches/bench_rollout.py``)."""
     m, n, _ = commands.shape
     out = np.empty((m, n + 1, 5))
     out[:, 0] = state
