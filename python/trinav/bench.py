@@ -59,11 +59,14 @@ RUNNERS = ("auto", "pytest", "builtin")
 
 
 def find_benches() -> FsPath | None:
-    """``benches/`` of the source checkout this package was imported from, if it has the
-    four benchmark files."""
-    root = FsPath(__file__).resolve().parent.parent.parent
-    d = root / "benches"
-    return d if all((d / f).is_file() for f in BENCH_FILES) else None
+    """The ``benches/`` folder with the four benchmark files: in the working folder (a
+    checkout, with the package installed from it either way), else beside the package's
+    source (an editable install run from elsewhere); None when neither has it."""
+    for root in (FsPath.cwd(), FsPath(__file__).resolve().parent.parent.parent):
+        d = root / "benches"
+        if all((d / f).is_file() for f in BENCH_FILES):
+            return d
+    return None
 
 
 def run(
