@@ -96,6 +96,10 @@ def _run(args: argparse.Namespace) -> int:
     stem = f"{sc.name}-{args.architecture}"
     figure = out / f"{stem}.png"
     plot.report(result, sc, figure)
+    if args.gif:
+        gif = out / f"{stem}.gif"
+        plot.animate(result, sc, gif)
+        print(f"wrote {gif}")
     report = out / f"{stem}.json"
     report.write_text(json.dumps(_json_safe({"scenario": sc.name, **m}), indent=2))
     print(f"wrote {figure} and {report}")
@@ -177,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
     r.add_argument("--seed", type=int, default=0, help="seed of the robot's noise")
     r.add_argument("--out", default=".", help="folder for the figure and the metrics")
+    r.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
     r.set_defaults(func=_run)
     c = sub.add_parser("compare", help="compare architectures on a suite of scenarios")
     c.add_argument("--suite", default="all", choices=scenarios.SUITE_KINDS)

@@ -3,10 +3,12 @@
 :func:`report` draws six panels: the map with obstacles, start (green dot), goal (red star),
 global, simplified, DWA, MPC and actual paths and a few DWA candidate fans; heading over
 time; velocities over time; motor signals; DWA vs MPC linear and angular commands.
+:func:`animate` writes a GIF of the robot driving.
 """
 
 from __future__ import annotations
 
+import os
 from os import PathLike
 from typing import TYPE_CHECKING
 
@@ -127,3 +129,46 @@ def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | No
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+def animate(
+    result: NavResult,
+    scenario: Scenario,
+    path: str | PathLike[str],
+    *,
+    fps: int = 10,
+    speedup: float = 4.0,
+    max_frames: int = 150,
+) -> int:
+    """Write a GIF of the run: the robot disk moving over the map, its trail and, at each
+    planning cycle shown, the DWA rollout it chose. `speedup` is simulated seconds per
+    second of animation. Returns the number of frames written."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(7, 5.5), constrained_layout=True)
+    trajectory(ax, result, scenario, fans=False)
+    times, states = result.times, result.states
+    step = max(1, round(speedup / fps / max(float(np.median(np.diff(times))), 1e-9)))
+    frames = list(range(0, len(states), step))[:max_frames]
+    radius = scenario.robot_radius or 0.3
+    body = Circle(tuple(states[0, :2]), radius, color="tab:green", alpha=0.6, zorder=5)
+    ax.add_patch(body)
+    (heading,) = ax.plot([], [], color="k", lw=2, zorder=6)
+    (plan,) = ax.plot([], [], color="tab:orange", lw=2, zorder=4)
+    plan_times = result.plan_times
+
+    def draw(i: int):
+        x, y, th = states[i, :3]
+        body.center = (x, y)
+        heading.set_data([x, x + radius * np.cos(th)], [y, y + radius * np.sin(th)])
+        if result.dwa_trajectories:
+            k = int(np.searchsorted(plan_times, times[i], side="right")) - 1
+            k = min(max(k, 0), len(result.dwa_trajectories) - 1)
+            plan.set_data(*result.dwa_trajectories[k][:, :2].T)
+        ax.set_title(f"{scenario.name}: t = {times[i]:.1f} s")
+        return body, heading, plan
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    anim.save(os.fspath(path), writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return len(frames)
