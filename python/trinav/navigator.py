@@ -219,7 +219,7 @@ class _Episode:
                 else:
                     # Progress is measured along the global path where there is one: leaving
                     # a trap means moving away from the goal for a while.
-                    togo = _remaining_length(state, self.path) if self.uses_path else dist
+                    togo = _project(state, self.path)[1] if self.uses_path else dist
                     if togo < best_dist - cfg.progress_distance:
                         best_dist, last_progress, recovering = togo, t, False
                     elif t - last_progress > cfg.progress_timeout:
@@ -232,7 +232,7 @@ class _Episode:
                             self.dwa.reset()
                         if self.uses_path and self.replan():
                             best_dist = math.inf  # remaining lengths change with the path
-                    if self.uses_path and _distance_to_path(state, self.path) > cfg.replan_distance:
+                    if self.uses_path and _project(state, self.path)[0] > cfg.replan_distance:
                         if self.replan():
                             best_dist, last_progress = math.inf, t
                     setpoint = self.plan_local(t)
@@ -331,28 +331,18 @@ class _Episode:
         return result
 
 
-def _remaining_length(state: NDArray[np.float64], path: NDArray[np.float64]) -> float:
-    """Length (m) of `path` from the point nearest to the robot to its end."""
+def _project(state: NDArray[np.float64], path: NDArray[np.float64]) -> tuple[float, float]:
+    """``(distance, remaining)`` (m): from the robot to the polyline `path`, and the length
+    of `path` from the point nearest to the robot to its end (for a single point, the
+    distance to it both times; for no point, zeros)."""
     if len(path) < 2:
-        return float(np.hypot(*(state[:2] - path[-1]))) if len(path) else 0.0
+        gap = float(np.hypot(*(state[:2] - path[-1]))) if len(path) else 0.0
+        return gap, gap
     a, b = path[:-1], path[1:]
     d = b - a
     seg = np.hypot(d[:, 0], d[:, 1])
     t = np.clip(((state[:2] - a) * d).sum(axis=1) / np.maximum(seg**2, 1e-18), 0.0, 1.0)
     q = a + t[:, None] * d
-    k = int(np.argmin(np.hypot(*(state[:2] - q).T)))
-    return float((1.0 - t[k]) * seg[k] + seg[k + 1 :].sum())
-
-
-def _distance_to_path(state: NDArray[np.float64], path: NDArray[np.float64]) -> float:
-    """Distance (m) from the robot to the polyline `path`."""
-    if len(path) == 0:
-        return 0.0
-    if len(path) == 1:
-        return float(np.hypot(*(state[:2] - path[0])))
-    a, b = path[:-1], path[1:]
-    d = b - a
-    len2 = np.maximum((d**2).sum(axis=1), 1e-18)
-    t = np.clip(((state[:2] - a) * d).sum(axis=1) / len2, 0.0, 1.0)
-    q = a + t[:, None] * d
-    return float(np.min(np.hypot(*(state[:2] - q).T)))
+    gaps = np.hypot(*(state[:2] - q).T)
+    k = int(np.argmin(gaps))
+    return float(gaps[k]), float((1.0 - t[k]) * seg[k] + seg[k + 1 :].sum())
