@@ -1,5 +1,6 @@
 """Reference twin of ``trinav-core/src/astar.rs``: optimal 8-connected A* with the same
-rules: neighbours in the order of MOVES, and the open list of :class:`OpenList`."""
+rules: costs as exact step counts, neighbours in the order of MOVES, and the open list of
+:class:`OpenList`."""
 
 from __future__ import annotations
 
@@ -12,30 +13,42 @@ MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 SQRT_2 = math.sqrt(2.0)
 HEURISTICS = ("euclidean", "octile", "zero")
 
+# A path cost as in Rust's `Steps`: straight unit steps times 2**32 plus sqrt(2) steps.
+STRAIGHT = 1 << 32
+DIAGONAL = 1
+LOW = (1 << 32) - 1
+
+
+def length(steps: int) -> float:
+    """Length in cells of a step count, computed exactly as Rust's ``Steps::cells``."""
+    return (steps >> 32) + (steps & LOW) * SQRT_2
+
 
 class OpenList:
     """Twin of ``trinav-core/src/open_list.rs``: pops the lowest ``f`` first and, among equal
     ``f``, the entry pushed last; an entry never ranks below the ``f`` popped before it was
-    pushed. Rust keeps that order with a stack and a bucket queue, this twin with heapq."""
+    pushed. Each entry carries a payload (the search keeps its cost there). Rust keeps that
+    order with stacks of a bucket ring, this twin with heapq."""
 
     __slots__ = ("_heap", "_seq", "_current")
 
-    def __init__(self, f: float, first: int):
-        self._heap: list[tuple[float, int, int]] = []
+    def __init__(self, f: float, first: int, payload: int = 0):
+        self._heap: list[tuple[float, int, int, int]] = []
         self._seq = 0
         self._current = f
-        self.push(f, first)
+        self.push(f, first, payload)
 
-    def push(self, f: float, cell: int) -> None:
+    def push(self, f: float, cell: int, payload: int = 0) -> None:
         self._seq += 1
-        heapq.heappush(self._heap, (max(f, self._current), -self._seq, cell))
+        heapq.heappush(self._heap, (max(f, self._current), -self._seq, cell, payload))
 
-    def pop(self) -> int | None:
+    def pop(self) -> tuple[int, int] | None:
+        """The next ``(cell, payload)``, or None when empty."""
         if not self._heap:
             return None
-        f, _, cell = heapq.heappop(self._heap)
+        f, _, cell, payload = heapq.heappop(self._heap)
         self._current = f
-        return cell
+        return cell, payload
 
 
 def check_endpoints(
@@ -50,23 +63,25 @@ def check_endpoints(
             raise OccupiedCellError(f"{what} cell ({r}, {c}) is occupied")
 
 
-def heuristic_fn(heuristic: str, resolution: float, goal: tuple[int, int]):
-    """The heuristic (m) of a cell ``(row, col)`` as a function; raises for unknown names."""
+def estimate_fn(heuristic: str, goal: tuple[int, int]):
+    """``f(steps, row, col)``: the estimate (cells) of a cell reached at cost ``steps``, as
+    Rust's ``Heuristic::f``; raises for unknown heuristic names."""
     if heuristic not in HEURISTICS:
         raise InvalidInputError(
             f"heuristic must be 'euclidean', 'octile' or 'zero', got {heuristic!r}"
         )
     gr, gc = goal
 
-    def h(r: int, c: int) -> float:
+    def f(steps: int, r: int, c: int) -> float:
         dr, dc = abs(r - gr), abs(c - gc)
         if heuristic == "euclidean":
-            return resolution * math.sqrt(dr * dr + dc * dc)
+            return length(steps) + math.sqrt(dr * dr + dc * dc)
         if heuristic == "octile":
-            return resolution * (max(dr, dc) + (SQRT_2 - 1.0) * min(dr, dc))
-        return 0.0
+            hi, lo = max(dr, dc), min(dr, dc)
+            return length(steps + ((hi - lo) << 32 | lo))
+        return length(steps)
 
-    return h
+    return f
 
 
 def astar_cells(
@@ -78,35 +93,37 @@ def astar_cells(
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells ``(row, col)``: ``(cells, cost_m, expanded)``."""
-    h_of = heuristic_fn(heuristic, resolution, goal)
+    f_of = estimate_fn(heuristic, goal)
     check_endpoints(occupied, start, goal)
     rows, cols = len(occupied), len(occupied[0])
     occ = [bool(v) for row in occupied for v in row]
-    straight, diagonal = resolution, resolution * SQRT_2
 
     n = rows * cols
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
-    g = [math.inf] * n
-    closed = [False] * n
+    # best[j]: length (cells) of the cheapest cost found for j; steps[j]: that cost.
+    best = [math.inf] * n
+    steps = [0] * n
     parent = [-1] * n
-    g[s] = 0.0
-    open_list = OpenList(h_of(*start), s)
+    best[s] = 0.0
+    open_list = OpenList(f_of(0, *start), s, 0)
     expanded = 0
-    while (i := open_list.pop()) is not None:
-        if closed[i]:
+    while (popped := open_list.pop()) is not None:
+        i, gi = popped
+        # No closed set, as in Rust: an entry is stale when a cheaper one for its cell was
+        # pushed later (and expanded first); a closed cell's cost is optimal, so no step
+        # ever improves on it.
+        if length(gi) > best[i]:
             continue
-        closed[i] = True
         expanded += 1
         if i == t:
             break
         r, c = divmod(i, cols)
-        gi = g[i]
         for k, (dr, dc) in enumerate(MOVES):
             nr, nc = r + dr, c + dc
             if nr < 0 or nc < 0 or nr >= rows or nc >= cols:
                 continue
             j = nr * cols + nc
-            if occ[j] or closed[j]:
+            if occ[j]:
                 continue
             if dr != 0 and dc != 0:
                 side_a = not occ[nr * cols + c]
@@ -114,15 +131,15 @@ def astar_cells(
                 ok = (side_a or side_b) if allow_corner_cutting else (side_a and side_b)
                 if not ok:
                     continue
-                step = diagonal
+                ng = gi + DIAGONAL
             else:
-                step = straight
-            ng = gi + step
-            if ng < g[j]:
-                g[j] = ng
+                ng = gi + STRAIGHT
+            if length(ng) < best[j]:
+                best[j] = length(ng)
+                steps[j] = ng
                 parent[j] = k
-                open_list.push(ng + h_of(nr, nc), j)
-    if not closed[t]:
+                open_list.push(f_of(ng, nr, nc), j, ng)
+    if best[t] == math.inf:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     cells: list[tuple[int, int]] = [(goal[0], goal[1])]
     cur = goal
@@ -131,4 +148,4 @@ def astar_cells(
         cur = (cur[0] - dr, cur[1] - dc)
         cells.append(cur)
     cells.reverse()
-    return cells, g[t], expanded
+    return cells, length(steps[t]) * resolution, expanded

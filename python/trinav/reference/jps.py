@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ..errors import InvalidInputError, NoPathError
-from .astar import MOVES, SQRT_2, OpenList, check_endpoints, heuristic_fn
+from .astar import DIAGONAL, MOVES, STRAIGHT, OpenList, check_endpoints, estimate_fn, length
 
 
 def jps_cells(
@@ -22,7 +22,7 @@ def jps_cells(
         raise InvalidInputError(
             "jump point search needs allow_corner_cutting = false; use plain A* to cut corners"
         )
-    h_of = heuristic_fn(heuristic, resolution, goal)
+    f_of = estimate_fn(heuristic, goal)
     check_endpoints(occupied, start, goal)
     rows, cols = len(occupied), len(occupied[0])
     w = cols + 2
@@ -90,18 +90,21 @@ def jps_cells(
                     mask |= 1 << MOVES.index((sr, sc)) | 1 << MOVES.index((sr + dr, sc + dc))
         return mask
 
-    g: dict[int, float] = {s: 0.0}
+    best: dict[int, float] = {s: 0.0}
     parent: dict[int, int] = {}
     arrival: dict[int, int] = {}
     closed: set[int] = set()
-    open_list = OpenList(h_of(*rc(s)), s)
+    open_list = OpenList(f_of(0, *rc(s)), s, 0)
     expanded = 0
-    while (i := open_list.pop()) is not None:
+    g_goal = 0
+    while (popped := open_list.pop()) is not None:
+        i, gi = popped
         if i in closed:
             continue
         closed.add(i)
         expanded += 1
         if i == t:
+            g_goal = gi
             break
         mask = successors(i, arrival.get(i, -1))
         found = []
@@ -114,13 +117,12 @@ def jps_cells(
             if j in closed:
                 continue
             dr, dc = MOVES[k]
-            step = resolution * SQRT_2 if dr != 0 and dc != 0 else resolution
-            ng = g[i] + steps * step
-            if ng < g.get(j, math.inf):
-                g[j] = ng
+            ng = gi + steps * (DIAGONAL if dr != 0 and dc != 0 else STRAIGHT)
+            if length(ng) < best.get(j, math.inf):
+                best[j] = length(ng)
                 parent[j] = i
                 arrival[j] = k
-                open_list.push(ng + h_of(*rc(j)), j)
+                open_list.push(f_of(ng, *rc(j)), j, ng)
     if t not in closed:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     cells: list[tuple[int, int]] = [(goal[0], goal[1])]
@@ -134,4 +136,4 @@ def jps_cells(
             cells.append((r, c))
         cur = p
     cells.reverse()
-    return cells, g[t], expanded
+    return cells, length(g_goal) * resolution, expanded

@@ -5,9 +5,17 @@
 //! MovingAI convention). With a consistent heuristic (Euclidean, octile or zero) the first
 //! time a cell is expanded its cost is optimal, so the returned path is a shortest path.
 //!
+//! Costs are exact step counts ([`Steps`]): equal costs are equal bit for bit whatever the
+//! order of the steps, so ties are real ties and the open list can bucket equal `f` values.
+//!
 //! Determinism: the open list pops the lowest `f` first and, among equal `f`, the entry
 //! pushed last ([`crate::open_list`]). Neighbours are generated in the fixed
 //! order of [`MOVES`]. The pure-Python twin follows the same rules and yields the same path.
+//!
+//! Speed: the search keeps one byte (free or not) and one cost per cell, both padded so no
+//! neighbour needs a bounds test. Neighbours are judged eight at a time from the 3 x 3
+//! block around a cell, without a branch each; the per-neighbour branches of a textbook
+//! loop are data-dependent on a random map, and their mispredictions were its main cost.
 
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
@@ -99,8 +107,6 @@ pub const MOVES: [(isize, isize); 8] = [
     (1, 1),
 ];
 
-const NO_PARENT: u8 = u8::MAX;
-
 /// Cell states in the padded work grid.
 pub(crate) const FREE: u8 = 0;
 pub(crate) const BLOCKED: u8 = 1;
@@ -139,14 +145,52 @@ pub(crate) fn check_endpoints(grid: &OccupancyGrid, start: Cell, goal: Cell) -> 
     Ok(())
 }
 
-impl Heuristic {
-    /// Heuristic value (m) for a cell `dr` rows and `dc` columns from the goal.
+/// A path cost counted in steps: `straight` unit steps in the high 32 bits, `diagonal`
+/// `sqrt 2` steps in the low 32 (a path has fewer than 2^28 steps, so neither overflows).
+///
+/// Why counts and not a running `f64` sum: mathematically equal costs reached in different
+/// step orders round differently as sums, and then neither ties nor buckets of equal `f`
+/// are exact. As counts they are identical, and [`Steps::cells`] turns them into one `f64`
+/// the same way every time (also in the Python twins).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Steps(pub(crate) u64);
+
+impl Steps {
+    pub(crate) const ZERO: Steps = Steps(0);
+    pub(crate) const STRAIGHT: Steps = Steps(1 << 32);
+    pub(crate) const DIAGONAL: Steps = Steps(1);
+
+    /// `n` steps of kind `step` ([`Steps::STRAIGHT`] or [`Steps::DIAGONAL`]).
     #[inline]
-    pub(crate) fn eval(self, resolution: f64, dr: usize, dc: usize) -> f64 {
+    pub(crate) fn times(step: Steps, n: u32) -> Steps {
+        Steps(step.0 * n as u64)
+    }
+
+    #[inline]
+    pub(crate) fn plus(self, other: Steps) -> Steps {
+        Steps(self.0 + other.0)
+    }
+
+    /// Length in cells: `straight + diagonal * sqrt 2`.
+    #[inline]
+    pub(crate) fn cells(self) -> f64 {
+        (self.0 >> 32) as f64 + (self.0 as u32) as f64 * SQRT_2
+    }
+}
+
+impl Heuristic {
+    /// Estimate `f = g + h` (cells) of a cell reached at cost `g`, `dr` rows and `dc`
+    /// columns from the goal. The octile `h` is itself a step count
+    /// (`|dr - dc|` straight, `min` diagonal), so equal octile `f` values are bit-equal.
+    #[inline]
+    pub(crate) fn f(self, g: Steps, dr: usize, dc: usize) -> f64 {
         match self {
-            Heuristic::Euclidean => resolution * ((dr * dr + dc * dc) as f64).sqrt(),
-            Heuristic::Octile => resolution * (dr.max(dc) as f64 + (SQRT_2 - 1.0) * dr.min(dc) as f64),
-            Heuristic::Zero => 0.0,
+            Heuristic::Euclidean => g.cells() + ((dr * dr + dc * dc) as f64).sqrt(),
+            Heuristic::Octile => {
+                let (hi, lo) = (dr.max(dc) as u64, dr.min(dc) as u64);
+                g.plus(Steps((hi - lo) << 32 | lo)).cells()
+            }
+            Heuristic::Zero => g.cells(),
         }
     }
 }
@@ -166,68 +210,136 @@ pub fn astar(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOption
     }
 }
 
+/// Division by a fixed divisor as a multiplication (`i / w` runs once per expansion).
+pub(crate) struct Divider {
+    divisor: usize,
+    magic: u64,
+}
+
+impl Divider {
+    pub(crate) fn new(divisor: usize) -> Self {
+        // ceil(2^64 / d): exact quotients for every n with n * d < 2^64.
+        Self {
+            divisor,
+            magic: u64::MAX / divisor as u64 + 1,
+        }
+    }
+
+    /// `(n / divisor, n % divisor)` for `n * divisor < 2^64`.
+    #[inline]
+    pub(crate) fn div_rem(&self, n: usize) -> (usize, usize) {
+        let q = ((n as u128 * self.magic as u128) >> 64) as usize;
+        (q, n - q * self.divisor)
+    }
+}
+
+/// The grid as a padded array of 0 (blocked) and 1 (free), one blocked cell of padding on
+/// every side so that neighbours need no bounds test; returns it with its row stride.
+fn padded_free(grid: &OccupancyGrid) -> (Vec<u8>, usize) {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let w = cols + 2;
+    let mut free = vec![0u8; (rows + 2) * w];
+    for (r, line) in grid.occupied().chunks_exact(cols).enumerate() {
+        let row = &mut free[(r + 1) * w + 1..(r + 1) * w + 1 + cols];
+        for (f, &o) in row.iter_mut().zip(line) {
+            *f = u8::from(!o);
+        }
+    }
+    (free, w)
+}
+
+/// A cost as an integer that orders the opposite way: the bitwise complement of the bits
+/// of its length in cells (non-negative floats order like their bits). Zero, the
+/// complement of a NaN and so of no cost, marks a cell not reached yet: the array of best
+/// costs starts as zeroed memory, and only the pages the search visits are ever touched.
+#[inline]
+pub(crate) fn rank(cost: Steps) -> u64 {
+    !cost.cells().to_bits()
+}
+
 fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
     check_endpoints(grid, start, goal)?;
-    let res = grid.resolution();
-    let (straight, diagonal) = (res, res * SQRT_2);
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    let heuristic = |r: isize, c: isize| {
+    let f_of = |g: Steps, r: isize, c: isize| {
         options
             .heuristic
-            .eval(res, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
+            .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
     };
-    let (mut state, w) = padded_state(grid);
+    let (state, w) = padded_free(grid);
     let pad = |(r, c): Cell| (r + 1) * w + c + 1;
     let offsets: [isize; 8] = MOVES.map(|(dr, dc)| dr * w as isize + dc);
-    let mut g = vec![f64::INFINITY; state.len()];
-    let mut parent = vec![NO_PARENT; state.len()];
+    // best[j]: rank of the cheapest cost found for padded cell j (0: not reached).
+    let mut best = vec![0u64; state.len()];
+    // Read only along the found path, so zeroed (untouched) memory serves as well.
+    let mut parent = vec![0u8; state.len()];
     let (s, t) = (pad(start), pad(goal));
-    g[s] = 0.0;
-    let mut open = OpenList::new(res, heuristic(start.0 as isize, start.1 as isize), s as u32);
+    best[s] = rank(Steps::ZERO);
+    let mut open = OpenList::new(
+        f_of(Steps::ZERO, start.0 as isize, start.1 as isize),
+        s as u32,
+        0,
+        grid.rows().max(grid.cols()),
+    );
     let mut expanded = 0usize;
 
-    while let Some(i) = open.pop() {
-        let i = i as usize;
-        if state[i] == CLOSED {
+    let rows_of = Divider::new(w);
+    let cut = u32::from(options.allow_corner_cutting);
+    while let Some(entry) = open.pop() {
+        let i = entry.cell as usize;
+        let gi = Steps(entry.payload);
+        let (straight, diagonal) = (gi.plus(Steps::STRAIGHT), gi.plus(Steps::DIAGONAL));
+        let (rank_s, rank_d) = (rank(straight), rank(diagonal));
+        // The 3 x 3 block around `i`, row by row (padding keeps it inside the arrays).
+        let (above, below) = (i - w - 1, i + w - 1);
+        let block = |a: &[u8]| -> [[u32; 3]; 3] {
+            [above, i - 1, below].map(|at| <[u8; 3]>::try_from(&a[at..at + 3]).unwrap().map(u32::from))
+        };
+        let free = block(&state);
+        let best3 = [above, i - 1, below].map(|at| <[u64; 3]>::try_from(&best[at..at + 3]).unwrap());
+        // A cheaper entry for this cell was pushed later and expanded first.
+        if rank(gi) < best3[1][1] {
             continue;
         }
-        state[i] = CLOSED;
         expanded += 1;
         if i == t {
             break;
         }
-        let (r, c) = ((i / w) as isize - 1, (i % w) as isize - 1);
-        let gi = g[i];
-        for (k, &(dr, dc)) in MOVES.iter().enumerate() {
-            let j = (i as isize + offsets[k]) as usize;
-            if state[j] != FREE {
-                continue;
-            }
-            let step = if dr != 0 && dc != 0 {
-                let side_a = state[(i as isize + dr * w as isize) as usize] != BLOCKED;
-                let side_b = state[(i as isize + dc) as usize] != BLOCKED;
-                let ok = if options.allow_corner_cutting {
-                    side_a || side_b
-                } else {
-                    side_a && side_b
-                };
-                if !ok {
-                    continue;
-                }
-                diagonal
+        // Which neighbours a step from here reaches more cheaply than known, without a branch
+        // per neighbour. A closed cell never qualifies: its cost is optimal (consistent
+        // heuristic, exact costs), so no closed flag is needed.
+        let cheaper = |row: usize, col: usize| {
+            let via = if row != 1 && col != 1 { rank_d } else { rank_s };
+            u32::from(via > best3[row][col]) & free[row][col]
+        };
+        let squeeze = |a: u32, b: u32| (a & b) | (cut & (a | b));
+        let (up, left, right, down) = (free[0][1], free[1][0], free[1][2], free[2][1]);
+        let mut moves = cheaper(0, 0) & squeeze(up, left)
+            | cheaper(0, 1) << 1
+            | (cheaper(0, 2) & squeeze(up, right)) << 2
+            | cheaper(1, 0) << 3
+            | cheaper(1, 2) << 4
+            | (cheaper(2, 0) & squeeze(down, left)) << 5
+            | cheaper(2, 1) << 6
+            | (cheaper(2, 2) & squeeze(down, right)) << 7;
+        let (r, c) = rows_of.div_rem(i);
+        let (r, c) = (r as isize - 1, c as isize - 1);
+        while moves != 0 {
+            let k = moves.trailing_zeros() as usize;
+            moves &= moves - 1;
+            let (dr, dc) = MOVES[k];
+            let (ng, rank_ng) = if dr != 0 && dc != 0 {
+                (diagonal, rank_d)
             } else {
-                straight
+                (straight, rank_s)
             };
-            let ng = gi + step;
-            if ng < g[j] {
-                g[j] = ng;
-                parent[j] = k as u8;
-                open.push(ng + heuristic(r + dr, c + dc), j as u32);
-            }
+            let j = (i as isize + offsets[k]) as usize;
+            best[j] = rank_ng;
+            parent[j] = k as u8;
+            open.push(f_of(ng, r + dr, c + dc), j as u32, ng.0);
         }
     }
 
-    if state[t] != CLOSED {
+    if best[t] == 0 {
         return Err(Error::NoPath(format!(
             "no path from start cell {start:?} to goal cell {goal:?}"
         )));
@@ -242,9 +354,10 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
         cells.push(cell);
     }
     cells.reverse();
+    let cost = f64::from_bits(!best[t]);
     Ok(GridPath {
         cells,
-        cost: g[t],
+        cost: cost * grid.resolution(),
         expanded,
     })
 }

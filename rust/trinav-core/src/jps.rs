@@ -16,14 +16,11 @@
 //! The open list is plain A*'s ([`crate::open_list`]); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::{check_endpoints, padded_state, AStarOptions, GridPath, MOVES};
+use crate::astar::{check_endpoints, padded_state, rank, AStarOptions, Divider, GridPath, Steps, MOVES};
 use crate::astar::{BLOCKED, CLOSED};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
-use std::f64::consts::SQRT_2;
-
-const NONE: u32 = u32::MAX;
 
 struct Scan<'a> {
     state: &'a [u8],
@@ -134,27 +131,33 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         ));
     }
     check_endpoints(grid, start, goal)?;
-    let res = grid.resolution();
     let (mut state, w) = padded_state(grid);
     let pad = |(r, c): Cell| ((r + 1) * w + c + 1) as isize;
-    let rc = |p: isize| (p / w as isize - 1, p % w as isize - 1);
+    let rows_of = Divider::new(w);
+    let rc = |p: isize| {
+        let (r, c) = rows_of.div_rem(p as usize);
+        (r as isize - 1, c as isize - 1)
+    };
     let (s, t) = (pad(start), pad(goal));
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    let heuristic = |p: isize| {
+    let f_of = |g: Steps, p: isize| {
         let (r, c) = rc(p);
         options
             .heuristic
-            .eval(res, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
+            .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
     };
-    let mut g = vec![f64::INFINITY; state.len()];
-    let mut parent = vec![NONE; state.len()];
-    let mut arrival = vec![u8::MAX; state.len()];
-    g[s as usize] = 0.0;
-    let mut open = OpenList::new(res, heuristic(s), s as u32);
+    // Zeroed arrays, touched only where the search goes: `best` holds cost ranks (0: not
+    // reached, see `astar::rank`); `parent` and `arrival` are read only where written.
+    let mut best = vec![0u64; state.len()];
+    let mut parent = vec![0u32; state.len()];
+    let mut arrival = vec![0u8; state.len()];
+    best[s as usize] = rank(Steps::ZERO);
+    let mut open = OpenList::new(f_of(Steps::ZERO, s), s as u32, 0, grid.rows().max(grid.cols()));
     let mut expanded = 0usize;
 
-    while let Some(i) = open.pop() {
-        let i = i as usize;
+    while let Some(entry) = open.pop() {
+        let i = entry.cell as usize;
+        let gi = Steps(entry.payload);
         if state[i] == CLOSED {
             continue;
         }
@@ -168,7 +171,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
             w: w as isize,
             goal: t as usize,
         };
-        let came = (arrival[i] != u8::MAX).then_some(arrival[i] as usize);
+        let came = (i != s as usize).then_some(arrival[i] as usize);
         let set = scan.successors(i as isize, came);
         let mut found = [(0isize, 0u32, 0usize); 8];
         let mut n_found = 0;
@@ -184,13 +187,17 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
                 continue;
             }
             let (dr, dc) = MOVES[k];
-            let step = if dr != 0 && dc != 0 { res * SQRT_2 } else { res };
-            let ng = g[i] + steps as f64 * step;
-            if ng < g[ju] {
-                g[ju] = ng;
+            let step = if dr != 0 && dc != 0 {
+                Steps::DIAGONAL
+            } else {
+                Steps::STRAIGHT
+            };
+            let ng = gi.plus(Steps::times(step, steps));
+            if rank(ng) > best[ju] {
+                best[ju] = rank(ng);
                 parent[ju] = i as u32;
                 arrival[ju] = k as u8;
-                open.push(ng + heuristic(j), j as u32);
+                open.push(f_of(ng, j), j as u32, ng.0);
             }
         }
     }
@@ -218,7 +225,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     cells.reverse();
     Ok(GridPath {
         cells,
-        cost: g[t as usize],
+        cost: f64::from_bits(!best[t as usize]) * grid.resolution(),
         expanded,
     })
 }

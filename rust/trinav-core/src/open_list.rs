@@ -6,171 +6,303 @@
 //! heuristic guarantees that up to rounding, and the clamp keeps the order monotone. The
 //! Python twins order a `heapq` by the same keys, so both backends pop the same sequence.
 //!
-//! The cost of a textbook binary heap is avoided twice over. Entries with `f` equal to the
-//! current `f` (most successors on open ground, where moving toward the goal keeps `f`) go
-//! on a stack: O(1) in, O(1) out, and exactly the LIFO order. The rest go to a monotone
-//! bucket queue.
+//! A* pops `f` in non-decreasing order and every entry it pushes lies within two steps of
+//! the current `f`, so a binary heap's `log n` per operation is avoidable. Entries go to a
+//! ring of fine buckets (a fraction of a cell wide, see [`OpenList::new`]), each a stack. Path costs are
+//! exact step counts ([`crate::astar`]), so on an 8-connected grid with the octile heuristic
+//! `f` takes few distinct values and nearly every bucket holds a single `f`: such a bucket
+//! is exactly a last-in-first-out stack, and pushes and pops are O(1). A bucket holding
+//! several `f` values (the Euclidean heuristic makes most `f` distinct) is sorted when its
+//! turn comes; buckets are narrow, so it holds a handful of entries. Entries beyond the
+//! ring (long jump-point edges) wait in an overflow heap. Whatever the path, the pop order
+//! is exactly the order above.
 
-use std::cmp::Reverse;
+use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 
-/// The open list: push `(f, cell)`, pop cells in the order described in the module docs.
+/// The ring spans this many cells of `f`, more than the `2 sqrt 2` a single A* step adds.
+const SPAN_CELLS: usize = 4;
+/// `slot_f` of a bucket holding several `f` values (no `f >= 0` has these bits).
+const MIXED: u64 = u64::MAX;
+
+/// An open-list entry: estimate `f` (cells, `>= 0`), the cell, a payload the search carries
+/// along (its cost so far), and the push sequence number that breaks ties.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Entry {
+    pub(crate) f: f64,
+    pub(crate) payload: u64,
+    pub(crate) cell: u32,
+    seq: u32,
+}
+
+impl PartialEq for Entry {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Entry {}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Entry {
+    /// Lower `f` first, then the newer entry (larger `seq`). `f >= 0`, so its bits order
+    /// like its value.
+    #[inline]
+    fn cmp(&self, other: &Self) -> Ordering {
+        (self.f.to_bits(), other.seq).cmp(&(other.f.to_bits(), self.seq))
+    }
+}
+
+/// The open list: push `(f, cell, payload)`, pop entries in the order of the module docs.
 pub(crate) struct OpenList {
+    /// `f` (cells) of the last pop; pushes are clamped to it.
     current: f64,
     seq: u32,
-    plateau: Vec<u32>,
-    later: BucketQueue,
-}
-
-impl OpenList {
-    /// An open list holding `first` with estimate `f` (m), on a grid of `resolution` (m).
-    pub(crate) fn new(resolution: f64, f: f64, first: u32) -> Self {
-        let mut open = Self {
-            current: f,
-            seq: 0,
-            plateau: Vec::with_capacity(256),
-            later: BucketQueue::new(resolution),
-        };
-        open.later.base = (f * open.later.inv_width) as u64;
-        open.push(f, first);
-        open
-    }
-
-    /// Adds `cell` with estimate `f` (m).
-    #[inline]
-    pub(crate) fn push(&mut self, f: f64, cell: u32) {
-        self.seq += 1;
-        let f = f.max(self.current);
-        if f == self.current {
-            self.plateau.push(cell);
-        } else {
-            self.later.push(Key::new(f, self.seq, cell));
-        }
-    }
-
-    /// Removes and returns the next cell, or `None` when empty.
-    #[inline]
-    pub(crate) fn pop(&mut self) -> Option<u32> {
-        if let Some(cell) = self.plateau.pop() {
-            return Some(cell);
-        }
-        let key = self.later.pop()?;
-        self.current = key.f();
-        Some(key.idx())
-    }
-}
-
-/// A heap entry packed into one integer: `f` bits, then `u32::MAX - seq` (newest first),
-/// then the cell index. `f >= 0`, so its IEEE bits order like its value and one `u128`
-/// comparison orders entries.
-#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-struct Key(u128);
-
-impl Key {
-    #[inline]
-    fn new(f: f64, seq: u32, idx: u32) -> Self {
-        debug_assert!(f >= 0.0);
-        Self(((f.to_bits() as u128) << 64) | (((u32::MAX - seq) as u128) << 32) | idx as u128)
-    }
-
-    #[inline]
-    fn f(self) -> f64 {
-        f64::from_bits((self.0 >> 64) as u64)
-    }
-
-    #[inline]
-    fn idx(self) -> u32 {
-        self.0 as u32
-    }
-}
-
-/// A monotone bucket queue with exactly the pop order of a binary heap on [`Key`].
-///
-/// A* pops entries in non-decreasing `f` (the heuristic is consistent), so the queue keeps
-/// a ring of buckets of width `resolution / BUCKETS_PER_CELL` ahead of the current minimum:
-/// entries for future buckets are appended in O(1) and only the current bucket is a (small)
-/// binary heap. Entries beyond the ring (long jump-point edges) wait in an overflow heap and
-/// move into the ring as it advances. Pop order is the exact order of [`Key`].
-struct BucketQueue {
-    inv_width: f64,
+    /// Bucket number of the current minimum.
     base: u64,
-    current: BinaryHeap<Reverse<Key>>,
-    ring: Vec<Vec<Reverse<Key>>>,
-    overflow: BinaryHeap<Reverse<Key>>,
+    /// Whether the current bucket holds several `f` values and lives in `sorted`.
+    mixed: bool,
+    /// The current bucket when mixed, sorted so that the next entry is the last.
+    sorted: Vec<Entry>,
+    /// The stack of every ring slot.
+    stacks: Vec<Vec<Entry>>,
+    /// The one `f` (bits) of each ring slot, or [`MIXED`]; meaningful while non-empty.
+    slot_f: Vec<u64>,
+    /// Bit `s` set when ring slot `s` is non-empty (the current slot excepted).
+    occupied: Vec<u64>,
+    /// Buckets per cell of `f`, and ring size minus one (the ring size is a power of two).
+    per_cell: f64,
+    mask: usize,
+    overflow: BinaryHeap<Reverse<Entry>>,
+    /// Scratch list of entries moving from `overflow` into the ring.
+    admitted: Vec<Entry>,
     len: usize,
 }
 
-const RING: u64 = 256;
-const BUCKETS_PER_CELL: f64 = 64.0;
-
-impl BucketQueue {
-    fn new(resolution: f64) -> Self {
-        let inv_width = BUCKETS_PER_CELL / resolution;
-        Self {
-            inv_width,
-            base: 0,
-            current: BinaryHeap::with_capacity(256),
-            ring: (0..RING).map(|_| Vec::new()).collect(),
+impl OpenList {
+    /// An open list holding `cell` with estimate `f` (cells) and `payload`, for a search on
+    /// a grid whose longer side is `extent` cells.
+    ///
+    /// Buckets are `1 / extent` cell wide (a power of two between 1/64 and 1/1024): distinct
+    /// octile `f` values `a + b sqrt 2` crowd closer as paths get longer, and a narrow
+    /// bucket keeps them apart. A small grid gets a small ring, cheap to set up.
+    pub(crate) fn new(f: f64, cell: u32, payload: u64, extent: usize) -> Self {
+        let per_cell = extent.clamp(64, 1024).next_power_of_two();
+        let ring = per_cell * SPAN_CELLS;
+        let mut open = Self {
+            current: f,
+            seq: 0,
+            base: (f * per_cell as f64) as u64,
+            mixed: false,
+            sorted: Vec::new(),
+            stacks: (0..ring).map(|_| Vec::new()).collect(),
+            slot_f: vec![MIXED; ring],
+            occupied: vec![0; ring / 64],
+            per_cell: per_cell as f64,
+            mask: ring - 1,
             overflow: BinaryHeap::new(),
+            admitted: Vec::new(),
             len: 0,
-        }
+        };
+        open.push(f, cell, payload);
+        open
     }
 
+    /// Adds `cell` with estimate `f` (cells) and `payload`.
     #[inline]
-    fn bucket(&self, e: Key) -> u64 {
-        (e.f() * self.inv_width) as u64
-    }
-
-    #[inline]
-    fn push(&mut self, e: Key) {
+    pub(crate) fn push(&mut self, f: f64, cell: u32, payload: u64) {
+        self.seq += 1;
         self.len += 1;
-        let b = self.bucket(e);
-        // `b < base` only through rounding of f by an ulp: it still belongs to the minimum.
-        if b <= self.base {
-            self.current.push(Reverse(e));
-        } else if b - self.base < RING {
-            self.ring[(b % RING) as usize].push(Reverse(e));
+        let f = f.max(self.current);
+        let entry = Entry {
+            f,
+            payload,
+            cell,
+            seq: self.seq,
+        };
+        if f == self.current && !self.mixed {
+            // The common case on open ground: same `f` as the (single-valued) current bucket.
+            let slot = (self.base as usize) & self.mask;
+            self.slot_f[slot] = f.to_bits();
+            self.stacks[slot].push(entry);
         } else {
-            self.overflow.push(Reverse(e));
+            self.push_other(entry);
         }
     }
 
+    fn push_other(&mut self, entry: Entry) {
+        let b = self.bucket(entry.f);
+        let slot = (b as usize) & self.mask;
+        let bits = entry.f.to_bits();
+        if b == self.base {
+            if self.mixed {
+                self.insert_sorted(entry);
+            } else if self.stacks[slot].is_empty() || self.slot_f[slot] == bits {
+                self.slot_f[slot] = bits;
+                self.stacks[slot].push(entry);
+            } else {
+                // A second `f` in the current bucket: sort it from now on.
+                self.sort_slot(slot);
+                self.insert_sorted(entry);
+            }
+        } else if b - self.base <= self.mask as u64 {
+            self.push_to_slot(slot, entry);
+        } else {
+            self.overflow.push(Reverse(entry));
+        }
+    }
+
+    /// Pushes `entry` on the stack of ring slot `slot`, not the current one.
     #[inline]
-    fn pop(&mut self) -> Option<Key> {
+    fn push_to_slot(&mut self, slot: usize, entry: Entry) {
+        let bits = entry.f.to_bits();
+        if self.stacks[slot].is_empty() {
+            self.slot_f[slot] = bits;
+            self.occupied[slot / 64] |= 1 << (slot % 64);
+        } else if self.slot_f[slot] != bits {
+            self.slot_f[slot] = MIXED;
+        }
+        self.stacks[slot].push(entry);
+    }
+
+    /// Removes and returns the next entry, or `None` when empty.
+    #[inline]
+    pub(crate) fn pop(&mut self) -> Option<Entry> {
         loop {
-            if let Some(Reverse(e)) = self.current.pop() {
+            let entry = if self.mixed {
+                self.sorted.pop()
+            } else {
+                self.stacks[(self.base as usize) & self.mask].pop()
+            };
+            if let Some(entry) = entry {
                 self.len -= 1;
-                return Some(e);
+                self.current = entry.f;
+                return Some(entry);
             }
             if self.len == 0 {
                 return None;
             }
-            self.base += 1;
-            if self.len == self.overflow.len() {
-                // Only far entries are left: jump straight to the first of them.
-                let first = self.overflow.peek().map(|e| self.bucket(e.0)).expect("non-empty");
-                self.base = self.base.max(first);
+            self.advance();
+        }
+    }
+
+    /// Bucket number of estimate `f` (cells, `>= 0`).
+    #[inline]
+    fn bucket(&self, f: f64) -> u64 {
+        (f * self.per_cell) as u64
+    }
+
+    /// Moves the stack of ring slot `slot` (the current one) into `sorted`.
+    fn sort_slot(&mut self, slot: usize) {
+        // Swap buffers rather than copy: the emptied `sorted` becomes the slot's stack.
+        std::mem::swap(&mut self.sorted, &mut self.stacks[slot]);
+        self.sorted.sort_unstable_by(|a, b| b.cmp(a));
+        self.mixed = true;
+    }
+
+    /// Inserts `entry` into the sorted current bucket.
+    #[inline]
+    fn insert_sorted(&mut self, entry: Entry) {
+        let at = self.sorted.partition_point(|e| *e > entry);
+        self.sorted.insert(at, entry);
+    }
+
+    /// Moves `base` to the next non-empty bucket, admitting overflow entries into the ring.
+    #[cold]
+    fn advance(&mut self) {
+        let next_ring = self.next_occupied();
+        let next_over = self.overflow.peek().map(|e| self.bucket(e.0.f));
+        self.base = match (next_ring, next_over) {
+            (Some(a), Some(b)) => a.min(b),
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => unreachable!("advance on an empty open list"),
+        };
+        // Admitted entries leave the heap in pop order; pushing them in reverse puts the
+        // first on top of its stack, so a single-valued bucket stays a valid stack (nothing
+        // was pushed to these slots directly: they were beyond the ring until now).
+        let mut admitted = std::mem::take(&mut self.admitted);
+        while let Some(&Reverse(entry)) = self.overflow.peek() {
+            if self.bucket(entry.f) - self.base > self.mask as u64 {
+                break;
             }
-            // The ring's far end moved: admit overflow entries that now fall inside it.
-            while let Some(&Reverse(e)) = self.overflow.peek() {
-                let b = self.bucket(e);
-                if b >= self.base + RING {
-                    break;
-                }
-                self.overflow.pop();
-                if b <= self.base {
-                    self.current.push(Reverse(e));
+            self.overflow.pop();
+            admitted.push(entry);
+        }
+        for &entry in admitted.iter().rev() {
+            let b = self.bucket(entry.f);
+            let slot = (b as usize) & self.mask;
+            self.push_to_slot(slot, entry);
+        }
+        admitted.clear();
+        self.admitted = admitted;
+        let slot = (self.base as usize) & self.mask;
+        self.occupied[slot / 64] &= !(1 << (slot % 64));
+        self.mixed = false;
+        if self.slot_f[slot] == MIXED {
+            self.sort_slot(slot);
+        }
+    }
+
+    /// Bucket number of the first non-empty ring slot after `base`, if any.
+    fn next_occupied(&self) -> Option<u64> {
+        let here = (self.base as usize) & self.mask;
+        let start = (here + 1) & self.mask;
+        let words = self.occupied.len();
+        let mut word = start / 64;
+        let mut bits = self.occupied[word] & (u64::MAX << (start % 64));
+        for _ in 0..=words {
+            if bits != 0 {
+                let slot = word * 64 + bits.trailing_zeros() as usize;
+                return Some(self.base + ((slot + self.mask + 1 - here) & self.mask) as u64);
+            }
+            word = (word + 1) % words;
+            bits = self.occupied[word];
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The open list pops exactly what a binary heap ordered by `(f, newest first)` pops,
+    /// with the clamp of the module docs, on random streams of pushes and pops.
+    #[test]
+    fn pops_in_heap_order() {
+        let mut seed = 3u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for round in 0..200 {
+            // Coarse values make exact ties common; long jumps exercise the overflow heap.
+            let spread = [0.01, 3.0, 40.0][round % 3];
+            let mut open = OpenList::new(1.0, 0, 0, [10, 100, 5000][round % 3]);
+            let mut model: BinaryHeap<Reverse<(u64, Reverse<u32>, u32)>> = BinaryHeap::new();
+            let (mut seq, mut current) = (1u32, 1.0f64);
+            model.push(Reverse((1.0f64.to_bits(), Reverse(1), 0)));
+            for step in 1..400u32 {
+                if next() < 0.6 {
+                    let f = (current + (next() * spread * 8.0).floor() / 8.0).max(current);
+                    seq += 1;
+                    open.push(f, step, step as u64);
+                    model.push(Reverse((f.to_bits(), Reverse(seq), step)));
                 } else {
-                    self.ring[(b % RING) as usize].push(Reverse(e));
+                    let want = model.pop().map(|Reverse((f, _, cell))| (f64::from_bits(f), cell));
+                    let got = open.pop().map(|e| (e.f, e.cell));
+                    assert_eq!(got, want);
+                    if let Some((f, _)) = want {
+                        current = f;
+                    }
                 }
-            }
-            let slot = (self.base % RING) as usize;
-            if !self.ring[slot].is_empty() {
-                let mut next = std::mem::take(&mut self.ring[slot]);
-                next.extend(self.current.drain());
-                let spent = std::mem::replace(&mut self.current, BinaryHeap::from(next));
-                // Recycle the emptied heap's allocation for a later bucket.
-                self.ring[slot] = spent.into_vec();
             }
         }
     }
