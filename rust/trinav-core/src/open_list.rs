@@ -22,8 +22,6 @@ use std::collections::BinaryHeap;
 
 /// The ring spans this many cells of `f`, more than the `2 sqrt 2` a single A* step adds.
 const SPAN_CELLS: usize = 4;
-/// `slot_f` of a bucket holding several `f` values (no `f >= 0` has these bits).
-const MIXED: u64 = u64::MAX;
 
 /// An open-list entry: estimate `f` (cells, `>= 0`), the cell, a payload the search carries
 /// along (its cost so far), and the push sequence number that breaks ties.
@@ -71,8 +69,6 @@ pub(crate) struct OpenList {
     sorted: Vec<Entry>,
     /// The stack of every ring slot.
     stacks: Vec<Vec<Entry>>,
-    /// The one `f` (bits) of each ring slot, or [`MIXED`]; meaningful while non-empty.
-    slot_f: Vec<u64>,
     /// Bit `s` set when ring slot `s` is non-empty (the current slot excepted).
     occupied: Vec<u64>,
     /// Buckets per cell of `f`, and ring size minus one (the ring size is a power of two).
@@ -101,7 +97,6 @@ impl OpenList {
             mixed: false,
             sorted: Vec::new(),
             stacks: (0..ring).map(|_| Vec::new()).collect(),
-            slot_f: vec![MIXED; ring],
             occupied: vec![0; ring / 64],
             per_cell: per_cell as f64,
             mask: ring - 1,
@@ -125,49 +120,35 @@ impl OpenList {
             cell,
             seq: self.seq,
         };
-        if f == self.current && !self.mixed {
-            // The common case on open ground: same `f` as the (single-valued) current bucket.
-            let slot = (self.base as usize) & self.mask;
-            self.slot_f[slot] = f.to_bits();
-            self.stacks[slot].push(entry);
-        } else {
-            self.push_other(entry);
-        }
-    }
-
-    fn push_other(&mut self, entry: Entry) {
-        let b = self.bucket(entry.f);
+        let b = self.bucket(f);
         let slot = (b as usize) & self.mask;
-        let bits = entry.f.to_bits();
         if b == self.base {
-            if self.mixed {
-                self.insert_sorted(entry);
-            } else if self.stacks[slot].is_empty() || self.slot_f[slot] == bits {
-                self.slot_f[slot] = bits;
+            if f == self.current && !self.mixed {
+                // The common case on open ground: the `f` of the (single-valued) current
+                // bucket, which is a stack.
                 self.stacks[slot].push(entry);
             } else {
-                // A second `f` in the current bucket: sort it from now on.
-                self.sort_slot(slot);
-                self.insert_sorted(entry);
+                self.push_current(slot, entry);
             }
         } else if b - self.base <= self.mask as u64 {
-            self.push_to_slot(slot, entry);
+            // Whether the bucket holds a single `f` is checked when its turn comes.
+            self.occupied[slot / 64] |= 1 << (slot % 64);
+            self.stacks[slot].push(entry);
         } else {
             self.overflow.push(Reverse(entry));
         }
     }
 
-    /// Pushes `entry` on the stack of ring slot `slot`, not the current one.
-    #[inline]
-    fn push_to_slot(&mut self, slot: usize, entry: Entry) {
-        let bits = entry.f.to_bits();
-        if self.stacks[slot].is_empty() {
-            self.slot_f[slot] = bits;
-            self.occupied[slot / 64] |= 1 << (slot % 64);
-        } else if self.slot_f[slot] != bits {
-            self.slot_f[slot] = MIXED;
+    /// Pushes into the current bucket an entry whose `f` is not the current one.
+    #[cold]
+    fn push_current(&mut self, slot: usize, entry: Entry) {
+        if !self.mixed {
+            // The current bucket is a stack of the current `f` (or empty): from now on it
+            // holds two values and is kept sorted.
+            self.sort_slot(slot);
         }
-        self.stacks[slot].push(entry);
+        let at = self.sorted.partition_point(|e| *e > entry);
+        self.sorted.insert(at, entry);
     }
 
     /// Removes and returns the next entry, or `None` when empty.
@@ -205,13 +186,6 @@ impl OpenList {
         self.mixed = true;
     }
 
-    /// Inserts `entry` into the sorted current bucket.
-    #[inline]
-    fn insert_sorted(&mut self, entry: Entry) {
-        let at = self.sorted.partition_point(|e| *e > entry);
-        self.sorted.insert(at, entry);
-    }
-
     /// Moves `base` to the next non-empty bucket, admitting overflow entries into the ring.
     #[cold]
     fn advance(&mut self) {
@@ -234,16 +208,17 @@ impl OpenList {
             admitted.push(entry);
         }
         for &entry in admitted.iter().rev() {
-            let b = self.bucket(entry.f);
-            let slot = (b as usize) & self.mask;
-            self.push_to_slot(slot, entry);
+            let slot = (self.bucket(entry.f) as usize) & self.mask;
+            self.occupied[slot / 64] |= 1 << (slot % 64);
+            self.stacks[slot].push(entry);
         }
         admitted.clear();
         self.admitted = admitted;
         let slot = (self.base as usize) & self.mask;
         self.occupied[slot / 64] &= !(1 << (slot % 64));
         self.mixed = false;
-        if self.slot_f[slot] == MIXED {
+        let stack = &self.stacks[slot];
+        if stack.iter().any(|e| e.f != stack[0].f) {
             self.sort_slot(slot);
         }
     }
