@@ -134,8 +134,9 @@ def astar_cells(
                 ng = gi + DIAGONAL
             else:
                 ng = gi + STRAIGHT
-            if length(ng) < best[j]:
-                best[j] = length(ng)
+            via = length(ng)
+            if via < best[j]:
+                best[j] = via
                 steps[j] = ng
                 parent[j] = k
                 open_list.push(f_of(ng, nr, nc), j, ng)

@@ -118,8 +118,9 @@ def jps_cells(
                 continue
             dr, dc = MOVES[k]
             ng = gi + steps * (DIAGONAL if dr != 0 and dc != 0 else STRAIGHT)
-            if length(ng) < best.get(j, math.inf):
-                best[j] = length(ng)
+            via = length(ng)
+            if via < best.get(j, math.inf):
+                best[j] = via
                 parent[j] = i
                 arrival[j] = k
                 open_list.push(f_of(ng, *rc(j)), j, ng)

@@ -34,27 +34,26 @@ impl Scan<'_> {
         self.state[p as usize] == BLOCKED
     }
 
-    /// Whether a straight move along `d` into `n` has a forced side.
-    #[inline]
-    fn forced_straight(&self, n: isize, d: isize, side: isize) -> bool {
-        (!self.blocked(n + side) && self.blocked(n - d + side))
-            || (!self.blocked(n - side) && self.blocked(n - d - side))
-    }
-
     /// Straight scan from `p` along `d` (perpendicular unit `side`): the first jump point and
     /// its distance in steps.
+    ///
+    /// A cell `n` has a forced side `s` when `n + s` is free and `n - d + s` is blocked; the
+    /// second is the first of the previous step, so each step reads three cells, and the
+    /// loop has a single exit test (its outcome is what a random map makes unpredictable).
     #[inline]
     fn straight(&self, p: isize, d: isize, side: isize) -> Option<(isize, u32)> {
         let (mut n, mut k) = (p, 0u32);
+        let (mut left_was, mut right_was) = (self.blocked(p + side), self.blocked(p - side));
         loop {
             n += d;
             k += 1;
-            if self.blocked(n) {
-                return None;
+            let here = self.blocked(n);
+            let (left, right) = (self.blocked(n + side), self.blocked(n - side));
+            let forced = (!left & left_was) | (!right & right_was);
+            if here | forced | (n as usize == self.goal) {
+                return (!here).then_some((n, k));
             }
-            if n as usize == self.goal || self.forced_straight(n, d, side) {
-                return Some((n, k));
-            }
+            (left_was, right_was) = (left, right);
         }
     }
 
@@ -93,13 +92,13 @@ impl Scan<'_> {
 
     /// Bit set of the directions (indices into [`MOVES`]) to search from `n`, reached by a
     /// move along `MOVES[arrival]` (or `None` at the start).
+    #[inline]
     fn successors(&self, n: isize, arrival: Option<usize>) -> u8 {
         let Some(a) = arrival else { return 0xff };
         let (dr, dc) = MOVES[a];
-        let dir = |r: isize, c: isize| MOVES.iter().position(|&m| m == (r, c)).expect("unit move");
         let mut set = 1u8 << a;
         if dr != 0 && dc != 0 {
-            set |= 1 << dir(dr, 0) | 1 << dir(0, dc);
+            set |= 1 << direction(dr, 0) | 1 << direction(0, dc);
         } else {
             let d = dr * self.w + dc;
             // Perpendicular unit moves (row, col) of a straight move.
@@ -111,12 +110,19 @@ impl Scan<'_> {
             for (sr, sc) in sides {
                 let s = sr * self.w + sc;
                 if !self.blocked(n + s) && self.blocked(n - d + s) {
-                    set |= 1 << dir(sr, sc) | 1 << dir(sr + dr, sc + dc);
+                    set |= 1 << direction(sr, sc) | 1 << direction(sr + dr, sc + dc);
                 }
             }
         }
         set
     }
+}
+
+/// Index into [`MOVES`] of the unit move `(dr, dc)`.
+#[inline]
+fn direction(dr: isize, dc: isize) -> usize {
+    let t = ((dr + 1) * 3 + dc + 1) as usize;
+    t - usize::from(t > 4)
 }
 
 /// Shortest path by jump point search; same contract and errors as [`crate::astar()`].
