@@ -21,6 +21,7 @@ use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
 use std::f64::consts::SQRT_2;
+use std::sync::{Mutex, OnceLock};
 
 /// The admissible, consistent heuristics available to [`astar`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -106,27 +107,6 @@ pub const MOVES: [(isize, isize); 8] = [
     (1, 0),
     (1, 1),
 ];
-
-/// Cell states in the padded work grid.
-pub(crate) const FREE: u8 = 0;
-pub(crate) const BLOCKED: u8 = 1;
-pub(crate) const CLOSED: u8 = 2;
-
-/// The grid copied into a work array padded by one blocked cell on every side, so that
-/// neighbours need no bounds test; returns the array and its row stride. Padded indices
-/// order cells exactly as flat indices do (row-major), so they serve as a tie-breaker.
-pub(crate) fn padded_state(grid: &OccupancyGrid) -> (Vec<u8>, usize) {
-    let (rows, cols) = (grid.rows(), grid.cols());
-    let w = cols + 2;
-    let mut state = vec![BLOCKED; (rows + 2) * w];
-    for (r, line) in grid.occupied().chunks_exact(cols).enumerate() {
-        let row = &mut state[(r + 1) * w + 1..(r + 1) * w + 1 + cols];
-        for (s, &o) in row.iter_mut().zip(line) {
-            *s = if o { BLOCKED } else { FREE };
-        }
-    }
-    (state, w)
-}
 
 /// Checks that `start` and `goal` are inside the grid and free.
 pub(crate) fn check_endpoints(grid: &OccupancyGrid, start: Cell, goal: Cell) -> Result<()> {
@@ -234,8 +214,8 @@ impl Divider {
 }
 
 /// The grid as a padded array of 0 (blocked) and 1 (free), one blocked cell of padding on
-/// every side so that neighbours need no bounds test; returns it with its row stride.
-fn padded_free(grid: &OccupancyGrid) -> (Vec<u8>, usize) {
+/// every side so that neighbours need no bounds test; its row stride is `cols + 2`.
+pub(crate) fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let w = cols + 2;
     let mut free = vec![0u8; (rows + 2) * w];
@@ -245,7 +225,86 @@ fn padded_free(grid: &OccupancyGrid) -> (Vec<u8>, usize) {
             *f = u8::from(!o);
         }
     }
-    (free, w)
+    free
+}
+
+/// Memory that searches on one grid reuse, kept in the grid (never shared between grids):
+/// the padded free map, built on first use, and the cost and parent arrays of a finished
+/// search, handed back cleared.
+///
+/// Why: fresh arrays are fresh pages, and mapping them cost about a quarter of a search on
+/// a 1024 x 1024 grid. Planning again on the same grid, as a navigator replanning does,
+/// now maps none. The price is that a grid keeps about 10 bytes per cell once planned on.
+#[derive(Default)]
+pub(crate) struct SearchCache {
+    free: OnceLock<Vec<u8>>,
+    spare: Mutex<Option<Scratch>>,
+}
+
+/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`rank`]);
+/// `step`, the move that reached the cell (jump point search adds [`CLOSED_FLAG`]);
+/// `parent`, the jump point it came from (jump point search only, else empty). Between
+/// searches `best` and `step` are all zero; `parent` is read only where `best` is not.
+pub(crate) struct Scratch {
+    pub(crate) best: Vec<u64>,
+    pub(crate) step: Vec<u8>,
+    pub(crate) parent: Vec<u32>,
+}
+
+/// Marks a closed cell in [`Scratch::step`] (jump point search).
+pub(crate) const CLOSED_FLAG: u8 = 8;
+
+impl SearchCache {
+    /// The padded free map of `grid` (this cache's grid).
+    pub(crate) fn free(&self, grid: &OccupancyGrid) -> &[u8] {
+        self.free.get_or_init(|| padded_free(grid))
+    }
+
+    /// Cleared arrays of `len` padded cells, with `parent` if `with_parent`: the spare ones
+    /// if they fit, else new ones.
+    pub(crate) fn take(&self, len: usize, with_parent: bool) -> Scratch {
+        // A poisoned lock only means a search panicked; the spare is then simply not used.
+        let spare = self.spare.lock().ok().and_then(|mut s| s.take());
+        let mut scratch = spare.filter(|s| s.best.len() == len).unwrap_or_else(|| Scratch {
+            best: vec![0; len],
+            step: vec![0; len],
+            parent: Vec::new(),
+        });
+        if with_parent && scratch.parent.is_empty() {
+            scratch.parent = vec![0; len];
+        }
+        scratch
+    }
+
+    /// Keeps `scratch` for the next search, after clearing `best` and `step` where they
+    /// were written (`touched`, an index range).
+    pub(crate) fn give(&self, mut scratch: Scratch, touched: std::ops::RangeInclusive<usize>) {
+        scratch.best[touched.clone()].fill(0);
+        scratch.step[touched].fill(0);
+        if let Ok(mut spare) = self.spare.lock() {
+            *spare = Some(scratch);
+        }
+    }
+}
+
+impl Clone for SearchCache {
+    /// A copy of a grid starts with an empty cache.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl PartialEq for SearchCache {
+    /// Caches hold no information of their own: grids compare by their cells.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for SearchCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SearchCache")
+    }
 }
 
 /// A cost as an integer that orders the opposite way: the bitwise complement of the bits
@@ -265,15 +324,19 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
             .heuristic
             .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
     };
-    let (state, w) = padded_free(grid);
+    let w = grid.cols() + 2;
+    let state = grid.search_cache().free(grid);
     let pad = |(r, c): Cell| (r + 1) * w + c + 1;
     let offsets: [isize; 8] = MOVES.map(|(dr, dc)| dr * w as isize + dc);
-    // best[j]: rank of the cheapest cost found for padded cell j (0: not reached).
-    let mut best = vec![0u64; state.len()];
-    // Read only along the found path, so zeroed (untouched) memory serves as well.
-    let mut parent = vec![0u8; state.len()];
+    // best[j]: rank of the cheapest cost found for padded cell j (0: not reached);
+    // parent[j]: the move that reached it.
+    let mut scratch = grid.search_cache().take(state.len(), false);
+    let Scratch {
+        best, step: parent, ..
+    } = &mut scratch;
     let (s, t) = (pad(start), pad(goal));
     best[s] = rank(Steps::ZERO);
+    let (mut lowest, mut highest) = (s, s);
     let mut open = OpenList::new(
         f_of(Steps::ZERO, start.0 as isize, start.1 as isize),
         s as u32,
@@ -294,7 +357,7 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
         let block = |a: &[u8]| -> [[u32; 3]; 3] {
             [above, i - 1, below].map(|at| <[u8; 3]>::try_from(&a[at..at + 3]).unwrap().map(u32::from))
         };
-        let free = block(&state);
+        let free = block(state);
         let best3 = [above, i - 1, below].map(|at| <[u64; 3]>::try_from(&best[at..at + 3]).unwrap());
         // A cheaper entry for this cell was pushed later and expanded first.
         if rank(gi) < best3[1][1] {
@@ -335,29 +398,34 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
             let j = (i as isize + offsets[k]) as usize;
             best[j] = rank_ng;
             parent[j] = k as u8;
+            (lowest, highest) = (lowest.min(j), highest.max(j));
             open.push(f_of(ng, r + dr, c + dc), j as u32, ng.0);
         }
     }
 
-    if best[t] == 0 {
+    let found = best[t] != 0;
+    let cost = f64::from_bits(!best[t]) * grid.resolution();
+    let mut cells = vec![goal];
+    if found {
+        let (mut cur, mut cell) = (t, goal);
+        while cur != s {
+            let k = parent[cur] as usize;
+            let (dr, dc) = MOVES[k];
+            cur = (cur as isize - offsets[k]) as usize;
+            cell = ((cell.0 as isize - dr) as usize, (cell.1 as isize - dc) as usize);
+            cells.push(cell);
+        }
+        cells.reverse();
+    }
+    grid.search_cache().give(scratch, lowest..=highest);
+    if !found {
         return Err(Error::NoPath(format!(
             "no path from start cell {start:?} to goal cell {goal:?}"
         )));
     }
-    let mut cells = vec![goal];
-    let (mut cur, mut cell) = (t, goal);
-    while cur != s {
-        let k = parent[cur] as usize;
-        let (dr, dc) = MOVES[k];
-        cur = (cur as isize - offsets[k]) as usize;
-        cell = ((cell.0 as isize - dr) as usize, (cell.1 as isize - dc) as usize);
-        cells.push(cell);
-    }
-    cells.reverse();
-    let cost = f64::from_bits(!best[t]);
     Ok(GridPath {
         cells,
-        cost: cost * grid.resolution(),
+        cost,
         expanded,
     })
 }
@@ -429,6 +497,51 @@ mod tests {
         let p = astar(&g, (0, 1), (0, 1), AStarOptions::default()).unwrap();
         assert_eq!(p.cells, vec![(0, 1)]);
         assert_eq!(p.cost, 0.0);
+    }
+
+    /// A grid reuses its search memory: searches after others (and after a failed one) on
+    /// the same grid return what they return on a fresh copy.
+    #[test]
+    fn reused_search_memory_changes_nothing() {
+        let g = grid(&[
+            "......#...",
+            ".####.#.#.",
+            ".#....#.#.",
+            ".#.####.#.",
+            ".#......#.",
+            ".########.",
+            "..........",
+        ]);
+        let walled = grid(&["..#..", "..#..", "..#.."]);
+        let queries = [
+            ((0, 0), (4, 2)),
+            ((6, 9), (0, 7)),
+            ((2, 2), (6, 0)),
+            ((0, 9), (0, 0)),
+        ];
+        let methods = [Method::AStar, Method::JumpPoint, Method::AStar];
+        for (m, h) in methods
+            .into_iter()
+            .flat_map(|m| [Heuristic::Euclidean, Heuristic::Octile].map(|h| (m, h)))
+        {
+            let opts = AStarOptions {
+                heuristic: h,
+                method: m,
+                ..Default::default()
+            };
+            for (start, goal) in queries {
+                let fresh = astar(&g.clone(), start, goal, opts).unwrap();
+                assert_eq!(astar(&g, start, goal, opts).unwrap(), fresh);
+                assert_eq!(astar(&g, start, goal, opts).unwrap(), fresh);
+            }
+            let fresh = astar(&walled.clone(), (0, 0), (2, 1), opts).unwrap();
+            assert_eq!(astar(&walled, (0, 0), (2, 1), opts).unwrap(), fresh);
+            assert!(matches!(
+                astar(&walled, (0, 0), (2, 4), opts),
+                Err(Error::NoPath(_))
+            ));
+            assert_eq!(astar(&walled, (0, 0), (2, 1), opts).unwrap(), fresh);
+        }
     }
 
     /// Dijkstra by relaxation to a fixed point, an independent check of optimality.

@@ -8,6 +8,7 @@
 //! segment safe from the cells it crosses. The price is at most half a cell diagonal of extra
 //! inflation.
 
+use crate::astar::SearchCache;
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
 
@@ -24,6 +25,8 @@ pub struct OccupancyGrid {
     resolution: f64,
     origin: [f64; 2],
     occupied: Vec<bool>,
+    /// Memory reused by searches on this grid (compares equal and clones empty).
+    search: SearchCache,
 }
 
 /// Grids larger than this many cells (16384 x 16384) are refused: A* numbers its open-list
@@ -69,6 +72,7 @@ impl OccupancyGrid {
             resolution,
             origin,
             occupied,
+            search: SearchCache::default(),
         })
     }
 
@@ -147,6 +151,7 @@ impl OccupancyGrid {
             resolution,
             origin,
             occupied,
+            search: SearchCache::default(),
         })
     }
 
@@ -169,6 +174,10 @@ impl OccupancyGrid {
     /// Row-major occupancy.
     pub fn occupied(&self) -> &[bool] {
         &self.occupied
+    }
+    /// Memory reused by searches on this grid.
+    pub(crate) fn search_cache(&self) -> &SearchCache {
+        &self.search
     }
     /// Flat index of a cell (no bounds check beyond debug builds).
     #[inline]

@@ -16,14 +16,15 @@
 //! The open list is plain A*'s ([`crate::open_list`]); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::{check_endpoints, padded_state, rank, AStarOptions, Divider, GridPath, Steps, MOVES};
-use crate::astar::{BLOCKED, CLOSED};
+use crate::astar::CLOSED_FLAG;
+use crate::astar::{check_endpoints, rank, AStarOptions, Divider, GridPath, Scratch, Steps, MOVES};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
 
 struct Scan<'a> {
-    state: &'a [u8],
+    /// The padded free map (0: blocked).
+    free: &'a [u8],
     w: isize,
     goal: usize,
 }
@@ -31,7 +32,7 @@ struct Scan<'a> {
 impl Scan<'_> {
     #[inline]
     fn blocked(&self, p: isize) -> bool {
-        self.state[p as usize] == BLOCKED
+        self.free[p as usize] == 0
     }
 
     /// Straight scan from `p` along `d` (perpendicular unit `side`): the first jump point and
@@ -137,7 +138,8 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         ));
     }
     check_endpoints(grid, start, goal)?;
-    let (mut state, w) = padded_state(grid);
+    let w = grid.cols() + 2;
+    let free = grid.search_cache().free(grid);
     let pad = |(r, c): Cell| ((r + 1) * w + c + 1) as isize;
     let rows_of = Divider::new(w);
     let rc = |p: isize| {
@@ -152,32 +154,36 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
             .heuristic
             .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
     };
-    // Zeroed arrays, touched only where the search goes: `best` holds cost ranks (0: not
-    // reached, see `astar::rank`); `parent` and `arrival` are read only where written.
-    let mut best = vec![0u64; state.len()];
-    let mut parent = vec![0u32; state.len()];
-    let mut arrival = vec![0u8; state.len()];
+    // best: cost ranks (0: not reached); arrival: the direction a jump point was reached
+    // in, plus CLOSED_FLAG once expanded; parent: the jump point it was reached from.
+    let mut scratch = grid.search_cache().take(free.len(), true);
+    let Scratch {
+        best,
+        step: arrival,
+        parent,
+    } = &mut scratch;
     best[s as usize] = rank(Steps::ZERO);
+    let (mut lowest, mut highest) = (s as usize, s as usize);
     let mut open = OpenList::new(f_of(Steps::ZERO, s), s as u32, 0, grid.rows().max(grid.cols()));
     let mut expanded = 0usize;
 
     while let Some(entry) = open.pop() {
         let i = entry.cell as usize;
         let gi = Steps(entry.payload);
-        if state[i] == CLOSED {
+        if arrival[i] & CLOSED_FLAG != 0 {
             continue;
         }
-        state[i] = CLOSED;
+        arrival[i] |= CLOSED_FLAG;
         expanded += 1;
         if i == t as usize {
             break;
         }
         let scan = Scan {
-            state: &state,
+            free,
             w: w as isize,
             goal: t as usize,
         };
-        let came = (i != s as usize).then_some(arrival[i] as usize);
+        let came = (i != s as usize).then_some((arrival[i] & !CLOSED_FLAG) as usize);
         let set = scan.successors(i as isize, came);
         let mut found = [(0isize, 0u32, 0usize); 8];
         let mut n_found = 0;
@@ -189,7 +195,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         }
         for &(j, steps, k) in &found[..n_found] {
             let ju = j as usize;
-            if state[ju] == CLOSED {
+            if arrival[ju] & CLOSED_FLAG != 0 {
                 continue;
             }
             let (dr, dc) = MOVES[k];
@@ -203,20 +209,18 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
                 best[ju] = rank(ng);
                 parent[ju] = i as u32;
                 arrival[ju] = k as u8;
+                (lowest, highest) = (lowest.min(ju), highest.max(ju));
                 open.push(f_of(ng, j), j as u32, ng.0);
             }
         }
     }
 
-    if state[t as usize] != CLOSED {
-        return Err(Error::NoPath(format!(
-            "no path from start cell {start:?} to goal cell {goal:?}"
-        )));
-    }
+    let found = arrival[t as usize] & CLOSED_FLAG != 0;
+    let cost = f64::from_bits(!best[t as usize]) * grid.resolution();
     // Walk back through the jump points, filling each straight or diagonal run.
     let mut cells = vec![goal];
     let mut cur = t;
-    while cur != s {
+    while found && cur != s {
         let p = parent[cur as usize] as isize;
         let ((r1, c1), (r0, c0)) = (rc(cur), rc(p));
         let (dr, dc) = ((r0 - r1).signum(), (c0 - c1).signum());
@@ -229,9 +233,15 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         cur = p;
     }
     cells.reverse();
+    grid.search_cache().give(scratch, lowest..=highest);
+    if !found {
+        return Err(Error::NoPath(format!(
+            "no path from start cell {start:?} to goal cell {goal:?}"
+        )));
+    }
     Ok(GridPath {
         cells,
-        cost: f64::from_bits(!best[t as usize]) * grid.resolution(),
+        cost,
         expanded,
     })
 }
