@@ -154,7 +154,8 @@ impl Steps {
     /// Length in cells: `straight + diagonal * sqrt 2`.
     #[inline]
     pub(crate) fn cells(self) -> f64 {
-        (self.0 >> 32) as f64 + (self.0 as u32) as f64 * SQRT_2
+        // Through u32 (both counts fit): converting a u32 to f64 is one instruction.
+        f64::from((self.0 >> 32) as u32) + f64::from(self.0 as u32) * SQRT_2
     }
 }
 

@@ -175,7 +175,8 @@ impl OpenList {
     /// Bucket number of estimate `f` (cells, `>= 0`).
     #[inline]
     fn bucket(&self, f: f64) -> u64 {
-        (f * self.per_cell) as u64
+        // Through i64: `f * per_cell` is far below 2^63, and that conversion is cheaper.
+        (f * self.per_cell) as i64 as u64
     }
 
     /// Moves the stack of ring slot `slot` (the current one) into `sorted`.
