@@ -250,6 +250,41 @@ pub(crate) struct Scratch {
     pub(crate) best: Vec<u64>,
     pub(crate) step: Vec<u8>,
     pub(crate) parent: Vec<u32>,
+    /// Where `best` and `step` were written, so that only that is cleared.
+    pub(crate) touched: Touched,
+}
+
+/// The written span `(first, last)` of columns of each padded row.
+///
+/// Why per row and not one index range: clearing memory the search never touched would map
+/// its pages, and a corner-to-corner search touches every row but not every column.
+pub(crate) struct Touched(Vec<(u32, u32)>);
+
+impl Touched {
+    const NONE: (u32, u32) = (u32::MAX, 0);
+
+    fn new(rows: usize) -> Self {
+        Self(vec![Self::NONE; rows])
+    }
+
+    /// Notes a write at padded `(row, col)`.
+    #[inline]
+    pub(crate) fn note(&mut self, row: usize, col: usize) {
+        let span = &mut self.0[row];
+        *span = (span.0.min(col as u32), span.1.max(col as u32));
+    }
+
+    /// Zeroes the written parts of `best` and `step` (row stride `w`) and forgets them.
+    fn clear(&mut self, best: &mut [u64], step: &mut [u8], w: usize) {
+        for (row, span) in self.0.iter_mut().enumerate() {
+            if span.0 <= span.1 {
+                let cells = row * w + span.0 as usize..=row * w + span.1 as usize;
+                best[cells.clone()].fill(0);
+                step[cells].fill(0);
+                *span = Self::NONE;
+            }
+        }
+    }
 }
 
 /// Marks a closed cell in [`Scratch::step`] (jump point search).
@@ -261,15 +296,17 @@ impl SearchCache {
         self.free.get_or_init(|| padded_free(grid))
     }
 
-    /// Cleared arrays of `len` padded cells, with `parent` if `with_parent`: the spare ones
-    /// if they fit, else new ones.
-    pub(crate) fn take(&self, len: usize, with_parent: bool) -> Scratch {
+    /// Cleared arrays for `grid` (this cache's grid), with `parent` if `with_parent`: the
+    /// spare ones if any, else new ones.
+    pub(crate) fn take(&self, grid: &OccupancyGrid, with_parent: bool) -> Scratch {
+        let (rows, len) = (grid.rows() + 2, (grid.rows() + 2) * (grid.cols() + 2));
         // A poisoned lock only means a search panicked; the spare is then simply not used.
         let spare = self.spare.lock().ok().and_then(|mut s| s.take());
-        let mut scratch = spare.filter(|s| s.best.len() == len).unwrap_or_else(|| Scratch {
+        let mut scratch = spare.unwrap_or_else(|| Scratch {
             best: vec![0; len],
             step: vec![0; len],
             parent: Vec::new(),
+            touched: Touched::new(rows),
         });
         if with_parent && scratch.parent.is_empty() {
             scratch.parent = vec![0; len];
@@ -277,11 +314,12 @@ impl SearchCache {
         scratch
     }
 
-    /// Keeps `scratch` for the next search, after clearing `best` and `step` where they
-    /// were written (`touched`, an index range).
-    pub(crate) fn give(&self, mut scratch: Scratch, touched: std::ops::RangeInclusive<usize>) {
-        scratch.best[touched.clone()].fill(0);
-        scratch.step[touched].fill(0);
+    /// Keeps `scratch` for the next search on `grid`, after clearing what it wrote.
+    pub(crate) fn give(&self, grid: &OccupancyGrid, mut scratch: Scratch) {
+        let Scratch {
+            best, step, touched, ..
+        } = &mut scratch;
+        touched.clear(best, step, grid.cols() + 2);
         if let Ok(mut spare) = self.spare.lock() {
             *spare = Some(scratch);
         }
@@ -331,13 +369,16 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
     let offsets: [isize; 8] = MOVES.map(|(dr, dc)| dr * w as isize + dc);
     // best[j]: rank of the cheapest cost found for padded cell j (0: not reached);
     // parent[j]: the move that reached it.
-    let mut scratch = grid.search_cache().take(state.len(), false);
+    let mut scratch = grid.search_cache().take(grid, false);
     let Scratch {
-        best, step: parent, ..
+        best,
+        step: parent,
+        touched,
+        ..
     } = &mut scratch;
     let (s, t) = (pad(start), pad(goal));
     best[s] = rank(Steps::ZERO);
-    let (mut lowest, mut highest) = (s, s);
+    touched.note(start.0 + 1, start.1 + 1);
     let mut open = OpenList::new(
         f_of(Steps::ZERO, start.0 as isize, start.1 as isize),
         s as u32,
@@ -399,7 +440,7 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
             let j = (i as isize + offsets[k]) as usize;
             best[j] = rank_ng;
             parent[j] = k as u8;
-            (lowest, highest) = (lowest.min(j), highest.max(j));
+            touched.note((r + dr + 1) as usize, (c + dc + 1) as usize);
             open.push(f_of(ng, r + dr, c + dc), j as u32, ng.0);
         }
     }
@@ -418,7 +459,7 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
         }
         cells.reverse();
     }
-    grid.search_cache().give(scratch, lowest..=highest);
+    grid.search_cache().give(grid, scratch);
     if !found {
         return Err(Error::NoPath(format!(
             "no path from start cell {start:?} to goal cell {goal:?}"

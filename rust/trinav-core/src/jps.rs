@@ -156,14 +156,15 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     };
     // best: cost ranks (0: not reached); arrival: the direction a jump point was reached
     // in, plus CLOSED_FLAG once expanded; parent: the jump point it was reached from.
-    let mut scratch = grid.search_cache().take(free.len(), true);
+    let mut scratch = grid.search_cache().take(grid, true);
     let Scratch {
         best,
         step: arrival,
         parent,
+        touched,
     } = &mut scratch;
     best[s as usize] = rank(Steps::ZERO);
-    let (mut lowest, mut highest) = (s as usize, s as usize);
+    touched.note(start.0 + 1, start.1 + 1);
     let mut open = OpenList::new(f_of(Steps::ZERO, s), s as u32, 0, grid.rows().max(grid.cols()));
     let mut expanded = 0usize;
 
@@ -209,7 +210,8 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
                 best[ju] = rank(ng);
                 parent[ju] = i as u32;
                 arrival[ju] = k as u8;
-                (lowest, highest) = (lowest.min(ju), highest.max(ju));
+                let (r, c) = rc(j);
+                touched.note((r + 1) as usize, (c + 1) as usize);
                 open.push(f_of(ng, j), j as u32, ng.0);
             }
         }
@@ -233,7 +235,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         cur = p;
     }
     cells.reverse();
-    grid.search_cache().give(scratch, lowest..=highest);
+    grid.search_cache().give(grid, scratch);
     if !found {
         return Err(Error::NoPath(format!(
             "no path from start cell {start:?} to goal cell {goal:?}"
