@@ -392,6 +392,10 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
     while let Some(entry) = open.pop() {
         let i = entry.cell as usize;
         let gi = Steps(entry.payload);
+        // A cheaper entry for this cell was pushed later and expanded first.
+        if rank(gi) < best[i] {
+            continue;
+        }
         let (straight, diagonal) = (gi.plus(Steps::STRAIGHT), gi.plus(Steps::DIAGONAL));
         let (rank_s, rank_d) = (rank(straight), rank(diagonal));
         // The 3 x 3 block around `i`, row by row (padding keeps it inside the arrays).
@@ -401,10 +405,6 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
         };
         let free = block(state);
         let best3 = [above, i - 1, below].map(|at| <[u64; 3]>::try_from(&best[at..at + 3]).unwrap());
-        // A cheaper entry for this cell was pushed later and expanded first.
-        if rank(gi) < best3[1][1] {
-            continue;
-        }
         expanded += 1;
         if i == t {
             break;
