@@ -21,6 +21,10 @@ class OccupancyGrid:
 
     ``origin`` is the world coordinate (m) of the outer corner of cell ``(0, 0)``; the centre
     of cell ``(row, col)`` is ``origin + ((col + 0.5) * resolution, (row + 0.5) * resolution)``.
+
+    A grid is immutable. Once planned on, it keeps the working memory of its last search
+    (10 bytes per cell, 14 after a jump point search) so that the next search on it maps no
+    fresh memory; that memory goes with the grid.
     """
 
     __slots__ = ("_occupied", "_resolution", "_origin", "_inner", "_distance")
