@@ -2,7 +2,7 @@
 //! lags: sample the commands reachable within one planning period, roll each out with the
 //! one kinematic model, reject those that collide (or could not brake in the free space
 //! left at the end), score the rest with weighted critics and take the best. Collision is
-//! decided on the rollout polyline itself, not only at its samples (see [`simulate`]).
+//! decided on the rollout polyline itself, not only at its samples (see `simulate`).
 //!
 //! Critics (each a plain number per candidate, in the units given; the score adds them with
 //! the signs shown, so every weight is >= 0 and pulls the way its sign says):

@@ -8,9 +8,9 @@
 //! segment safe from the cells it crosses. The price is at most half a cell diagonal of extra
 //! inflation.
 
-use crate::astar::SearchCache;
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
+use crate::scratch::SearchCache;
 
 /// A grid cell `(row, col)`.
 pub type Cell = (usize, usize);

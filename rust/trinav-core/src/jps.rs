@@ -13,14 +13,14 @@
 //!   forced; a cell is a jump point when a straight scan along either component finds one;
 //! - the goal is always a jump point; the start generates all eight directions.
 //!
-//! The open list is plain A*'s ([`crate::open_list`]); successor directions
+//! The open list is plain A*'s (module `open_list`); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::CLOSED_FLAG;
-use crate::astar::{check_endpoints, rank, AStarOptions, Divider, GridPath, Scratch, Steps, MOVES};
+use crate::astar::{check_endpoints, rank, AStarOptions, Divider, GridPath, Steps, MOVES};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
+use crate::scratch::{Scratch, CLOSED_FLAG};
 
 struct Scan<'a> {
     /// The padded free map (0: blocked).

@@ -1,0 +1,136 @@
+//! Working memory of the grid searches ([`crate::astar`], [`crate::jps`]), kept per grid.
+
+use crate::grid::OccupancyGrid;
+use std::sync::{Mutex, OnceLock};
+
+/// The grid as a padded array of 0 (blocked) and 1 (free), one blocked cell of padding on
+/// every side so that neighbours need no bounds test; its row stride is `cols + 2`.
+fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let w = cols + 2;
+    let mut free = vec![0u8; (rows + 2) * w];
+    for (r, line) in grid.occupied().chunks_exact(cols).enumerate() {
+        let row = &mut free[(r + 1) * w + 1..(r + 1) * w + 1 + cols];
+        for (f, &o) in row.iter_mut().zip(line) {
+            *f = u8::from(!o);
+        }
+    }
+    free
+}
+
+/// Memory that searches on one grid reuse, kept in the grid (never shared between grids):
+/// the padded free map, built on first use, and the cost and parent arrays of a finished
+/// search, handed back cleared.
+///
+/// Why: fresh arrays are fresh pages, and mapping them cost about a quarter of a search on
+/// a 1024 x 1024 grid. Planning again on the same grid, as a navigator replanning does,
+/// now maps none. The price is that a grid keeps about 10 bytes per cell once planned on.
+#[derive(Default)]
+pub(crate) struct SearchCache {
+    free: OnceLock<Vec<u8>>,
+    spare: Mutex<Option<Scratch>>,
+}
+
+/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`]);
+/// `step`, the move that reached the cell (jump point search adds [`CLOSED_FLAG`]);
+/// `parent`, the jump point it came from (jump point search only, else empty). Between
+/// searches `best` and `step` are all zero; `parent` is read only where `best` is not.
+pub(crate) struct Scratch {
+    pub(crate) best: Vec<u64>,
+    pub(crate) step: Vec<u8>,
+    pub(crate) parent: Vec<u32>,
+    /// Where `best` and `step` were written, so that only that is cleared.
+    pub(crate) touched: Touched,
+}
+
+/// The written span `(first, last)` of columns of each padded row.
+///
+/// Why per row and not one index range: clearing memory the search never touched would map
+/// its pages, and a corner-to-corner search touches every row but not every column.
+pub(crate) struct Touched(Vec<(u32, u32)>);
+
+impl Touched {
+    const NONE: (u32, u32) = (u32::MAX, 0);
+
+    fn new(rows: usize) -> Self {
+        Self(vec![Self::NONE; rows])
+    }
+
+    /// Notes a write at padded `(row, col)`.
+    #[inline]
+    pub(crate) fn note(&mut self, row: usize, col: usize) {
+        let span = &mut self.0[row];
+        *span = (span.0.min(col as u32), span.1.max(col as u32));
+    }
+
+    /// Zeroes the written parts of `best` and `step` (row stride `w`) and forgets them.
+    fn clear(&mut self, best: &mut [u64], step: &mut [u8], w: usize) {
+        for (row, span) in self.0.iter_mut().enumerate() {
+            if span.0 <= span.1 {
+                let cells = row * w + span.0 as usize..=row * w + span.1 as usize;
+                best[cells.clone()].fill(0);
+                step[cells].fill(0);
+                *span = Self::NONE;
+            }
+        }
+    }
+}
+
+/// Marks a closed cell in [`Scratch::step`] (jump point search).
+pub(crate) const CLOSED_FLAG: u8 = 8;
+
+impl SearchCache {
+    /// The padded free map of `grid` (this cache's grid).
+    pub(crate) fn free(&self, grid: &OccupancyGrid) -> &[u8] {
+        self.free.get_or_init(|| padded_free(grid))
+    }
+
+    /// Cleared arrays for `grid` (this cache's grid), with `parent` if `with_parent`: the
+    /// spare ones if any, else new ones.
+    pub(crate) fn take(&self, grid: &OccupancyGrid, with_parent: bool) -> Scratch {
+        let (rows, len) = (grid.rows() + 2, (grid.rows() + 2) * (grid.cols() + 2));
+        // A poisoned lock only means a search panicked; the spare is then simply not used.
+        let spare = self.spare.lock().ok().and_then(|mut s| s.take());
+        let mut scratch = spare.unwrap_or_else(|| Scratch {
+            best: vec![0; len],
+            step: vec![0; len],
+            parent: Vec::new(),
+            touched: Touched::new(rows),
+        });
+        if with_parent && scratch.parent.is_empty() {
+            scratch.parent = vec![0; len];
+        }
+        scratch
+    }
+
+    /// Keeps `scratch` for the next search on `grid`, after clearing what it wrote.
+    pub(crate) fn give(&self, grid: &OccupancyGrid, mut scratch: Scratch) {
+        let Scratch {
+            best, step, touched, ..
+        } = &mut scratch;
+        touched.clear(best, step, grid.cols() + 2);
+        if let Ok(mut spare) = self.spare.lock() {
+            *spare = Some(scratch);
+        }
+    }
+}
+
+impl Clone for SearchCache {
+    /// A copy of a grid starts with an empty cache.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl PartialEq for SearchCache {
+    /// Caches hold no information of their own: grids compare by their cells.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for SearchCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SearchCache")
+    }
+}
