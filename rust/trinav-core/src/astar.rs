@@ -225,12 +225,38 @@ pub(crate) fn rank(cost: Steps) -> u64 {
 
 fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
     check_endpoints(grid, start, goal)?;
+    // One compiled search per heuristic and corner rule: both are fixed for a search, and
+    // deciding them once per push or per expansion was a measurable share of the loop.
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    let f_of = |g: Steps, r: isize, c: isize| {
-        options
-            .heuristic
-            .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
-    };
+    let delta = move |r: isize, c: isize| ((r - gr).unsigned_abs(), (c - gc).unsigned_abs());
+    macro_rules! run {
+        ($h:expr) => {{
+            let f_of = move |g: Steps, r: isize, c: isize| {
+                let (dr, dc) = delta(r, c);
+                $h.f(g, dr, dc)
+            };
+            if options.allow_corner_cutting {
+                search::<true, _>(grid, start, goal, f_of)
+            } else {
+                search::<false, _>(grid, start, goal, f_of)
+            }
+        }};
+    }
+    match options.heuristic {
+        Heuristic::Euclidean => run!(Heuristic::Euclidean),
+        Heuristic::Octile => run!(Heuristic::Octile),
+        Heuristic::Zero => run!(Heuristic::Zero),
+    }
+}
+
+/// Plain A* with corner cutting allowed or not (`CUT`) and the estimate `f_of(g, row,
+/// col)` (cells) of a cell reached at cost `g`.
+fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
+    grid: &OccupancyGrid,
+    start: Cell,
+    goal: Cell,
+    f_of: F,
+) -> Result<GridPath> {
     let w = grid.cols() + 2;
     let state = grid.search_cache().free(grid);
     let pad = |(r, c): Cell| (r + 1) * w + c + 1;
@@ -256,7 +282,6 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
     let mut expanded = 0usize;
 
     let rows_of = Divider::new(w);
-    let cut = u32::from(options.allow_corner_cutting);
     while let Some(entry) = open.pop() {
         let i = entry.cell as usize;
         let gi = Steps(entry.payload);
@@ -284,7 +309,7 @@ fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -
             let via = if row != 1 && col != 1 { rank_d } else { rank_s };
             u32::from(via > best3[row][col]) & free[row][col]
         };
-        let squeeze = |a: u32, b: u32| (a & b) | (cut & (a | b));
+        let squeeze = |a: u32, b: u32| if CUT { a | b } else { a & b };
         let (up, left, right, down) = (free[0][1], free[1][0], free[1][2], free[2][1]);
         let mut moves = cheaper(0, 0) & squeeze(up, left)
             | cheaper(0, 1) << 1

@@ -109,7 +109,7 @@ impl OpenList {
     }
 
     /// Adds `cell` with estimate `f` (cells) and `payload`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn push(&mut self, f: f64, cell: u32, payload: u64) {
         self.seq += 1;
         self.len += 1;
@@ -152,7 +152,7 @@ impl OpenList {
     }
 
     /// Removes and returns the next entry, or `None` when empty.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn pop(&mut self) -> Option<Entry> {
         loop {
             let entry = if self.mixed {
