@@ -214,14 +214,26 @@ impl Divider {
     }
 }
 
-/// A cost as an integer that orders the opposite way: the bitwise complement of the bits
-/// of its length in cells (non-negative floats order like their bits). Zero, the
-/// complement of a NaN and so of no cost, marks a cell not reached yet: the array of best
-/// costs starts as zeroed memory, and only the pages the search visits are ever touched.
+/// A cost as an integer that orders the opposite way (a cheaper cost ranks higher): the
+/// complement of the bits of its length in cells (non-negative floats order like their
+/// bits), top bit cleared. That leaves two values no cost takes: [`UNREACHED`] (0) and
+/// [`BLOCKED`] (all ones), so one array says both whether a cell is free and how cheaply
+/// it was reached, and no step ever ranks above a blocked cell.
 #[inline]
 pub(crate) fn rank(cost: Steps) -> u64 {
-    !cost.cells().to_bits()
+    !cost.cells().to_bits() & (u64::MAX >> 1)
 }
+
+/// The cost (cells) of a rank.
+#[inline]
+pub(crate) fn unrank(rank: u64) -> f64 {
+    f64::from_bits(!(rank | 1 << 63))
+}
+
+/// [`rank`] of a cell not reached yet.
+pub(crate) const UNREACHED: u64 = 0;
+/// [`rank`] of a blocked cell (padding included).
+pub(crate) const BLOCKED: u64 = u64::MAX;
 
 fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
     check_endpoints(grid, start, goal)?;
@@ -258,10 +270,9 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
     f_of: F,
 ) -> Result<GridPath> {
     let w = grid.cols() + 2;
-    let state = grid.search_cache().free(grid);
     let pad = |(r, c): Cell| (r + 1) * w + c + 1;
     let offsets: [isize; 8] = MOVES.map(|(dr, dc)| dr * w as isize + dc);
-    // best[j]: rank of the cheapest cost found for padded cell j (0: not reached);
+    // best[j]: rank of the cheapest cost found for padded cell j (or UNREACHED, BLOCKED);
     // parent[j]: the move that reached it.
     let mut scratch = grid.search_cache().take(grid, false);
     let Scratch {
@@ -293,24 +304,22 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
         let (rank_s, rank_d) = (rank(straight), rank(diagonal));
         // The 3 x 3 block around `i`, row by row (padding keeps it inside the arrays).
         let (above, below) = (i - w - 1, i + w - 1);
-        let block = |a: &[u8]| -> [[u32; 3]; 3] {
-            [above, i - 1, below].map(|at| <[u8; 3]>::try_from(&a[at..at + 3]).unwrap().map(u32::from))
-        };
-        let free = block(state);
         let best3 = [above, i - 1, below].map(|at| <[u64; 3]>::try_from(&best[at..at + 3]).unwrap());
         expanded += 1;
         if i == t {
             break;
         }
         // Which neighbours a step from here reaches more cheaply than known, without a branch
-        // per neighbour. A closed cell never qualifies: its cost is optimal (consistent
-        // heuristic, exact costs), so no closed flag is needed.
+        // per neighbour. Nothing ranks above a blocked cell, and a closed cell never
+        // qualifies either: its cost is optimal (consistent heuristic, exact costs), so no
+        // closed flag is needed.
         let cheaper = |row: usize, col: usize| {
             let via = if row != 1 && col != 1 { rank_d } else { rank_s };
-            u32::from(via > best3[row][col]) & free[row][col]
+            u32::from(via > best3[row][col])
         };
+        let passable = |row: usize, col: usize| u32::from(best3[row][col] != BLOCKED);
         let squeeze = |a: u32, b: u32| if CUT { a | b } else { a & b };
-        let (up, left, right, down) = (free[0][1], free[1][0], free[1][2], free[2][1]);
+        let (up, left, right, down) = (passable(0, 1), passable(1, 0), passable(1, 2), passable(2, 1));
         let mut moves = cheaper(0, 0) & squeeze(up, left)
             | cheaper(0, 1) << 1
             | (cheaper(0, 2) & squeeze(up, right)) << 2
@@ -338,8 +347,8 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
         }
     }
 
-    let found = best[t] != 0;
-    let cost = f64::from_bits(!best[t]) * grid.resolution();
+    let found = best[t] != UNREACHED;
+    let cost = unrank(best[t]) * grid.resolution();
     let mut cells = vec![goal];
     if found {
         let (mut cur, mut cell) = (t, goal);

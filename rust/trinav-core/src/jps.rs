@@ -16,7 +16,7 @@
 //! The open list is plain A*'s (module `open_list`); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::{check_endpoints, rank, AStarOptions, Divider, GridPath, Steps, MOVES};
+use crate::astar::{check_endpoints, rank, unrank, AStarOptions, Divider, GridPath, Steps, MOVES};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
@@ -218,7 +218,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     }
 
     let found = arrival[t as usize] & CLOSED_FLAG != 0;
-    let cost = f64::from_bits(!best[t as usize]) * grid.resolution();
+    let cost = unrank(best[t as usize]) * grid.resolution();
     // Walk back through the jump points, filling each straight or diagonal run.
     let mut cells = vec![goal];
     let mut cur = t;

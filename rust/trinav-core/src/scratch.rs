@@ -1,5 +1,6 @@
 //! Working memory of the grid searches ([`crate::astar`], [`crate::jps`]), kept per grid.
 
+use crate::astar::BLOCKED;
 use crate::grid::OccupancyGrid;
 use std::sync::{Mutex, OnceLock};
 
@@ -31,7 +32,8 @@ pub(crate) struct SearchCache {
     spare: Mutex<Option<Scratch>>,
 }
 
-/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`]);
+/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`],
+/// with blocked cells marked `BLOCKED` once and for all);
 /// `step`, the move that reached the cell (jump point search adds [`CLOSED_FLAG`]);
 /// `parent`, the jump point it came from (jump point search only, else empty). Between
 /// searches `best` and `step` are all zero; `parent` is read only where `best` is not.
@@ -63,12 +65,15 @@ impl Touched {
         *span = (span.0.min(col as u32), span.1.max(col as u32));
     }
 
-    /// Zeroes the written parts of `best` and `step` (row stride `w`) and forgets them.
-    fn clear(&mut self, best: &mut [u64], step: &mut [u8], w: usize) {
+    /// Resets the written parts of `best` (from the free map `free`) and `step` (row
+    /// stride `w`) and forgets them.
+    fn clear(&mut self, best: &mut [u64], step: &mut [u8], free: &[u8], w: usize) {
         for (row, span) in self.0.iter_mut().enumerate() {
             if span.0 <= span.1 {
                 let cells = row * w + span.0 as usize..=row * w + span.1 as usize;
-                best[cells.clone()].fill(0);
+                for (b, &f) in best[cells.clone()].iter_mut().zip(&free[cells.clone()]) {
+                    *b = blank(f);
+                }
                 step[cells].fill(0);
                 *span = Self::NONE;
             }
@@ -92,7 +97,7 @@ impl SearchCache {
         // A poisoned lock only means a search panicked; the spare is then simply not used.
         let spare = self.spare.lock().ok().and_then(|mut s| s.take());
         let mut scratch = spare.unwrap_or_else(|| Scratch {
-            best: vec![0; len],
+            best: self.free(grid).iter().map(|&f| blank(f)).collect(),
             step: vec![0; len],
             parent: Vec::new(),
             touched: Touched::new(rows),
@@ -108,7 +113,7 @@ impl SearchCache {
         let Scratch {
             best, step, touched, ..
         } = &mut scratch;
-        touched.clear(best, step, grid.cols() + 2);
+        touched.clear(best, step, self.free(grid), grid.cols() + 2);
         if let Ok(mut spare) = self.spare.lock() {
             *spare = Some(scratch);
         }
@@ -132,5 +137,16 @@ impl PartialEq for SearchCache {
 impl std::fmt::Debug for SearchCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("SearchCache")
+    }
+}
+
+/// The `best` entry of a cell with free flag `free` before any search: 0 (not reached) if
+/// free, `BLOCKED` if not.
+#[inline]
+fn blank(free: u8) -> u64 {
+    if free != 0 {
+        0
+    } else {
+        BLOCKED
     }
 }
