@@ -347,10 +347,8 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
         }
     }
 
-    let found = best[t] != UNREACHED;
-    let cost = unrank(best[t]) * grid.resolution();
-    let mut cells = vec![goal];
-    if found {
+    let path = (best[t] != UNREACHED).then(|| {
+        let mut cells = vec![goal];
         let (mut cur, mut cell) = (t, goal);
         while cur != s {
             let k = parent[cur] as usize;
@@ -360,18 +358,26 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
             cells.push(cell);
         }
         cells.reverse();
-    }
+        GridPath {
+            cells,
+            cost: unrank(best[t]) * grid.resolution(),
+            expanded,
+        }
+    });
+    finish(grid, scratch, start, goal, path)
+}
+
+/// Hands a search's memory back to its grid and reports its result: `path`, or
+/// [`Error::NoPath`] when there is none.
+pub(crate) fn finish(
+    grid: &OccupancyGrid,
+    scratch: Scratch,
+    start: Cell,
+    goal: Cell,
+    path: Option<GridPath>,
+) -> Result<GridPath> {
     grid.search_cache().give(grid, scratch);
-    if !found {
-        return Err(Error::NoPath(format!(
-            "no path from start cell {start:?} to goal cell {goal:?}"
-        )));
-    }
-    Ok(GridPath {
-        cells,
-        cost,
-        expanded,
-    })
+    path.ok_or_else(|| Error::NoPath(format!("no path from start cell {start:?} to goal cell {goal:?}")))
 }
 
 #[cfg(test)]

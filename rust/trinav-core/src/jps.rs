@@ -16,7 +16,7 @@
 //! The open list is plain A*'s (module `open_list`); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 
-use crate::astar::{check_endpoints, rank, unrank, AStarOptions, Divider, GridPath, Steps, MOVES};
+use crate::astar::{check_endpoints, finish, rank, unrank, AStarOptions, Divider, GridPath, Steps, MOVES};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
@@ -217,33 +217,28 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         }
     }
 
-    let found = arrival[t as usize] & CLOSED_FLAG != 0;
-    let cost = unrank(best[t as usize]) * grid.resolution();
     // Walk back through the jump points, filling each straight or diagonal run.
-    let mut cells = vec![goal];
-    let mut cur = t;
-    while found && cur != s {
-        let p = parent[cur as usize] as isize;
-        let ((r1, c1), (r0, c0)) = (rc(cur), rc(p));
-        let (dr, dc) = ((r0 - r1).signum(), (c0 - c1).signum());
-        let (mut r, mut c) = (r1, c1);
-        while (r, c) != (r0, c0) {
-            r += dr;
-            c += dc;
-            cells.push((r as usize, c as usize));
+    let path = (arrival[t as usize] & CLOSED_FLAG != 0).then(|| {
+        let mut cells = vec![goal];
+        let mut cur = t;
+        while cur != s {
+            let p = parent[cur as usize] as isize;
+            let ((r1, c1), (r0, c0)) = (rc(cur), rc(p));
+            let (dr, dc) = ((r0 - r1).signum(), (c0 - c1).signum());
+            let (mut r, mut c) = (r1, c1);
+            while (r, c) != (r0, c0) {
+                r += dr;
+                c += dc;
+                cells.push((r as usize, c as usize));
+            }
+            cur = p;
         }
-        cur = p;
-    }
-    cells.reverse();
-    grid.search_cache().give(grid, scratch);
-    if !found {
-        return Err(Error::NoPath(format!(
-            "no path from start cell {start:?} to goal cell {goal:?}"
-        )));
-    }
-    Ok(GridPath {
-        cells,
-        cost,
-        expanded,
-    })
+        cells.reverse();
+        GridPath {
+            cells,
+            cost: unrank(best[t as usize]) * grid.resolution(),
+            expanded,
+        }
+    });
+    finish(grid, scratch, start, goal, path)
 }
