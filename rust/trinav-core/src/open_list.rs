@@ -8,14 +8,13 @@
 //!
 //! A* pops `f` in non-decreasing order and every entry it pushes lies within two steps of
 //! the current `f`, so a binary heap's `log n` per operation is avoidable. Entries go to a
-//! ring of fine buckets (a fraction of a cell wide, see [`OpenList::new`]), each a stack. Path costs are
-//! exact step counts ([`crate::astar`]), so on an 8-connected grid with the octile heuristic
-//! `f` takes few distinct values and nearly every bucket holds a single `f`: such a bucket
-//! is exactly a last-in-first-out stack, and pushes and pops are O(1). A bucket holding
-//! several `f` values (the Euclidean heuristic makes most `f` distinct) is sorted when its
-//! turn comes; buckets are narrow, so it holds a handful of entries. Entries beyond the
-//! ring (long jump-point edges) wait in an overflow heap. Whatever the path, the pop order
-//! is exactly the order above.
+//! ring of narrow buckets (a fraction of a cell wide, see [`OpenList::new`]), each a stack.
+//! Path costs are exact step counts ([`crate::astar`]), so on an 8-connected grid with the
+//! octile heuristic a bucket holds a single `f`: it is then exactly a last-in-first-out
+//! stack, and pushes and pops are O(1). A bucket holding several `f` values (the Euclidean
+//! heuristic makes most `f` distinct) is sorted when its turn comes; buckets are narrow, so
+//! it holds a handful of entries. Entries beyond the ring (long jump-point edges) wait in an
+//! overflow heap. Whatever the path, the pop order is exactly the order above.
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
@@ -93,7 +92,7 @@ impl OpenList {
         let mut open = Self {
             current: f,
             seq: 0,
-            base: (f * per_cell as f64) as u64,
+            base: (f * per_cell as f64) as i64 as u64,
             mixed: false,
             sorted: Vec::new(),
             stacks: (0..ring).map(|_| Vec::new()).collect(),
