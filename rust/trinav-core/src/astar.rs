@@ -384,11 +384,7 @@ pub(crate) fn finish(
 mod tests {
     use super::*;
 
-    fn grid(rows: &[&str]) -> OccupancyGrid {
-        let cols = rows[0].len();
-        let occ = rows.iter().flat_map(|r| r.chars().map(|ch| ch == '#')).collect();
-        OccupancyGrid::new(occ, rows.len(), cols, 1.0, [0.0, 0.0]).unwrap()
-    }
+    use crate::grid::from_art as grid;
 
     #[test]
     fn open_grid_diagonal_is_octile() {

@@ -324,6 +324,15 @@ fn edt_1d(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     }
 }
 
+/// A grid drawn as text rows, `#` occupied and anything else free (resolution 1, origin 0),
+/// for the tests of the searches.
+#[cfg(test)]
+pub(crate) fn from_art(rows: &[&str]) -> OccupancyGrid {
+    let cols = rows[0].len();
+    let occ = rows.iter().flat_map(|r| r.chars().map(|ch| ch == '#')).collect();
+    OccupancyGrid::new(occ, rows.len(), cols, 1.0, [0.0, 0.0]).expect("a valid drawing")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -126,11 +126,7 @@ mod tests {
     use super::*;
     use crate::astar::{astar, AStarOptions};
 
-    fn grid(rows: &[&str]) -> OccupancyGrid {
-        let cols = rows[0].len();
-        let occ = rows.iter().flat_map(|r| r.chars().map(|ch| ch == '#')).collect();
-        OccupancyGrid::new(occ, rows.len(), cols, 1.0, [0.0, 0.0]).unwrap()
-    }
+    use crate::grid::from_art as grid;
 
     #[test]
     fn supercover_sees_corners() {
