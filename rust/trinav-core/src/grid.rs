@@ -94,6 +94,8 @@ impl OccupancyGrid {
         let b = world.bounds();
         let cols_f = ((b.xmax - b.xmin) / resolution).ceil();
         let rows_f = ((b.ymax - b.ymin) / resolution).ceil();
+        // Negated so that a NaN size (overflowing bounds) is refused too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(cols_f * rows_f <= MAX_CELLS as f64) {
             return Err(Error::InvalidInput(format!(
                 "resolution {resolution} gives a {rows_f} x {cols_f} grid, more than {MAX_CELLS} cells"

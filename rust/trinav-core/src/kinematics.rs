@@ -129,6 +129,8 @@ pub(crate) fn advance(s: &State, u: &Command, g: Gains) -> State {
 #[inline(always)]
 pub(crate) fn advance_lanes<const L: usize>(st: &mut [[f64; L]; 5], u: &[Command; L], g: Gains) {
     let th = st[2];
+    // Negated so that a NaN heading also takes the exact path.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if th.iter().any(|a| !(a.abs() <= SIN_COS_RANGE)) {
         for (l, ul) in u.iter().enumerate() {
             let next = advance(&[st[0][l], st[1][l], st[2][l], st[3][l], st[4][l]], ul, g);
