@@ -385,7 +385,7 @@ mod tests {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
-            *o = (seed >> 33) % 7 == 0;
+            *o = (seed >> 33).is_multiple_of(7);
         }
         let g = OccupancyGrid::new(occ.clone(), rows, cols, 0.5, [0.0, 0.0]).unwrap();
         let df = g.distance_field();

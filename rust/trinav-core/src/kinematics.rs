@@ -272,7 +272,7 @@ impl UnicycleModel {
         out: &mut [State],
     ) -> Result<()> {
         self.check_dt(dt)?;
-        if steps == 0 || commands.len() % steps != 0 {
+        if steps == 0 || !commands.len().is_multiple_of(steps) {
             return Err(Error::InvalidInput(format!(
                 "commands hold {} entries, not a whole number of sequences of {steps} steps",
                 commands.len()
