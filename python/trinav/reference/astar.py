@@ -72,16 +72,21 @@ def estimate_fn(heuristic: str, goal: tuple[int, int]):
         )
     gr, gc = goal
 
-    def f(steps: int, r: int, c: int) -> float:
-        dr, dc = abs(r - gr), abs(c - gc)
-        if heuristic == "euclidean":
-            return length(steps) + math.sqrt(dr * dr + dc * dc)
-        if heuristic == "octile":
-            hi, lo = max(dr, dc), min(dr, dc)
-            return length(steps + ((hi - lo) << 32 | lo))
-        return length(steps)
+    # One closure per heuristic, with `length` written out: this runs for every push.
+    def euclidean(steps: int, r: int, c: int) -> float:
+        dr, dc = r - gr, c - gc
+        return (steps >> 32) + (steps & LOW) * SQRT_2 + math.sqrt(dr * dr + dc * dc)
 
-    return f
+    def octile(steps: int, r: int, c: int) -> float:
+        dr, dc = abs(r - gr), abs(c - gc)
+        hi, lo = (dr, dc) if dr > dc else (dc, dr)
+        total = steps + ((hi - lo) << 32 | lo)
+        return (total >> 32) + (total & LOW) * SQRT_2
+
+    def zero(steps: int, r: int, c: int) -> float:
+        return (steps >> 32) + (steps & LOW) * SQRT_2
+
+    return {"euclidean": euclidean, "octile": octile, "zero": zero}[heuristic]
 
 
 def astar_cells(
@@ -112,7 +117,7 @@ def astar_cells(
         # No closed set, as in Rust: an entry is stale when a cheaper one for its cell was
         # pushed later (and expanded first); a closed cell's cost is optimal, so no step
         # ever improves on it.
-        if length(gi) > best[i]:
+        if (gi >> 32) + (gi & LOW) * SQRT_2 > best[i]:  # length(gi), inlined: hot loop
             continue
         expanded += 1
         if i == t:
@@ -134,7 +139,7 @@ def astar_cells(
                 ng = gi + DIAGONAL
             else:
                 ng = gi + STRAIGHT
-            via = length(ng)
+            via = (ng >> 32) + (ng & LOW) * SQRT_2  # length(ng), inlined
             if via < best[j]:
                 best[j] = via
                 steps[j] = ng

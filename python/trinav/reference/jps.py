@@ -6,7 +6,17 @@ from __future__ import annotations
 import math
 
 from ..errors import InvalidInputError, NoPathError
-from .astar import DIAGONAL, MOVES, STRAIGHT, OpenList, check_endpoints, estimate_fn, length
+from .astar import (
+    DIAGONAL,
+    LOW,
+    MOVES,
+    SQRT_2,
+    STRAIGHT,
+    OpenList,
+    check_endpoints,
+    estimate_fn,
+    length,
+)
 
 
 def jps_cells(
@@ -118,7 +128,7 @@ def jps_cells(
                 continue
             dr, dc = MOVES[k]
             ng = gi + steps * (DIAGONAL if dr != 0 and dc != 0 else STRAIGHT)
-            via = length(ng)
+            via = (ng >> 32) + (ng & LOW) * SQRT_2  # length(ng), inlined
             if via < best.get(j, math.inf):
                 best[j] = via
                 parent[j] = i
