@@ -14,6 +14,7 @@ backends of one method they must be identical.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -495,6 +496,39 @@ def test_deterministic_repeat(method):
         again = tn.astar(grid, s, t, method=method, backend=backend)
         assert np.array_equal(first.cells, again.cells)
         assert first.cost == again.cost and first.expanded == again.expanded
+
+
+def test_searches_sharing_a_grid_from_threads():
+    """A grid lends its search memory to one search at a time: searches from four threads
+    at once on one grid (the GIL released), mixing methods, heuristics and unreachable
+    goals, return exactly what each returns on a fresh grid."""
+    rng = np.random.default_rng(11)
+    occ = rng.random((120, 160)) < 0.25
+    occ[:, 80] = True  # a wall with one gap, so that some goals are cut off by the next line
+    occ[60, 80] = False
+    occ[10:14, 150:154] = True
+    occ[11:13, 151:153] = False  # a walled-in pocket: no path to it
+    grid = tn.OccupancyGrid(occ)
+    free = np.argwhere(~occ)
+    picks = rng.choice(len(free), size=(24, 2))
+    queries = [(free[a], free[b]) for a, b in picks] + [(free[0], np.array([11, 151]))]
+    kinds = [("astar", "euclidean"), ("jps", "octile"), ("astar", "octile")]
+
+    def plan(q, kind, on=grid):
+        (s, t), (method, h) = q, kind
+        try:
+            p = tn.astar(on, centre(on, s), centre(on, t), method=method, heuristic=h)
+        except tn.NoPathError:
+            return None
+        return p.cells.tolist(), p.cost, p.expanded
+
+    jobs = [(q, kind) for q in queries for kind in kinds]
+    # Each on a grid of its own: nothing is reused there.
+    alone = [plan(q, kind, tn.OccupancyGrid(occ)) for q, kind in jobs]
+    assert alone[-1] is None and sum(r is None for r in alone) < len(alone)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        together = list(pool.map(lambda job: plan(*job), jobs * 3))
+    assert together == alone * 3
 
 
 # --------------------------------------------------------------------------- properties
