@@ -52,3 +52,16 @@ def test_pyastar2d(benchmark, grid_1024):
     benchmark.extra_info.update(
         cells=len(path), octile_length=float(np.where(steps.sum(axis=1) == 2, np.sqrt(2), 1).sum())
     )
+
+
+def test_rust_first_search(benchmark, grid_1024):
+    """The first search on a fresh grid: it also builds the grid's search memory (the cases
+    above reuse it, as replanning on one grid does). The grid is made outside the timing."""
+    benchmark.group = GROUP
+    occ, _, start, goal = grid_1024
+
+    def fresh_grid():
+        return (tn.OccupancyGrid(occ), start, goal), {"heuristic": "octile"}
+
+    path = benchmark.pedantic(tn.astar, setup=fresh_grid, rounds=15, iterations=1)
+    benchmark.extra_info.update(cost=path.cost, expanded=path.expanded)
