@@ -279,12 +279,14 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
         best,
         step: parent,
         touched,
+        open: spare_open,
         ..
     } = &mut scratch;
     let (s, t) = (pad(start), pad(goal));
     best[s] = rank(Steps::ZERO);
     touched.note(start.0 + 1, start.1 + 1);
-    let mut open = OpenList::new(
+    let mut open = OpenList::restart(
+        spare_open.take(),
         f_of(Steps::ZERO, start.0 as isize, start.1 as isize),
         s as u32,
         0,
@@ -364,6 +366,7 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
             expanded,
         }
     });
+    *spare_open = Some(open);
     finish(grid, scratch, start, goal, path)
 }
 

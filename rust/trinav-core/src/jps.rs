@@ -162,10 +162,12 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         step: arrival,
         parent,
         touched,
+        open: spare_open,
     } = &mut scratch;
     best[s as usize] = rank(Steps::ZERO);
     touched.note(start.0 + 1, start.1 + 1);
-    let mut open = OpenList::new(f_of(Steps::ZERO, s), s as u32, 0, grid.rows().max(grid.cols()));
+    let extent = grid.rows().max(grid.cols());
+    let mut open = OpenList::restart(spare_open.take(), f_of(Steps::ZERO, s), s as u32, 0, extent);
     let mut expanded = 0usize;
 
     while let Some(entry) = open.pop() {
@@ -240,5 +242,6 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
             expanded,
         }
     });
+    *spare_open = Some(open);
     finish(grid, scratch, start, goal, path)
 }

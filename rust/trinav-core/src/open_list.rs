@@ -107,6 +107,28 @@ impl OpenList {
         open
     }
 
+    /// As [`OpenList::new`], reusing the buffers of `old` (a finished search's list) when
+    /// its ring has the size this search needs: a search touches thousands of buckets, and
+    /// allocating their stacks afresh each time was a visible share of a search.
+    pub(crate) fn restart(old: Option<Self>, f: f64, cell: u32, payload: u64, extent: usize) -> Self {
+        let per_cell = extent.clamp(64, 1024).next_power_of_two();
+        let Some(mut open) = old.filter(|o| o.mask + 1 == per_cell * SPAN_CELLS) else {
+            return Self::new(f, cell, payload, extent);
+        };
+        open.current = f;
+        open.seq = 0;
+        open.base = (f * open.per_cell) as i64 as u64;
+        open.mixed = false;
+        open.sorted.clear();
+        open.stacks.iter_mut().for_each(Vec::clear);
+        open.occupied.fill(0);
+        open.overflow.clear();
+        open.admitted.clear();
+        open.len = 0;
+        open.push(f, cell, payload);
+        open
+    }
+
     /// Adds `cell` with estimate `f` (cells) and `payload`.
     #[inline(always)]
     pub(crate) fn push(&mut self, f: f64, cell: u32, payload: u64) {
@@ -247,7 +269,8 @@ mod tests {
     use super::*;
 
     /// The open list pops exactly what a binary heap ordered by `(f, newest first)` pops,
-    /// with the clamp of the module docs, on random streams of pushes and pops.
+    /// with the clamp of the module docs, on random streams of pushes and pops, also when
+    /// restarted from a list left with entries in it.
     #[test]
     fn pops_in_heap_order() {
         let mut seed = 3u64;
@@ -257,10 +280,13 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
+        let mut previous: Option<OpenList> = None;
         for round in 0..200 {
             // Coarse values make exact ties common; long jumps exercise the overflow heap.
             let spread = [0.01, 3.0, 40.0][round % 3];
-            let mut open = OpenList::new(1.0, 0, 0, [10, 100, 5000][round % 3]);
+            // Consecutive rounds often share a ring size, so lists are reused as well.
+            let extent = [10, 100, 5000][(round / 2) % 3];
+            let mut open = OpenList::restart(previous.take(), 1.0, 0, 0, extent);
             let mut model: BinaryHeap<Reverse<(u64, Reverse<u32>, u32)>> = BinaryHeap::new();
             let (mut seq, mut current) = (1u32, 1.0f64);
             model.push(Reverse((1.0f64.to_bits(), Reverse(1), 0)));
@@ -279,6 +305,7 @@ mod tests {
                     }
                 }
             }
+            previous = Some(open);
         }
     }
 }

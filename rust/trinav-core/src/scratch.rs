@@ -2,6 +2,7 @@
 
 use crate::astar::BLOCKED;
 use crate::grid::OccupancyGrid;
+use crate::open_list::OpenList;
 use std::sync::{Mutex, OnceLock};
 
 /// The grid as a padded array of 0 (blocked) and 1 (free), one blocked cell of padding on
@@ -43,6 +44,8 @@ pub(crate) struct Scratch {
     pub(crate) parent: Vec<u32>,
     /// Where `best` and `step` were written, so that only that is cleared.
     pub(crate) touched: Touched,
+    /// The open list of the last search, for its buffers.
+    pub(crate) open: Option<OpenList>,
 }
 
 /// The written span `(first, last)` of columns of each padded row.
@@ -101,6 +104,7 @@ impl SearchCache {
             step: vec![0; len],
             parent: Vec::new(),
             touched: Touched::new(rows),
+            open: None,
         });
         if with_parent && scratch.parent.is_empty() {
             scratch.parent = vec![0; len];
