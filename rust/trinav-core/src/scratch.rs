@@ -21,12 +21,14 @@ fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
 }
 
 /// Memory that searches on one grid reuse, kept in the grid (never shared between grids):
-/// the padded free map, built on first use, and the cost and parent arrays of a finished
-/// search, handed back cleared.
+/// the padded free map, built on first use, and the arrays and open list of a finished
+/// search, handed back cleared. One search at a time borrows them; a search that finds
+/// them taken allocates its own.
 ///
 /// Why: fresh arrays are fresh pages, and mapping them cost about a quarter of a search on
 /// a 1024 x 1024 grid. Planning again on the same grid, as a navigator replanning does,
-/// now maps none. The price is that a grid keeps about 10 bytes per cell once planned on.
+/// now maps none. The price is that a grid keeps about 10 bytes per cell once planned on
+/// (14 after a jump point search).
 #[derive(Default)]
 pub(crate) struct SearchCache {
     free: OnceLock<Vec<u8>>,
@@ -34,10 +36,10 @@ pub(crate) struct SearchCache {
 }
 
 /// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`],
-/// with blocked cells marked `BLOCKED` once and for all);
-/// `step`, the move that reached the cell (jump point search adds [`CLOSED_FLAG`]);
-/// `parent`, the jump point it came from (jump point search only, else empty). Between
-/// searches `best` and `step` are all zero; `parent` is read only where `best` is not.
+/// with blocked cells marked `BLOCKED` once and for all); `step`, the move that reached the
+/// cell (jump point search adds [`CLOSED_FLAG`]); `parent`, the jump point it came from
+/// (jump point search only, else empty). Between searches `best` holds only `UNREACHED`
+/// and `BLOCKED` and `step` is all zero; `parent` is read only where `best` was written.
 pub(crate) struct Scratch {
     pub(crate) best: Vec<u64>,
     pub(crate) step: Vec<u8>,
