@@ -13,15 +13,12 @@ MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 SQRT_2 = math.sqrt(2.0)
 HEURISTICS = ("euclidean", "octile", "zero")
 
-# A path cost as in Rust's `Steps`: straight unit steps times 2**32 plus sqrt(2) steps.
+# A path cost as in Rust's `Steps`: straight unit steps times 2**32 plus sqrt(2) steps. Its
+# length in cells is `(steps >> 32) + (steps & LOW) * SQRT_2`, the same float operations as
+# `Steps::cells`; the searches write that expression out in their hot loops.
 STRAIGHT = 1 << 32
 DIAGONAL = 1
 LOW = (1 << 32) - 1
-
-
-def length(steps: int) -> float:
-    """Length in cells of a step count, computed exactly as Rust's ``Steps::cells``."""
-    return (steps >> 32) + (steps & LOW) * SQRT_2
 
 
 class OpenList:
@@ -72,7 +69,7 @@ def estimate_fn(heuristic: str, goal: tuple[int, int]):
         )
     gr, gc = goal
 
-    # One closure per heuristic, with `length` written out: this runs for every push.
+    # One closure per heuristic, the length written out: this runs for every push.
     def euclidean(steps: int, r: int, c: int) -> float:
         dr, dc = r - gr, c - gc
         return (steps >> 32) + (steps & LOW) * SQRT_2 + math.sqrt(dr * dr + dc * dc)
@@ -105,9 +102,8 @@ def astar_cells(
 
     n = rows * cols
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
-    # best[j]: length (cells) of the cheapest cost found for j; steps[j]: that cost.
+    # best[j]: length (cells) of the cheapest cost found for j.
     best = [math.inf] * n
-    steps = [0] * n
     parent = [-1] * n
     best[s] = 0.0
     open_list = OpenList(f_of(0, *start), s, 0)
@@ -117,7 +113,7 @@ def astar_cells(
         # No closed set, as in Rust: an entry is stale when a cheaper one for its cell was
         # pushed later (and expanded first); a closed cell's cost is optimal, so no step
         # ever improves on it.
-        if (gi >> 32) + (gi & LOW) * SQRT_2 > best[i]:  # length(gi), inlined: hot loop
+        if (gi >> 32) + (gi & LOW) * SQRT_2 > best[i]:
             continue
         expanded += 1
         if i == t:
@@ -139,10 +135,9 @@ def astar_cells(
                 ng = gi + DIAGONAL
             else:
                 ng = gi + STRAIGHT
-            via = (ng >> 32) + (ng & LOW) * SQRT_2  # length(ng), inlined
+            via = (ng >> 32) + (ng & LOW) * SQRT_2
             if via < best[j]:
                 best[j] = via
-                steps[j] = ng
                 parent[j] = k
                 open_list.push(f_of(ng, nr, nc), j, ng)
     if best[t] == math.inf:
@@ -154,4 +149,4 @@ def astar_cells(
         cur = (cur[0] - dr, cur[1] - dc)
         cells.append(cur)
     cells.reverse()
-    return cells, length(steps[t]) * resolution, expanded
+    return cells, best[t] * resolution, expanded

@@ -15,7 +15,6 @@ from .astar import (
     OpenList,
     check_endpoints,
     estimate_fn,
-    length,
 )
 
 
@@ -106,7 +105,6 @@ def jps_cells(
     closed: set[int] = set()
     open_list = OpenList(f_of(0, *rc(s)), s, 0)
     expanded = 0
-    g_goal = 0
     while (popped := open_list.pop()) is not None:
         i, gi = popped
         if i in closed:
@@ -114,7 +112,6 @@ def jps_cells(
         closed.add(i)
         expanded += 1
         if i == t:
-            g_goal = gi
             break
         mask = successors(i, arrival.get(i, -1))
         found = []
@@ -128,7 +125,7 @@ def jps_cells(
                 continue
             dr, dc = MOVES[k]
             ng = gi + steps * (DIAGONAL if dr != 0 and dc != 0 else STRAIGHT)
-            via = (ng >> 32) + (ng & LOW) * SQRT_2  # length(ng), inlined
+            via = (ng >> 32) + (ng & LOW) * SQRT_2  # its length in cells
             if via < best.get(j, math.inf):
                 best[j] = via
                 parent[j] = i
@@ -147,4 +144,4 @@ def jps_cells(
             cells.append((r, c))
         cur = p
     cells.reverse()
-    return cells, length(g_goal) * resolution, expanded
+    return cells, best[t] * resolution, expanded
