@@ -148,13 +148,12 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     };
     let (s, t) = (pad(start), pad(goal));
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    let f_of = |g: Steps, p: isize| {
-        let (r, c) = rc(p);
+    let f_of = |g: Steps, (r, c): (isize, isize)| {
         options
             .heuristic
             .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
     };
-    // best: cost ranks (0: not reached); arrival: the direction a jump point was reached
+    // best: cost ranks (see `astar::rank`; blocked cells marked); arrival: the direction a jump point was reached
     // in, plus CLOSED_FLAG once expanded; parent: the jump point it was reached from.
     let mut scratch = grid.search_cache().take(grid, true);
     let Scratch {
@@ -167,7 +166,8 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     best[s as usize] = rank(Steps::ZERO);
     touched.note(start.0 + 1, start.1 + 1);
     let extent = grid.rows().max(grid.cols());
-    let mut open = OpenList::restart(spare_open.take(), f_of(Steps::ZERO, s), s as u32, 0, extent);
+    let f_start = f_of(Steps::ZERO, rc(s));
+    let mut open = OpenList::restart(spare_open.take(), f_start, s as u32, 0, extent);
     let mut expanded = 0usize;
 
     while let Some(entry) = open.pop() {
@@ -214,7 +214,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
                 arrival[ju] = k as u8;
                 let (r, c) = rc(j);
                 touched.note((r + 1) as usize, (c + 1) as usize);
-                open.push(f_of(ng, j), j as u32, ng.0);
+                open.push(f_of(ng, (r, c)), j as u32, ng.0);
             }
         }
     }
