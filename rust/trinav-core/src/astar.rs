@@ -12,10 +12,12 @@
 //! pushed last (module `open_list`). Neighbours are generated in the fixed
 //! order of [`MOVES`]. The pure-Python twin follows the same rules and yields the same path.
 //!
-//! Speed: the search keeps one byte (free or not) and one cost per cell, both padded so no
-//! neighbour needs a bounds test. Neighbours are judged eight at a time from the 3 x 3
-//! block around a cell, without a branch each; the per-neighbour branches of a textbook
-//! loop are data-dependent on a random map, and their mispredictions were its main cost.
+//! Speed: the search keeps one cost rank per cell (blocked cells carry a rank no step
+//! beats) and the move that reached it, padded so no neighbour needs a bounds test, in
+//! memory the grid lends (module `scratch`). Neighbours are judged eight at a time from
+//! the 3 x 3 block around a cell, without a branch each; the per-neighbour branches of a
+//! textbook loop are data-dependent on a random map, and their mispredictions were its
+//! main cost.
 
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
