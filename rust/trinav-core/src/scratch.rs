@@ -1,6 +1,6 @@
 //! Working memory of the grid searches ([`crate::astar`], [`crate::jps`]), kept per grid.
 
-use crate::astar::BLOCKED;
+use crate::astar::{BLOCKED, UNREACHED};
 use crate::grid::OccupancyGrid;
 use crate::open_list::OpenList;
 use std::sync::{Mutex, OnceLock};
@@ -146,12 +146,12 @@ impl std::fmt::Debug for SearchCache {
     }
 }
 
-/// The `best` entry of a cell with free flag `free` before any search: 0 (not reached) if
+/// The `best` entry of a cell with free flag `free` before any search: `UNREACHED` if
 /// free, `BLOCKED` if not.
 #[inline]
 fn blank(free: u8) -> u64 {
     if free != 0 {
-        0
+        UNREACHED
     } else {
         BLOCKED
     }
