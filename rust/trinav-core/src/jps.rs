@@ -15,18 +15,27 @@
 //!
 //! The open list is plain A*'s (module `open_list`); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
+//!
+//! Speed: where a straight scan stops depends on the map alone, so the grid keeps it as
+//! bit maps (module `scan_maps`) and a scan of any length is a 64-cell window and a bit
+//! count. Diagonal scans step cell by cell, each step running the two straight scans.
 
 use crate::astar::{check_endpoints, finish, rank, unrank, AStarOptions, Divider, GridPath, Steps, MOVES};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
+use crate::scan_maps::{Along, ScanMaps, Way};
 use crate::scratch::{Scratch, CLOSED_FLAG};
 
 struct Scan<'a> {
     /// The padded free map (0: blocked).
     free: &'a [u8],
+    /// Where straight scans stop.
+    maps: &'a ScanMaps,
     w: isize,
+    /// The goal's padded index, row and column.
     goal: usize,
+    goal_at: (usize, usize),
 }
 
 impl Scan<'_> {
@@ -35,59 +44,59 @@ impl Scan<'_> {
         self.free[p as usize] == 0
     }
 
-    /// Straight scan from `p` along `d` (perpendicular unit `side`): the first jump point and
-    /// its distance in steps.
-    ///
-    /// A cell `n` has a forced side `s` when `n + s` is free and `n - d + s` is blocked; the
-    /// second is the first of the previous step, so each step reads three cells, and the
-    /// loop has a single exit test (its outcome is what a random map makes unpredictable).
+    /// Straight scan from padded cell `p` at padded `at` along the unit move `(dr, dc)`:
+    /// the first jump point and its distance in steps, or `None` when the scan runs into a
+    /// blocked cell first (see [`ScanMaps`]).
     #[inline]
-    fn straight(&self, p: isize, d: isize, side: isize) -> Option<(isize, u32)> {
-        let (mut n, mut k) = (p, 0u32);
-        let (mut left_was, mut right_was) = (self.blocked(p + side), self.blocked(p - side));
-        loop {
-            n += d;
-            k += 1;
-            let here = self.blocked(n);
-            let (left, right) = (self.blocked(n + side), self.blocked(n - side));
-            let forced = (!left & left_was) | (!right & right_was);
-            if here | forced | (n as usize == self.goal) {
-                return (!here).then_some((n, k));
-            }
-            (left_was, right_was) = (left, right);
-        }
+    fn straight(&self, p: isize, at: (usize, usize), (dr, dc): (isize, isize)) -> Option<(isize, u32)> {
+        let (along, d, step) = if dr == 0 {
+            (Along::Rows, dc, dc)
+        } else {
+            (Along::Cols, dr, dr * self.w)
+        };
+        let way = if d > 0 { Way::Ahead } else { Way::Behind };
+        let m = self.maps.scan(at, along, way, self.goal_at);
+        let n = p + step * m as isize;
+        (!self.blocked(n)).then_some((n, m))
     }
 
-    /// Diagonal scan from `p` along `(dr, dc)`.
-    fn diagonal(&self, p: isize, dr: isize, dc: isize) -> Option<(isize, u32)> {
+    /// Diagonal scan from `p` at padded `(row, col)` along `(dr, dc)`.
+    fn diagonal(
+        &self,
+        p: isize,
+        (row, col): (usize, usize),
+        (dr, dc): (isize, isize),
+    ) -> Option<(isize, u32)> {
         let (vert, horiz) = (dr * self.w, dc);
-        let (mut n, mut k) = (p, 0u32);
+        let (mut n, mut at, mut k) = (p, (row as isize, col as isize), 0u32);
         loop {
             if self.blocked(n + vert) || self.blocked(n + horiz) {
                 return None;
             }
             n += vert + horiz;
+            at = (at.0 + dr, at.1 + dc);
             k += 1;
             if self.blocked(n) {
                 return None;
             }
+            let cell = (at.0 as usize, at.1 as usize);
             if n as usize == self.goal
-                || self.straight(n, vert, 1).is_some()
-                || self.straight(n, horiz, self.w).is_some()
+                || self.straight(n, cell, (dr, 0)).is_some()
+                || self.straight(n, cell, (0, dc)).is_some()
             {
                 return Some((n, k));
             }
         }
     }
 
-    /// Jump from `p` in direction `MOVES[k]`.
+    /// Jump from `p` at padded `(row, col)` in direction `MOVES[k]`.
     #[inline]
-    fn jump(&self, p: isize, k: usize) -> Option<(isize, u32)> {
+    fn jump(&self, p: isize, at: (usize, usize), k: usize) -> Option<(isize, u32)> {
         let (dr, dc) = MOVES[k];
-        match (dr, dc) {
-            (0, _) => self.straight(p, dc, self.w),
-            (_, 0) => self.straight(p, dr * self.w, 1),
-            _ => self.diagonal(p, dr, dc),
+        if dr != 0 && dc != 0 {
+            self.diagonal(p, at, (dr, dc))
+        } else {
+            self.straight(p, at, (dr, dc))
         }
     }
 
@@ -140,6 +149,7 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     check_endpoints(grid, start, goal)?;
     let w = grid.cols() + 2;
     let free = grid.search_cache().free(grid);
+    let maps = grid.search_cache().scan_maps(grid);
     let pad = |(r, c): Cell| ((r + 1) * w + c + 1) as isize;
     let rows_of = Divider::new(w);
     let rc = |p: isize| {
@@ -183,15 +193,18 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         }
         let scan = Scan {
             free,
+            maps,
             w: w as isize,
             goal: t as usize,
+            goal_at: (goal.0 + 1, goal.1 + 1),
         };
+        let at = rows_of.div_rem(i);
         let came = (i != s as usize).then_some((arrival[i] & !CLOSED_FLAG) as usize);
         let set = scan.successors(i as isize, came);
         let mut found = [(0isize, 0u32, 0usize); 8];
         let mut n_found = 0;
         for k in (0..8).filter(|k| set & (1 << k) != 0) {
-            if let Some((j, steps)) = scan.jump(i as isize, k) {
+            if let Some((j, steps)) = scan.jump(i as isize, at, k) {
                 found[n_found] = (j, steps, k);
                 n_found += 1;
             }

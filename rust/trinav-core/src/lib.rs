@@ -16,6 +16,7 @@ pub mod grid;
 pub mod jps;
 pub mod kinematics;
 mod open_list;
+mod scan_maps;
 mod scratch;
 pub mod simplify;
 

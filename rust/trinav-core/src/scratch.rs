@@ -3,6 +3,7 @@
 use crate::astar::{BLOCKED, UNREACHED};
 use crate::grid::OccupancyGrid;
 use crate::open_list::OpenList;
+use crate::scan_maps::ScanMaps;
 use std::sync::{Mutex, OnceLock};
 
 /// The grid as a padded array of 0 (blocked) and 1 (free), one blocked cell of padding on
@@ -28,10 +29,12 @@ fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
 /// Why: fresh arrays are fresh pages, and mapping them cost about a quarter of a search on
 /// a 1024 x 1024 grid. Planning again on the same grid, as a navigator replanning does,
 /// now maps none. The price is that a grid keeps about 10 bytes per cell once planned on
-/// (14 after a jump point search).
+/// (14.5 after a jump point search, which adds its scan maps: 4 bits per cell).
 #[derive(Default)]
 pub(crate) struct SearchCache {
     free: OnceLock<Vec<u8>>,
+    /// Where straight scans stop (jump point search only).
+    scan_maps: OnceLock<ScanMaps>,
     spare: Mutex<Option<Scratch>>,
 }
 
@@ -93,6 +96,12 @@ impl SearchCache {
     /// The padded free map of `grid` (this cache's grid).
     pub(crate) fn free(&self, grid: &OccupancyGrid) -> &[u8] {
         self.free.get_or_init(|| padded_free(grid))
+    }
+
+    /// The stop maps of the straight scans of jump point search on `grid`.
+    pub(crate) fn scan_maps(&self, grid: &OccupancyGrid) -> &ScanMaps {
+        self.scan_maps
+            .get_or_init(|| ScanMaps::new(self.free(grid), grid.rows() + 2, grid.cols() + 2))
     }
 
     /// Cleared arrays for `grid` (this cache's grid), with `parent` if `with_parent`: the
