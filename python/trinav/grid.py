@@ -23,7 +23,7 @@ class OccupancyGrid:
     of cell ``(row, col)`` is ``origin + ((col + 0.5) * resolution, (row + 0.5) * resolution)``.
 
     A grid is immutable. Once planned on, it keeps the working memory of its last search
-    (10 bytes per cell, 14 after a jump point search) so that the next search on it maps no
+    (10 bytes per cell, about 15 after a jump point search) so that the next search on it maps no
     fresh memory; that memory goes with the grid.
     """
 

@@ -55,9 +55,8 @@ impl Scan<'_> {
             (Along::Cols, dr, dr * self.w)
         };
         let way = if d > 0 { Way::Ahead } else { Way::Behind };
-        let m = self.maps.scan(at, along, way, self.goal_at);
-        let n = p + step * m as isize;
-        (!self.blocked(n)).then_some((n, m))
+        let m = self.maps.scan(at, along, way, self.goal_at)?;
+        Some((p + step * m as isize, m))
     }
 
     /// Diagonal scan from `p` at padded `(row, col)` along `(dr, dc)`.

@@ -10,7 +10,8 @@
 //!
 //! Why: cell by cell, a scan's cost grows with its length and its end is a branch no
 //! predictor can guess; on open maps the scans are long and were most of the search. The
-//! price is four bits per cell, kept with the grid's other search memory.
+//! price is six bits per cell (the two ways and the free cells, by rows and by columns),
+//! kept with the grid's other search memory.
 
 /// Bits by rows: bit `col % 64` of word `col / 64 + 1` of a row is cell `(row, col)`. Each
 /// row has one zero word before and after, so that a 64-cell window reaching past either
@@ -37,8 +38,8 @@ impl BitRows {
 }
 
 /// The stop maps of both ways along the rows of a map, laid out as [`BitRows`] but word by
-/// word side by side (`words[2 * k + way]`), so that scans of a cell either way read the
-/// same cache lines.
+/// word side by side with the free cells (`words[3 * k + way]`, `words[3 * k + 2]`), so that
+/// a scan either way and the test whether it ended on a free cell read the same cache lines.
 #[derive(Debug, Clone)]
 struct StopRows {
     words: Vec<u64>,
@@ -64,9 +65,15 @@ impl StopRows {
     /// The 64 bits of `row`'s map `way` from bit `bit` (the leading zero word included).
     #[inline]
     fn window(&self, row: usize, bit: usize, way: Way) -> u64 {
-        let at = 2 * (row * self.stride + bit / 64) + way as usize;
-        let pair = u128::from(self.words[at + 2]) << 64 | u128::from(self.words[at]);
+        let at = 3 * (row * self.stride + bit / 64) + way as usize;
+        let pair = u128::from(self.words[at + 3]) << 64 | u128::from(self.words[at]);
         (pair >> (bit % 64)) as u64
+    }
+
+    /// Whether cell `(row, col)` is free.
+    #[inline]
+    fn free(&self, row: usize, col: usize) -> bool {
+        self.words[3 * (row * self.stride + col / 64 + 1) + 2] >> (col % 64) & 1 != 0
     }
 }
 
@@ -162,27 +169,31 @@ impl ScanMaps {
     /// border, where no scan runs; they stop everywhere.
     fn stops(free: &BitRows) -> StopRows {
         let (n, rows) = (free.stride, free.words.len() / free.stride);
-        let mut words = vec![u64::MAX; 2 * free.words.len()];
+        let mut words = vec![u64::MAX; 3 * free.words.len()];
+        for three in words.chunks_exact_mut(3) {
+            three[2] = 0;
+        }
         for r in 1..rows.saturating_sub(1) {
             let (up, here, down) = (free.row(r - 1), free.row(r), free.row(r + 1));
-            for (k, pair) in words[2 * r * n..2 * (r + 1) * n].chunks_exact_mut(2).enumerate() {
+            for (k, three) in words[3 * r * n..3 * (r + 1) * n].chunks_exact_mut(3).enumerate() {
                 let prev = |s: &[u64]| if k > 0 { s[k - 1] } else { 0 };
                 let next = |s: &[u64]| if k + 1 < n { s[k + 1] } else { 0 };
                 // Side free at a cell but blocked at the cell one step back: for a scan
                 // ahead that is the cell before (bit i - 1), behind the cell after.
                 let forced_ahead = |s: &[u64]| s[k] & !(s[k] << 1 | prev(s) >> 63);
                 let forced_behind = |s: &[u64]| s[k] & !(s[k] >> 1 | next(s) << 63);
-                pair[Way::Ahead as usize] = !here[k] | forced_ahead(up) | forced_ahead(down);
-                pair[Way::Behind as usize] = !here[k] | forced_behind(up) | forced_behind(down);
+                three[Way::Ahead as usize] = !here[k] | forced_ahead(up) | forced_ahead(down);
+                three[Way::Behind as usize] = !here[k] | forced_behind(up) | forced_behind(down);
+                three[2] = here[k];
             }
         }
         StopRows { words, stride: n }
     }
 
     /// Straight scan from padded `(row, col)` (a free cell inside the border): the number
-    /// of steps to the first cell where the scan stops, blocked, with a forced side, or
-    /// the goal. `along` and `way` give the direction, `goal` is the goal's padded
-    /// `(row, col)`.
+    /// of steps to the first jump point (a cell with a forced side, or the goal), or `None`
+    /// when the scan runs into a blocked cell first. `along` and `way` give the direction,
+    /// `goal` is the goal's padded `(row, col)`.
     #[inline]
     pub(crate) fn scan(
         &self,
@@ -190,7 +201,7 @@ impl ScanMaps {
         along: Along,
         way: Way,
         goal: (usize, usize),
-    ) -> u32 {
+    ) -> Option<u32> {
         // In a column map the column is the row and the row the position along it.
         let (line, at, goal_at) = match along {
             Along::Rows => (row, col, if goal.0 == row { goal.1 } else { usize::MAX }),
@@ -214,7 +225,9 @@ impl ScanMaps {
                 }
             };
             if stop < 64 {
-                return (done + stop as usize) as u32;
+                let steps = done + stop as usize;
+                let end = if way == Way::Ahead { at + steps } else { at - steps };
+                return stops.free(line, end).then_some(steps as u32);
             }
             // No stop among the 63 cells past the start: the last becomes the next start.
             done += 63;
@@ -227,16 +240,26 @@ mod tests {
     use super::*;
 
     /// Cell-by-cell scan of a 0/1 map with `cols` columns from `(row, col)` along the row by
-    /// `step`: the steps to the first stop (the reference).
-    fn slow_scan(free: &[u8], cols: usize, row: usize, col: usize, step: isize, goal: Option<usize>) -> u32 {
+    /// `step`: the steps to the first jump point, `None` if blocked first (the reference).
+    fn slow_scan(
+        free: &[u8],
+        cols: usize,
+        row: usize,
+        col: usize,
+        step: isize,
+        goal: Option<usize>,
+    ) -> Option<u32> {
         let at = |r: usize, c: isize| free[r * cols + c as usize] != 0;
         let (mut c, mut k) = (col as isize, 0);
         loop {
             c += step;
             k += 1;
             let forced = |r: usize| at(r, c) && !at(r, c - step);
-            if !at(row, c) || goal == Some(c as usize) || forced(row - 1) || forced(row + 1) {
-                return k;
+            if !at(row, c) {
+                return None;
+            }
+            if goal == Some(c as usize) || forced(row - 1) || forced(row + 1) {
+                return Some(k);
             }
         }
     }
