@@ -67,8 +67,9 @@ def astar(
 
     `method` ``"astar"`` expands cells one by one; ``"jps"`` (jump point search, no corner
     cutting only) expands only jump points: the same optimal cost, possibly a different one of
-    the equally short paths. It is much faster on maps with rooms, streets or corridors (2x
-    to 40x on the MovingAI maps) and somewhat slower on uniform random clutter.
+    the equally short paths. It is much faster on maps with rooms, streets or corridors
+    (1.3x to 85x faster than plain A* on the MovingAI maps) and slower on uniform random
+    clutter.
 
     With `snap`, a start or goal in an occupied cell moves to the nearest free cell (useful
     when inflation swallows a pose near an obstacle); otherwise that raises
