@@ -14,8 +14,8 @@
 //! kept with the grid's other search memory.
 
 /// Bits by rows: bit `col % 64` of word `col / 64 + 1` of a row is cell `(row, col)`. Each
-/// row has one zero word before and after, so that a 64-cell window reaching past either
-/// end of a row stays inside it.
+/// row has one zero word before and after, so that a 64-cell window of the [`StopRows`]
+/// built from it, reaching past either end of a row, stays inside that row.
 #[derive(Debug, Clone)]
 struct BitRows {
     words: Vec<u64>,
