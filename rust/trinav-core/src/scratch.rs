@@ -1,4 +1,4 @@
-//! Working memory of the grid searches ([`crate::astar`], [`crate::jps`]), kept per grid.
+//! Working memory of the grid searches ([`crate::astar`](mod@crate::astar), [`crate::jps`]), kept per grid.
 
 use crate::astar::{BLOCKED, UNREACHED};
 use crate::grid::OccupancyGrid;
@@ -38,7 +38,7 @@ pub(crate) struct SearchCache {
     spare: Mutex<Option<Scratch>>,
 }
 
-/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`],
+/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`](mod@crate::astar),
 /// with blocked cells marked `BLOCKED` once and for all); `step`, the move that reached the
 /// cell (jump point search adds [`CLOSED_FLAG`]); `parent`, the jump point it came from
 /// (jump point search only, else empty). Between searches `best` holds only `UNREACHED`
