@@ -179,6 +179,13 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
     let mut open = OpenList::restart(spare_open.take(), f_start, s as u32, 0, extent);
     let mut expanded = 0usize;
 
+    let scan = Scan {
+        free,
+        maps,
+        w: w as isize,
+        goal: t as usize,
+        goal_at: (goal.0 + 1, goal.1 + 1),
+    };
     while let Some(entry) = open.pop() {
         let i = entry.cell as usize;
         let gi = Steps(entry.payload);
@@ -190,13 +197,6 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         if i == t as usize {
             break;
         }
-        let scan = Scan {
-            free,
-            maps,
-            w: w as isize,
-            goal: t as usize,
-            goal_at: (goal.0 + 1, goal.1 + 1),
-        };
         let at = rows_of.div_rem(i);
         let came = (i != s as usize).then_some((arrival[i] & !CLOSED_FLAG) as usize);
         let set = scan.successors(i as isize, came);
