@@ -29,7 +29,7 @@ from trinav import _core
 
 SQRT_2 = math.sqrt(2.0)
 BACKENDS = ("rust", "python")
-HEURISTICS = ("euclidean", "octile", "zero")
+HEURISTICS = ("euclidean", "octile", "zero", "bfs")
 METHODS = ("astar", "jps")
 # (method, allow_corner_cutting): jump point search exists only without corner cutting.
 MODES = [("astar", False), ("astar", True), ("jps", False)]

@@ -327,7 +327,7 @@ def test_astar_matches_optimal_lengths(movingai_map, method, loaded, check_path)
     failures = []
     for i in rows:
         s = scens[i]
-        heuristics = ["euclidean", "octile"] if i in octile_rows else ["euclidean"]
+        heuristics = ["euclidean", "octile", "bfs"] if i in octile_rows else ["euclidean"]
         for h in heuristics:
             path = tn.astar(grid, s.start_xy, s.goal_xy, heuristic=h, method=method)
             start_cell, goal_cell = (s.start[1], s.start[0]), (s.goal[1], s.goal[0])

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, scenarios
-from .astar import astar
+from .astar import HEURISTICS, astar
 from .errors import TrinavError
 from .grid import OccupancyGrid
 from .simplify import simplify_path
@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resolution", type=float, default=0.25, help="grid cell size (m)")
     p.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
     p.add_argument("--margin", type=float, default=0.05, help="extra inflation (m)")
-    p.add_argument("--heuristic", default="euclidean", choices=("euclidean", "octile", "zero"))
+    p.add_argument("--heuristic", default="euclidean", choices=HEURISTICS)
     p.add_argument("--backend", default="rust", choices=("rust", "python"))
     p.set_defaults(func=_plan)
     r = sub.add_parser("run", help="drive a scenario (default: the reference scenario)")

@@ -11,7 +11,9 @@ from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGri
 
 MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 SQRT_2 = math.sqrt(2.0)
-HEURISTICS = ("euclidean", "octile", "zero")
+HEURISTICS = ("euclidean", "octile", "zero", "bfs")
+# Move counts of the "bfs" heuristic read at most this, as in Rust's `move_counts::CAP`.
+MOVES_CAP = 65534
 
 # A path cost as in Rust's `Steps`: straight unit steps times 2**32 plus sqrt(2) steps. Its
 # length in cells is `(steps >> 32) + (steps & LOW) * SQRT_2`, the same float operations as
@@ -60,13 +62,61 @@ def check_endpoints(
             raise OccupiedCellError(f"{what} cell ({r}, {c}) is occupied")
 
 
-def estimate_fn(heuristic: str, goal: tuple[int, int]):
-    """``f(steps, row, col)``: the estimate (cells) of a cell reached at cost ``steps``, as
-    Rust's ``Heuristic::f``; raises for unknown heuristic names."""
+def check_heuristic(heuristic: str) -> None:
+    """Raise unless `heuristic` names one (the message as Rust's)."""
     if heuristic not in HEURISTICS:
         raise InvalidInputError(
-            f"heuristic must be 'euclidean', 'octile' or 'zero', got {heuristic!r}"
+            f"heuristic must be 'euclidean', 'octile', 'zero' or 'bfs', got {heuristic!r}"
         )
+
+
+def move_counts(
+    occupied: list[list[bool]],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    allow_corner_cutting: bool,
+) -> tuple[dict[tuple[int, int], int], int] | None:
+    """Twin of ``move_counts.rs``: the fewest moves from each cell to `goal` (a
+    breadth-first search under the corner rule), level by level until the level that
+    reaches `start`. Returns the counts of the cells reached and the count of the others
+    (one more than the last level), or None when `start` cannot be reached."""
+    rows, cols = len(occupied), len(occupied[0])
+
+    def free(r: int, c: int) -> bool:
+        return 0 <= r < rows and 0 <= c < cols and not occupied[r][c]
+
+    counts = {goal: 0}
+    frontier = [goal]
+    level = 0
+    while start not in counts:
+        if not frontier:
+            return None
+        level += 1
+        found = []
+        for r, c in frontier:
+            for dr, dc in MOVES:
+                n = (r + dr, c + dc)
+                if n in counts or not free(*n):
+                    continue
+                if dr and dc:
+                    a, b = free(r + dr, c), free(r, c + dc)
+                    if not ((a or b) if allow_corner_cutting else (a and b)):
+                        continue
+                counts[n] = level
+                found.append(n)
+        frontier = found
+    return counts, level + 1
+
+
+def estimate_fn(
+    heuristic: str,
+    goal: tuple[int, int],
+    moves: tuple[dict[tuple[int, int], int], int] | None = None,
+):
+    """``f(steps, row, col)``: the estimate (cells) of a cell reached at cost ``steps``, as
+    Rust's ``Estimate::f``; `moves` is what :func:`move_counts` returned, for ``"bfs"``.
+    Raises for unknown heuristic names."""
+    check_heuristic(heuristic)
     gr, gc = goal
 
     # One closure per heuristic, the length written out: this runs for every push.
@@ -83,7 +133,39 @@ def estimate_fn(heuristic: str, goal: tuple[int, int]):
     def zero(steps: int, r: int, c: int) -> float:
         return (steps >> 32) + (steps & LOW) * SQRT_2
 
-    return {"euclidean": euclidean, "octile": octile, "zero": zero}[heuristic]
+    if heuristic != "bfs":
+        return {"euclidean": euclidean, "octile": octile, "zero": zero}[heuristic]
+    if moves is None:
+        raise InvalidInputError("the 'bfs' heuristic needs its move counts")
+    counts, beyond = moves
+    beyond = min(beyond, MOVES_CAP)
+
+    def bfs(steps: int, r: int, c: int) -> float:
+        dr, dc = abs(r - gr), abs(c - gc)
+        # The cheapest step mix of k moves covering the Manhattan distance m (see Rust's
+        # `move_counts::bound`); k at least the Chebyshev distance.
+        k = max(min(counts.get((r, c), beyond), MOVES_CAP), dr, dc)
+        m = dr + dc
+        total = steps + ((k << 32) if k >= m else ((2 * k - m) << 32 | (m - k)))
+        return (total >> 32) + (total & LOW) * SQRT_2
+
+    return bfs
+
+
+def estimate_for(
+    heuristic: str,
+    occupied: list[list[bool]],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    allow_corner_cutting: bool,
+):
+    """The estimate of a search from `start` to `goal`, or None when ``"bfs"``'s move
+    count finds `start` cut off from `goal` (then there is no path)."""
+    if heuristic == "bfs":
+        ends = (start[0], start[1]), (goal[0], goal[1])
+        moves = move_counts(occupied, *ends, allow_corner_cutting)
+        return None if moves is None else estimate_fn(heuristic, goal, moves)
+    return estimate_fn(heuristic, goal)
 
 
 def astar_cells(
@@ -95,8 +177,11 @@ def astar_cells(
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells ``(row, col)``: ``(cells, cost_m, expanded)``."""
-    f_of = estimate_fn(heuristic, goal)
+    check_heuristic(heuristic)
     check_endpoints(occupied, start, goal)
+    f_of = estimate_for(heuristic, occupied, start, goal, allow_corner_cutting)
+    if f_of is None:
+        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
     occ = [bool(v) for row in occupied for v in row]
 

@@ -14,7 +14,8 @@ from .astar import (
     STRAIGHT,
     OpenList,
     check_endpoints,
-    estimate_fn,
+    check_heuristic,
+    estimate_for,
 )
 
 
@@ -31,8 +32,11 @@ def jps_cells(
         raise InvalidInputError(
             "jump point search needs allow_corner_cutting = false; use plain A* to cut corners"
         )
-    f_of = estimate_fn(heuristic, goal)
+    check_heuristic(heuristic)
     check_endpoints(occupied, start, goal)
+    f_of = estimate_for(heuristic, occupied, start, goal, False)
+    if f_of is None:
+        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
     w = cols + 2
     # Padded by one blocked cell per side; padded indices order cells like flat indices.

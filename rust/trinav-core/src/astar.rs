@@ -21,8 +21,9 @@
 
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
+use crate::move_counts::{bound, MoveCounts, MoveScratch};
 use crate::open_list::OpenList;
-use crate::scratch::Scratch;
+use crate::scratch::{Scratch, Touched};
 use std::f64::consts::SQRT_2;
 
 /// The admissible, consistent heuristics available to [`astar`].
@@ -35,6 +36,11 @@ pub enum Heuristic {
     Octile,
     /// No heuristic: Dijkstra's algorithm.
     Zero,
+    /// A bound from the fewest moves to the goal, counted by a breadth-first search over
+    /// the grid before each search (module `move_counts`): near the true cost in clutter and
+    /// mazes, where the octile one falls far short, at the price of that search. The
+    /// octile distance in free space.
+    Bfs,
 }
 
 impl std::str::FromStr for Heuristic {
@@ -44,8 +50,9 @@ impl std::str::FromStr for Heuristic {
             "euclidean" => Ok(Self::Euclidean),
             "octile" => Ok(Self::Octile),
             "zero" => Ok(Self::Zero),
+            "bfs" => Ok(Self::Bfs),
             other => Err(Error::InvalidInput(format!(
-                "heuristic must be 'euclidean', 'octile' or 'zero', got {other:?}"
+                "heuristic must be 'euclidean', 'octile', 'zero' or 'bfs', got {other:?}"
             ))),
         }
     }
@@ -165,15 +172,72 @@ impl Heuristic {
     /// Estimate `f = g + h` (cells) of a cell reached at cost `g`, `dr` rows and `dc`
     /// columns from the goal. The octile `h` is itself a step count
     /// (`|dr - dc|` straight, `min` diagonal), so equal octile `f` values are bit-equal.
+    /// [`Heuristic::Bfs`] needs its move counts: see [`Estimate`].
     #[inline]
     pub(crate) fn f(self, g: Steps, dr: usize, dc: usize) -> f64 {
         match self {
             Heuristic::Euclidean => g.cells() + ((dr * dr + dc * dc) as f64).sqrt(),
-            Heuristic::Octile => {
+            Heuristic::Octile | Heuristic::Bfs => {
                 let (hi, lo) = (dr.max(dc) as u64, dr.min(dc) as u64);
                 g.plus(Steps((hi - lo) << 32 | lo)).cells()
             }
             Heuristic::Zero => g.cells(),
+        }
+    }
+}
+
+/// The estimate of one search: a [`Heuristic`] toward `goal`, with the move counts when it
+/// is [`Heuristic::Bfs`].
+pub(crate) struct Estimate<'a> {
+    heuristic: Heuristic,
+    goal: (isize, isize),
+    /// Row stride of the padded grid, and the move counts (per padded cell).
+    w: usize,
+    moves: Option<MoveCounts<'a>>,
+}
+
+impl<'a> Estimate<'a> {
+    /// The estimate of a search on `grid` toward `goal` with `heuristic`, counting moves
+    /// into `scratch` for [`Heuristic::Bfs`]. `None` when that count finds `start`
+    /// unreachable (under the corner rule `cut`).
+    pub(crate) fn new(
+        grid: &'a OccupancyGrid,
+        heuristic: Heuristic,
+        start: Cell,
+        goal: Cell,
+        cut: bool,
+        scratch: &'a mut MoveScratch,
+    ) -> Option<Self> {
+        let moves = if heuristic == Heuristic::Bfs {
+            let tiles = grid.search_cache().free_tiles(grid);
+            let padded = |(r, c): Cell| (r + 1, c + 1);
+            Some(scratch.count(tiles, padded(goal), padded(start), cut)?)
+        } else {
+            None
+        };
+        Some(Self {
+            heuristic,
+            goal: (goal.0 as isize, goal.1 as isize),
+            w: grid.cols() + 2,
+            moves,
+        })
+    }
+
+    /// `f = g + h` (cells) of cell `(r, c)` reached at cost `g`.
+    #[inline]
+    pub(crate) fn f(&self, g: Steps, r: isize, c: isize) -> f64 {
+        let (dr, dc) = ((r - self.goal.0).unsigned_abs(), (c - self.goal.1).unsigned_abs());
+        match &self.moves {
+            None => self.heuristic.f(g, dr, dc),
+            Some(moves) => {
+                // At least the Chebyshev distance, which also covers the cells the count
+                // did not reach; both bounds change by at most one per move.
+                let j = (r + 1) as usize * self.w + (c + 1) as usize;
+                let k = moves.at(j).max(dr.max(dc) as u32);
+                let (straight, diagonal) = bound(k, (dr + dc) as u32);
+                g.plus(Steps(u64::from(straight) << 32 | u64::from(diagonal)))
+                    .cells()
+            }
         }
     }
 }
@@ -239,51 +303,83 @@ pub(crate) const BLOCKED: u64 = u64::MAX;
 
 fn plain(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
     check_endpoints(grid, start, goal)?;
+    let mut scratch = grid.search_cache().take(grid, false);
+    let Scratch {
+        best,
+        step,
+        touched,
+        open,
+        moves,
+        ..
+    } = &mut scratch;
+    let mut arrays = Arrays {
+        best,
+        parent: step,
+        touched,
+        open,
+    };
+    let cut = options.allow_corner_cutting;
     // One compiled search per heuristic and corner rule: both are fixed for a search, and
     // deciding them once per push or per expansion was a measurable share of the loop.
     let (gr, gc) = (goal.0 as isize, goal.1 as isize);
     let delta = move |r: isize, c: isize| ((r - gr).unsigned_abs(), (c - gc).unsigned_abs());
     macro_rules! run {
-        ($h:expr) => {{
-            let f_of = move |g: Steps, r: isize, c: isize| {
-                let (dr, dc) = delta(r, c);
-                $h.f(g, dr, dc)
-            };
-            if options.allow_corner_cutting {
-                search::<true, _>(grid, start, goal, f_of)
+        ($f_of:expr) => {{
+            if cut {
+                search::<true, _>(grid, start, goal, &mut arrays, $f_of)
             } else {
-                search::<false, _>(grid, start, goal, f_of)
+                search::<false, _>(grid, start, goal, &mut arrays, $f_of)
             }
         }};
     }
-    match options.heuristic {
-        Heuristic::Euclidean => run!(Heuristic::Euclidean),
-        Heuristic::Octile => run!(Heuristic::Octile),
-        Heuristic::Zero => run!(Heuristic::Zero),
+    macro_rules! run_plain {
+        ($h:expr) => {
+            run!(move |g: Steps, r: isize, c: isize| {
+                let (dr, dc) = delta(r, c);
+                $h.f(g, dr, dc)
+            })
+        };
     }
+    let path = match options.heuristic {
+        Heuristic::Euclidean => run_plain!(Heuristic::Euclidean),
+        Heuristic::Octile => run_plain!(Heuristic::Octile),
+        Heuristic::Zero => run_plain!(Heuristic::Zero),
+        // No estimate when the move count finds the start cut off: there is no path.
+        Heuristic::Bfs => Estimate::new(grid, Heuristic::Bfs, start, goal, cut, moves)
+            .and_then(|estimate| run!(|g: Steps, r: isize, c: isize| estimate.f(g, r, c))),
+    };
+    finish(grid, scratch, start, goal, path)
+}
+
+/// The arrays of a search borrowed from its [`Scratch`].
+struct Arrays<'s> {
+    best: &'s mut Vec<u64>,
+    parent: &'s mut Vec<u8>,
+    touched: &'s mut Touched,
+    open: &'s mut Option<OpenList>,
 }
 
 /// Plain A* with corner cutting allowed or not (`CUT`) and the estimate `f_of(g, row,
-/// col)` (cells) of a cell reached at cost `g`.
+/// col)` (cells) of a cell reached at cost `g`, in the arrays of `arrays`: the path, or
+/// `None` when there is none.
 fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
     grid: &OccupancyGrid,
     start: Cell,
     goal: Cell,
+    arrays: &mut Arrays,
     f_of: F,
-) -> Result<GridPath> {
+) -> Option<GridPath> {
     let w = grid.cols() + 2;
     let pad = |(r, c): Cell| (r + 1) * w + c + 1;
     let offsets: [isize; 8] = MOVES.map(|(dr, dc)| dr * w as isize + dc);
     // best[j]: rank of the cheapest cost found for padded cell j (or UNREACHED, BLOCKED);
     // parent[j]: the move that reached it.
-    let mut scratch = grid.search_cache().take(grid, false);
-    let Scratch {
+    let Arrays {
         best,
-        step: parent,
+        parent,
         touched,
         open: spare_open,
-        ..
-    } = &mut scratch;
+    } = arrays;
     let (s, t) = (pad(start), pad(goal));
     best[s] = rank(Steps::ZERO);
     touched.note(start.0 + 1, start.1 + 1);
@@ -368,8 +464,8 @@ fn search<const CUT: bool, F: Fn(Steps, isize, isize) -> f64>(
             expanded,
         }
     });
-    *spare_open = Some(open);
-    finish(grid, scratch, start, goal, path)
+    **spare_open = Some(open);
+    path
 }
 
 /// Hands a search's memory back to its grid and reports its result: `path`, or
@@ -394,7 +490,12 @@ mod tests {
     #[test]
     fn open_grid_diagonal_is_octile() {
         let g = grid(&["....", "....", "...."]);
-        for h in [Heuristic::Euclidean, Heuristic::Octile, Heuristic::Zero] {
+        for h in [
+            Heuristic::Euclidean,
+            Heuristic::Octile,
+            Heuristic::Zero,
+            Heuristic::Bfs,
+        ] {
             let p = astar(
                 &g,
                 (0, 0),
@@ -473,7 +574,7 @@ mod tests {
         let methods = [Method::AStar, Method::JumpPoint, Method::AStar];
         for (m, h) in methods
             .into_iter()
-            .flat_map(|m| [Heuristic::Euclidean, Heuristic::Octile].map(|h| (m, h)))
+            .flat_map(|m| [Heuristic::Euclidean, Heuristic::Octile, Heuristic::Bfs].map(|h| (m, h)))
         {
             let opts = AStarOptions {
                 heuristic: h,
@@ -553,9 +654,15 @@ mod tests {
             occ[goal] = false;
             let g = OccupancyGrid::new(occ, rows, cols, 1.0, [0.0, 0.0]).unwrap();
             let d = bellman_ford(&g, (0, 0));
-            let combos = [Method::AStar, Method::JumpPoint]
-                .into_iter()
-                .flat_map(|m| [Heuristic::Euclidean, Heuristic::Octile, Heuristic::Zero].map(|h| (m, h)));
+            let combos = [Method::AStar, Method::JumpPoint].into_iter().flat_map(|m| {
+                [
+                    Heuristic::Euclidean,
+                    Heuristic::Octile,
+                    Heuristic::Zero,
+                    Heuristic::Bfs,
+                ]
+                .map(|h| (m, h))
+            });
             for (m, h) in combos {
                 let opts = AStarOptions {
                     heuristic: h,

@@ -20,7 +20,9 @@
 //! bit maps (module `scan_maps`) and a scan of any length is a 64-cell window and a bit
 //! count. Diagonal scans step cell by cell, each step running the two straight scans.
 
-use crate::astar::{check_endpoints, finish, rank, unrank, AStarOptions, Divider, GridPath, Steps, MOVES};
+use crate::astar::{
+    check_endpoints, finish, rank, unrank, AStarOptions, Divider, Estimate, GridPath, Steps, MOVES,
+};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use crate::open_list::OpenList;
@@ -156,12 +158,6 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         (r as isize - 1, c as isize - 1)
     };
     let (s, t) = (pad(start), pad(goal));
-    let (gr, gc) = (goal.0 as isize, goal.1 as isize);
-    let f_of = |g: Steps, (r, c): (isize, isize)| {
-        options
-            .heuristic
-            .f(g, (r - gr).unsigned_abs(), (c - gc).unsigned_abs())
-    };
     // best: cost ranks (see `astar::rank`; blocked cells marked); arrival: the direction a jump point was reached
     // in, plus CLOSED_FLAG once expanded; parent: the jump point it was reached from.
     let mut scratch = grid.search_cache().take(grid, true);
@@ -171,7 +167,13 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         parent,
         touched,
         open: spare_open,
+        moves,
     } = &mut scratch;
+    // No estimate when the move count finds the start cut off: there is no path.
+    let Some(estimate) = Estimate::new(grid, options.heuristic, start, goal, false, moves) else {
+        return finish(grid, scratch, start, goal, None);
+    };
+    let f_of = |g: Steps, (r, c): (isize, isize)| estimate.f(g, r, c);
     best[s as usize] = rank(Steps::ZERO);
     touched.note(start.0 + 1, start.1 + 1);
     let extent = grid.rows().max(grid.cols());

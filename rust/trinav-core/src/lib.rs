@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod grid;
 pub mod jps;
 pub mod kinematics;
+mod move_counts;
 mod open_list;
 mod scan_maps;
 mod scratch;

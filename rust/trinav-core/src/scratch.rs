@@ -2,6 +2,7 @@
 
 use crate::astar::{BLOCKED, UNREACHED};
 use crate::grid::OccupancyGrid;
+use crate::move_counts::{FreeTiles, MoveScratch};
 use crate::open_list::OpenList;
 use crate::scan_maps::ScanMaps;
 use std::sync::{Mutex, OnceLock};
@@ -35,6 +36,8 @@ pub(crate) struct SearchCache {
     free: OnceLock<Vec<u8>>,
     /// Where straight scans stop (jump point search only).
     scan_maps: OnceLock<ScanMaps>,
+    /// The free cells as bits (the `bfs` heuristic only).
+    free_tiles: OnceLock<FreeTiles>,
     spare: Mutex<Option<Scratch>>,
 }
 
@@ -51,6 +54,8 @@ pub(crate) struct Scratch {
     pub(crate) touched: Touched,
     /// The open list of the last search, for its buffers.
     pub(crate) open: Option<OpenList>,
+    /// The breadth-first search of the `bfs` heuristic (empty until one runs).
+    pub(crate) moves: MoveScratch,
 }
 
 /// The written span `(first, last)` of columns of each padded row.
@@ -104,6 +109,13 @@ impl SearchCache {
             .get_or_init(|| ScanMaps::new(self.free(grid), grid.rows() + 2, grid.cols() + 2))
     }
 
+    /// The free cells of `grid` as tiles of bits, for the move counts of the `bfs`
+    /// heuristic.
+    pub(crate) fn free_tiles(&self, grid: &OccupancyGrid) -> &FreeTiles {
+        self.free_tiles
+            .get_or_init(|| FreeTiles::new(self.free(grid), grid.rows() + 2, grid.cols() + 2))
+    }
+
     /// Cleared arrays for `grid` (this cache's grid), with `parent` if `with_parent`: the
     /// spare ones if any, else new ones.
     pub(crate) fn take(&self, grid: &OccupancyGrid, with_parent: bool) -> Scratch {
@@ -116,6 +128,7 @@ impl SearchCache {
             parent: Vec::new(),
             touched: Touched::new(rows),
             open: None,
+            moves: MoveScratch::default(),
         });
         if with_parent && scratch.parent.is_empty() {
             scratch.parent = vec![0; len];
@@ -126,9 +139,16 @@ impl SearchCache {
     /// Keeps `scratch` for the next search on `grid`, after clearing what it wrote.
     pub(crate) fn give(&self, grid: &OccupancyGrid, mut scratch: Scratch) {
         let Scratch {
-            best, step, touched, ..
+            best,
+            step,
+            touched,
+            moves,
+            ..
         } = &mut scratch;
         touched.clear(best, step, self.free(grid), grid.cols() + 2);
+        if let Some(tiles) = self.free_tiles.get() {
+            moves.clear(tiles);
+        }
         if let Ok(mut spare) = self.spare.lock() {
             *spare = Some(scratch);
         }

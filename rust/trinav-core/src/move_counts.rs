@@ -1,0 +1,475 @@
+//! The fewest moves from every cell to the goal, by a breadth-first search on 8 x 8 tiles
+//! of bits: the table behind [`Heuristic::Bfs`](crate::astar::Heuristic::Bfs).
+//!
+//! Why: a path of `s` straight and `d` diagonal steps makes `s + d >= K` moves, `K` the
+//! fewest moves from its cell to the goal, and covers `s + 2d >= M`, `M` the Manhattan
+//! distance (a step changes `|dr| + |dc|` by at most 1, a diagonal one by at most 2). So its
+//! cost is at least the cheapest `s + sqrt2 d` meeting both: `K` when `K >= M`, else
+//! `(2K - M) + (M - K) sqrt2`. In free space that is the octile distance; in clutter the
+//! corner rule makes diagonal moves scarce, `K` grows, and the bound comes within a cell of
+//! the true cost where the octile one falls short by a tenth of the path (on the 1024 x
+//! 1024 grid with 20 % random blocks A* then expands about 2,400 cells, not 307,000).
+//! `K` changes by at most one per step and `M` by at most one per straight step and two per
+//! diagonal one, so the bound is consistent, and the searches stay exactly optimal.
+//!
+//! The price is the search itself, once per plan. Each level grows its frontier by one
+//! move with shifts and masks, 64 cells (a tile of 8 x 8) at a time, and logs the cells it
+//! reaches. Tiles, not 64 cells of a row: a frontier running down a column would cost a
+//! row word per cell, a tile per eight. The search stops at the level that reaches the
+//! start; a cell it did not reach is at least one move further, which is what the table
+//! says of it.
+
+/// Moves are counted up to this; a count above it reads as this (still a lower bound, and
+/// still changing by at most one per step).
+const CAP: u32 = u16::MAX as u32 - 1;
+
+/// Bits of column 0 and column 7 of a tile (bit `8 * row + col`).
+const COL0: u64 = 0x0101_0101_0101_0101;
+const COL7: u64 = COL0 << 7;
+
+/// A tile's cells each replaced by its neighbour's: the one to the west (`t` the tile,
+/// `w` the tile to its west), east, north and south.
+#[inline(always)]
+fn from_west(t: u64, w: u64) -> u64 {
+    (t << 1) & !COL0 | (w >> 7) & COL0
+}
+#[inline(always)]
+fn from_east(t: u64, e: u64) -> u64 {
+    (t >> 1) & !COL7 | (e << 7) & COL7
+}
+#[inline(always)]
+fn from_north(t: u64, n: u64) -> u64 {
+    t << 8 | n >> 56
+}
+#[inline(always)]
+fn from_south(t: u64, s: u64) -> u64 {
+    t >> 8 | s << 56
+}
+
+/// The free cells of a padded grid (one blocked cell around it, as in `scratch::padded_free`)
+/// as 8 x 8 tiles: padded cell `(row, col)` is bit `8 * (row % 8) + col % 8` of tile
+/// `(row / 8 + 1, col / 8 + 1)`. A ring of zero tiles goes around, so that every tile that
+/// holds a free cell has all eight neighbours.
+pub(crate) struct FreeTiles {
+    tiles: Vec<u64>,
+    /// Tiles per row of tiles.
+    stride: usize,
+    /// Padded columns.
+    cols: usize,
+}
+
+impl FreeTiles {
+    /// The free tiles of the padded free map `free` (`rows x cols` padded cells, 1 = free).
+    pub(crate) fn new(free: &[u8], rows: usize, cols: usize) -> Self {
+        let stride = cols.div_ceil(8) + 2;
+        let mut tiles = vec![0u64; (rows.div_ceil(8) + 2) * stride];
+        for (r, line) in free.chunks_exact(cols).enumerate() {
+            for (c, &f) in line.iter().enumerate() {
+                tiles[(r / 8 + 1) * stride + c / 8 + 1] |= u64::from(f != 0) << (8 * (r % 8) + c % 8);
+            }
+        }
+        Self { tiles, stride, cols }
+    }
+
+    /// Tile index and bit of padded cell `(row, col)`.
+    #[inline]
+    fn at(&self, (r, c): (usize, usize)) -> (usize, u64) {
+        ((r / 8 + 1) * self.stride + c / 8 + 1, 1 << (8 * (r % 8) + c % 8))
+    }
+}
+
+/// The working memory of the move counts of one search, reused between searches on a grid.
+///
+/// Why this layout: each level reads the eight tiles around every tile it computes; what
+/// the search keeps of a tile sits in one place ([`Tile`]). The frontier is a list of
+/// tiles, so a level costs what its frontier holds, whatever its shape. And the counts are
+/// not written cell by cell (a million scattered writes on a 1024 x 1024 grid): each tile a
+/// level reaches is logged once, and a cell's count is found when asked for, by walking
+/// the log of its tile.
+#[derive(Default)]
+pub(crate) struct MoveScratch {
+    /// Per tile of [`FreeTiles`] (same indices).
+    tiles: Vec<Tile>,
+    /// Added to levels in [`Tile::queued`], so that one search's marks mean nothing to the
+    /// next.
+    epoch: u32,
+    /// Every tile a level reached, in order ([`Logged`]). The entries of level `l` start
+    /// at `level_start[l]`; the last level's entries are the frontier.
+    log: Vec<Logged>,
+    level_start: Vec<u32>,
+    /// The tiles the current level computes.
+    queue: Vec<u32>,
+    /// The tiles the search wrote, each once (for [`MoveScratch::clear`]).
+    touched: Vec<u32>,
+}
+
+/// One tile, 64 cells, and what the search keeps of it.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct Tile {
+    /// Free cells not reached by the levels before the current one. Also what the corner
+    /// rule reads: a free side cell reached at an earlier level is as good as blocked,
+    /// since the cell past the corner is then one straight move from it, no later than
+    /// through the corner.
+    avail: u64,
+    /// The frontier of even and odd levels.
+    front: [u64; 2],
+    /// The level (plus `epoch`) that last queued the tile, so that a level computes each
+    /// tile once.
+    queued: u32,
+    /// The last log entry for the tile, or [`NIL`].
+    head: u32,
+}
+
+/// Cells a level reached in one tile: the bits, the tile, and the entry before for the
+/// same tile (or [`NIL`]).
+#[derive(Clone, Copy)]
+struct Logged {
+    bits: u64,
+    at: u32,
+    prev: u32,
+}
+
+const NIL: u32 = u32::MAX;
+
+/// The move counts of a finished breadth-first search, read by the searches' estimates.
+pub(crate) struct MoveCounts<'a> {
+    scratch: &'a MoveScratch,
+    free: &'a FreeTiles,
+    /// What a cell not reached reads: one more than the last level searched.
+    beyond: u32,
+}
+
+impl MoveCounts<'_> {
+    /// A lower bound of the moves from padded cell `j` to the goal (exact up to [`CAP`] for
+    /// the cells the search reached).
+    #[inline]
+    pub(crate) fn at(&self, j: usize) -> u32 {
+        let (at, bit) = self.free.at((j / self.free.cols, j % self.free.cols));
+        let s = self.scratch;
+        let mut e = s.tiles[at].head;
+        while e != NIL {
+            let logged = s.log[e as usize];
+            if logged.bits & bit != 0 {
+                // The level of entry e: the last level starting at or before it.
+                let level = s.level_start.partition_point(|&l| l <= e) - 1;
+                return (level as u32).min(CAP);
+            }
+            e = logged.prev;
+        }
+        self.beyond
+    }
+}
+
+impl MoveScratch {
+    /// Counts the fewest moves from every cell to padded cell `goal` under the corner rule
+    /// `cut` (as in [`crate::astar::AStarOptions::allow_corner_cutting`]), level by level
+    /// until padded cell `start` is reached. `None` when it cannot be: the frontier dies
+    /// out first. The scratch must be cleared ([`MoveScratch::clear`]) before the next call.
+    pub(crate) fn count<'a>(
+        &'a mut self,
+        free: &'a FreeTiles,
+        goal: (usize, usize),
+        start: (usize, usize),
+        cut: bool,
+    ) -> Option<MoveCounts<'a>> {
+        if self.tiles.len() != free.tiles.len() {
+            let tile = |&avail: &u64| Tile {
+                avail,
+                front: [0, 0],
+                queued: 0,
+                head: NIL,
+            };
+            self.tiles = free.tiles.iter().map(tile).collect();
+            self.epoch = 0;
+        }
+        // A search's levels are fewer than the grid's cells.
+        if self.epoch as usize > u32::MAX as usize - 2 * self.tiles.len() * 64 {
+            self.tiles.iter_mut().for_each(|t| t.queued = 0);
+            self.epoch = 0;
+        }
+        let ((goal_at, goal_bit), (start_at, start_bit)) = (free.at(goal), free.at(start));
+        self.tiles[goal_at].front[0] = goal_bit;
+        self.log.push(Logged {
+            bits: goal_bit,
+            at: goal_at as u32,
+            prev: NIL,
+        });
+        self.tiles[goal_at].head = 0;
+        self.touched.push(goal_at as u32);
+        self.level_start.push(0);
+        self.tiles[goal_at].avail &= !goal_bit;
+        let mut level = 0u32;
+        let reached = loop {
+            if self.tiles[start_at].avail & start_bit == 0 {
+                break true;
+            }
+            if *self.level_start.last().unwrap_or(&0) as usize == self.log.len() {
+                break false;
+            }
+            match (level % 2, cut) {
+                (0, false) => self.level::<0, false>(free.stride, level),
+                (0, true) => self.level::<0, true>(free.stride, level),
+                (_, false) => self.level::<1, false>(free.stride, level),
+                (_, true) => self.level::<1, true>(free.stride, level),
+            };
+            level += 1;
+        };
+        self.epoch += level + 1;
+        reached.then_some(MoveCounts {
+            scratch: self,
+            free,
+            beyond: (level + 1).min(CAP),
+        })
+    }
+
+    /// Level `level` of the search: the cells one move from frontier `NOW` (the last
+    /// level's log entries) that were not reached before become frontier `1 - NOW` and the
+    /// next level's entries; frontier `NOW` is cleared.
+    fn level<const NOW: usize, const CUT: bool>(&mut self, stride: usize, level: u32) {
+        let then = 1 - NOW;
+        let from = *self.level_start.last().unwrap_or(&0) as usize;
+        let to = self.log.len();
+        let mark = self.epoch + level + 1;
+        let tiles = &mut self.tiles[..];
+        // The tiles a move from the frontier can reach: its own, and each neighbour that a
+        // frontier cell touches.
+        let queue = &mut self.queue;
+        queue.clear();
+        queue.reserve(9 * (to - from));
+        const ROW0: u64 = 0xff;
+        const ROW7: u64 = ROW0 << 56;
+        for logged in &self.log[from..to] {
+            let t = logged.at as usize;
+            let f = tiles[t].front[NOW];
+            let (n, s, w, e) = (f & ROW0 != 0, f & ROW7 != 0, f & COL0 != 0, f & COL7 != 0);
+            let near = [
+                (t - stride - 1, f & 1 != 0),
+                (t - stride, n),
+                (t - stride + 1, f & 1 << 7 != 0),
+                (t - 1, w),
+                (t, true),
+                (t + 1, e),
+                (t + stride - 1, f & 1 << 56 != 0),
+                (t + stride, s),
+                (t + stride + 1, f & 1 << 63 != 0),
+            ];
+            for (at, wanted) in near {
+                if wanted && tiles[at].queued != mark {
+                    tiles[at].queued = mark;
+                    push_reserved(queue, at as u32);
+                }
+            }
+        }
+        self.level_start.push(to as u32);
+        self.log.reserve(queue.len());
+        self.touched.reserve(queue.len());
+        for &at in queue.iter() {
+            let at = at as usize;
+            let grown = grow::<NOW, CUT>(tiles, at, stride);
+            let tile = &mut tiles[at];
+            let new = grown & tile.avail;
+            if new != 0 {
+                tile.front[then] = new;
+                if tile.head == NIL {
+                    push_reserved(&mut self.touched, at as u32);
+                }
+                push_reserved(
+                    &mut self.log,
+                    Logged {
+                        bits: new,
+                        at: at as u32,
+                        prev: tile.head,
+                    },
+                );
+                tile.head = self.log.len() as u32 - 1;
+            }
+        }
+        for logged in &self.log[from..to] {
+            tiles[logged.at as usize].front[NOW] = 0;
+        }
+        // Only now: the corner rule of this level read the cells reached before it.
+        for logged in &self.log[to..] {
+            tiles[logged.at as usize].avail &= !logged.bits;
+        }
+    }
+
+    /// Undoes what the last [`MoveScratch::count`] wrote (`free`: the tiles it ran on).
+    pub(crate) fn clear(&mut self, free: &FreeTiles) {
+        for &at in &self.touched {
+            let at = at as usize;
+            let tile = &mut self.tiles[at];
+            (tile.avail, tile.front, tile.head) = (free.tiles[at], [0, 0], NIL);
+        }
+        self.touched.clear();
+        self.log.clear();
+        self.level_start.clear();
+    }
+}
+
+/// Appends `value` to `v`, whose capacity the caller reserved.
+#[inline(always)]
+fn push_reserved<T>(v: &mut Vec<T>, value: T) {
+    if v.len() == v.capacity() {
+        // Not reached when the caller reserved; kept so that this stays memory-safe.
+        v.reserve(1);
+    }
+    let len = v.len();
+    // SAFETY: len < capacity, ensured above.
+    unsafe {
+        v.as_mut_ptr().add(len).write(value);
+        v.set_len(len + 1);
+    }
+}
+
+/// The cells one move from frontier `NOW` into tile `at` (rows of tiles `stride` apart),
+/// free or not, under the corner rule `CUT`.
+#[inline(always)]
+fn grow<const NOW: usize, const CUT: bool>(tiles: &[Tile], at: usize, stride: usize) -> u64 {
+    assert!(at > stride && at + stride + 1 < tiles.len());
+    // SAFETY: the assert above bounds every index below: rows at -+ stride, tiles -+ 1.
+    let tile = |at: usize| unsafe { tiles.get_unchecked(at) };
+    let f = |at: usize| tile(at).front[NOW];
+    let a = |at: usize| tile(at).avail;
+    let (up, down) = (at - stride, at + stride);
+    // The frontier moved one column east and west, in this tile and those above and below.
+    let east = |t: usize| from_west(f(t), f(t - 1));
+    let west = |t: usize| from_east(f(t), f(t + 1));
+    let (e, e_up, e_down) = (east(at), east(up), east(down));
+    let (w, w_up, w_down) = (west(at), west(up), west(down));
+    let (fc, fu, fd) = (f(at), f(up), f(down));
+    let straight = from_north(fc, fu) | from_south(fc, fd) | e | w;
+    // A diagonal move from (r -+ 1, c -+ 1) to (r, c) passes (r -+ 1, c) and (r, c -+ 1):
+    // the first is the source row moved one column, the second this row.
+    let (ac, au, ad) = (a(at), a(up), a(down));
+    let vertical = |x: u64, x_up: u64, x_down: u64| from_north(x, x_up) | from_south(x, x_down);
+    let (side_e, side_w) = (from_west(ac, a(at - 1)), from_east(ac, a(at + 1)));
+    let diagonal = if CUT {
+        vertical(e & ac, e_up & au, e_down & ad)
+            | vertical(e, e_up, e_down) & side_e
+            | vertical(w & ac, w_up & au, w_down & ad)
+            | vertical(w, w_up, w_down) & side_w
+    } else {
+        vertical(e & ac, e_up & au, e_down & ad) & side_e | vertical(w & ac, w_up & au, w_down & ad) & side_w
+    };
+    straight | diagonal
+}
+
+/// The cheapest cost bound of the module docs for `moves` moves and Manhattan distance
+/// `manhattan`, as straight and diagonal step counts.
+#[inline]
+/// `moves` is at least half of `manhattan` (a move covers at most two).
+pub(crate) fn bound(moves: u32, manhattan: u32) -> (u32, u32) {
+    if moves >= manhattan {
+        (moves, 0)
+    } else {
+        (2 * moves - manhattan, manhattan - moves)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::VecDeque;
+
+    /// Moves from every cell to `goal` by a plain breadth-first search over cells (padded
+    /// map `free`, `cols` padded columns), `None` where unreachable.
+    fn reference(free: &[u8], cols: usize, goal: usize, cut: bool) -> Vec<Option<u32>> {
+        let mut dist = vec![None; free.len()];
+        dist[goal] = Some(0);
+        let mut queue = VecDeque::from([goal]);
+        while let Some(i) = queue.pop_front() {
+            let (r, c) = ((i / cols) as isize, (i % cols) as isize);
+            for dr in -1..=1isize {
+                for dc in -1..=1isize {
+                    let at = |r: isize, c: isize| r as usize * cols + c as usize;
+                    let j = at(r + dr, c + dc);
+                    if (dr, dc) == (0, 0) || free[j] == 0 || dist[j].is_some() {
+                        continue;
+                    }
+                    if dr != 0 && dc != 0 {
+                        let (a, b) = (free[at(r + dr, c)] != 0, free[at(r, c + dc)] != 0);
+                        if !(if cut { a || b } else { a && b }) {
+                            continue;
+                        }
+                    }
+                    dist[j] = Some(dist[i].unwrap() + 1);
+                    queue.push_back(j);
+                }
+            }
+        }
+        dist
+    }
+
+    /// The tile search counts what a cell-by-cell search counts, up to the level that
+    /// reaches the start, and one more than that level elsewhere; it reports the start
+    /// cut off exactly when it is. Random maps of 1 % to 60 % blocks, sides 1 to 40 (tiles
+    /// of 8 cut across), both corner rules, the scratch reused throughout.
+    #[test]
+    fn counts_equal_a_plain_breadth_first_search() {
+        let mut seed = 11u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as usize
+        };
+        for round in 0..300 {
+            let (rows, cols) = (1 + next() % 40, 1 + next() % 40);
+            let density = [1, 10, 30, 45, 60][round % 5];
+            let (w, h) = (cols + 2, rows + 2);
+            let mut free = vec![0u8; w * h];
+            for r in 1..=rows {
+                for c in 1..=cols {
+                    free[r * w + c] = u8::from(next() % 100 >= density);
+                }
+            }
+            let cut = round % 2 == 1;
+            let tiles = FreeTiles::new(&free, h, w);
+            // A scratch serves one map (as it does one grid), for several searches.
+            let mut scratch = MoveScratch::default();
+            for _ in 0..3 {
+                let mut pick = || (1 + next() % rows, 1 + next() % cols);
+                let (goal, start) = (pick(), pick());
+                if free[goal.0 * w + goal.1] == 0 || free[start.0 * w + start.1] == 0 {
+                    continue;
+                }
+                let want = reference(&free, w, goal.0 * w + goal.1, cut);
+                let start_moves = want[start.0 * w + start.1];
+                match scratch.count(&tiles, goal, start, cut) {
+                    None => assert_eq!(start_moves, None, "round {round}: start reachable"),
+                    Some(counts) => {
+                        let last = start_moves.expect("start unreachable but counted");
+                        for (j, &d) in want.iter().enumerate() {
+                            let expect = match d {
+                                Some(d) if d <= last => d,
+                                _ => last + 1,
+                            };
+                            assert_eq!(counts.at(j), expect, "round {round}, cell {j}");
+                        }
+                    }
+                }
+                scratch.clear(&tiles);
+            }
+        }
+    }
+
+    #[test]
+    fn bound_is_the_cheapest_step_mix() {
+        // Brute force over step mixes: s straight and d diagonal steps with s + d >= k and
+        // s + 2d >= m, the cheapest s + sqrt2 d.
+        for m in 0..30u32 {
+            for k in m.div_ceil(2)..40 {
+                let (s, d) = bound(k, m);
+                assert!(s + d >= k && s + 2 * d >= m);
+                let cost = |s: u32, d: u32| f64::from(s) + f64::from(d) * std::f64::consts::SQRT_2;
+                let best = (0..60)
+                    .flat_map(|d| (0..60).map(move |s| (s, d)))
+                    .filter(|&(s, d)| s + d >= k && s + 2 * d >= m)
+                    .map(|(s, d)| cost(s, d))
+                    .fold(f64::INFINITY, f64::min);
+                assert!((cost(s, d) - best).abs() < 1e-9, "k {k}, m {m}");
+            }
+        }
+    }
+}
