@@ -1,6 +1,6 @@
 """A* on a 1024 x 1024 grid with 20 % random blocks, corner to corner.
 
-Rust (plain A* and jump point search, Euclidean and octile heuristics) beside the
+Rust (plain A* and jump point search; Euclidean, octile and bfs heuristics) beside the
 pure-Python twin, and beside pyastar2d where installed (``pip install .[peers]``).
 pyastar2d solves an easier problem: diagonal steps cost 1 (not sqrt 2) and corners may be
 cut, so its paths are not length-optimal; it is here as a speed reference only.
@@ -19,7 +19,7 @@ GROUP = "astar-1024x1024-20pct"
 
 
 @pytest.mark.parametrize("method", ["astar", "jps"])
-@pytest.mark.parametrize("heuristic", ["euclidean", "octile"])
+@pytest.mark.parametrize("heuristic", ["euclidean", "octile", "bfs"])
 def test_rust(benchmark, grid_1024, method, heuristic):
     benchmark.group = GROUP
     _, grid, start, goal = grid_1024
@@ -54,14 +54,15 @@ def test_pyastar2d(benchmark, grid_1024):
     )
 
 
-def test_rust_first_search(benchmark, grid_1024):
+@pytest.mark.parametrize("heuristic", ["octile", "bfs"])
+def test_rust_first_search(benchmark, grid_1024, heuristic):
     """The first search on a fresh grid: it also builds the grid's search memory (the cases
     above reuse it, as replanning on one grid does). The grid is made outside the timing."""
     benchmark.group = GROUP
     occ, _, start, goal = grid_1024
 
     def fresh_grid():
-        return (tn.OccupancyGrid(occ), start, goal), {"heuristic": "octile"}
+        return (tn.OccupancyGrid(occ), start, goal), {"heuristic": heuristic}
 
     path = benchmark.pedantic(tn.astar, setup=fresh_grid, rounds=15, iterations=1)
     benchmark.extra_info.update(cost=path.cost, expanded=path.expanded)

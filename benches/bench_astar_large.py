@@ -58,7 +58,7 @@ def grid_4096():
 
 
 @pytest.mark.parametrize("method", ["astar", "jps"])
-@pytest.mark.parametrize("heuristic", ["euclidean", "octile"])
+@pytest.mark.parametrize("heuristic", ["euclidean", "octile", "bfs"])
 def test_rust_4096(benchmark, grid_4096, method, heuristic):
     benchmark.group = GROUP
     start, goal = (0.5, 0.5), (N - 0.5, N - 0.5)

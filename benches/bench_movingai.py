@@ -1,6 +1,6 @@
-"""Plain A* beside jump point search on the MovingAI maps (octile heuristic): the 30 longest
-queries of each map's ``.scen`` file, timed as one batch, beside pyastar2d where installed
-(its paths are not optimal: unit diagonals, corner cutting).
+"""Plain A* beside jump point search on the MovingAI maps (octile and bfs heuristics): the 30
+longest queries of each map's ``.scen`` file, timed as one batch, beside pyastar2d where
+installed (its paths are not optimal: unit diagonals, corner cutting).
 
 Random clutter (the 1024 x 1024 benchmark) is JPS's worst case; maps with rooms, streets or
 wide corridors are where it pays. The data are the project's MovingAI files
@@ -46,13 +46,14 @@ def queries(request):
 
 
 @pytest.mark.parametrize("method", ["astar", "jps"])
-def test_rust(benchmark, queries, method):
+@pytest.mark.parametrize("heuristic", ["octile", "bfs"])
+def test_rust(benchmark, queries, method, heuristic):
     name, grid, rows = queries
     benchmark.group = f"{GROUP_PREFIX}-{name}"
 
     def plan_all():
         return [
-            tn.astar(grid, r.start_xy, r.goal_xy, heuristic="octile", method=method) for r in rows
+            tn.astar(grid, r.start_xy, r.goal_xy, heuristic=heuristic, method=method) for r in rows
         ]
 
     paths = benchmark(plan_all)

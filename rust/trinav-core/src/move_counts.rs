@@ -19,6 +19,8 @@
 //! start; a cell it did not reach is at least one move further, which is what the table
 //! says of it.
 
+use std::cell::RefCell;
+
 /// Moves are counted up to this; a count above it reads as this (still a lower bound, and
 /// still changing by at most one per step).
 const CAP: u32 = u16::MAX as u32 - 1;
@@ -101,6 +103,19 @@ pub(crate) struct MoveScratch {
     queue: Vec<u32>,
     /// The tiles the search wrote, each once (for [`MoveScratch::clear`]).
     touched: Vec<u32>,
+    /// The counts of the tiles read so far.
+    decoded: Decoded,
+}
+
+/// The counts of each tile read, worked out from its log entries on its first read: the
+/// searches read the tiles along their way, a small part of those the count reached.
+#[derive(Default)]
+struct Decoded {
+    /// Per tile, its index in `counts`, or [`NIL`].
+    index: Vec<u32>,
+    counts: Vec<[u16; 64]>,
+    /// The tiles with an index (for [`MoveScratch::clear`]).
+    tiles: Vec<u32>,
 }
 
 /// One tile, 64 cells, and what the search keeps of it.
@@ -134,7 +149,10 @@ const NIL: u32 = u32::MAX;
 
 /// The move counts of a finished breadth-first search, read by the searches' estimates.
 pub(crate) struct MoveCounts<'a> {
-    scratch: &'a MoveScratch,
+    tiles: &'a [Tile],
+    log: &'a [Logged],
+    level_start: &'a [u32],
+    decoded: RefCell<&'a mut Decoded>,
     free: &'a FreeTiles,
     /// What a cell not reached reads: one more than the last level searched.
     beyond: u32,
@@ -146,18 +164,35 @@ impl MoveCounts<'_> {
     #[inline]
     pub(crate) fn at(&self, j: usize) -> u32 {
         let (at, bit) = self.free.at((j / self.free.cols, j % self.free.cols));
-        let s = self.scratch;
-        let mut e = s.tiles[at].head;
+        let mut decoded = self.decoded.borrow_mut();
+        let mut k = decoded.index[at];
+        if k == NIL {
+            k = self.decode(&mut decoded, at);
+        }
+        u32::from(decoded.counts[k as usize][bit.trailing_zeros() as usize])
+    }
+
+    /// Works out the counts of tile `at` from its log entries; returns their index.
+    #[cold]
+    fn decode(&self, decoded: &mut Decoded, at: usize) -> u32 {
+        let mut counts = [self.beyond as u16; 64];
+        let mut e = self.tiles[at].head;
         while e != NIL {
-            let logged = s.log[e as usize];
-            if logged.bits & bit != 0 {
-                // The level of entry e: the last level starting at or before it.
-                let level = s.level_start.partition_point(|&l| l <= e) - 1;
-                return (level as u32).min(CAP);
+            let logged = self.log[e as usize];
+            // The level of entry e: the last level starting at or before it.
+            let level = (self.level_start.partition_point(|&l| l <= e) - 1) as u32;
+            let mut bits = logged.bits;
+            while bits != 0 {
+                counts[bits.trailing_zeros() as usize] = level.min(CAP) as u16;
+                bits &= bits - 1;
             }
             e = logged.prev;
         }
-        self.beyond
+        let k = decoded.counts.len() as u32;
+        decoded.counts.push(counts);
+        decoded.index[at] = k;
+        decoded.tiles.push(at as u32);
+        k
     }
 }
 
@@ -181,6 +216,7 @@ impl MoveScratch {
                 head: NIL,
             };
             self.tiles = free.tiles.iter().map(tile).collect();
+            self.decoded.index = vec![NIL; free.tiles.len()];
             self.epoch = 0;
         }
         // A search's levels are fewer than the grid's cells.
@@ -217,7 +253,10 @@ impl MoveScratch {
         };
         self.epoch += level + 1;
         reached.then_some(MoveCounts {
-            scratch: self,
+            tiles: &self.tiles,
+            log: &self.log,
+            level_start: &self.level_start,
+            decoded: RefCell::new(&mut self.decoded),
             free,
             beyond: (level + 1).min(CAP),
         })
@@ -304,6 +343,12 @@ impl MoveScratch {
         self.touched.clear();
         self.log.clear();
         self.level_start.clear();
+        let decoded = &mut self.decoded;
+        for &at in &decoded.tiles {
+            decoded.index[at as usize] = NIL;
+        }
+        decoded.tiles.clear();
+        decoded.counts.clear();
     }
 }
 
