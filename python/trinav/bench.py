@@ -19,7 +19,7 @@ sizes (A* on 256 x 256 instead of 1024 x 1024, rollout 200 instead of 1000 seque
 the 25-circle forest only, the full-stack episode only): the pytest suite's sizes are fixed
 in its files.
 
-Cases (groups): A* (Rust plain and jump point search with Euclidean and octile heuristics,
+Cases (groups): A* (Rust plain and jump point search with Euclidean, octile and bfs heuristics,
 the Python twin of each search with octile; the twin is compared with the Rust case of the
 same method and heuristic), batch rollout (Rust, Python twin, vectorised NumPy), one DWA
 step (Rust, Python twin) in forests of 25, 100 and 400 circles, the planning cycle on the
@@ -357,7 +357,7 @@ def builtin_cases(
         group = f"astar-{n}x{n}-20pct"
         grid, start, goal, seed = _astar_case(n)
         for method in ("astar", "jps"):
-            for h in ("euclidean", "octile"):
+            for h in ("euclidean", "octile", "bfs"):
                 plan = partial(tn.astar, grid, start, goal, heuristic=h, method=method)
                 path = plan()
                 params = {"heuristic": h, "method": method}
