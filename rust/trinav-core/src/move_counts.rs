@@ -19,6 +19,7 @@
 //! start; a cell it did not reach is at least one move further, which is what the table
 //! says of it.
 
+use crate::scan_maps::pack8;
 use std::cell::RefCell;
 
 /// Moves are counted up to this; a count above it reads as this (still a lower bound, and
@@ -66,8 +67,9 @@ impl FreeTiles {
         let stride = cols.div_ceil(8) + 2;
         let mut tiles = vec![0u64; (rows.div_ceil(8) + 2) * stride];
         for (r, line) in free.chunks_exact(cols).enumerate() {
-            for (c, &f) in line.iter().enumerate() {
-                tiles[(r / 8 + 1) * stride + c / 8 + 1] |= u64::from(f != 0) << (8 * (r % 8) + c % 8);
+            let row = &mut tiles[(r / 8 + 1) * stride + 1..];
+            for (tile, eight) in row.iter_mut().zip(line.chunks(8)) {
+                *tile |= pack8(eight) << (8 * (r % 8));
             }
         }
         Self { tiles, stride, cols }
@@ -271,8 +273,10 @@ impl MoveScratch {
         let to = self.log.len();
         let mark = self.epoch + level + 1;
         let tiles = &mut self.tiles[..];
-        // The tiles a move from the frontier can reach: its own, and each neighbour that a
-        // frontier cell touches.
+        // The tiles a move from the frontier may gain cells in: those where the frontier,
+        // spread by one cell (its own tile) or carried over an edge (the neighbours), meets
+        // free cells not yet reached. Most tiles beside the frontier have none left there,
+        // and computing one costs far more than this test.
         let queue = &mut self.queue;
         queue.clear();
         queue.reserve(9 * (to - from));
@@ -280,21 +284,25 @@ impl MoveScratch {
         const ROW7: u64 = ROW0 << 56;
         for logged in &self.log[from..to] {
             let t = logged.at as usize;
+            // Frontier tiles hold free cells, so they are inside the ring of zero tiles.
+            assert!(t > stride && t + stride + 1 < tiles.len());
             let f = tiles[t].front[NOW];
-            let (n, s, w, e) = (f & ROW0 != 0, f & ROW7 != 0, f & COL0 != 0, f & COL7 != 0);
+            let across = from_west(f, 0) | f | from_east(f, 0);
+            let down = from_north(f, 0) | f | from_south(f, 0);
+            let a = |at: usize| tiles[at].avail;
             let near = [
-                (t - stride - 1, f & 1 != 0),
-                (t - stride, n),
-                (t - stride + 1, f & 1 << 7 != 0),
-                (t - 1, w),
-                (t, true),
-                (t + 1, e),
-                (t + stride - 1, f & 1 << 56 != 0),
-                (t + stride, s),
-                (t + stride + 1, f & 1 << 63 != 0),
+                (t, (from_north(across, 0) | across | from_south(across, 0)) & a(t)),
+                (t - stride, (across & ROW0) << 56 & a(t - stride)),
+                (t + stride, (across & ROW7) >> 56 & a(t + stride)),
+                (t - 1, (down & COL0) << 7 & a(t - 1)),
+                (t + 1, (down & COL7) >> 7 & a(t + 1)),
+                (t - stride - 1, f << 63 & a(t - stride - 1)),
+                (t - stride + 1, (f >> 7 & 1) << 56 & a(t - stride + 1)),
+                (t + stride - 1, (f >> 56 & 1) << 7 & a(t + stride - 1)),
+                (t + stride + 1, f >> 63 & a(t + stride + 1)),
             ];
-            for (at, wanted) in near {
-                if wanted && tiles[at].queued != mark {
+            for (at, meets) in near {
+                if meets != 0 && tiles[at].queued != mark {
                     tiles[at].queued = mark;
                     push_reserved(queue, at as u32);
                 }

@@ -79,7 +79,7 @@ impl StopRows {
 
 /// Eight cells of 0 (blocked) or 1 (free) as the low eight bits, cell `i` in bit `i`.
 #[inline]
-fn pack8(cells: &[u8]) -> u64 {
+pub(crate) fn pack8(cells: &[u8]) -> u64 {
     let mut eight = [0u8; 8];
     eight[..cells.len()].copy_from_slice(cells);
     // Byte i (bit 8 i) times 2^(56 - 7 i) lands on bit 56 + i; no two products share a bit,
