@@ -38,6 +38,7 @@ fn bench_astar(c: &mut Criterion) {
         ("astar-octile", Method::AStar, Heuristic::Octile),
         ("astar-euclidean", Method::AStar, Heuristic::Euclidean),
         ("jps-octile", Method::JumpPoint, Heuristic::Octile),
+        ("astar-bfs", Method::AStar, Heuristic::Bfs),
     ] {
         let opts = AStarOptions {
             heuristic,
