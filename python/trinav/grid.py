@@ -23,7 +23,7 @@ class OccupancyGrid:
     of cell ``(row, col)`` is ``origin + ((col + 0.5) * resolution, (row + 0.5) * resolution)``.
 
     A grid is immutable. Once planned on, it keeps the working memory of its last search
-    (10 bytes per cell; about 15 after a jump point search, about 3 more after one with the
+    (10 bytes per cell; about 15 after a jump point search, 2 to 7 more after one with the
     ``"bfs"`` heuristic) so that the next search on it maps no fresh memory; that memory goes
     with the grid.
     """

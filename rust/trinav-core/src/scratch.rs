@@ -30,7 +30,7 @@ fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
 /// Why: fresh arrays are fresh pages, and mapping them cost about a quarter of a search on
 /// a 1024 x 1024 grid. Planning again on the same grid, as a navigator replanning does,
 /// now maps none. The price is that a grid keeps about 10 bytes per cell once planned on
-/// (about 15 after a jump point search, which adds its scan maps: 6 bits per cell; about 3
+/// (about 15 after a jump point search, which adds its scan maps: 6 bits per cell; 2 to 7
 /// more after a search with the `bfs` heuristic, for its tiles and the log of its count).
 #[derive(Default)]
 pub(crate) struct SearchCache {
