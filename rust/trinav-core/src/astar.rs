@@ -2,8 +2,9 @@
 //!
 //! Steps cost `resolution` (straight) or `resolution * sqrt(2)` (diagonal). By default a
 //! diagonal step needs both cells it squeezes between to be free (no corner cutting, the
-//! MovingAI convention). With a consistent heuristic (Euclidean, octile or zero) the first
-//! time a cell is expanded its cost is optimal, so the returned path is a shortest path.
+//! MovingAI convention). With a consistent heuristic (Euclidean, octile, zero, or the bound
+//! of module `move_counts`) the first time a cell is expanded its cost is optimal, so the
+//! returned path is a shortest path.
 //!
 //! Costs are exact step counts (`Steps`): equal costs are equal bit for bit whatever the
 //! order of the steps, so ties are real ties and the open list can bucket equal `f` values.
@@ -172,7 +173,8 @@ impl Heuristic {
     /// Estimate `f = g + h` (cells) of a cell reached at cost `g`, `dr` rows and `dc`
     /// columns from the goal. The octile `h` is itself a step count
     /// (`|dr - dc|` straight, `min` diagonal), so equal octile `f` values are bit-equal.
-    /// [`Heuristic::Bfs`] needs its move counts: see [`Estimate`].
+    /// [`Heuristic::Bfs`] reads as octile here, its bound without the move counts; the
+    /// searches go through [`Estimate`], which has them.
     #[inline]
     pub(crate) fn f(self, g: Steps, dr: usize, dc: usize) -> f64 {
         match self {
@@ -191,8 +193,9 @@ impl Heuristic {
 pub(crate) struct Estimate<'a> {
     heuristic: Heuristic,
     goal: (isize, isize),
-    /// Row stride of the padded grid, and the move counts (per padded cell).
+    /// Row stride of the padded grid.
     w: usize,
+    /// The move counts of [`Heuristic::Bfs`] (per padded cell).
     moves: Option<MoveCounts<'a>>,
 }
 

@@ -222,7 +222,7 @@ impl MoveScratch {
             self.epoch = 0;
         }
         // A search's levels are fewer than the grid's cells.
-        if self.epoch as usize > u32::MAX as usize - 2 * self.tiles.len() * 64 {
+        if self.epoch as usize > (u32::MAX as usize).saturating_sub(2 * self.tiles.len() * 64) {
             self.tiles.iter_mut().for_each(|t| t.queued = 0);
             self.epoch = 0;
         }
@@ -409,9 +409,10 @@ fn grow<const NOW: usize, const CUT: bool>(tiles: &[Tile], at: usize, stride: us
 }
 
 /// The cheapest cost bound of the module docs for `moves` moves and Manhattan distance
-/// `manhattan`, as straight and diagonal step counts.
+/// `manhattan`, as straight and diagonal step counts. `moves` is at least half of
+/// `manhattan` (a move covers at most two; the callers pass at least the Chebyshev
+/// distance).
 #[inline]
-/// `moves` is at least half of `manhattan` (a move covers at most two).
 pub(crate) fn bound(moves: u32, manhattan: u32) -> (u32, u32) {
     if moves >= manhattan {
         (moves, 0)
