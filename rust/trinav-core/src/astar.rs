@@ -193,8 +193,6 @@ impl Heuristic {
 pub(crate) struct Estimate<'a> {
     heuristic: Heuristic,
     goal: (isize, isize),
-    /// Row stride of the padded grid.
-    w: usize,
     /// The move counts of [`Heuristic::Bfs`] (per padded cell).
     moves: Option<MoveCounts<'a>>,
 }
@@ -221,7 +219,6 @@ impl<'a> Estimate<'a> {
         Some(Self {
             heuristic,
             goal: (goal.0 as isize, goal.1 as isize),
-            w: grid.cols() + 2,
             moves,
         })
     }
@@ -235,8 +232,9 @@ impl<'a> Estimate<'a> {
             Some(moves) => {
                 // At least the Chebyshev distance, which also covers the cells the count
                 // did not reach; both bounds change by at most one per move.
-                let j = (r + 1) as usize * self.w + (c + 1) as usize;
-                let k = moves.at(j).max(dr.max(dc) as u32);
+                let k = moves
+                    .at(((r + 1) as usize, (c + 1) as usize))
+                    .max(dr.max(dc) as u32);
                 let (straight, diagonal) = bound(k, (dr + dc) as u32);
                 g.plus(Steps(u64::from(straight) << 32 | u64::from(diagonal)))
                     .cells()

@@ -57,8 +57,6 @@ pub(crate) struct FreeTiles {
     tiles: Vec<u64>,
     /// Tiles per row of tiles.
     stride: usize,
-    /// Padded columns.
-    cols: usize,
 }
 
 impl FreeTiles {
@@ -72,7 +70,7 @@ impl FreeTiles {
                 *tile |= pack8(eight) << (8 * (r % 8));
             }
         }
-        Self { tiles, stride, cols }
+        Self { tiles, stride }
     }
 
     /// Tile index and bit of padded cell `(row, col)`.
@@ -161,11 +159,11 @@ pub(crate) struct MoveCounts<'a> {
 }
 
 impl MoveCounts<'_> {
-    /// A lower bound of the moves from padded cell `j` to the goal (exact up to [`CAP`] for
-    /// the cells the search reached).
+    /// A lower bound of the moves from padded cell `cell` to the goal (exact up to [`CAP`]
+    /// for the cells the search reached).
     #[inline]
-    pub(crate) fn at(&self, j: usize) -> u32 {
-        let (at, bit) = self.free.at((j / self.free.cols, j % self.free.cols));
+    pub(crate) fn at(&self, cell: (usize, usize)) -> u32 {
+        let (at, bit) = self.free.at(cell);
         let mut decoded = self.decoded.borrow_mut();
         let mut k = decoded.index[at];
         if k == NIL {
@@ -499,7 +497,7 @@ mod tests {
                                 Some(d) if d <= last => d,
                                 _ => last + 1,
                             };
-                            assert_eq!(counts.at(j), expect, "round {round}, cell {j}");
+                            assert_eq!(counts.at((j / w, j % w)), expect, "round {round}, cell {j}");
                         }
                     }
                 }
