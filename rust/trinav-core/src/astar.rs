@@ -485,6 +485,7 @@ pub(crate) fn finish(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::Lcg;
 
     use crate::grid::from_art as grid;
 
@@ -639,13 +640,8 @@ mod tests {
 
     #[test]
     fn optimal_on_random_grids() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) as usize
-        };
+        let mut rng = Lcg::new(7);
+        let mut next = || rng.index();
         for _ in 0..300 {
             let (rows, cols) = (3 + next() % 12, 3 + next() % 12);
             let occ: Vec<bool> = (0..rows * cols).map(|_| next() % 100 < 30).collect();

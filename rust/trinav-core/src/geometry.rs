@@ -303,6 +303,7 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::Lcg;
 
     fn world() -> World {
         World::new(
@@ -325,13 +326,8 @@ mod tests {
 
     #[test]
     fn indexed_distance_equals_brute_force() {
-        let mut seed = 3u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = Lcg::new(3);
+        let mut rnd = || rng.unit();
         for n in [1, 5, 40, 300] {
             let circles: Vec<[f64; 3]> = (0..n)
                 .map(|_| [rnd() * 30.0 - 5.0, rnd() * 20.0 - 2.0, rnd() * 1.5])

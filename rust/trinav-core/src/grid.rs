@@ -339,6 +339,7 @@ pub(crate) fn from_art(rows: &[&str]) -> OccupancyGrid {
 mod tests {
     use super::*;
     use crate::geometry::Bounds;
+    use crate::test_rng::Lcg;
 
     #[test]
     fn inflation_is_conservative_and_tight() {
@@ -380,12 +381,9 @@ mod tests {
     fn distance_field_matches_brute_force() {
         let (rows, cols) = (13, 17);
         let mut occ = vec![false; rows * cols];
-        let mut seed = 12345u64;
+        let mut rng = Lcg::new(12345);
         for o in occ.iter_mut() {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            *o = (seed >> 33).is_multiple_of(7);
+            *o = rng.index().is_multiple_of(7);
         }
         let g = OccupancyGrid::new(occ.clone(), rows, cols, 0.5, [0.0, 0.0]).unwrap();
         let df = g.distance_field();

@@ -401,16 +401,14 @@ pub fn check_commands(commands: &[Command]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::Lcg;
 
     #[test]
     fn sin_cos_matches_the_c_library() {
-        let mut seed = 99u64;
+        let mut rng = Lcg::new(99);
         let mut worst: f64 = 0.0;
         for k in 0..200_000 {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            let u = rng.unit();
             let a = if k % 2 == 0 {
                 (2.0 * u - 1.0) * 8.0 * PI
             } else {

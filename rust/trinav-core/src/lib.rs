@@ -20,6 +20,8 @@ mod open_list;
 mod scan_maps;
 mod scratch;
 pub mod simplify;
+#[cfg(test)]
+mod test_rng;
 
 pub use astar::{astar, AStarOptions, GridPath, Heuristic, Method};
 pub use dwa::{DwaConfig, DwaPlan, Weights};

@@ -422,6 +422,7 @@ pub(crate) fn bound(moves: u32, manhattan: u32) -> (u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::Lcg;
     use std::collections::VecDeque;
 
     /// Moves from every cell to `goal` by a plain breadth-first search over cells (padded
@@ -459,13 +460,8 @@ mod tests {
     /// of 8 cut across), both corner rules, the scratch reused throughout.
     #[test]
     fn counts_equal_a_plain_breadth_first_search() {
-        let mut seed = 11u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) as usize
-        };
+        let mut rng = Lcg::new(11);
+        let mut next = || rng.index();
         for round in 0..300 {
             let (rows, cols) = (1 + next() % 40, 1 + next() % 40);
             let density = [1, 10, 30, 45, 60][round % 5];

@@ -267,19 +267,15 @@ impl OpenList {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::Lcg;
 
     /// The open list pops exactly what a binary heap ordered by `(f, newest first)` pops,
     /// with the clamp of the module docs, on random streams of pushes and pops, also when
     /// restarted from a list left with entries in it.
     #[test]
     fn pops_in_heap_order() {
-        let mut seed = 3u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = Lcg::new(3);
+        let mut next = || rng.unit();
         let mut previous: Option<OpenList> = None;
         for round in 0..200 {
             // Coarse values make exact ties common; long jumps exercise the overflow heap.

@@ -238,6 +238,7 @@ impl ScanMaps {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::Lcg;
 
     /// Cell-by-cell scan of a 0/1 map with `cols` columns from `(row, col)` along the row by
     /// `step`: the steps to the first jump point, `None` if blocked first (the reference).
@@ -283,13 +284,8 @@ mod tests {
 
     #[test]
     fn scans_match_cell_by_cell_scans() {
-        let mut seed = 11u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) as usize
-        };
+        let mut rng = Lcg::new(11);
+        let mut next = || rng.index();
         for trial in 0..300 {
             let (rows, cols) = (3 + next() % 200, 3 + next() % 200);
             // Sparse maps make long scans that cross several windows.
