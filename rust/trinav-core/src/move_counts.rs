@@ -277,7 +277,6 @@ impl MoveScratch {
         // and computing one costs far more than this test.
         let queue = &mut self.queue;
         queue.clear();
-        queue.reserve(9 * (to - from));
         const ROW0: u64 = 0xff;
         const ROW7: u64 = ROW0 << 56;
         for logged in &self.log[from..to] {
@@ -302,13 +301,11 @@ impl MoveScratch {
             for (at, meets) in near {
                 if meets != 0 && tiles[at].queued != mark {
                     tiles[at].queued = mark;
-                    push_reserved(queue, at as u32);
+                    queue.push(at as u32);
                 }
             }
         }
         self.level_start.push(to as u32);
-        self.log.reserve(queue.len());
-        self.touched.reserve(queue.len());
         for &at in queue.iter() {
             let at = at as usize;
             let grown = grow::<NOW, CUT>(tiles, at, stride);
@@ -317,16 +314,13 @@ impl MoveScratch {
             if new != 0 {
                 tile.front[then] = new;
                 if tile.head == NIL {
-                    push_reserved(&mut self.touched, at as u32);
+                    self.touched.push(at as u32);
                 }
-                push_reserved(
-                    &mut self.log,
-                    Logged {
-                        bits: new,
-                        at: at as u32,
-                        prev: tile.head,
-                    },
-                );
+                self.log.push(Logged {
+                    bits: new,
+                    at: at as u32,
+                    prev: tile.head,
+                });
                 tile.head = self.log.len() as u32 - 1;
             }
         }
@@ -355,21 +349,6 @@ impl MoveScratch {
         }
         decoded.tiles.clear();
         decoded.counts.clear();
-    }
-}
-
-/// Appends `value` to `v`, whose capacity the caller reserved.
-#[inline(always)]
-fn push_reserved<T>(v: &mut Vec<T>, value: T) {
-    if v.len() == v.capacity() {
-        // Not reached when the caller reserved; kept so that this stays memory-safe.
-        v.reserve(1);
-    }
-    let len = v.len();
-    // SAFETY: len < capacity, ensured above.
-    unsafe {
-        v.as_mut_ptr().add(len).write(value);
-        v.set_len(len + 1);
     }
 }
 
