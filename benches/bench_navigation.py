@@ -15,7 +15,7 @@ import itertools
 import pytest
 
 import trinav as tn
-from trinav.navigator import NavConfig, Navigator
+from trinav.sim.navigator import NavConfig, Navigator
 
 GROUP_CYCLE = "planning-cycle"
 GROUP_EPISODE = "episode"

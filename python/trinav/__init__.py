@@ -6,11 +6,17 @@ hot loops (grid A*, rollouts) in a Rust core and pure-Python reference twins of 
 
 from __future__ import annotations
 
-from . import movingai, scenarios
 from ._core import __version__
-from .astar import Path, astar
-from .compare import compare
-from .dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult, ExtraCritic
+from .control.dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult, ExtraCritic
+from .control.mpc import MPCConfig, MPCController, MPCResult
+from .control.pid import (
+    PID,
+    LoopGains,
+    PIDConfig,
+    PIDState,
+    VelocityController,
+    VelocityControllerConfig,
+)
 from .errors import (
     InvalidInputError,
     NoPathError,
@@ -19,15 +25,17 @@ from .errors import (
     ScenarioError,
     TrinavError,
 )
-from .grid import OccupancyGrid
 from .kinematics import UnicycleModel, wrap_angle
-from .mpc import MPCConfig, MPCController, MPCResult
-from .navigator import ARCHITECTURES, NavConfig, Navigator, NavResult
-from .pid import PID, LoopGains, PIDConfig, PIDState, VelocityController, VelocityControllerConfig
-from .plant import Collision, DifferentialDrive, PlantConfig
-from .scenarios import Scenario
-from .simplify import segment_is_free, simplify_path
-from .world import World
+from .lab import scenarios
+from .lab.compare import compare
+from .planning import movingai
+from .planning.astar import Path, astar
+from .planning.grid import OccupancyGrid
+from .planning.simplify import segment_is_free, simplify_path
+from .planning.world import World
+from .sim.navigator import ARCHITECTURES, NavConfig, Navigator, NavResult
+from .sim.plant import Collision, DifferentialDrive, PlantConfig
+from .sim.scenario import Scenario
 
 
 def __getattr__(name: str):
@@ -35,7 +43,7 @@ def __getattr__(name: str):
     if name == "plot":
         import importlib
 
-        return importlib.import_module(".plot", __name__)
+        return importlib.import_module(".lab.plot", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

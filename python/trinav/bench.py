@@ -329,7 +329,7 @@ def builtin_cases(
 ) -> list[Case]:
     """Time the cases with the built-in runner (see the module docs and :func:`run`)."""
     import trinav as tn
-    from trinav.navigator import NavConfig, Navigator
+    from trinav.sim.navigator import NavConfig, Navigator
 
     budget = min_time if min_time is not None else (0.2 if quick else 1.0)
     out: list[Case] = []

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.signal import lfilter
 
 import trinav as tn
-from trinav.pid import matched_setpoint_alpha
+from trinav.control.pid import matched_setpoint_alpha
 
 DT = 0.02
 
@@ -158,7 +158,7 @@ moderate = st.floats(-100, 100, allow_nan=False)
 def pid_configs(draw):
     lo = draw(st.floats(-1.0, 0.9))
     hi = draw(st.floats(lo + 0.05, 1.0))
-    mode = draw(st.sampled_from(tn.pid.ANTI_WINDUP))
+    mode = draw(st.sampled_from(tn.control.pid.ANTI_WINDUP))
     return tn.PIDConfig(
         kp=draw(st.floats(0, 1e6)),
         ki=draw(st.floats(0, 1e6)),

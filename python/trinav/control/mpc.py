@@ -97,12 +97,12 @@ try:  # SciPy is needed to solve, not to import trinav
 except ImportError:  # pragma: no cover - exercised only without SciPy
     minimize = None
 
-from ._validate import STATE, finite, float_array, non_negative, positive
+from .._validate import STATE, finite, float_array, non_negative, positive
+from ..errors import InvalidInputError
+from ..kinematics import UnicycleModel
+from ..planning.world import World
+from ..reference import kinematics as ref_kinematics
 from .dwa import DWAConfig
-from .errors import InvalidInputError
-from .kinematics import UnicycleModel
-from .reference import kinematics as ref_kinematics
-from .world import World
 
 __all__ = ["MPCConfig", "MPCController", "MPCProblem", "MPCResult"]
 
@@ -120,7 +120,7 @@ _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
 
 @dataclass(frozen=True)
 class MPCConfig:
-    """MPC parameters (m, s, rad). Defaults match :class:`~trinav.dwa.DWAConfig`'s
+    """MPC parameters (m, s, rad). Defaults match :class:`~trinav.control.dwa.DWAConfig`'s
     (limits, lags, ``dt``; rate limits = accelerations x planning period 0.1 s)."""
 
     horizon: int = 2

@@ -19,7 +19,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-from .errors import InvalidInputError
+from ..errors import InvalidInputError
 from .grid import OccupancyGrid
 
 PASSABLE = frozenset(".GS")

@@ -9,13 +9,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
-from ._validate import backend as check_backend
-from ._validate import choice, point
-from .errors import NoPathError, OccupiedCellError, OutOfGridError
+from .. import _core
+from .._validate import backend as check_backend
+from .._validate import choice, point
+from ..errors import NoPathError, OccupiedCellError, OutOfGridError
+from ..reference import astar as reference
+from ..reference import jps as reference_jps
 from .grid import Cell, OccupancyGrid
-from .reference import astar as reference
-from .reference import jps as reference_jps
 
 HEURISTICS = ("euclidean", "octile", "zero", "bfs")
 METHODS = ("astar", "jps")

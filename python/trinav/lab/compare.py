@@ -1,6 +1,6 @@
 """Architecture comparison: every architecture on every scenario, in parallel, summarised.
 
-:func:`compare` runs :class:`~trinav.navigator.Navigator` for each ``(scenario,
+:func:`compare` runs :class:`~trinav.sim.navigator.Navigator` for each ``(scenario,
 architecture)`` pair and returns a :class:`Comparison`: one record per run, sorted by
 (scenario, architecture) in the order given, and the tables and figures built from them.
 
@@ -31,7 +31,7 @@ smallest clearance and the compute time over *all* its runs. A second table rest
 same columns to the scenarios that *every* compared architecture reached, so that
 architectures are compared on the same scenarios.
 
-Metrics (see :mod:`trinav.metrics`): path length ratio is the driven length over the
+Metrics (see :mod:`trinav.sim.metrics`): path length ratio is the driven length over the
 simplified A* path's length from the start; RMS jerk is that of the measured linear
 velocity (m/s^3), angular jerk that of the measured angular velocity (rad/s^3); command
 total variation (``cmd_tv_omega``, rad/s) is the summed absolute change of the angular
@@ -66,10 +66,10 @@ from typing import Any, Callable, TextIO, Union, cast
 
 import numpy as np
 
-from . import metrics as _metrics
-from .errors import InvalidInputError
-from .navigator import NavConfig, Navigator, NavResult
-from .scenarios import Scenario
+from ..errors import InvalidInputError
+from ..sim import metrics as _metrics
+from ..sim.navigator import NavConfig, Navigator, NavResult
+from ..sim.scenario import Scenario
 
 __all__ = [
     "compare",
@@ -251,7 +251,7 @@ def _record(name: str, architecture: str, result: NavResult, wall: float, points
 
 
 def _cruise_jerk(times: Any, values: Any, edge: float = CRUISE_EDGE) -> float:
-    """RMS jerk (as :func:`trinav.metrics.rms_jerk`) leaving out the first and last `edge`
+    """RMS jerk (as :func:`trinav.sim.metrics.rms_jerk`) leaving out the first and last `edge`
     seconds of the run (start-up and arrival); NaN for runs shorter than 2 edges + 1 s."""
     if len(times) < 3 or times[-1] - times[0] < 2 * edge + 1.0:
         return math.nan
@@ -758,7 +758,7 @@ class Comparison:
 
     def plot_overlays(self, path: PathArg, scenarios: Sequence[str] | None = None) -> FsPath:
         """The architectures' trajectories overlaid on a few scenarios (one panel each),
-        drawn with :func:`trinav.plot.trajectory`; a cross marks where a failed run ended."""
+        drawn with :func:`trinav.lab.plot.trajectory`; a cross marks where a failed run ended."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -804,7 +804,7 @@ class Comparison:
 
 
 class _Trace:
-    """Just a driven path, in the shape :func:`trinav.plot.trajectory` reads from a
+    """Just a driven path, in the shape :func:`trinav.lab.plot.trajectory` reads from a
     :class:`NavResult` (no global path, no DWA/MPC predictions, no fans)."""
 
     def __init__(self, points: Sequence[Sequence[float]]):

@@ -17,7 +17,7 @@ from scipy.spatial import Delaunay
 import trinav as tn
 from trinav import scenarios as S
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
+REPO_ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO_ROOT / "scenarios"
 EXPECTED_EXAMPLES = ("seed.yaml", "forest.yaml", "gap.yaml", "utrap.yaml")
 RES = 0.25

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import trinav as tn
-from trinav.cli import main
-from trinav.navigator import NavConfig, Navigator
-from trinav.plant import PlantConfig
-from trinav.plot import report
+from trinav.lab.cli import main
+from trinav.lab.plot import report
+from trinav.sim.navigator import NavConfig, Navigator
+from trinav.sim.plant import PlantConfig
 
 RADIUS = 0.3
 
@@ -183,7 +183,7 @@ def test_report_figure_has_every_panel(seed_runs, tmp_path):
 def test_animation_has_a_frame_per_step_shown(seed_runs, tmp_path):
     from PIL import Image
 
-    from trinav.plot import animate
+    from trinav.lab.plot import animate
 
     sc, runs = seed_runs
     frames = animate(runs["full"], sc, tmp_path / "run.gif", fps=5, speedup=10.0, max_frames=40)

@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
-from ._validate import bool_grid, finite, non_negative, point, positive
-from .errors import InvalidInputError, OutOfGridError
+from .. import _core
+from .._validate import bool_grid, finite, non_negative, point, positive
+from ..errors import InvalidInputError, OutOfGridError
 from .world import World
 
 Cell = tuple[int, int]

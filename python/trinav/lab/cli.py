@@ -5,7 +5,7 @@ reference scenario by default), prints the metrics, writes the report figure (PN
 metrics (JSON) into DIR, and exits non-zero with the reason when the run fails.
 ``trinav plan`` only plans the global path.
 ``trinav compare`` runs several architectures on a suite of scenarios in parallel and writes
-a markdown table, a JSON of every run and figures (see ``trinav.compare``).
+a markdown table, a JSON of every run and figures (see ``trinav.lab.compare``).
 ``trinav bench`` times the Rust hot loops against their pure-Python twins (see
 ``trinav.bench``).
 """
@@ -21,11 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, scenarios
-from .astar import HEURISTICS, astar
-from .errors import TrinavError
-from .grid import OccupancyGrid
-from .simplify import simplify_path
+from .. import __version__
+from ..errors import TrinavError
+from ..planning.astar import HEURISTICS, astar
+from ..planning.grid import OccupancyGrid
+from ..planning.simplify import simplify_path
+from . import scenarios
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -68,8 +69,8 @@ def _json_safe(value):
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..sim.navigator import NavConfig, Navigator
     from . import plot
-    from .navigator import NavConfig, Navigator
 
     sc = scenarios.load(args.scenario) if args.scenario else scenarios.seed()
     config = NavConfig(architecture=args.architecture, robot_radius=args.radius, seed=args.seed)
@@ -110,8 +111,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from ..sim.plant import PlantConfig
     from .compare import compare
-    from .plant import PlantConfig
 
     if args.scenarios:
         scs = [scenarios.load(f) for f in args.scenarios]
@@ -161,7 +162,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .navigator import ARCHITECTURES
+    from ..sim.navigator import ARCHITECTURES
 
     parser = argparse.ArgumentParser(prog="trinav", description=__doc__)
     parser.add_argument("--version", action="version", version=f"trinav {__version__}")

@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .reference.kinematics import wrap_angle
+from ..reference.kinematics import wrap_angle
 
 if TYPE_CHECKING:
     from .navigator import NavResult
-    from .scenarios import Scenario
+    from .scenario import Scenario
 
 
 def clearance(states: NDArray[np.float64], scenario: Scenario, robot_radius: float):

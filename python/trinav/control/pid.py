@@ -31,7 +31,7 @@ One :class:`PID` step (fixed period ``dt``; ``s`` setpoint, ``m`` measurement)::
   infinite inputs raise :class:`~trinav.errors.InvalidInputError`.
 
 :class:`VelocityController` runs two such loops, linear velocity (m/s) -> ``u_forward`` and
-angular velocity (rad/s) -> ``u_turn``, for :class:`~trinav.plant.DifferentialDrive`.
+angular velocity (rad/s) -> ``u_turn``, for :class:`~trinav.sim.plant.DifferentialDrive`.
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from ._validate import choice, finite, non_negative, positive
-from .errors import InvalidInputError
-from .plant import DifferentialDrive, PlantConfig, finite_pair
+from .._validate import choice, finite, non_negative, positive
+from ..errors import InvalidInputError
+from ..sim.plant import DifferentialDrive, PlantConfig, finite_pair
 
 __all__ = [
     "ANTI_WINDUP",
@@ -441,7 +441,7 @@ def _angular_default() -> LoopGains:
 class VelocityControllerConfig:
     """Parameters of :class:`VelocityController`.
 
-    The defaults suit the default :class:`~trinav.plant.PlantConfig` at 50 Hz (dt = 0.02 s):
+    The defaults suit the default :class:`~trinav.sim.plant.PlantConfig` at 50 Hz (dt = 0.02 s):
 
     * feedforward ``setpoint / top_speed`` does most of the work (exact in steady state
       for the noise-free plant);
@@ -519,7 +519,7 @@ def config_for_plant(
 
 class VelocityController:
     """Two :class:`PID` loops: ``(v, omega)`` setpoints and measurements to motor signals
-    ``(u_forward, u_turn)`` in [-1, 1], for :class:`~trinav.plant.DifferentialDrive`.
+    ``(u_forward, u_turn)`` in [-1, 1], for :class:`~trinav.sim.plant.DifferentialDrive`.
 
     ``VelocityController()`` uses the defaults (made for the default plant at 50 Hz);
     ``VelocityController(config)`` a :class:`VelocityControllerConfig`;

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import trinav as tn
-from trinav.plant import mix
+from trinav.sim.plant import mix
 
 CFG = tn.PlantConfig()
 R, L, TAU, WMAX = CFG.wheel_radius, CFG.track_width, CFG.motor_tau, CFG.max_wheel_speed

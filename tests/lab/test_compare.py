@@ -15,12 +15,12 @@ import pytest
 
 import trinav as tn
 from trinav import bench
-from trinav.cli import main
-from trinav.compare import OUTCOMES, Comparison, outcome, run_one
-from trinav.plant import PlantConfig
+from trinav.lab.cli import main
+from trinav.lab.compare import OUTCOMES, Comparison, outcome, run_one
+from trinav.sim.plant import PlantConfig
 
 # `tn.compare` is the function; the module is reached through importlib.
-compare_module = importlib.import_module("trinav.compare")
+compare_module = importlib.import_module("trinav.lab.compare")
 
 SHORT = {"timeout": 40.0}
 

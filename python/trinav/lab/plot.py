@@ -21,8 +21,8 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 if TYPE_CHECKING:
-    from .navigator import NavResult
-    from .scenarios import Scenario
+    from ..sim.navigator import NavResult
+    from ..sim.scenario import Scenario
 
 
 def trajectory(ax, result: NavResult, scenario: Scenario, *, fans: bool = True, label=None):

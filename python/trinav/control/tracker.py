@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 from numpy.typing import NDArray
 
-from .reference.dwa import lookahead_point
-from .reference.kinematics import wrap_angle
+from ..reference.dwa import lookahead_point
+from ..reference.kinematics import wrap_angle
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
-from ._validate import float_array, non_negative
-from .errors import InvalidInputError
+from .. import _core
+from .._validate import float_array, non_negative
+from ..errors import InvalidInputError
 
 Bounds = tuple[float, float, float, float]
 

@@ -33,13 +33,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
-from ._validate import STATE, float_array, point
-from ._validate import backend as check_backend
-from .errors import InvalidInputError
-from .kinematics import UnicycleModel
-from .reference import dwa as reference
-from .world import World
+from .. import _core
+from .._validate import STATE, float_array, point
+from .._validate import backend as check_backend
+from ..errors import InvalidInputError
+from ..kinematics import UnicycleModel
+from ..planning.world import World
+from ..reference import dwa as reference
 
 #: The built-in critics, in the column order of :attr:`DWACandidates.critics`.
 CRITICS: tuple[str, ...] = reference.CRITICS

@@ -18,8 +18,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import trinav as tn
-import trinav.mpc as mpc_module
-from trinav.mpc import MPCProblem
+import trinav.control.mpc as mpc_module
+from trinav.control.mpc import MPCProblem
 
 PI = math.pi
 PROPERTY = {

@@ -20,7 +20,7 @@ Model (SI units; ``r`` wheel radius, ``L`` track width, ``tau`` motor time const
 * **Noise** (off by default; seeded): per wheel and per :meth:`DifferentialDrive.step` call,
   the ground speed is ``g = r (1 - s) w + n`` with slip ``s ~ U(0, slip_fraction)`` and
   ``n ~ N(0, velocity_noise_std)`` (m/s), held over the step. Without noise nothing is drawn.
-* **Collision**: with a :class:`~trinav.world.World`, the robot disk collides when the
+* **Collision**: with a :class:`~trinav.planning.world.World`, the robot disk collides when the
   exact clearance of its centre, ``world.distance(p)``, is below ``robot_radius`` at the
   start or the end of any substep. The contact instant inside the first colliding substep is
   then found by bisection (to 1e-12 s), the robot stops there (``v = omega = 0``, wheels at
@@ -39,10 +39,10 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import STATE, finite, float_array, non_negative, positive
-from .errors import InvalidInputError
-from .kinematics import wrap_angle
-from .world import World
+from .._validate import STATE, finite, float_array, non_negative, positive
+from ..errors import InvalidInputError
+from ..kinematics import wrap_angle
+from ..planning.world import World
 
 __all__ = ["PlantConfig", "DifferentialDrive", "Collision", "mix"]
 

@@ -27,18 +27,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import choice
+from ..control.dwa import DWAConfig, DWAPlanner, DWAResult
+from ..control.mpc import MPCConfig, MPCController
+from ..control.pid import VelocityController
+from ..control.tracker import PursuitConfig, pure_pursuit
+from ..errors import InvalidInputError, NoPathError
+from ..planning.astar import astar
+from ..planning.grid import OccupancyGrid
+from ..planning.simplify import simplify_path
 from . import metrics
-from ._validate import choice
-from .astar import astar
-from .dwa import DWAConfig, DWAPlanner, DWAResult
-from .errors import InvalidInputError, NoPathError
-from .grid import OccupancyGrid
-from .mpc import MPCConfig, MPCController
-from .pid import VelocityController
 from .plant import DifferentialDrive, PlantConfig
-from .scenarios import Scenario
-from .simplify import simplify_path
-from .tracker import PursuitConfig, pure_pursuit
+from .scenario import Scenario
 
 ARCHITECTURES = ("astar", "dwa", "dwa_mpc", "full", "astar_dwa")
 

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 
-from . import _core
-from ._validate import backend as check_backend
-from ._validate import non_negative
+from .. import _core
+from .._validate import backend as check_backend
+from .._validate import non_negative
+from ..errors import InvalidInputError
+from ..reference import simplify as reference
 from .astar import Path, path_cost
-from .errors import InvalidInputError
 from .grid import OccupancyGrid
-from .reference import simplify as reference
 
 
 def simplify_path(

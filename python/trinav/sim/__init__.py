@@ -1,0 +1,1 @@
+"""Simulation: the scenario record, the plant, the episode loop (navigator) and its metrics."""

@@ -1,0 +1,256 @@
+"""The scenario record: the world the robot is given, a start pose and a goal, and the
+checks that a start or goal is where a robot can stand.
+
+Generators, the reference scenario and scenario files live in :mod:`trinav.lab.scenarios`.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import finite, non_negative, point
+from ..errors import InvalidInputError, ScenarioError
+from ..planning.world import World
+
+__all__ = ["Scenario", "validate", "to_dict", "from_dict"]
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A start pose ``(x, y, theta)`` (m, m, rad) and a goal ``(x, y)`` (m) in a world.
+
+    ``robot_radius`` (m, optional) is the robot the scenario was made or checked for; the
+    generators set it. Two scenarios are equal when all fields are, the world compared by
+    value (bounds and circles).
+    """
+
+    world: World
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    name: str = "scenario"
+    robot_radius: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.world, World):
+            raise InvalidInputError(f"world must be a trinav.World, got {type(self.world)}")
+        s = tuple(self.start)
+        if len(s) != 3:
+            raise InvalidInputError(f"start must be (x, y, theta), got {self.start!r}")
+        start = (finite("start x", s[0]), finite("start y", s[1]), finite("start theta", s[2]))
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "goal", point("goal", self.goal))
+        if self.robot_radius is not None:
+            object.__setattr__(
+                self, "robot_radius", non_negative("robot_radius", self.robot_radius)
+            )
+
+    @property
+    def start_xy(self) -> tuple[float, float]:
+        """The start position (m)."""
+        return self.start[0], self.start[1]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and self.start == other.start
+            and self.goal == other.goal
+            and self.robot_radius == other.robot_radius
+            and self.world.bounds == other.world.bounds
+            and bool(np.array_equal(self.world.circles, other.world.circles))
+        )
+
+    def __hash__(self) -> int:
+        circles = tuple(self.world.circles.ravel().tolist())
+        return hash(
+            (self.name, self.start, self.goal, self.robot_radius, self.world.bounds, circles)
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The file form: plain lists of floats (see the module docstring)."""
+        return to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Scenario:
+        """Parse and validate the file form; raises :class:`ScenarioError` naming the field."""
+        return from_dict(data)
+
+
+def validate(scenario: Scenario, robot_radius: float | None = None, margin: float = 0.0) -> None:
+    """Check that the start and goal lie inside the bounds and that a disk of radius
+    ``robot_radius + margin`` there overlaps no circle and crosses no wall (touching is
+    allowed). `robot_radius` defaults to ``scenario.robot_radius``, or 0 (a point robot).
+
+    Raises :class:`ScenarioError` naming ``start`` or ``goal`` and the circle.
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
+    clear = _robot_radius(scenario, robot_radius) + non_negative("margin", margin)
+    for field, (x, y) in (("start", scenario.start_xy), ("goal", scenario.goal)):
+        _check_endpoint(field, x, y, scenario.world, clear)
+
+
+def _robot_radius(scenario: Scenario, robot_radius: float | None) -> float:
+    if robot_radius is not None:
+        return non_negative("robot_radius", robot_radius)
+    return 0.0 if scenario.robot_radius is None else scenario.robot_radius
+
+
+def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) -> None:
+    xmin, xmax, ymin, ymax = world.bounds
+    if not (xmin <= x <= xmax and ymin <= y <= ymax):
+        raise ScenarioError(
+            f"field '{field}': ({x}, {y}) lies outside world.bounds "
+            f"x in [{xmin}, {xmax}], y in [{ymin}, {ymax}]"
+        )
+    what = "the point" if clear == 0.0 else f"the robot disk of radius {clear}"
+    c = world.circles
+    if len(c):
+        gap = np.hypot(c[:, 0] - x, c[:, 1] - y) - c[:, 2] - clear
+        i = int(np.argmin(gap))
+        if gap[i] < 0.0:
+            cx, cy, r = (float(v) for v in c[i])
+            raise ScenarioError(
+                f"field '{field}': {what} at ({x}, {y}) overlaps world.circles[{i}] "
+                f"({cx}, {cy}, {r})"
+            )
+    wall = min(x - xmin, xmax - x, y - ymin, ymax - y)
+    if wall < clear:
+        raise ScenarioError(
+            f"field '{field}': {what} at ({x}, {y}) crosses the world bounds "
+            f"(wall clearance {wall})"
+        )
+
+
+# --- the dict form (what scenario files hold) ---------------------------------------------
+
+_FIELDS = ("name", "start", "goal", "world", "robot_radius")
+_REQUIRED = ("name", "start", "goal", "world")
+_WORLD_FIELDS = ("bounds", "circles")
+
+
+def to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The file form of `scenario`: ``{name, start, goal, world: {bounds, circles}}`` plus
+    ``robot_radius`` when set, with plain Python floats."""
+    if not isinstance(scenario, Scenario):
+        raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
+    out: dict[str, Any] = {
+        "name": str(scenario.name),
+        "start": [float(v) for v in scenario.start],
+        "goal": [float(v) for v in scenario.goal],
+        "world": {
+            "bounds": [float(v) for v in scenario.world.bounds],
+            "circles": scenario.world.circles.tolist(),
+        },
+    }
+    if scenario.robot_radius is not None:
+        out["robot_radius"] = float(scenario.robot_radius)
+    return out
+
+
+def from_dict(data: Any) -> Scenario:
+    """Parse and validate the file form (see the module docstring); raises
+    :class:`ScenarioError` naming the field."""
+    _check_keys("", data, _FIELDS, _REQUIRED)
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f"field 'name' must be a non-empty string, got {_short(name)}")
+    start = _numbers("start", data["start"], ("x", "y", "theta"))
+    goal = _numbers("goal", data["goal"], ("x", "y"))
+    world = data["world"]
+    _check_keys("world.", world, _WORLD_FIELDS, _WORLD_FIELDS)
+    bounds = _numbers("world.bounds", world["bounds"], ("xmin", "xmax", "ymin", "ymax"))
+    if not (bounds[0] < bounds[1] and bounds[2] < bounds[3]):
+        raise ScenarioError(
+            f"field 'world.bounds' must satisfy xmin < xmax and ymin < ymax, got {bounds}"
+        )
+    raw = world["circles"]
+    if not _is_list(raw):
+        raise ScenarioError(
+            f"field 'world.circles' must be a list of [x, y, r] (may be empty), got {_short(raw)}"
+        )
+    circles = []
+    for i, c in enumerate(raw):
+        x, y, r = _numbers(f"world.circles[{i}]", c, ("x", "y", "r"))
+        if r < 0.0:
+            raise ScenarioError(f"field 'world.circles[{i}][2]' (r) must be >= 0, got {r}")
+        circles.append((x, y, r))
+    robot_radius = data.get("robot_radius")
+    if robot_radius is not None:
+        robot_radius = _number("field 'robot_radius'", robot_radius)
+        if robot_radius < 0.0:
+            raise ScenarioError(f"field 'robot_radius' must be >= 0, got {robot_radius}")
+    sc = Scenario(
+        World(np.array(circles, dtype=np.float64).reshape(-1, 3), tuple(bounds)),
+        (start[0], start[1], start[2]),
+        (goal[0], goal[1]),
+        name=name,
+        robot_radius=robot_radius,
+    )
+    validate(sc)
+    return sc
+
+
+def _check_keys(prefix: str, data: Any, fields: Sequence[str], required: Sequence[str]) -> None:
+    what = f"field '{prefix[:-1]}'" if prefix else "a scenario"
+    if not isinstance(data, Mapping):
+        raise ScenarioError(
+            f"{what} must be a mapping with fields {', '.join(fields)}, got {_short(data)}"
+        )
+    for key in data:
+        if key not in fields:
+            raise ScenarioError(
+                f"unknown field '{prefix}{key}' (expected {', '.join(prefix + f for f in fields)})"
+            )
+    for key in required:
+        if key not in data:
+            raise ScenarioError(f"missing field '{prefix}{key}'")
+
+
+def _is_list(value: Any) -> bool:
+    return isinstance(value, Sequence) and not isinstance(value, (str, bytes, bytearray))
+
+
+def _numbers(field: str, value: Any, labels: tuple[str, ...]) -> list[float]:
+    form = "[" + ", ".join(labels) + "]"
+    if not _is_list(value):
+        raise ScenarioError(f"field '{field}' must be a list {form}, got {_short(value)}")
+    if len(value) != len(labels):
+        raise ScenarioError(
+            f"field '{field}' must have {len(labels)} numbers {form}, got {len(value)}: "
+            f"{_short(value)}"
+        )
+    return [
+        _number(f"field '{field}[{i}]' ({lab})", v) for i, (lab, v) in enumerate(zip(labels, value))
+    ]
+
+
+def _number(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        hint = ""
+        if isinstance(value, str):
+            try:
+                float(value)
+                hint = " (a string; in YAML write numbers with a decimal point, e.g. 1.0e-3)"
+            except ValueError:
+                pass
+        raise ScenarioError(f"{where} must be a number, got {_short(value)}{hint}")
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x):
+        raise ScenarioError(f"{where} must be finite, got {x}")
+    return x
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
