@@ -7,6 +7,7 @@ Each helper returns the value converted to the form the core expects, or raises
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any
 
 import numpy as np
@@ -14,13 +15,28 @@ from numpy.typing import NDArray
 
 from .errors import InvalidInputError
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = 60
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
+
+
+def short(value: Any, limit: int = 60) -> str:
+    """A repr of `value` for an error message, at most `limit` characters; its cost is
+    bounded too (a few levels, a few items each), whatever the size of `value`."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a broken __repr__ must not hide the real error
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
 
 def finite(name: str, value: Any) -> float:
     """A finite float, or raise."""
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a number, got {value!r}") from None
+        raise InvalidInputError(f"{name} must be a number, got {short(value)}") from None
     if not math.isfinite(x):
         raise InvalidInputError(f"{name} must be finite, got {x}")
     return x

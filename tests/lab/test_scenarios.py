@@ -22,7 +22,7 @@ EXAMPLES = REPO_ROOT / "scenarios"
 EXPECTED_EXAMPLES = ("seed.yaml", "forest.yaml", "gap.yaml", "utrap.yaml")
 RES = 0.25
 
-seeds = st.integers(0, 2**32)
+seeds = st.integers(0, 2**32 - 1)
 FAST = settings(max_examples=25, deadline=None)
 
 

@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import finite, non_negative, positive
+from .._validate import short as _short
 from ..errors import InvalidInputError, NoPathError, ScenarioError
 from ..planning.astar import astar
 from ..planning.grid import OccupancyGrid
@@ -117,6 +118,10 @@ SUITE_FOREST_DENSITIES = (0.05, 0.1, 0.2)
 SUITE_GAP_WIDTHS = (1.0, 1.5, 2.5)
 SUITE_UTRAP_SHAPES = ((3.0, 3.0), (4.0, 3.0), (5.0, 4.0))  # (depth, width)
 SUITE_KINDS = ("forest", "gap", "utrap", "all")
+
+#: Seeds are below 2**32: NumPy splits larger integers into 32-bit words, so ``[2**32, t]``
+#: would seed like ``[0, 1, t]``, and two seeds could draw the same scenario.
+SEED_LIMIT = 2**32
 
 #: Largest tilt (rad) of a U-trap's axis from +x.
 UTRAP_MAX_TILT = math.radians(20.0)
@@ -447,11 +452,11 @@ def _scenario(
     return Scenario(world, (sx, sy, theta), (gx, gy), name=name, robot_radius=robot_radius)
 
 
-def _seed(value: Any, name: str = "seed") -> int:
+def _seed(value: Any, name: str = "seed", limit: int = SEED_LIMIT) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InvalidInputError(f"{name} must be an integer, got {value!r}")
-    if value < 0:
-        raise InvalidInputError(f"{name} must be >= 0, got {value}")
+        raise InvalidInputError(f"{name} must be an integer, got {_short(value)}")
+    if not 0 <= value < limit:
+        raise InvalidInputError(f"{name} must be in [0, {limit}), got {_short(value)}")
     return int(value)
 
 

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .._validate import finite, non_negative, point
+from .._validate import short as _short
 from ..errors import InvalidInputError, ScenarioError
 from ..planning.world import World
 
@@ -249,8 +250,3 @@ def _number(where: str, value: Any) -> float:
     if not math.isfinite(x):
         raise ScenarioError(f"{where} must be finite, got {x}")
     return x
-
-
-def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
