@@ -15,6 +15,8 @@ pub enum Error {
     Occupied(String),
     /// The goal cannot be reached from the start.
     NoPath(String),
+    /// The caller stopped a long loop through its [`crate::cancel::Cancel`].
+    Interrupted,
 }
 
 impl fmt::Display for Error {
@@ -23,6 +25,7 @@ impl fmt::Display for Error {
             Error::InvalidInput(m) | Error::OutOfGrid(m) | Error::Occupied(m) | Error::NoPath(m) => {
                 f.write_str(m)
             }
+            Error::Interrupted => f.write_str("interrupted"),
         }
     }
 }

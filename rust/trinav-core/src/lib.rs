@@ -9,6 +9,7 @@
 //! Grids are row-major `occupied[row * cols + col]`, row = y index, col = x index.
 
 pub mod astar;
+pub mod cancel;
 pub mod dwa;
 pub mod error;
 pub mod geometry;

@@ -14,6 +14,8 @@ fn class_name(e: &Error) -> &'static str {
         Error::OutOfGrid(_) => "OutOfGridError",
         Error::Occupied(_) => "OccupiedCellError",
         Error::NoPath(_) => "NoPathError",
+        // Only reached without a pending signal error (see `signals.rs`).
+        Error::Interrupted => "TrinavError",
     }
 }
 

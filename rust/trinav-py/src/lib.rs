@@ -12,6 +12,7 @@ mod errors;
 mod geometry;
 mod grid;
 mod kinematics;
+mod signals;
 mod simplify;
 
 #[pymodule]
