@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from cases import QUICK, dwa_forest
 
 import trinav as tn
-from trinav.bench import dwa_forest
 
 CONFIG = tn.DWAConfig(n_v=20, n_omega=40, predict_time=4.0, dt=0.1)
-COUNTS = (25, 100, 400)
+COUNTS = (25,) if QUICK else (25, 100, 400)
 AREA_PER_CIRCLE = 12.0  # m^2, about the reference scenario's clutter
 
 

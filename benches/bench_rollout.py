@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from cases import QUICK, numpy_rollout
 
 import trinav as tn
-from trinav.bench import numpy_rollout
 
 GROUP = "rollout-1000x40"
-M, N, DT = 1000, 40, 0.05
+M, N, DT = (200 if QUICK else 1000), 40, 0.05
 
 
 @pytest.fixture(scope="module")

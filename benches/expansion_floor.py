@@ -14,10 +14,9 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from cases import random_grid
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
-
-from trinav.bench import random_grid
 
 
 def move_graph(free: np.ndarray, diagonal_cost: float) -> csr_matrix:

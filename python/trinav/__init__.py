@@ -33,7 +33,9 @@ from .planning.astar import Path, astar
 from .planning.grid import OccupancyGrid
 from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import World
-from .sim.navigator import ARCHITECTURES, NavConfig, Navigator, NavResult
+from .robot import Robot
+from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
+from .sim.navigator import Episode, NavConfig, Navigator, NavResult
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
 from .sim.scenario import Scenario
 
@@ -49,6 +51,12 @@ def __getattr__(name: str):
 
 __all__ = [
     "__version__",
+    "Robot",
+    "Architecture",
+    "LocalPlanner",
+    "Refinement",
+    "Outcome",
+    "Episode",
     "World",
     "OccupancyGrid",
     "Path",

@@ -94,6 +94,18 @@ def float_array(
     return arr
 
 
+def finite_pair(name: str, value: Any, components: tuple[str, str]) -> tuple[float, float]:
+    """Two finite floats from a length-2 sequence or array, or raise (naming the entry)."""
+    if isinstance(value, np.ndarray) and value.shape == (2,) and value.dtype.kind in "fiu":
+        a, b = value.tolist()
+    elif isinstance(value, (tuple, list)) and len(value) == 2:
+        a, b = value
+    else:
+        arr = float_array(name, value, (2,), components)
+        return float(arr[0]), float(arr[1])
+    return finite(f"{name} {components[0]}", a), finite(f"{name} {components[1]}", b)
+
+
 STATE = ("x", "y", "theta", "v", "omega")
 COMMAND = ("v", "omega")
 

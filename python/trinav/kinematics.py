@@ -7,15 +7,41 @@ States are ``(x, y, theta, v, omega)`` in m, m, rad, m/s, rad/s; commands ``(v, 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._validate import COMMAND, STATE, finite, float_array, positive
 from ._validate import backend as check_backend
-from .reference import kinematics as reference
+from .errors import InvalidInputError
 
-wrap_angle = reference.wrap_angle
+PI = math.pi
+TAU = 2.0 * math.pi
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle (rad) to (-pi, pi]; angles already in range are returned unchanged."""
+    if -PI < a <= PI:
+        return a
+    # The modulo may round up to TAU itself, which would give -pi: map that to pi.
+    r = PI - (PI - a) % TAU
+    return r if r > -PI else PI
+
+
+def check_dt(dt: float, tau_v: float, tau_omega: float) -> None:
+    """Raise unless `dt` (s) is finite, > 0 and < 2 * min(tau_v, tau_omega)."""
+    if not math.isfinite(dt):
+        raise InvalidInputError(f"dt must be finite, got {dt}")
+    if dt <= 0.0:
+        raise InvalidInputError(f"dt must be > 0, got {dt}")
+    limit = 2.0 * min(tau_v, tau_omega)
+    if dt >= limit:
+        raise InvalidInputError(
+            f"dt = {dt} s makes the velocity lag unstable: it must be < "
+            f"2 * min(tau_v, tau_omega) = {limit} s"
+        )
 
 
 class UnicycleModel:
@@ -48,7 +74,7 @@ class UnicycleModel:
     def check_dt(self, dt: float) -> float:
         """`dt` (s) as a float if it is a stable step, else raise."""
         d = finite("dt", dt)
-        reference.check_dt(d, self._tau_v, self._tau_omega)
+        check_dt(d, self._tau_v, self._tau_omega)
         return d
 
     def step(self, state: ArrayLike, command: ArrayLike, dt: float, *, backend: str = "rust"):
@@ -66,6 +92,8 @@ class UnicycleModel:
         d = self.check_dt(dt)
         if be == "rust":
             return self._inner.rollout(s, u, d)
+        from .reference import kinematics as reference  # the twin, only when asked for
+
         traj = reference.rollout(s.tolist(), u.tolist(), d, self._tau_v, self._tau_omega)
         return np.asarray(traj, dtype=np.float64).reshape(-1, 5)
 
@@ -90,5 +118,7 @@ class UnicycleModel:
             return np.broadcast_to(s, (m, 5)).reshape(m, 1, 5).repeat(n + 1, axis=1)
         if be == "rust":
             return self._inner.rollout_batch(s, u, d)
+        from .reference import kinematics as reference
+
         out = reference.rollout_batch(s.tolist(), u.tolist(), d, self._tau_v, self._tau_omega)
         return np.asarray(out, dtype=np.float64).reshape(m, n + 1, 5)

@@ -30,6 +30,28 @@ PROPERTY = {
 }
 
 
+#: DWAConfig keywords that are the robot's (DWAConfig field name -> Robot field name).
+ROBOT_KEYS = {
+    "robot_radius": "radius",
+    "v_min": "v_min",
+    "v_max": "v_max",
+    "omega_max": "omega_max",
+    "accel_v": "accel_v",
+    "accel_omega": "accel_omega",
+    "tau_v": "tau_v",
+    "tau_omega": "tau_omega",
+}
+
+
+def dwa_config(**kw):
+    """A DWAConfig from tuning and robot keywords alike: the robot's go to its Robot (with
+    wheels fast enough for any drawn speed limit)."""
+    robot = {ROBOT_KEYS[k]: kw.pop(k) for k in list(kw) if k in ROBOT_KEYS}
+    if robot:
+        kw["robot"] = tn.Robot(max_wheel_speed=50.0, **robot)
+    return tn.DWAConfig(**kw)
+
+
 # --- brute-force geometry --------------------------------------------------------------------
 
 
@@ -178,7 +200,7 @@ def configs(draw, n_max=(11, 21), max_predict=3.0):
         tau_v=tau_v,
         tau_omega=tau_omega,
     )
-    return tn.DWAConfig(**kw)
+    return dwa_config(**kw)
 
 
 def make_case(cfg, seed, *, path_mode="random", touching=0.08, outside_limits=False) -> Case:
@@ -448,7 +470,7 @@ def test_candidates_match_brute_force_and_best_is_chosen(case):
 
 def test_brute_force_on_a_hand_made_case():
     # One circle ahead-left of a robot moving forward: some candidates collide, some not.
-    cfg = tn.DWAConfig(n_v=3, n_omega=5, predict_time=2.0, dt=0.1)
+    cfg = dwa_config(n_v=3, n_omega=5, predict_time=2.0, dt=0.1)
     circles = np.array([[1.6, 0.2, 0.3]])
     case = Case(cfg, np.array([0.0, 0.0, 0.0, 0.5, 0.0]), (4.0, 0.0), circles, (-5, 5, -5, 5), None)
     for backend in BACKENDS:
@@ -509,7 +531,7 @@ def test_rust_and_python_twins_agree(case):
 def test_twins_agree_on_recoveries():
     seen = 0
     for seed in range(40):
-        cfg = tn.DWAConfig(n_v=3, n_omega=5, safety_margin=0.05)
+        cfg = dwa_config(n_v=3, n_omega=5, safety_margin=0.05)
         case = make_case(cfg, seed, touching=1.0)
         seen += assert_twins_agree(case).recovery
     assert seen >= 5, seen
@@ -620,7 +642,7 @@ def boxed_in(rng, cfg, *, ring=False, wall=False):
 def test_boxed_in_robot_backs_away_turning_its_front_away(backend, layout):
     rng = np.random.default_rng(sum(map(ord, backend + layout)))
     for _ in range(25):
-        cfg = tn.DWAConfig(
+        cfg = dwa_config(
             n_v=5,
             n_omega=7,
             safety_margin=rng.uniform(0.02, 0.1),
@@ -661,7 +683,7 @@ def test_boxed_in_robot_backs_away_turning_its_front_away(backend, layout):
 def test_recovery_increases_clearance(backend, behind):
     rng = np.random.default_rng((7 if backend == "rust" else 8) + 2 * behind)
     for _ in range(20):
-        cfg = tn.DWAConfig(n_v=5, n_omega=7, safety_margin=rng.uniform(0.03, 0.1))
+        cfg = dwa_config(n_v=5, n_omega=7, safety_margin=rng.uniform(0.03, 0.1))
         state, circles, bounds, bearing = boxed_in(rng, cfg)
         # Put the obstacle clearly in the front half (reversing moves away) or clearly in
         # the back half (driving on does): both must gain clearance every cycle.
@@ -691,7 +713,7 @@ def test_recovery_increases_clearance(backend, behind):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("max_cycles", [1, 3])
 def test_repeated_recovery_counts_cycles_and_flags_stuck(backend, max_cycles):
-    cfg = tn.DWAConfig(n_v=3, n_omega=5, max_recovery_cycles=max_cycles)
+    cfg = dwa_config(n_v=3, n_omega=5, max_recovery_cycles=max_cycles)
     rng = np.random.default_rng(max_cycles)
     boxed, circles, bounds, _ = boxed_in(rng, cfg)
     world = tn.World(circles, bounds)
@@ -749,7 +771,7 @@ def test_raising_a_weight_moves_the_chosen_critic_its_way(case, name):
 
 def test_speed_weight_changes_the_choice():
     # A goal right behind the robot: the goal critic pulls back, the speed critic forward.
-    cfg = tn.DWAConfig(v_min=-0.5, weights={"heading": 0.0, "obstacle": 0.0})
+    cfg = dwa_config(v_min=-0.5, weights={"heading": 0.0, "obstacle": 0.0})
     state = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
     world = tn.World(None, (-10, 10, -10, 10))
     vs = []
@@ -794,11 +816,11 @@ def test_local_goal_known_values(backend):
         ((5.0, 5.0), 0.0, 0.5, 0.0, (2.0, 2.0)),
     ]
     for (x, y), v, la, gain, want in cases_:
-        cfg = tn.DWAConfig(n_v=2, n_omega=2, lookahead=la, lookahead_gain=gain, v_min=-0.5)
+        cfg = dwa_config(n_v=2, n_omega=2, lookahead=la, lookahead_gain=gain, v_min=-0.5)
         out = tn.DWAPlanner(cfg, backend=backend).plan([x, y, 0.3, v, 0.0], (9, 9), world, path)
         np.testing.assert_allclose(out.local_goal, want, rtol=0, atol=1e-12)
     # Equally near to two segments (out and back): the first one counts.
-    cfg = tn.DWAConfig(n_v=2, n_omega=2, lookahead=0.5, lookahead_gain=0.0)
+    cfg = dwa_config(n_v=2, n_omega=2, lookahead=0.5, lookahead_gain=0.0)
     u_turn = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]
     out = tn.DWAPlanner(cfg, backend=backend).plan([1.0, 0.5, 0.0, 0.0, 0.0], (9, 9), world, u_turn)
     np.testing.assert_allclose(out.local_goal, (1.5, 0.0), rtol=0, atol=1e-12)
@@ -812,7 +834,7 @@ def test_free_space_goal_straight_ahead_speeds_up_and_goes_straight(backend):
     rng = np.random.default_rng(11 if backend == "rust" else 12)
     world = tn.World(None, (-50, 50, -50, 50))
     for _ in range(12 if backend == "rust" else 4):
-        cfg = tn.DWAConfig()
+        cfg = dwa_config()
         theta = rng.uniform(-PI, PI)
         v0 = rng.uniform(0.0, cfg.v_max - cfg.accel_v * cfg.period - 0.05)
         p = rng.uniform(-5, 5, 2)
@@ -863,7 +885,7 @@ BAD_CONFIGS = [
     ({"accel_v": -1.0}, "accel_v"),
     ({"accel_v": 0.0}, "accel_v"),
     ({"accel_omega": -3.0}, "accel_omega"),
-    ({"robot_radius": -0.1}, "robot_radius"),
+    ({"robot_radius": -0.1}, "radius"),
     ({"safety_margin": -0.01}, "safety_margin"),
     ({"omega_max": -1.0}, "omega_max"),
     ({"v_max": math.inf}, "v_max"),
@@ -889,7 +911,7 @@ BAD_CONFIGS = [
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kw, fragment", BAD_CONFIGS)
 def test_bad_config_raises_invalid_input(backend, kw, fragment):
-    expect_invalid(fragment, lambda: tn.DWAPlanner(tn.DWAConfig(**kw), backend=backend))
+    expect_invalid(fragment, lambda: tn.DWAPlanner(dwa_config(**kw), backend=backend))
 
 
 WORLD = tn.World([[2.0, 2.0, 0.5]], (-5.0, 5.0, -5.0, 5.0))
@@ -922,7 +944,7 @@ BAD_PLANS = [
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("args, fragment", BAD_PLANS)
 def test_bad_plan_input_raises_invalid_input(backend, args, fragment):
-    planner = tn.DWAPlanner(tn.DWAConfig(n_v=2, n_omega=2), backend=backend)
+    planner = tn.DWAPlanner(dwa_config(n_v=2, n_omega=2), backend=backend)
     expect_invalid(fragment, planner.plan, *args)
     # A failed call leaves the planner usable and its recovery count alone.
     assert planner.plan(OK_STATE, (1, 1), WORLD).recovery_cycles == 0
@@ -930,7 +952,7 @@ def test_bad_plan_input_raises_invalid_input(backend, args, fragment):
 
 def test_bad_planner_arguments():
     expect_invalid("config", tn.DWAPlanner, {"n_v": 3})
-    expect_invalid("backend", tn.DWAPlanner, tn.DWAConfig(), backend="cuda")
+    expect_invalid("backend", tn.DWAPlanner, dwa_config(), backend="cuda")
 
 
 @settings(max_examples=300, **PROPERTY)
@@ -942,7 +964,7 @@ def test_bad_planner_arguments():
 )
 def test_extreme_finite_inputs_never_panic(state, goal, backend, with_path):
     # Any finite state and goal either plans or raises InvalidInputError; nothing else.
-    planner = tn.DWAPlanner(tn.DWAConfig(n_v=3, n_omega=3), backend=backend)
+    planner = tn.DWAPlanner(dwa_config(n_v=3, n_omega=3), backend=backend)
     path = [[0.0, 0.0], list(goal)] if with_path else None
     try:
         out = planner.plan(state, goal, WORLD, path)
@@ -956,7 +978,7 @@ def test_extreme_finite_inputs_never_panic(state, goal, backend, with_path):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_half_step_horizons_round_alike(backend):
     # predict_time / dt = 2.5: both backends take floor(2.5 + 1/2) = 3 steps.
-    cfg = tn.DWAConfig(n_v=3, n_omega=5, dt=0.1, predict_time=0.25)
+    cfg = dwa_config(n_v=3, n_omega=5, dt=0.1, predict_time=0.25)
     world = tn.World([[2.0, 0.3, 0.5]], (-5, 5, -5, 5))
     out = tn.DWAPlanner(cfg, backend=backend).plan([0, 0, 0, 0.3, 0.1], (4.0, 0.0), world)
     assert out.trajectory.shape == (4, 5)
@@ -965,7 +987,7 @@ def test_half_step_horizons_round_alike(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_robot_faster_than_the_limits_can_still_brake(backend):
     # Braking room is judged from the rollout's real end speed, which starts above v_max.
-    cfg = tn.DWAConfig(tau_v=1.0, predict_time=1.0)
+    cfg = dwa_config(tau_v=1.0, predict_time=1.0)
     world = tn.World(None, (-20, 20, -20, 20))
     out = tn.DWAPlanner(cfg, backend=backend).plan([0, 0, 0, 1.5, 0], (10.0, 0.0), world)
     assert not out.recovery and out.n_feasible > 0
@@ -973,7 +995,7 @@ def test_robot_faster_than_the_limits_can_still_brake(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_samples_never_pass_the_limits(backend):
-    cfg = tn.DWAConfig(v_max=0.8, accel_v=5.0, accel_omega=30.0, n_v=7, n_omega=9)
+    cfg = dwa_config(v_max=0.8, accel_v=5.0, accel_omega=30.0, n_v=7, n_omega=9)
     world = tn.World(None, (-20, 20, -20, 20))
     out = tn.DWAPlanner(cfg, backend=backend).plan(
         [0, 0, 0, 0.5, 0.3], (10.0, 0.0), world, return_candidates=True

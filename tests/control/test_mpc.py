@@ -44,6 +44,29 @@ CONFIGS = {
 }
 
 
+ROBOT_KEYS = {
+    "robot_radius": "radius",
+    "v_min": "v_min",
+    "v_max": "v_max",
+    "omega_max": "omega_max",
+    "tau_v": "tau_v",
+    "tau_omega": "tau_omega",
+}
+
+
+def mpc_config(**kw):
+    """An MPCConfig from tuning and robot keywords alike: the robot's go to its Robot; the
+    rate limits dv_max and dw_max become its accelerations (limit / period)."""
+    robot = {ROBOT_KEYS[k]: kw.pop(k) for k in list(kw) if k in ROBOT_KEYS}
+    period = kw.get("period", 0.1)
+    for limit, accel in (("dv_max", "accel_v"), ("dw_max", "accel_omega")):
+        if limit in kw:
+            robot[accel] = kw.pop(limit) / period
+    if robot:
+        kw["robot"] = tn.Robot(max_wheel_speed=50.0, **robot)
+    return tn.MPCConfig(**kw)
+
+
 # --- an independent oracle of the documented cost --------------------------------------------
 
 
@@ -160,7 +183,7 @@ def forest(seed, n=30):
 @pytest.mark.parametrize("scene", ["open", "obstacles", "walls"])
 @pytest.mark.parametrize("variant", CONFIGS)
 def test_cost_matches_the_documented_formula(horizon, scene, variant):
-    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
     rng = np.random.default_rng(horizon * 7 + len(scene))
     for _ in range(20):
         case = random_case(rng, cfg, obstacles=scene != "open", walls=scene == "walls")
@@ -175,7 +198,7 @@ def test_cost_matches_the_documented_formula(horizon, scene, variant):
 @pytest.mark.parametrize("scene", ["open", "obstacles", "walls"])
 @pytest.mark.parametrize("variant", CONFIGS)
 def test_gradient_matches_central_differences(horizon, scene, variant):
-    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
     rng = np.random.default_rng(100 + horizon + len(scene))
     active = 0
     for _ in range(25):
@@ -195,7 +218,7 @@ def test_gradient_matches_central_differences(horizon, scene, variant):
 @pytest.mark.parametrize("horizon", [1, 2, 3, 8, 16])
 @pytest.mark.parametrize("variant", CONFIGS)
 def test_scalar_and_vector_evaluators_agree(horizon, variant):
-    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
     rng = np.random.default_rng(5)
     for _ in range(50):
         p = problem(cfg, random_case(rng, cfg, walls=True))
@@ -207,7 +230,7 @@ def test_scalar_and_vector_evaluators_agree(horizon, variant):
 
 def test_heading_error_is_wrapped():
     """A reference heading just across +-pi from the prediction is a small error."""
-    cfg = tn.MPCConfig(horizon=1, w_pos=0, w_obs=0, w_dv=0, w_dw=0, w_v=0, w_w=0, w_head=1)
+    cfg = mpc_config(horizon=1, w_pos=0, w_obs=0, w_dv=0, w_dw=0, w_v=0, w_w=0, w_head=1)
     state = np.array([0.0, 0.0, PI - 0.01, 0.0, 0.0])
     traj = np.zeros((2, 5))
     traj[1, 2] = -PI + 0.01  # 0.02 rad ahead once wrapped
@@ -221,7 +244,7 @@ def test_heading_error_is_wrapped():
 @pytest.mark.parametrize("horizon", [1, 2, 5])
 @pytest.mark.parametrize("variant", CONFIGS)
 def test_sensitivities_match_the_model_and_finite_differences(horizon, variant):
-    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
     rng = np.random.default_rng(11)
     model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
     for _ in range(10):
@@ -239,7 +262,7 @@ def test_sensitivities_match_the_model_and_finite_differences(horizon, variant):
 
 @pytest.mark.parametrize("horizon", [2, 5])
 def test_obstacle_cutoff_does_not_change_the_cost(horizon):
-    cfg = tn.MPCConfig(horizon=horizon)
+    cfg = mpc_config(horizon=horizon)
     rng = np.random.default_rng(3)
     world = forest(0, n=200)
     kept = dropped = 0
@@ -267,7 +290,7 @@ def test_obstacle_cutoff_does_not_change_the_cost(horizon):
 @pytest.mark.parametrize("horizon", [1, 2, 5])
 @pytest.mark.parametrize("variant", CONFIGS)
 def test_constraints_and_their_jacobian(horizon, variant):
-    cfg = tn.MPCConfig(horizon=horizon, **CONFIGS[variant])
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
     rng = np.random.default_rng(21)
     for _ in range(30):
         case = random_case(rng, cfg)
@@ -320,7 +343,7 @@ def check_result(cfg, res, previous, v_dwa, omega_dwa, state):
 def test_never_worse_than_dwa_and_within_limits(seed, horizon):
     rng = np.random.default_rng(seed)
     world = forest(seed, n=40)
-    cfg = tn.MPCConfig(horizon=horizon)
+    cfg = mpc_config(horizon=horizon)
     dwa, mpc = tn.DWAPlanner(), tn.MPCController(cfg)
     model = tn.UnicycleModel()
     state = np.array([*rng.uniform(0, 9, 2), rng.uniform(-PI, PI), rng.uniform(0, 0.6), 0.0])
@@ -340,7 +363,7 @@ def test_never_worse_than_dwa_and_within_limits(seed, horizon):
 
 
 def test_closed_loop_converges_and_rarely_falls_back():
-    cfg = tn.MPCConfig()
+    cfg = mpc_config()
     model = tn.UnicycleModel()
     iterations, improved = [], 0
     for seed in range(3):
@@ -364,7 +387,7 @@ def test_closed_loop_converges_and_rarely_falls_back():
 def test_solution_is_the_optimum(horizon):
     """A grid search over the feasible commands finds nothing better (N = 1: a 2-D grid;
     N = 2: the solver's own solution perturbed on a 4-D grid)."""
-    cfg = tn.MPCConfig(horizon=horizon)
+    cfg = mpc_config(horizon=horizon)
     rng = np.random.default_rng(8)
     for _ in range(6):
         state, traj, vd, wd, prev, world = random_case(rng, cfg)
@@ -401,7 +424,7 @@ def test_solution_is_the_optimum(horizon):
 @pytest.mark.parametrize("horizon", [5, 10, 20])
 def test_long_horizons_converge(horizon):
     world = forest(1)
-    cfg = tn.MPCConfig(horizon=horizon)
+    cfg = mpc_config(horizon=horizon)
     dwa, mpc = tn.DWAPlanner(), tn.MPCController(cfg)
     state = np.array([0.0, 0.0, PI / 4, 0.2, 0.0])
     out = dwa.plan(state, (10.0, 10.0), world)
@@ -413,7 +436,7 @@ def test_long_horizons_converge(horizon):
 
 def test_obstacle_term_pushes_away():
     """With the reference grazing a circle, a heavy obstacle weight buys clearance."""
-    cfg = tn.MPCConfig(horizon=3, w_obs=20.0)
+    cfg = mpc_config(horizon=3, w_obs=20.0)
     state = np.array([0.0, 0.0, 0.0, 0.5, 0.0])
     traj = tn.UnicycleModel().rollout(state, np.tile([0.5, 0.0], (5, 1)), 0.1)
     world = tn.World(np.array([[0.15, 0.45, 0.1]]), bounds=(-5, 5, -5, 5))
@@ -436,7 +459,7 @@ def jump_case():
 
 
 def test_warm_start_is_the_shifted_solution():
-    mpc = tn.MPCController(tn.MPCConfig(horizon=3))
+    mpc = tn.MPCController(mpc_config(horizon=3))
     assert mpc.warm_start is None and mpc.previous_command is None
     state, traj, vd, wd, world = jump_case()
     first = mpc.solve(state, traj, vd, wd, world)
@@ -460,7 +483,7 @@ def test_warm_start_is_the_shifted_solution():
 
 def test_warm_start_falls_back_to_dwa():
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController(tn.MPCConfig(horizon=2))
+    mpc = tn.MPCController(mpc_config(horizon=2))
     mpc.solve(state, traj, vd, wd, world)
     # An infeasible previous solution (its shift leaves the rate limit of the new previous
     # command): the solve starts from the DWA command.
@@ -483,7 +506,7 @@ def test_warm_start_loses_to_a_cheaper_dwa_command():
     """When the DWA command held is feasible and cheaper than the shifted solution, the
     solve starts from the DWA command."""
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController(tn.MPCConfig(horizon=2))
+    mpc = tn.MPCController(mpc_config(horizon=2))
     mpc._previous = (0.5, 0.3)  # the DWA command is then free of smoothness cost
     mpc._solution = np.array([[0.5, 0.3], [0.45, 0.2]])  # shift (0.45, 0.2) x2: feasible
     res = mpc.solve(state, traj, vd, wd, world)
@@ -496,7 +519,7 @@ def test_warm_start_loses_to_a_cheaper_dwa_command():
 
 def test_fallback_when_the_iteration_limit_hits():
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController(tn.MPCConfig(maxiter=1))
+    mpc = tn.MPCController(mpc_config(maxiter=1))
     res = mpc.solve(state, traj, vd, wd, world)
     assert not res.success and res.fallback
     assert (res.v, res.omega) == (vd, wd)
@@ -550,7 +573,7 @@ def test_fallback_when_the_solution_breaks_a_limit(monkeypatch):
 
     monkeypatch.setattr(mpc_module, "minimize", unconstrained)
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController(tn.MPCConfig(dv_max=0.01, dw_max=0.01))
+    mpc = tn.MPCController(mpc_config(dv_max=0.01, dw_max=0.01))
     res = mpc.solve(state, traj, vd, wd, world)
     assert res.fallback and (res.v, res.omega) == (vd, wd)
     assert "constraint violation" in res.message
@@ -578,7 +601,7 @@ def run_jump(cfg):
 
 @pytest.mark.parametrize("horizon", [1, 2, 5])
 def test_smoothing_a_jump(horizon):
-    u = run_jump(tn.MPCConfig(horizon=horizon))
+    u = run_jump(mpc_config(horizon=horizon))
     np.testing.assert_allclose(u[:5], [[0.4, 0.0]] * 5, atol=1e-9)
     step = np.abs(np.diff(u, axis=0))
     # The DWA command jumps by (0.1, 0.3) at once; the MPC command moves less per cycle ...
@@ -589,7 +612,7 @@ def test_smoothing_a_jump(horizon):
 
 
 def test_without_smoothing_weights_the_jump_passes():
-    u = run_jump(tn.MPCConfig(w_dv=0.0, w_dw=0.0))
+    u = run_jump(mpc_config(w_dv=0.0, w_dw=0.0))
     np.testing.assert_allclose(u[5], [0.5, 0.3], atol=1e-4)
 
 
@@ -597,7 +620,7 @@ def test_without_smoothing_weights_the_jump_passes():
 
 
 def test_config_defaults_match_the_dwa():
-    cfg, dwa = tn.MPCConfig(), tn.DWAConfig()
+    cfg, dwa = mpc_config(), tn.DWAConfig()
     assert cfg.horizon == 2 and cfg.dt == dwa.dt
     assert (cfg.v_min, cfg.v_max, cfg.omega_max) == (dwa.v_min, dwa.v_max, dwa.omega_max)
     assert cfg.dv_max == pytest.approx(dwa.accel_v * dwa.period)
@@ -608,7 +631,7 @@ def test_config_defaults_match_the_dwa():
         dwa.robot_radius,
     )
     other = tn.MPCConfig.from_dwa(
-        tn.DWAConfig(accel_v=2.0, period=0.05, robot_radius=0.2, dt=0.05), horizon=4
+        tn.DWAConfig(robot=tn.Robot(accel_v=2.0, radius=0.2), period=0.05, dt=0.05), horizon=4
     )
     assert other.dv_max == pytest.approx(0.1) and other.dw_max == pytest.approx(0.15)
     assert (other.robot_radius, other.dt, other.horizon) == (0.2, 0.05, 4)
@@ -631,17 +654,19 @@ def test_config_defaults_match_the_dwa():
         ({"eps": 0.0}, "eps"),
         ({"eps": -1e-3}, "eps"),
         ({"v_min": 1.0}, "v_min"),
-        ({"dv_max": 0.0}, "dv_max"),
+        ({"dv_max": 0.0}, "accel_v"),
         ({"omega_max": -1.0}, "omega_max"),
         ({"obstacle_range": 0.0}, "obstacle_range"),
         ({"maxiter": 0}, "maxiter"),
         ({"ftol": 0.0}, "ftol"),
-        ({"robot_radius": float("inf")}, "robot_radius"),
+        ({"robot_radius": float("inf")}, "radius"),
+        ({"period": 0.0}, "period"),
+        ({"robot": "fast"}, "robot"),
     ],
 )
 def test_bad_config(kwargs, words):
     with pytest.raises(tn.InvalidInputError, match=re.escape(words)):
-        tn.MPCConfig(**kwargs)
+        mpc_config(**kwargs)
 
 
 def test_bad_inputs():

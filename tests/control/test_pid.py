@@ -56,7 +56,7 @@ def test_linear_step_settles():
     assert abs(s[-1, 3] - 0.5) < 1e-3
     np.testing.assert_allclose(s[:, 4], 0.0, atol=1e-12)
     # Feedforward: the steady motor signal is setpoint / top speed.
-    assert u[-1, 0] == pytest.approx(0.5 / tn.PlantConfig().top_speed, abs=2e-3)
+    assert u[-1, 0] == pytest.approx(0.5 / tn.Robot().top_speed, abs=2e-3)
 
 
 def test_angular_step_settles():
@@ -65,7 +65,7 @@ def test_angular_step_settles():
     assert 0.05 < ts < 0.5, ts  # ~0.2 s
     assert s[:, 4].max() < 1.05
     assert abs(s[-1, 4] - 1.0) < 1e-3
-    assert u[-1, 1] == pytest.approx(1.0 / tn.PlantConfig().top_turn_rate, abs=2e-3)
+    assert u[-1, 1] == pytest.approx(1.0 / tn.Robot().top_turn_rate, abs=2e-3)
 
 
 def test_combined_steps_and_reversal():
@@ -107,20 +107,28 @@ def test_feedback_removes_slip_error():
     assert abs(s_pi[50:, 4].mean() - 0.5) < 0.02
 
 
-def test_for_plant_scales_feedforward():
-    cfg = tn.PlantConfig(max_wheel_speed=25.0)  # top speed 2 m/s, 10 rad/s
-    plant = tn.DifferentialDrive(cfg)
-    ctrl = tn.VelocityController.for_plant(plant)
-    assert ctrl.config.top_speed == pytest.approx(2.0)
-    assert ctrl.config.top_turn_rate == pytest.approx(10.0)
+def test_the_robot_scales_feedforward():
+    robot = tn.Robot(max_wheel_speed=25.0)  # top speed 2 m/s, 10 rad/s
+    plant = tn.DifferentialDrive(robot=robot)
+    ctrl = tn.VelocityController(robot=robot)
+    assert ctrl.top_speed == pytest.approx(2.0)
+    assert ctrl.top_turn_rate == pytest.approx(10.0)
     assert ctrl.linear.config.kff == pytest.approx(0.5)
     t, s, u = closed_loop((1.5, 0.0), ctrl, plant)
     assert settling_time(t, s[:, 3], 1.5) < 1.0
     assert u[-1, 0] == pytest.approx(0.75, abs=2e-3)
-    # The keyword form builds the same configuration.
-    assert tn.VelocityController(plant=plant, dt=DT).config == ctrl.config
-    assert tn.VelocityController(plant=tn.DifferentialDrive()).config == (
-        tn.VelocityController().config
+    # The robot named by the config is the same robot.
+    via_config = tn.VelocityController(tn.VelocityControllerConfig(robot=robot))
+    assert via_config.robot == robot and via_config.linear.config == ctrl.linear.config
+
+
+def test_smoothing_follows_the_robots_lags():
+    """The default gains match each loop to the robot's lag: a slower tau_v smooths more."""
+    fast = tn.VelocityController(robot=tn.Robot(tau_v=0.2))
+    slow = tn.VelocityController(robot=tn.Robot(tau_v=0.5))
+    assert slow.linear.config.setpoint_alpha < fast.linear.config.setpoint_alpha
+    assert slow.linear.config.setpoint_alpha == pytest.approx(
+        matched_setpoint_alpha(DT, 0.5, 0.05, 1.0)
     )
 
 
@@ -423,9 +431,9 @@ def test_matched_setpoint_alpha():
         1 - math.exp(-0.02 / 0.175)
     )
     assert matched_setpoint_alpha(0.02, 0.03, 0.05) == 1.0
-    cfg = tn.VelocityControllerConfig()
-    assert cfg.linear.setpoint_alpha == pytest.approx(0.108, abs=1e-3)
-    assert cfg.angular.setpoint_alpha == pytest.approx(0.234, abs=1e-3)
+    lin, ang = tn.VelocityControllerConfig().gains(tn.Robot())
+    assert lin.setpoint_alpha == pytest.approx(0.108, abs=1e-3)
+    assert ang.setpoint_alpha == pytest.approx(0.234, abs=1e-3)
     with pytest.raises(tn.InvalidInputError, match="response_tau"):
         matched_setpoint_alpha(0.02, -1.0, 0.05)
 
@@ -462,8 +470,10 @@ def test_bad_pid_config(kwargs, match):
 
 
 def test_bad_controller_config():
-    with pytest.raises(tn.InvalidInputError, match="top_speed"):
-        tn.VelocityControllerConfig(top_speed=0.0)
+    with pytest.raises(tn.InvalidInputError, match="dt"):
+        tn.VelocityControllerConfig(dt=0.0)
+    with pytest.raises(tn.InvalidInputError, match="robot"):
+        tn.VelocityControllerConfig(robot="fast")
     with pytest.raises(tn.InvalidInputError, match="linear"):
         tn.VelocityControllerConfig(linear={"kp": 1.0})
     with pytest.raises(tn.InvalidInputError, match="setpoint_alpha"):
@@ -472,11 +482,7 @@ def test_bad_controller_config():
         tn.VelocityControllerConfig(angular=tn.LoopGains(kaw=0.9), dt=2.0)
     with pytest.raises(tn.InvalidInputError, match="config"):
         tn.VelocityController("fast")
-    with pytest.raises(tn.InvalidInputError, match="either"):
-        tn.VelocityController(tn.VelocityControllerConfig(), dt=DT)
-    with pytest.raises(tn.InvalidInputError, match="plant"):
-        tn.VelocityController.for_plant("robot")
-    with pytest.raises(tn.InvalidInputError, match="tau_v"):
-        tn.VelocityController.for_plant(tn.PlantConfig(), tau_v=0.0)
+    with pytest.raises(tn.InvalidInputError, match="robot"):
+        tn.VelocityController(robot=tn.PlantConfig())
     with pytest.raises(tn.InvalidInputError, match="config"):
         tn.PID.from_config({"kp": 1.0})

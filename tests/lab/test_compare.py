@@ -1,12 +1,11 @@
-"""Architecture comparison (tn.compare, trinav compare) and the speed comparison's plumbing
-(trinav.bench): shapes of the table and JSON, failures counted with their reasons (never
-raised), the same numbers whatever the number of worker processes, the command line."""
+"""Architecture comparison (tn.compare, trinav compare): shapes of the table and JSON,
+failures counted with their reasons (never raised), the same numbers whatever the number of
+worker processes, the command line."""
 
 from __future__ import annotations
 
 import importlib
 import json
-import math
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
@@ -14,10 +13,9 @@ import numpy as np
 import pytest
 
 import trinav as tn
-from trinav import bench
+from trinav.control.tracker import PursuitConfig
 from trinav.lab.cli import main
-from trinav.lab.compare import OUTCOMES, Comparison, outcome, run_one
-from trinav.sim.plant import PlantConfig
+from trinav.lab.compare import OUTCOMES, Comparison, run_one
 
 # `tn.compare` is the function; the module is reached through importlib.
 compare_module = importlib.import_module("trinav.lab.compare")
@@ -116,10 +114,14 @@ def test_timeout_no_path_and_collision_are_classified():
     out = tn.compare([walled_in_goal()], ("dwa",), workers=1, progress=False)
     assert out.records[0]["outcome"] == "no path"
     assert out.records[0]["reason"].startswith("no global path")
-    # A simulated robot far larger than the planners' touches the wall at once.
-    big = {"plant": PlantConfig(robot_radius=1.5)}
-    out = tn.compare([base], ("astar",), config=big, workers=1, progress=False)
-    assert out.records[0]["outcome"] == "collision" and out.records[0]["collided"]
+    # Pure pursuit with a long lookahead cuts the corner around a circle: it collides.
+    blocked = tn.Scenario(tn.World([[3.0, 2.5, 0.8]], (0.0, 8.0, 0.0, 4.0)), (1.0, 2.0, 0.0),
+                          (7.0, 2.0), name="blocked", robot_radius=0.3)  # fmt: skip
+    cutting = {"pursuit": PursuitConfig(lookahead=3.0)}
+    out = tn.compare([blocked], ("astar", "full"), config=cutting, workers=1, progress=False)
+    by = {r["architecture"]: r for r in out.records}
+    assert by["astar"]["outcome"] == "collision" and by["astar"]["collided"]
+    assert by["full"]["outcome"] == "goal"
     assert out.summary()["astar"]["collisions"] == 1
 
 
@@ -196,12 +198,13 @@ def test_bad_arguments_raise_before_running():
         tn.compare([open_field()], ("dwa", "dwa"))
 
 
-def test_outcome_classes():
-    assert outcome("goal reached") == "goal"
-    assert outcome("no progress for 16 s") == "no progress"
-    assert outcome("no global path: goal (9, 9) unreachable") == "no path"
-    assert outcome("error: ValueError: x") == "error"
-    assert outcome("something new") == "other"
+def test_outcomes_are_the_results_enum():
+    """A record's outcome is the result's Outcome, not parsed from its reason."""
+    assert OUTCOMES == tuple(o.value for o in tn.Outcome)
+    sc = open_field()
+    rec = run_one(sc.to_dict(), "dwa", tn.NavConfig(timeout=1.0))
+    result = tn.Navigator(tn.NavConfig(architecture="dwa", timeout=1.0)).run(sc)
+    assert rec["outcome"] == result.outcome.value == "timeout"
 
 
 def test_cli_compare_writes_the_files(tmp_path, capsys):
@@ -237,64 +240,3 @@ def test_overlay_picks_the_most_failed_scenario_per_kind(tiny, tmp_path):
     assert path.stat().st_size > 0
     with pytest.raises(tn.InvalidInputError, match="no scenario named"):
         result.plot_overlays(tmp_path / "x.png", ["nope"])
-
-
-# --- trinav bench -----------------------------------------------------------------------------
-
-
-def test_bench_ratios_from_a_pytest_benchmark_json():
-    def b(name, group, median, params=None):
-        return {"name": name, "group": group, "params": params, "stats": {"median": median,
-                "min": median, "rounds": 3}, "extra_info": {}}  # fmt: skip
-
-    data = {
-        "benchmarks": [
-            b(
-                "test_rust[euclidean-astar]",
-                "a",
-                2.0,
-                {"heuristic": "euclidean", "method": "astar"},
-            ),
-            b("test_rust[octile-astar]", "a", 1.0, {"heuristic": "octile", "method": "astar"}),
-            b("test_python_twin[astar]", "a", 50.0, {"method": "astar"}),
-            b("test_rust", "r", 0.5),
-            b("test_numpy_vectorised", "r", 5.0),
-            b("test_dwa_only_cycle", "c", 1e-4),
-        ]
-    }
-    cases = bench.cases_from_pytest(data)
-    assert [c["implementation"] for c in cases] == [
-        "rust",
-        "rust",
-        "python",
-        "rust",
-        "numpy",
-        "stack",
-    ]
-    ratios = {(r["group"], r["case"]): r for r in bench.ratios(cases)}
-    assert ratios[("a", "python_twin[astar]")]["rust"] == "rust[octile-astar]"
-    assert ratios[("a", "python_twin[astar]")]["ratio"] == 50.0
-    assert ratios[("r", "numpy_vectorised")]["ratio"] == 10.0
-    assert len(ratios) == 2
-    text = bench.table({"runner": "pytest", "quick": False, "elapsed": 1.0, "cases": cases,
-                        "ratios": list(ratios.values()), "machine": bench.machine()})  # fmt: skip
-    assert "| a | python_twin[astar] | 50 s |" in text and "50x rust[octile-astar]" in text
-
-
-def test_bench_builtin_quick_runner(tmp_path):
-    report = bench.run(quick=True, groups=("rollout",), out=tmp_path, min_time=0.05)
-    assert report["runner"] == "builtin" and report["quick"]
-    names = {c["name"] for c in report["cases"]}
-    assert names == {"rust", "python_twin", "numpy_vectorised"}
-    assert {r["case"] for r in report["ratios"]} == {"python_twin", "numpy_vectorised"}
-    assert all(r["ratio"] > 1 for r in report["ratios"])  # Rust is the fastest
-    saved = json.loads((tmp_path / "bench.json").read_text())
-    assert saved["cases"] == report["cases"]
-    assert all(math.isfinite(c["median"]) for c in saved["cases"])
-
-
-def test_bench_finds_the_pytest_suite_in_a_checkout():
-    benches = bench.find_benches()
-    assert benches is not None and (benches / "bench_astar.py").is_file()
-    with pytest.raises(ValueError, match="built-in"):
-        bench.run(quick=True, runner="pytest")

@@ -74,7 +74,7 @@ def test_scenario_positional_api_and_validation():
     sc = tn.Scenario(w, (1, 2, 0), (3, 4))
     assert sc.start == (1.0, 2.0, 0.0) and sc.goal == (3.0, 4.0) and sc.name == "scenario"
     assert sc.start_xy == (1.0, 2.0)
-    with pytest.raises(tn.InvalidInputError, match="robot_radius"):
+    with pytest.raises(tn.InvalidInputError, match="robot radius"):
         tn.Scenario(w, (1, 2, 0), (3, 4), robot_radius=-0.1)
     with pytest.raises(tn.InvalidInputError, match="start"):
         tn.Scenario(w, (1, 2), (3, 4))
@@ -395,10 +395,10 @@ def test_file_contents(tmp_path):
         "start": [0.0, 0.0, math.pi / 2],
         "goal": [9.0, 10.0],
         "world": {"bounds": [-3.0, 20.0, -3.0, 14.0], "circles": S.SEED_CIRCLES.tolist()},
-        "robot_radius": 0.3,
+        "robot": tn.Robot(radius=0.3).to_dict(),
     }
     assert as_json == want and as_yaml == want and sc.to_dict() == want
-    assert list(as_yaml) == ["name", "start", "goal", "world", "robot_radius"]
+    assert list(as_yaml) == ["name", "start", "goal", "world", "robot"]
     assert "robot_radius" not in S.seed().to_dict()
     assert "[1.2, 10.8, 0.6]" in (tmp_path / "a.json").read_text()  # one circle a line
 
@@ -410,8 +410,9 @@ finite = st.floats(-1e150, 1e150, allow_nan=False, allow_infinity=False)
 def scenarios_st(draw):
     x0, x1 = sorted(draw(st.lists(finite, min_size=2, max_size=2, unique=True)))
     y0, y1 = sorted(draw(st.lists(finite, min_size=2, max_size=2, unique=True)))
-    inside_x = st.floats(x0, x1, allow_nan=False)
-    inside_y = st.floats(y0, y1, allow_nan=False)
+    # Half-open, like the bounds' cells: a point on xmax or ymax lies outside.
+    inside_x = st.floats(x0, x1, allow_nan=False, exclude_max=True)
+    inside_y = st.floats(y0, y1, allow_nan=False, exclude_max=True)
     start = (draw(inside_x), draw(inside_y), draw(finite))
     goal = (draw(inside_x), draw(inside_y))
     raw = draw(
@@ -535,7 +536,10 @@ BAD = {
         mutate(["world", "circles"], [[5.0, 5.0, 1.0], [2.0, 7.0, -0.5]]),
         "field 'world.circles[1][2]' (r) must be >= 0",
     ),
-    "negative robot radius": (mutate(["robot_radius"], -0.3), "field 'robot_radius' must be >= 0"),
+    "negative robot radius": (
+        mutate(["robot_radius"], -0.3),
+        "field 'robot_radius': robot radius must be >= 0",
+    ),
     "robot radius a string": (
         mutate(["robot_radius"], "big"),
         "field 'robot_radius' must be a number",
@@ -602,7 +606,10 @@ def test_base_dict_is_valid(tmp_path):
     assert sc.world.circles.tolist() == [[5.0, 5.0, 1.0]]
     assert S.from_dict({**base_dict(), "goal": [5.0, 3.8], "robot_radius": 0.19}).robot_radius
     assert S.from_dict({**base_dict(), "goal": [5.0, 4.0]}).goal == (5.0, 4.0)  # touching
-    assert S.from_dict({**base_dict(), "start": [0, 1, 0], "goal": [10, 10]}).start[0] == 0.0
+    assert S.from_dict({**base_dict(), "start": [0, 1, 0], "goal": [9.99, 9.99]}).start[0] == 0.0
+    # The bounds are half-open, like the cells that cover them.
+    with pytest.raises(tn.ScenarioError, match="outside world.bounds"):
+        S.from_dict({**base_dict(), "goal": [10, 10]})
     assert S.from_dict({**base_dict(), "robot_radius": None}).robot_radius is None
     assert S.from_dict(mutate(["world", "circles"], [])()).world.circles.shape == (0, 3)
 

@@ -175,7 +175,7 @@ def test_report_figure_has_every_panel(seed_runs, tmp_path):
     for word in ("heading", "velocities", "motor signals", "linear command", "angular command"):
         assert word in titles
     labels = fig.axes[0].get_legend_handles_labels()[1]
-    for name in ("A* path", "simplified", "actual", "start", "goal"):
+    for name in ("A* path", "simplified path", "actual path", "start", "goal", "robot (end)"):
         assert name in labels
     assert (tmp_path / "r.png").stat().st_size > 10_000
 
@@ -189,5 +189,6 @@ def test_animation_has_a_frame_per_step_shown(seed_runs, tmp_path):
     frames = animate(runs["full"], sc, tmp_path / "run.gif", fps=5, speedup=10.0, max_frames=40)
     with Image.open(tmp_path / "run.gif") as gif:
         assert gif.n_frames == frames
-    # 23 s at 10 simulated seconds per animated second and 5 fps: one frame per 2 s.
-    assert frames == 12
+    # 23 s at 10 simulated seconds per animated second and 5 fps: one frame per 2 s, and the
+    # last state.
+    assert frames == 13

@@ -16,7 +16,8 @@ import trinav as tn
 from trinav.sim.plant import mix
 
 CFG = tn.PlantConfig()
-R, L, TAU, WMAX = CFG.wheel_radius, CFG.track_width, CFG.motor_tau, CFG.max_wheel_speed
+ROBOT = tn.Robot()
+R, L, TAU, WMAX = ROBOT.wheel_radius, ROBOT.wheel_base, ROBOT.motor_tau, ROBOT.max_wheel_speed
 DT = 0.02
 
 
@@ -36,10 +37,10 @@ def angle_gap(a, b):
 # --- an independent reference: the ODE solved by scipy ----------------------------------------
 
 
-def ode_reference(state0, signals, dt, cfg=CFG):
+def ode_reference(state0, signals, dt, cfg=ROBOT):
     """States after each control step, integrating (x, y, theta, w_left, w_right) with
     DOP853 at tight tolerances, signals held over each step."""
-    r, half = cfg.wheel_radius, cfg.track_width / 2
+    r, half = cfg.wheel_radius, cfg.wheel_base / 2
     x, y, th, v, w = state0
     z = np.array([x, y, th, (v - w * half) / r, (v + w * half) / r])
     out = []
@@ -52,13 +53,13 @@ def ode_reference(state0, signals, dt, cfg=CFG):
             return [
                 v * math.cos(s[2]),
                 v * math.sin(s[2]),
-                r * (s[4] - s[3]) / cfg.track_width,
+                r * (s[4] - s[3]) / cfg.wheel_base,
                 (cl - s[3]) / cfg.motor_tau,
                 (cr - s[4]) / cfg.motor_tau,
             ]
 
         z = solve_ivp(f, (0, dt), z, method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
-        v, w = r * (z[3] + z[4]) / 2, r * (z[4] - z[3]) / cfg.track_width
+        v, w = r * (z[3] + z[4]) / 2, r * (z[4] - z[3]) / cfg.wheel_base
         out.append([z[0], z[1], z[2], v, w])
     return np.array(out)
 
@@ -67,16 +68,17 @@ def ode_reference(state0, signals, dt, cfg=CFG):
 
 
 def test_defaults_and_top_speeds():
-    assert CFG.top_speed == pytest.approx(1.0)
-    assert CFG.top_turn_rate == pytest.approx(5.0)
+    assert ROBOT.top_speed == pytest.approx(1.0)
+    assert ROBOT.top_turn_rate == pytest.approx(5.0)
     p = tn.DifferentialDrive()
     assert p.top_speed == pytest.approx(R * WMAX)
     assert p.top_turn_rate == pytest.approx(2 * R * WMAX / L)
     np.testing.assert_array_equal(p.state, np.zeros(5))
     assert p.time == 0.0 and not p.collided and p.collision is None
-    faster = tn.PlantConfig(max_wheel_speed=25.0, track_width=0.5)
+    faster = tn.Robot(max_wheel_speed=25.0, wheel_base=0.5)
     assert faster.top_speed == pytest.approx(2.0)
     assert faster.top_turn_rate == pytest.approx(8.0)
+    assert tn.DifferentialDrive(robot=faster).top_speed == pytest.approx(2.0)
 
 
 # --- mixing and saturation ---------------------------------------------------------------------
@@ -115,8 +117,8 @@ def test_wheel_commands_stay_in_range(uf, ut):
     assert (ul, ur) == (clip(clip(uf) - clip(ut)), clip(clip(uf) + clip(ut)))
     p = tn.DifferentialDrive()
     s = drive(p, (uf, ut), 0.2)
-    assert np.abs(s[:, 3]).max() <= CFG.top_speed + 1e-12
-    assert np.abs(s[:, 4]).max() <= CFG.top_turn_rate + 1e-12
+    assert np.abs(s[:, 3]).max() <= ROBOT.top_speed + 1e-12
+    assert np.abs(s[:, 4]).max() <= ROBOT.top_turn_rate + 1e-12
 
 
 # --- steady states -----------------------------------------------------------------------------
@@ -174,10 +176,10 @@ def test_circle_radius_for_constant_signals(signals):
 def test_motor_lag_time_constant():
     p = tn.DifferentialDrive()
     s = p.step((1.0, 0.0), TAU)
-    assert s[3] / CFG.top_speed == pytest.approx(1 - math.exp(-1), abs=1e-12)  # 63.2 %
+    assert s[3] / ROBOT.top_speed == pytest.approx(1 - math.exp(-1), abs=1e-12)  # 63.2 %
     assert p.wheel_speeds[0] / WMAX == pytest.approx(1 - math.exp(-1), abs=1e-12)
     # Down from full speed: 36.8 % left after one tau, 13.5 % after two.
-    p.reset((0, 0, 0, CFG.top_speed, 0))
+    p.reset((0, 0, 0, ROBOT.top_speed, 0))
     assert p.step((0.0, 0.0), TAU)[3] == pytest.approx(math.exp(-1), abs=1e-12)
     assert p.step((0.0, 0.0), TAU)[3] == pytest.approx(math.exp(-2), abs=1e-12)
     # Distance covered from rest: the integral of the exponential rise.
@@ -247,7 +249,7 @@ def test_drive_into_a_circle():
     assert c is not None
     # Contact when the centre is robot_radius from the surface: x = 3 - 0.5 - 0.3.
     assert c.state[0] == pytest.approx(2.2, abs=1e-9)
-    assert -CFG.top_speed * CFG.substep <= c.clearance <= 0.0
+    assert -ROBOT.top_speed * CFG.substep <= c.clearance <= 0.0
     assert abs(c.clearance) < 1e-9
     # The contact time solves t - tau (1 - exp(-t / tau)) = 2.2 (the exponential rise).
     t = c.time
@@ -257,7 +259,7 @@ def test_drive_into_a_circle():
     final = p.state
     np.testing.assert_allclose(final[:3], c.state[:3], atol=0)
     assert final[3] == final[4] == 0.0
-    assert float(world.distance(final[:2])) - CFG.robot_radius == pytest.approx(0, abs=1e-9)
+    assert float(world.distance(final[:2])) - ROBOT.radius == pytest.approx(0, abs=1e-9)
     t_end = p.time
     for _ in range(10):
         np.testing.assert_array_equal(p.step((1.0, 0.5), DT, world), final)
@@ -271,7 +273,7 @@ def test_collision_with_the_walls():
     p = tn.DifferentialDrive(state=(0, 0, math.pi / 2, 0, 0))
     drive(p, (0.8, 0.0), 5.0, world=world)
     assert p.collided
-    assert p.state[1] == pytest.approx(2 - CFG.robot_radius, abs=1e-9)
+    assert p.state[1] == pytest.approx(2 - ROBOT.radius, abs=1e-9)
 
 
 def test_start_in_collision_stops_at_once():
@@ -307,11 +309,11 @@ def test_collision_against_exact_geometry(cx, cy, r, uf, turn, v0):
     ut = turn * uf  # turning radius >= 4 m: the robot meets the circle or a wall
     world = tn.World(np.array([[cx, cy, r]]), bounds=(-4, 4, -4, 4))
     start = (0.0, 0.0, 0.0, v0, 0.0)
-    radius = CFG.robot_radius
+    radius = ROBOT.radius
     if float(world.distance((0.0, 0.0))) < radius:
         return  # starting inside is another test
     p = tn.DifferentialDrive(state=start)
-    one_substep = CFG.top_speed * CFG.substep
+    one_substep = ROBOT.top_speed * CFG.substep
     for _ in range(1500):
         s = p.step((uf, ut), DT, world)
         assert float(world.distance(s[:2])) - radius >= -one_substep
@@ -385,11 +387,11 @@ def test_noise_statistics():
     # Slip uniform in [0, 0.2] costs 10 % of the speed on average.
     p = tn.DifferentialDrive(tn.PlantConfig(slip_fraction=0.2), seed=12)
     s = drive(p, (1.0, 0.0), 2000 * DT)
-    assert s[100:, 3].mean() == pytest.approx(0.9 * CFG.top_speed, rel=0.01)
-    assert s[100:, 3].max() <= CFG.top_speed + 1e-12
+    assert s[100:, 3].mean() == pytest.approx(0.9 * ROBOT.top_speed, rel=0.01)
+    assert s[100:, 3].max() <= ROBOT.top_speed + 1e-12
     # Each wheel slips on its own: driving straight, the turn rate scatters with the
     # difference of two U(0, 0.2) slips: std = top_speed * 0.2 / sqrt(6) / L.
-    assert s[100:, 4].std() == pytest.approx(CFG.top_speed * 0.2 / math.sqrt(6) / L, rel=0.1)
+    assert s[100:, 4].std() == pytest.approx(ROBOT.top_speed * 0.2 / math.sqrt(6) / L, rel=0.1)
 
 
 # --- state and reset ---------------------------------------------------------------------------
@@ -402,7 +404,7 @@ def test_reset_sets_state_and_wheels():
     assert p.pose == (1.0, 2.0, s[2])
     assert p.wheel_speeds == pytest.approx(((0.5 - 0.2) / R, (0.5 + 0.2) / R))
     # Signals that hold (v, omega) keep it exactly.
-    s = p.step((0.5, 1.0 / CFG.top_turn_rate), DT)
+    s = p.step((0.5, 1.0 / ROBOT.top_turn_rate), DT)
     assert s[3] == pytest.approx(0.5, abs=1e-12) and s[4] == pytest.approx(1.0, abs=1e-12)
     assert p.time == pytest.approx(DT)
     state = p.state
@@ -423,12 +425,8 @@ def test_thetas_stay_wrapped():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"wheel_radius": 0.0}, "wheel_radius"),
-        ({"track_width": -1.0}, "track_width"),
-        ({"motor_tau": math.nan}, "motor_tau"),
-        ({"max_wheel_speed": math.inf}, "max_wheel_speed"),
         ({"substep": 0.0}, "substep"),
-        ({"robot_radius": -0.1}, "robot_radius"),
+        ({"substep": 1e-9}, "substep"),
         ({"velocity_noise_std": -1.0}, "velocity_noise_std"),
         ({"slip_fraction": 1.0}, "slip_fraction"),
         ({"slip_fraction": "lots"}, "slip_fraction"),
@@ -437,6 +435,23 @@ def test_thetas_stay_wrapped():
 def test_bad_config(kwargs, match):
     with pytest.raises(tn.InvalidInputError, match=match):
         tn.PlantConfig(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"wheel_radius": 0.0}, "wheel_radius"),
+        ({"wheel_base": -1.0}, "wheel_base"),
+        ({"motor_tau": math.nan}, "motor_tau"),
+        ({"max_wheel_speed": math.inf}, "max_wheel_speed"),
+        ({"radius": -0.1}, "radius"),
+    ],
+)
+def test_bad_robot_for_the_plant(kwargs, match):
+    with pytest.raises(tn.InvalidInputError, match=match):
+        tn.Robot(**kwargs)
+    with pytest.raises(tn.InvalidInputError, match="robot"):
+        tn.DifferentialDrive(robot={"radius": 0.3})
 
 
 def test_bad_step_and_reset_inputs():
@@ -449,7 +464,7 @@ def test_bad_step_and_reset_inputs():
         p.step((1.0, 0.0, 0.0), DT)
     with pytest.raises(tn.InvalidInputError, match="motor_signals"):
         p.step("ab", DT)
-    for dt in (0.0, -0.02, math.nan, None):
+    for dt in (0.0, -0.02, math.nan, None, 1e300, 10.5):
         with pytest.raises(tn.InvalidInputError, match="dt"):
             p.step((0.0, 0.0), dt)
     with pytest.raises(tn.InvalidInputError, match="world"):

@@ -27,102 +27,129 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import InitVar, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import STATE, float_array, point
+from .._validate import STATE, float_array, point, short
 from .._validate import backend as check_backend
 from ..errors import InvalidInputError
 from ..kinematics import UnicycleModel
 from ..planning.world import World
-from ..reference import dwa as reference
+from ..robot import Robot, RobotView
 
 #: The built-in critics, in the column order of :attr:`DWACandidates.critics`.
-CRITICS: tuple[str, ...] = reference.CRITICS
+CRITICS: tuple[str, ...] = tuple(_core.DwaPlanner.critic_names())
+#: The core's defaults (written once, in ``trinav-core``'s ``DwaConfig``).
+_DEFAULTS: Mapping[str, Any] = _core.DwaPlanner.defaults()
 #: Default critic weights (all >= 0; the sign is the critic's, see the module docs).
-DEFAULT_WEIGHTS: Mapping[str, float] = {
-    "goal": 2.0,
-    "speed": 0.6,
-    "heading": 0.3,
-    "obstacle": 1.0,
-    "path": 0.3,
+DEFAULT_WEIGHTS: Mapping[str, float] = dict(zip(CRITICS, _DEFAULTS["weights"]))
+#: The core's fields that come from the :class:`~trinav.robot.Robot`, by robot field.
+_FROM_ROBOT = {
+    "robot_radius": "radius",
+    "v_min": "v_min",
+    "v_max": "v_max",
+    "omega_max": "omega_max",
+    "accel_v": "accel_v",
+    "accel_omega": "accel_omega",
 }
+_COUNTS = ("n_v", "n_omega", "max_recovery_cycles")
 
 
 @dataclass(frozen=True)
-class DWAConfig:
-    """DWA parameters (m, s, rad). The defaults suit a 0.3 m robot at up to 0.8 m/s."""
+class DWAConfig(RobotView):
+    """DWA tuning (m, s, rad). The robot's size and limits come from its
+    :class:`~trinav.robot.Robot` (``robot``, or the planner's); ``DWAConfig(robot_radius=r)``
+    is short for ``DWAConfig(robot=Robot(radius=r))``."""
 
-    robot_radius: float = 0.3
-    safety_margin: float = 0.02
-    """Clearance (m) every feasible rollout keeps from obstacles, beyond the radius."""
-    v_min: float = -0.2
-    v_max: float = 0.8
-    omega_max: float = 1.2
-    accel_v: float = 1.0
-    accel_omega: float = 3.0
-    period: float = 0.1
+    safety_margin: float = _DEFAULTS["safety_margin"]
+    """Clearance (m) every feasible rollout keeps from obstacles, beyond the robot."""
+    period: float = _DEFAULTS["period"]
     """Planning period (s): the window holds the commands reachable within it."""
-    dt: float = 0.1
+    dt: float = _DEFAULTS["dt"]
     """Rollout time step (s)."""
-    predict_time: float = 2.0
-    """Rollout horizon (s)."""
-    n_v: int = 11
-    n_omega: int = 21
-    obstacle_range: float = 0.45
+    predict_time: float = _DEFAULTS["predict_time"]
+    """Rollout horizon (s); at most ``MAX_STEPS`` steps of `dt`."""
+    n_v: int = int(_DEFAULTS["n_v"])
+    """Linear velocity samples across the window."""
+    n_omega: int = int(_DEFAULTS["n_omega"])
+    """Angular velocity samples across the window."""
+    obstacle_range: float = _DEFAULTS["obstacle_range"]
     """Clearance (m) below which the obstacle critic grows."""
-    lookahead: float = 1.0
+    lookahead: float = _DEFAULTS["lookahead"]
     """Lookahead (m) along the global path at standstill, ..."""
-    lookahead_gain: float = 1.0
+    lookahead_gain: float = _DEFAULTS["lookahead_gain"]
     """... plus this many metres per m/s of speed."""
-    recovery_v: float = -0.15
-    recovery_omega: float = 0.8
+    recovery_v: float = _DEFAULTS["recovery_v"]
+    """Linear velocity (m/s, <= 0) of the recovery command."""
+    recovery_omega: float = _DEFAULTS["recovery_omega"]
+    """Angular speed (rad/s) of the recovery command."""
     max_recovery_cycles: int = 30
     """Consecutive recovery cycles after which results are flagged ``stuck``."""
     weights: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
-    tau_v: float = 0.2
-    tau_omega: float = 0.1
+    """Critic weights by name (missing ones keep their defaults)."""
+    robot: Robot | None = None
+    """The robot; None: the planner's (the default :class:`~trinav.robot.Robot`)."""
+    robot_radius: InitVar[float | None] = None
+    """Short for ``robot=Robot(radius=...)`` (or that radius on `robot`)."""
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, robot_radius: float | None) -> None:
+        if robot_radius is not None:
+            base = self.robot if self.robot is not None else Robot()
+            object.__setattr__(self, "robot", base.with_values(radius=robot_radius))
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
+        if not isinstance(self.weights, Mapping):
+            raise InvalidInputError(
+                f"weights must be a mapping of critic names, got {short(self.weights)}"
+            )
         unknown = set(self.weights) - set(CRITICS)
         if unknown:
             raise InvalidInputError(
-                f"unknown critic weights {sorted(unknown)}; the critics are {CRITICS}"
+                f"unknown critic weights {sorted(map(str, unknown))}; the critics are {CRITICS}"
             )
         merged = {**DEFAULT_WEIGHTS, **self.weights}
-        object.__setattr__(self, "weights", merged)
-        for name in ("n_v", "n_omega", "max_recovery_cycles"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
-            if value > 100_000:
-                raise InvalidInputError(f"{name} must be <= 100000, got {value!r}")
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("n_v", "n_omega", "max_recovery_cycles", "weights"):
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InvalidInputError(f"{f.name} must be a number, got {value!r}")
         for key, value in merged.items():
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InvalidInputError(f"weight {key} must be a number, got {value!r}")
+                raise InvalidInputError(f"weight {key} must be a number, got {short(value)}")
+        object.__setattr__(self, "weights", merged)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("weights", "robot"):
+                continue
+            if f.name in _COUNTS:
+                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                    raise InvalidInputError(f"{f.name} must be an integer >= 1, got {short(value)}")
+                if value > 100_000:
+                    raise InvalidInputError(f"{f.name} must be <= 100000, got {value!r}")
+                object.__setattr__(self, f.name, int(value))
+            elif isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise InvalidInputError(f"{f.name} must be a number, got {short(value)}")
 
     def weight_vector(self) -> tuple[float, ...]:
         """Weights in the order of :data:`CRITICS`."""
         return tuple(float(self.weights[name]) for name in CRITICS)
 
-    def core_kwargs(self) -> dict[str, Any]:
-        """The keyword arguments of ``trinav._core.DwaPlanner``."""
-        skip = {"weights", "max_recovery_cycles"}
-        kw: dict[str, Any] = {
-            f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip
+    def core_values(self, robot: Robot) -> dict[str, Any]:
+        """The mapping ``trinav._core.DwaPlanner`` is built from: the tuning, `robot`'s size
+        and limits, the model's lags and the weights."""
+        values: dict[str, Any] = {
+            name: getattr(self, name)
+            for name in _core.DwaPlanner.field_names()
+            if name not in _FROM_ROBOT
         }
-        kw["weights"] = self.weight_vector()
-        return kw
+        values.update({core: getattr(robot, mine) for core, mine in _FROM_ROBOT.items()})
+        values.update(tau_v=robot.tau_v, tau_omega=robot.tau_omega, weights=self.weight_vector())
+        return values
+
+
+DWAConfig.robot_radius = property(  # type: ignore[assignment,method-assign]
+    lambda self: (self.robot or Robot()).radius,
+    doc="The robot's radius (m).",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,16 +222,25 @@ class DWAPlanner:
         config: DWAConfig | None = None,
         backend: str = "rust",
         extra_critics: Sequence[ExtraCritic] = (),
+        *,
+        robot: Robot | None = None,
     ):
         self.config = config if config is not None else DWAConfig()
         if not isinstance(self.config, DWAConfig):
             raise InvalidInputError(f"config must be a DWAConfig, got {type(config).__name__}")
+        if robot is not None and not isinstance(robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
+        self.robot = robot or self.config.robot or Robot()
         self.backend = check_backend(backend)
-        kw = self.config.core_kwargs()
+        values = self.config.core_values(self.robot)
         # Both backends validate the same way (the core's checks, messages and all).
-        self._core = _core.DwaPlanner(**kw)
-        self._reference = reference.ReferenceDWA(**kw) if self.backend == "python" else None
-        self._model = UnicycleModel(self.config.tau_v, self.config.tau_omega)
+        self._core = _core.DwaPlanner(values)
+        self._reference = None
+        if self.backend == "python":
+            from ..reference.dwa import ReferenceDWA  # the twin, only when asked for
+
+            self._reference = ReferenceDWA(values)
+        self._model = UnicycleModel(self.robot.tau_v, self.robot.tau_omega)
         self.extra_critics = tuple(extra_critics)
         for c in self.extra_critics:
             if not isinstance(c, ExtraCritic):
@@ -218,6 +254,15 @@ class DWAPlanner:
     def reset(self) -> None:
         """Forget past recovery cycles."""
         self._recovery_cycles = 0
+
+    def core_values(self) -> dict[str, Any]:
+        """The configuration as the Rust core holds it (for checks and logs)."""
+        return dict(self._core.values())
+
+    @property
+    def steps(self) -> int:
+        """Rollout steps per candidate."""
+        return int(self._core.steps())
 
     def plan(
         self,

@@ -86,7 +86,7 @@ solve; a fallback also drops the warm start.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -97,11 +97,11 @@ try:  # SciPy is needed to solve, not to import trinav
 except ImportError:  # pragma: no cover - exercised only without SciPy
     minimize = None
 
-from .._validate import STATE, finite, float_array, non_negative, positive
+from .._validate import STATE, finite, float_array, non_negative, positive, short
 from ..errors import InvalidInputError
 from ..kinematics import UnicycleModel
 from ..planning.world import World
-from ..reference import kinematics as ref_kinematics
+from ..robot import Robot, RobotView
 from .dwa import DWAConfig
 
 __all__ = ["MPCConfig", "MPCController", "MPCProblem", "MPCResult"]
@@ -119,24 +119,18 @@ _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
 
 
 @dataclass(frozen=True)
-class MPCConfig:
-    """MPC parameters (m, s, rad). Defaults match :class:`~trinav.control.dwa.DWAConfig`'s
-    (limits, lags, ``dt``; rate limits = accelerations x planning period 0.1 s)."""
+class MPCConfig(RobotView):
+    """MPC tuning (m, s, rad); the limits, lags and radius are the robot's (``robot``, or
+    the controller's). Defaults match :class:`~trinav.control.dwa.DWAConfig`'s (``dt``,
+    period, obstacle range)."""
 
     horizon: int = 2
     """Number of commands N (1 .. 50)."""
     dt: float = 0.1
     """Step (s) each command is held; must equal the DWA rollout step."""
-    tau_v: float = 0.2
-    tau_omega: float = 0.1
-    v_min: float = -0.2
-    v_max: float = 0.8
-    omega_max: float = 1.2
-    dv_max: float = 0.1
-    """Largest change (m/s) of v between consecutive commands (``accel_v * period``)."""
-    dw_max: float = 0.3
-    """Largest change (rad/s) of omega between consecutive commands."""
-    robot_radius: float = 0.3
+    period: float = 0.1
+    """Planning period (s): consecutive commands may differ by the robot's acceleration
+    limits times this (``dv_max``, ``dw_max``)."""
     obstacle_range: float = 0.45
     """Clearance (m) of the robot disk below which the obstacle penalty grows."""
     w_pos: float = 1.0
@@ -160,48 +154,56 @@ class MPCConfig:
     """SLSQP's ``ftol``."""
     maxiter: int = 50
     """SLSQP's iteration limit."""
+    robot: Robot | None = None
+    """The robot (its limits, lags and radius); None: the controller's (default Robot)."""
 
     def __post_init__(self) -> None:
         for name in ("horizon", "maxiter"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise InvalidInputError(f"{name} must be an integer, got {value!r}")
+                raise InvalidInputError(f"{name} must be an integer, got {short(value)}")
             object.__setattr__(self, name, int(value))
         if not 1 <= self.horizon <= MAX_HORIZON:
             raise InvalidInputError(f"horizon must be in 1..{MAX_HORIZON}, got {self.horizon}")
-        if self.maxiter < 1:
-            raise InvalidInputError(f"maxiter must be >= 1, got {self.maxiter}")
+        if not 1 <= self.maxiter <= 10_000:
+            raise InvalidInputError(f"maxiter must be in 1..10000, got {self.maxiter}")
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
         for f in fields(self):
-            if f.name not in ("horizon", "maxiter"):
+            if f.name not in ("horizon", "maxiter", "robot"):
                 object.__setattr__(self, f.name, finite(f.name, getattr(self, f.name)))
-        for name in ("tau_v", "tau_omega", "dt", "dv_max", "dw_max", "obstacle_range", "eps"):
+        for name in ("dt", "period", "obstacle_range", "eps", "ftol"):
             positive(name, getattr(self, name))
-        for name in ("omega_max", "robot_radius", *_WEIGHTS):
+        for name in _WEIGHTS:
             non_negative(name, getattr(self, name))
-        if self.v_min > self.v_max:
-            raise InvalidInputError(
-                f"v_min must be <= v_max, got v_min = {self.v_min}, v_max = {self.v_max}"
-            )
-        ref_kinematics.check_dt(self.dt, self.tau_v, self.tau_omega)
-        positive("ftol", self.ftol)
+        UnicycleModel(self.tau_v, self.tau_omega).check_dt(self.dt)
+
+    @property
+    def robot_radius(self) -> float:
+        """The robot's radius (m)."""
+        return self._the_robot.radius
+
+    @property
+    def dv_max(self) -> float:
+        """Largest change (m/s) of v between consecutive commands: ``accel_v * period``."""
+        return self.accel_v * self.period
+
+    @property
+    def dw_max(self) -> float:
+        """Largest change (rad/s) of omega between consecutive commands."""
+        return self.accel_omega * self.period
 
     @classmethod
     def from_dwa(cls, dwa: DWAConfig, **overrides: Any) -> MPCConfig:
-        """The MPC config that matches `dwa`: its limits, lags, radius, obstacle range and
-        rollout step, rate limits ``accel * period``; `overrides` set any field."""
+        """The MPC config that matches `dwa`: its robot, obstacle range, rollout step and
+        planning period; `overrides` set any field."""
         if not isinstance(dwa, DWAConfig):
             raise InvalidInputError(f"dwa must be a DWAConfig, got {type(dwa).__name__}")
         kw: dict[str, Any] = {
             "dt": dwa.dt,
-            "tau_v": dwa.tau_v,
-            "tau_omega": dwa.tau_omega,
-            "v_min": dwa.v_min,
-            "v_max": dwa.v_max,
-            "omega_max": dwa.omega_max,
-            "dv_max": dwa.accel_v * dwa.period,
-            "dw_max": dwa.accel_omega * dwa.period,
-            "robot_radius": dwa.robot_radius,
+            "period": dwa.period,
             "obstacle_range": dwa.obstacle_range,
+            "robot": dwa.robot,
         }
         kw.update(overrides)
         return cls(**kw)
@@ -685,12 +687,17 @@ class MPCController:
     start); :meth:`reset` clears both. Counts :attr:`solves` and :attr:`fallbacks`.
     """
 
-    def __init__(self, config: MPCConfig | None = None):
+    def __init__(self, config: MPCConfig | None = None, *, robot: Robot | None = None):
         if minimize is None:
             raise ImportError("tn.MPCController needs SciPy: pip install scipy")
-        self.config = config if config is not None else MPCConfig()
-        if not isinstance(self.config, MPCConfig):
+        config = config if config is not None else MPCConfig()
+        if not isinstance(config, MPCConfig):
             raise InvalidInputError(f"config must be an MPCConfig, got {type(config).__name__}")
+        if robot is not None and not isinstance(robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
+        self.robot = robot or config.robot or Robot()
+        # The config the problem reads, with the robot it serves.
+        self.config = replace(config, robot=self.robot)
         c = self.config
         self._h = _Horizon(c)
         UnicycleModel(c.tau_v, c.tau_omega).check_dt(c.dt)
@@ -708,12 +715,15 @@ class MPCController:
             f"fallbacks={self.fallbacks})"
         )
 
-    def _rollout(self, state: NDArray[np.float64], commands: NDArray[np.float64]):
-        """``(N + 1, 5)`` states under `commands`: the reference twin of the one model (for
-        a few steps, cheaper than a call into the core with its checks)."""
-        c = self.config
-        out = ref_kinematics.rollout(state.tolist(), commands.tolist(), c.dt, c.tau_v, c.tau_omega)
-        return np.array(out)
+    @staticmethod
+    def _rollout(p: MPCProblem, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N + 1, 5)`` states under the commands `z`: the problem's own prediction (the one
+        model, closed form for these few steps), headings wrapped."""
+        v, w, th, x, y = p._predict(z)[:5]
+        out = np.empty((p.horizon + 1, 5))
+        out[0] = p.state
+        out[1:] = np.column_stack((x, y, _wrap_vec(th), v, w))
+        return out
 
     def reset(self) -> None:
         """Forget the previous command and solution (the counters are kept)."""
@@ -764,6 +774,11 @@ class MPCController:
             prev = self._previous if self._previous is not None else (s[3], s[4])
         else:
             prev = (finite("previous v", previous[0]), finite("previous omega", previous[1]))
+        # A previous command (or measured velocity) beyond the limits is taken at the
+        # nearest limit: the rate limits then always leave the box a feasible point (that
+        # command held), and SLSQP never starts on an empty feasible set.
+        c = self.config
+        prev = (min(max(prev[0], c.v_min), c.v_max), min(max(prev[1], -c.omega_max), c.omega_max))
         return MPCProblem(
             self.config,
             s,
@@ -852,7 +867,7 @@ class MPCController:
             omega=w,
             success=reason is None,
             commands=commands,
-            predicted=self._rollout(p.state, commands),
+            predicted=self._rollout(p, p.to_z(commands)),
             iterations=nit,
             status=status,
             message=message,

@@ -37,12 +37,12 @@ angular velocity (rad/s) -> ``u_turn``, for :class:`~trinav.sim.plant.Differenti
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any
 
-from .._validate import choice, finite, non_negative, positive
+from .._validate import choice, finite, finite_pair, non_negative, positive
 from ..errors import InvalidInputError
-from ..sim.plant import DifferentialDrive, PlantConfig, finite_pair
+from ..robot import Robot
 
 __all__ = [
     "ANTI_WINDUP",
@@ -53,7 +53,6 @@ __all__ = [
     "VelocityControllerConfig",
     "VelocityController",
     "matched_setpoint_alpha",
-    "config_for_plant",
 ]
 
 #: The anti-windup schemes of :class:`PID`.
@@ -417,31 +416,16 @@ class LoopGains:
         )
 
 
-_DEFAULT_PLANT = PlantConfig()
-_DT = 0.02
-#: The planner's model lags (UnicycleModel defaults, DESIGN.md section 1).
-_TAU_V, _TAU_OMEGA = 0.2, 0.1
-
-
-def _matched(tau: float) -> LoopGains:
-    kp = LoopGains().kp
-    alpha = matched_setpoint_alpha(_DT, tau, _DEFAULT_PLANT.motor_tau, kp)
-    return LoopGains(setpoint_alpha=alpha)
-
-
-def _linear_default() -> LoopGains:
-    return _matched(_TAU_V)
-
-
-def _angular_default() -> LoopGains:
-    return _matched(_TAU_OMEGA)
+#: Control period (s) of the velocity loops by default (50 Hz).
+DEFAULT_DT = 0.02
 
 
 @dataclass(frozen=True)
 class VelocityControllerConfig:
-    """Parameters of :class:`VelocityController`.
+    """Tuning of :class:`VelocityController`; the top speeds (feedforward) and the lags the
+    loops are matched to come from the robot.
 
-    The defaults suit the default :class:`~trinav.sim.plant.PlantConfig` at 50 Hz (dt = 0.02 s):
+    The defaults suit the default :class:`~trinav.robot.Robot` at 50 Hz (dt = 0.02 s):
 
     * feedforward ``setpoint / top_speed`` does most of the work (exact in steady state
       for the noise-free plant);
@@ -449,123 +433,95 @@ class VelocityControllerConfig:
       needs none) removes what the model misses: with 20 % random slip the mean speed error
       drops from -4.6 % (feedforward alone) to ~0; it stays well damped with two steps of
       measurement delay, and passes only ~1x of the velocity noise to the motor signal;
-    * setpoint smoothing makes each closed loop respond roughly like the planner's velocity
-      lags (``tau_v = 0.2`` s, ``tau_omega = 0.1`` s, DESIGN.md section 1), see
-      :func:`matched_setpoint_alpha`: alpha 0.108 (linear) and 0.234 (angular). A step
-      of 0.5 m/s then settles within 5 % in ~0.4 s, a step of 1 rad/s in ~0.2 s.
+    * gains left ``None`` get setpoint smoothing that makes each closed loop respond roughly
+      like the planners' velocity lags (``robot.tau_v``, ``robot.tau_omega``), see
+      :func:`matched_setpoint_alpha`: alpha 0.108 (linear) and 0.234 (angular) for the
+      default robot. A step of 0.5 m/s then settles within 5 % in ~0.4 s, a step of 1 rad/s
+      in ~0.2 s.
     """
 
-    dt: float = _DT
+    dt: float = DEFAULT_DT
     """Control period (s)."""
-    top_speed: float = _DEFAULT_PLANT.top_speed
-    """Plant linear speed (m/s) at ``u_forward = 1``."""
-    top_turn_rate: float = _DEFAULT_PLANT.top_turn_rate
-    """Plant turn rate (rad/s) at ``u_turn = 1``."""
-    linear: LoopGains = field(default_factory=_linear_default)
-    angular: LoopGains = field(default_factory=_angular_default)
+    linear: LoopGains | None = None
+    """Gains of the linear loop; None: the defaults, smoothing matched to ``robot.tau_v``."""
+    angular: LoopGains | None = None
+    """Gains of the angular loop; None: the defaults, matched to ``robot.tau_omega``."""
     turn_priority: bool = True
     """Keep ``|u_forward| + |u_turn| <= 1`` by limiting ``u_forward``, so that the wheel
     mixing never saturates and turning is never sacrificed to speed; the linear loop's
     anti-windup sees the reduced limit."""
+    robot: Robot | None = None
+    """The robot; None: the caller's (a :class:`~trinav.robot.Robot` by default)."""
 
     def __post_init__(self) -> None:
-        for name in ("dt", "top_speed", "top_turn_rate"):
-            object.__setattr__(self, name, positive(name, getattr(self, name)))
-        for name, top in (("linear", self.top_speed), ("angular", self.top_turn_rate)):
+        object.__setattr__(self, "dt", positive("dt", self.dt))
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise InvalidInputError(
+                f"robot must be a trinav.Robot, got {type(self.robot).__name__}"
+            )
+        for name in ("linear", "angular"):
             gains = getattr(self, name)
-            if not isinstance(gains, LoopGains):
-                raise InvalidInputError(f"{name} must be LoopGains, got {gains!r}")
-            gains.pid_config(self.dt, top)  # e.g. kaw against this dt
+            if gains is not None and not isinstance(gains, LoopGains):
+                raise InvalidInputError(f"{name} must be LoopGains or None, got {gains!r}")
+        self.gains(self.robot or Robot())  # e.g. kaw against this dt
 
-
-def config_for_plant(
-    plant: DifferentialDrive | PlantConfig,
-    dt: float = _DT,
-    *,
-    tau_v: float | None = _TAU_V,
-    tau_omega: float | None = _TAU_OMEGA,
-    **overrides: Any,
-) -> VelocityControllerConfig:
-    """The :class:`VelocityControllerConfig` for `plant` at period `dt` (s): top speeds from
-    the plant, and the setpoint smoothing of each loop matched
-    (:func:`matched_setpoint_alpha`) so that it responds like a lag `tau_v` / `tau_omega`
-    (s); None keeps the ``setpoint_alpha`` of the loop's gains. `overrides` set the other
-    fields (``linear=LoopGains(...)``, ``turn_priority=False``, ...)."""
-    pc = plant.config if isinstance(plant, DifferentialDrive) else plant
-    if not isinstance(pc, PlantConfig):
-        raise InvalidInputError(
-            f"plant must be a DifferentialDrive or PlantConfig, got {type(plant).__name__}"
-        )
-    dt = positive("dt", dt)
-    gains: list[LoopGains] = []
-    for name, tau in (("linear", tau_v), ("angular", tau_omega)):
-        g = overrides.pop(name, LoopGains())
-        if not isinstance(g, LoopGains):
-            raise InvalidInputError(f"{name} must be LoopGains, got {g!r}")
-        if tau is not None:
-            tau = positive("tau_v" if name == "linear" else "tau_omega", tau)
-            alpha = matched_setpoint_alpha(dt, tau, pc.motor_tau, g.kp)
-            g = replace(g, setpoint_alpha=alpha)
-        gains.append(g)
-    return VelocityControllerConfig(
-        dt=dt,
-        top_speed=pc.top_speed,
-        top_turn_rate=pc.top_turn_rate,
-        linear=gains[0],
-        angular=gains[1],
-        **overrides,
-    )
+    def gains(self, robot: Robot) -> tuple[LoopGains, LoopGains]:
+        """The ``(linear, angular)`` gains used with `robot`: the given ones, or the
+        defaults with the setpoint smoothing matched to the robot's lags."""
+        out = []
+        for name, tau in (("linear", robot.tau_v), ("angular", robot.tau_omega)):
+            g = getattr(self, name)
+            if g is None:
+                kp = LoopGains().kp
+                g = LoopGains(
+                    setpoint_alpha=matched_setpoint_alpha(self.dt, tau, robot.motor_tau, kp)
+                )
+            top = robot.top_speed if name == "linear" else robot.top_turn_rate
+            g.pid_config(self.dt, top)
+            out.append(g)
+        return out[0], out[1]
 
 
 class VelocityController:
     """Two :class:`PID` loops: ``(v, omega)`` setpoints and measurements to motor signals
     ``(u_forward, u_turn)`` in [-1, 1], for :class:`~trinav.sim.plant.DifferentialDrive`.
 
-    ``VelocityController()`` uses the defaults (made for the default plant at 50 Hz);
-    ``VelocityController(config)`` a :class:`VelocityControllerConfig`;
-    ``VelocityController(plant=plant, dt=dt)`` (either may be omitted) the configuration
-    :func:`config_for_plant` derives, as does :meth:`for_plant`, which also takes its
-    options. ``linear`` and ``angular`` are the loops (physical units: m/s, rad/s).
+    ``VelocityController()`` uses the default tuning for the default robot;
+    ``VelocityController(config, robot=robot)`` the tuning of a
+    :class:`VelocityControllerConfig` for `robot` (default: ``config.robot``, else the
+    default :class:`~trinav.robot.Robot`). ``linear`` and ``angular`` are the loops
+    (physical units: m/s, rad/s).
     """
 
-    __slots__ = ("config", "linear", "angular", "_turn_priority", "_last")
+    __slots__ = ("config", "robot", "linear", "angular", "_turn_priority", "_last")
 
     def __init__(
-        self,
-        config: VelocityControllerConfig | None = None,
-        *,
-        plant: DifferentialDrive | PlantConfig | None = None,
-        dt: float | None = None,
+        self, config: VelocityControllerConfig | None = None, *, robot: Robot | None = None
     ):
-        if plant is not None or dt is not None:
-            if config is not None:
-                raise InvalidInputError("give either a config or plant / dt, not both")
-            config = config_for_plant(
-                plant if plant is not None else PlantConfig(), _DT if dt is None else dt
-            )
         self.config = config if config is not None else VelocityControllerConfig()
         if not isinstance(self.config, VelocityControllerConfig):
             raise InvalidInputError(
                 f"config must be a VelocityControllerConfig, got {type(config).__name__}"
             )
-        c = self.config
-        self.linear = PID.from_config(c.linear.pid_config(c.dt, c.top_speed))
-        self.angular = PID.from_config(c.angular.pid_config(c.dt, c.top_turn_rate))
+        if robot is not None and not isinstance(robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
+        self.robot = robot or self.config.robot or Robot()
+        c, rb = self.config, self.robot
+        lin, ang = c.gains(rb)
+        self.linear = PID.from_config(lin.pid_config(c.dt, rb.top_speed))
+        self.angular = PID.from_config(ang.pid_config(c.dt, rb.top_turn_rate))
         self._turn_priority = bool(c.turn_priority)
         self._last = (0.0, 0.0)
 
-    @classmethod
-    def for_plant(
-        cls,
-        plant: DifferentialDrive | PlantConfig,
-        dt: float = _DT,
-        *,
-        tau_v: float | None = _TAU_V,
-        tau_omega: float | None = _TAU_OMEGA,
-        **overrides: Any,
-    ) -> VelocityController:
-        """A controller with :func:`config_for_plant` ``(plant, dt, ...)``."""
-        return cls(config_for_plant(plant, dt, tau_v=tau_v, tau_omega=tau_omega, **overrides))
+    @property
+    def top_speed(self) -> float:
+        """The robot's top linear speed (m/s): feedforward 1 holds it."""
+        return self.robot.top_speed
+
+    @property
+    def top_turn_rate(self) -> float:
+        """The robot's top turn rate (rad/s)."""
+        return self.robot.top_turn_rate
 
     def reset(self) -> None:
         """Reset both loops."""
@@ -597,4 +553,4 @@ class VelocityController:
         return uf, ut
 
     def __repr__(self) -> str:
-        return f"VelocityController({self.config})"
+        return f"VelocityController({self.config}, robot={self.robot})"

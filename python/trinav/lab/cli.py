@@ -1,13 +1,12 @@
-"""Command line.
+"""The command line: ``trinav run``, ``plan``, ``compare`` and ``bench``.
 
-``trinav run [SCENARIO.yaml] [--architecture ...] [--out DIR]`` drives a scenario (the
-reference scenario by default), prints the metrics, writes the report figure (PNG) and the
-metrics (JSON) into DIR, and exits non-zero with the reason when the run fails.
-``trinav plan`` only plans the global path.
-``trinav compare`` runs several architectures on a suite of scenarios in parallel and writes
-a markdown table, a JSON of every run and figures (see ``trinav.lab.compare``).
-``trinav bench`` times the Rust hot loops against their pure-Python twins (see
-``trinav.bench``).
+``trinav run [SCENARIO]`` drives a scenario (the reference scenario by default) with the
+robot of the scenario file, changed by any robot option given, prints the metrics and writes
+the report figure (PNG), the metrics and the run's settings (JSON) and, with ``--gif``, an
+animation into ``--out``. ``trinav plan [SCENARIO]`` only plans the global path.
+``trinav compare`` runs architectures over a suite of scenarios and writes a table, a JSON of
+every run and figures. ``trinav bench`` runs the speed comparison of the repository's
+``benches/``.
 """
 
 from __future__ import annotations
@@ -15,40 +14,154 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import subprocess
 import sys
+import tempfile
 import time
+from dataclasses import fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .. import __version__
-from ..errors import TrinavError
-from ..planning.astar import HEURISTICS, astar
+from ..errors import NoPathError, TrinavError
+from ..planning.astar import HEURISTICS, METHODS, astar
 from ..planning.grid import OccupancyGrid
 from ..planning.simplify import simplify_path
+from ..robot import ROBOT_FIELDS, Robot
+from ..sim.architecture import ARCHITECTURES
+from ..sim.scenario import Scenario
 from . import scenarios
+
+#: Exit codes, as ``--help`` documents them.
+EXIT_OK, EXIT_BAD_INPUT, EXIT_USAGE, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+EPILOG = """exit codes:
+  0    success (run: the goal was reached)
+  1    bad input: an unreadable or invalid file or value (the message names it)
+  2    usage: unknown command or option, or a malformed option value
+  3    the run failed: collision, timeout, no progress, or no path
+  130  interrupted (Ctrl-C)
+"""
+
+
+class UsageError(Exception):
+    """A malformed option value found after parsing (exit code 2)."""
+
+
+# --- shared pieces -----------------------------------------------------------------------------
+
+
+def _robot_options(parser: argparse.ArgumentParser) -> None:
+    """One option per :class:`~trinav.robot.Robot` field (``--radius``, ``--v-max``, ...),
+    documented from the field itself; unset options keep the scenario's robot."""
+    group = parser.add_argument_group(
+        "robot",
+        "the robot's size and limits (default: the scenario file's robot, else the "
+        "reference robot); every layer reads them",
+    )
+    for f in fields(Robot):
+        flag = "--" + f.name.replace("_", "-")
+        if f.name == "footprint":
+            group.add_argument(
+                flag,
+                type=float,
+                nargs="+",
+                metavar="X Y",
+                help="convex outline in the robot frame, as x y pairs (m); sets the radius",
+            )
+        else:
+            group.add_argument(
+                flag,
+                type=float,
+                default=None,
+                metavar=f.metadata["unit"].upper(),
+                help=f"{f.metadata['doc']} ({f.metadata['unit']})",
+            )
+
+
+def _robot(args: argparse.Namespace, scenario: Scenario) -> Robot:
+    """The scenario's robot (or the default one) with the options given on the command line."""
+    changes: dict[str, Any] = {
+        n: getattr(args, n) for n in ROBOT_FIELDS if getattr(args, n) is not None
+    }
+    if args.footprint is not None:
+        if len(args.footprint) % 2:
+            raise UsageError("--footprint takes x y pairs: an even count of numbers")
+        changes["footprint"] = np.reshape(args.footprint, (-1, 2))
+    base = scenario.robot if scenario.robot is not None else Robot()
+    return base.with_values(**changes) if changes else base
+
+
+def _scenario(path: str | None) -> Scenario:
+    return scenarios.load(path) if path else scenarios.seed()
+
+
+def _out_folder(path: str) -> Path:
+    """`path` created if needed and checked writable, before any work is done."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise OSError(
+            f"--out {str(out)!r} is not a writable folder: {exc.strerror or exc}"
+        ) from None
+    return out
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+# --- trinav plan -------------------------------------------------------------------------------
 
 
 def _plan(args: argparse.Namespace) -> int:
-    sc = scenarios.seed()
+    sc = _scenario(args.scenario)
+    robot = _robot(args, sc)
     start = tuple(args.start) if args.start else sc.start_xy
     goal = tuple(args.goal) if args.goal else sc.goal
+    inflation = robot.radius + args.margin
     t0 = time.perf_counter()
-    grid = OccupancyGrid.from_world(sc.world, args.resolution, args.radius + args.margin)
+    grid = OccupancyGrid.from_world(sc.world, args.resolution, inflation)
     t1 = time.perf_counter()
-    path = astar(grid, start, goal, heuristic=args.heuristic, snap=True, backend=args.backend)
+    try:
+        path = astar(
+            grid,
+            start,
+            goal,
+            heuristic=args.heuristic,
+            method=args.method,
+            snap=True,
+            backend=args.backend,
+        )
+    except NoPathError as exc:
+        print(f"trinav: no path: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     t2 = time.perf_counter()
     short = simplify_path(path, grid, backend=args.backend)
     t3 = time.perf_counter()
     rows, cols = grid.shape
-    print(f"trinav {__version__}: reference scenario, {len(sc.world)} circles")
     print(
-        f"grid {rows} x {cols} at {grid.resolution} m, inflation {args.radius + args.margin} m, "
+        f"trinav {__version__}: {sc.name}, {len(sc.world)} obstacles, robot radius {robot.radius} m"
+    )
+    print(
+        f"grid {rows} x {cols} at {grid.resolution} m, inflation {inflation} m, "
         f"{int(grid.occupied.sum())} cells occupied ({(t1 - t0) * 1e3:.2f} ms)"
     )
     print(
-        f"A* ({args.heuristic}, {args.backend}): {len(path)} cells, cost {path.cost:.4f} m, "
-        f"{path.expanded} expanded ({(t2 - t1) * 1e3:.2f} ms)"
+        f"A* ({args.heuristic}, {args.method}, {args.backend}): {len(path)} cells, cost "
+        f"{path.cost:.4f} m, {path.expanded} expanded ({(t2 - t1) * 1e3:.2f} ms)"
     )
     print(
         f"simplified: {len(short)} waypoints, length {short.cost:.4f} m ({(t3 - t2) * 1e3:.2f} ms)"
@@ -57,23 +170,28 @@ def _plan(args: argparse.Namespace) -> int:
     print(f"min waypoint clearance {clearance.min():.3f} m")
     for x, y in short.points:
         print(f"  {x:8.3f} {y:8.3f}")
-    return 0
+    return EXIT_OK
 
 
-def _json_safe(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    return value
+# --- trinav run --------------------------------------------------------------------------------
 
 
 def _run(args: argparse.Namespace) -> int:
     from ..sim.navigator import NavConfig, Navigator
+    from ..sim.plant import PlantConfig
     from . import plot
 
-    sc = scenarios.load(args.scenario) if args.scenario else scenarios.seed()
-    config = NavConfig(architecture=args.architecture, robot_radius=args.radius, seed=args.seed)
+    out = _out_folder(args.out)
+    sc = _scenario(args.scenario)
+    robot = _robot(args, sc)
+    settings: dict[str, Any] = {}
+    for name in ("timeout", "resolution"):
+        if getattr(args, name) is not None:
+            settings[name] = getattr(args, name)
+    plant = PlantConfig(velocity_noise_std=args.noise, slip_fraction=args.slip)
+    config = NavConfig(
+        architecture=args.architecture, robot=robot, seed=args.seed, plant=plant, **settings
+    )
     t0 = time.perf_counter()
     result = Navigator(config).run(sc)
     wall = time.perf_counter() - t0
@@ -81,7 +199,7 @@ def _run(args: argparse.Namespace) -> int:
     print(f"trinav {__version__}: {sc.name}, architecture {args.architecture}")
     print(f"{'result':<24} {result.reason}")
     for key, value in m.items():
-        if key in ("time_per_layer", "reason"):
+        if key in ("time_per_layer", "reason", "outcome"):
             continue
         shown = f"{value:.4f}" if isinstance(value, float) else str(value)
         print(f"{key:<24} {shown}")
@@ -92,26 +210,31 @@ def _run(args: argparse.Namespace) -> int:
                 f"p50 {stats['p50'] * 1e3:.3f} ms, p99 {stats['p99'] * 1e3:.3f} ms"
             )
     print(f"{'wall time':<24} {wall:.3f} s for {m['sim_time']:.1f} s simulated")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     stem = f"{sc.name}-{args.architecture}"
-    figure = out / f"{stem}.png"
-    plot.report(result, sc, figure)
+    written = [out / f"{stem}.png"]
+    plot.report(result, sc, written[0])
     if args.gif:
-        gif = out / f"{stem}.gif"
-        plot.animate(result, sc, gif)
-        print(f"wrote {gif}")
-    report = out / f"{stem}.json"
-    report.write_text(json.dumps(_json_safe({"scenario": sc.name, **m}), indent=2))
-    print(f"wrote {figure} and {report}")
+        written.append(out / f"{stem}.gif")
+        plot.animate(result, sc, written[-1], progress=not args.quiet)
+    written.append(out / f"{stem}.json")
+    record = {
+        "scenario": sc.name,
+        "architecture": args.architecture,
+        "robot": robot.to_dict(),
+        "seed": args.seed,
+        "noise": args.noise,
+        "slip": args.slip,
+        **m,
+    }
+    written[-1].write_text(json.dumps(_json_safe(record), indent=2))
+    print(f"wrote to {out.resolve()}: " + ", ".join(p.name for p in written))
     if not result.success:
         print(f"trinav: run failed: {result.reason}", file=sys.stderr)
-        return 2
-    return 0
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from ..sim.plant import PlantConfig
     from .compare import compare
 
     if args.scenarios:
@@ -124,7 +247,6 @@ def _compare(args: argparse.Namespace) -> int:
     overrides: dict[str, object] = {}
     if args.radius is not None:  # the planners' robot and the simulated one
         overrides["robot_radius"] = args.radius
-        overrides["plant"] = PlantConfig(robot_radius=args.radius)
     if args.timeout is not None:
         overrides["timeout"] = args.timeout
     if args.progress_timeout is not None:
@@ -154,37 +276,122 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from . import bench
+    """pytest-benchmark over the repository's ``benches/``, then its report table."""
+    import importlib.util
 
-    report = bench.run(quick=args.quick, runner=args.runner, out=args.out)
-    print(bench.table(report))
-    return 0
+    benches = _find_benches()
+    if benches is None:
+        raise OSError(
+            "trinav bench runs the benchmarks of a source checkout: no benches/ folder in the "
+            "working folder or beside the package; run it from the repository"
+        )
+    if importlib.util.find_spec("pytest_benchmark") is None:
+        raise OSError('trinav bench needs pytest-benchmark: pip install ".[bench]"')
+    out = _out_folder(args.out)
+    report = out / "bench.json"
+    env = dict(os.environ)
+    if args.quick:
+        env["TRINAV_BENCH_QUICK"] = "1"
+    files = [str(benches / f) for f in BENCH_FILES]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pytest",
+        *files,
+        "-p",
+        "no:cacheprovider",
+        f"--benchmark-json={report}",
+        "--benchmark-columns=median,min,rounds",
+    ]
+    print("running: " + " ".join(cmd), file=sys.stderr)
+    done = subprocess.run(cmd, env=env, cwd=benches.parent)
+    if done.returncode != 0:
+        print(f"trinav: benchmarks failed (pytest exit code {done.returncode})", file=sys.stderr)
+        return EXIT_FAILED
+    table = subprocess.run(
+        [sys.executable, str(benches / "report.py"), str(report)], capture_output=True, text=True
+    )
+    print(table.stdout)
+    print(f"wrote {report.resolve()}", file=sys.stderr)
+    return EXIT_OK if table.returncode == 0 else EXIT_FAILED
 
 
-def main(argv: list[str] | None = None) -> int:
-    from ..sim.navigator import ARCHITECTURES
+#: The benchmark files ``trinav bench`` runs.
+BENCH_FILES = ("bench_astar.py", "bench_rollout.py", "bench_dwa.py", "bench_navigation.py")
 
-    parser = argparse.ArgumentParser(prog="trinav", description=__doc__)
+
+def _find_benches() -> Path | None:
+    """``benches/`` in the working folder, else beside the package's source (an editable
+    install run from elsewhere); None when neither has it."""
+    for root in (Path.cwd(), Path(__file__).resolve().parents[3]):
+        d = root / "benches"
+        if all((d / f).is_file() for f in BENCH_FILES):
+            return d
+    return None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``trinav``."""
+    fmt = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(
+        prog="trinav", description=__doc__, epilog=EPILOG, formatter_class=fmt
+    )
     parser.add_argument("--version", action="version", version=f"trinav {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("plan", help="plan a global path on the reference scenario")
-    p.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"))
-    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"))
-    p.add_argument("--resolution", type=float, default=0.25, help="grid cell size (m)")
-    p.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
-    p.add_argument("--margin", type=float, default=0.05, help="extra inflation (m)")
-    p.add_argument("--heuristic", default="euclidean", choices=HEURISTICS)
-    p.add_argument("--backend", default="rust", choices=("rust", "python"))
-    p.set_defaults(func=_plan)
-    r = sub.add_parser("run", help="drive a scenario (default: the reference scenario)")
-    r.add_argument("scenario", nargs="?", help="scenario file (.yaml or .json)")
-    r.add_argument("--architecture", default="full", choices=ARCHITECTURES)
-    r.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
-    r.add_argument("--seed", type=int, default=0, help="seed of the robot's noise")
-    r.add_argument("--out", default=".", help="folder for the figure and the metrics")
+
+    r = sub.add_parser(
+        "run",
+        help="drive a scenario (default: the reference scenario)",
+        epilog=EPILOG,
+        formatter_class=fmt,
+    )
+    r.add_argument("scenario", nargs="?", help="scenario file (.yaml, .yml or .json)")
+    r.add_argument("--architecture", default="full", choices=tuple(ARCHITECTURES))
+    r.add_argument(
+        "--timeout", type=float, default=None, help="simulated time limit (s; default 120)"
+    )
+    r.add_argument(
+        "--resolution", type=float, default=None, help="A* grid cell size (m; default 0.25)"
+    )
+    r.add_argument("--noise", type=float, default=0.0, help="wheel ground-speed noise std (m/s)")
+    r.add_argument("--slip", type=float, default=0.0, help="largest wheel slip fraction (0 .. 1)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the noise and slip")
+    r.add_argument("--out", default=".", help="folder for the figure, JSON and GIF (default: .)")
     r.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    _robot_options(r)
     r.set_defaults(func=_run)
-    c = sub.add_parser("compare", help="compare architectures on a suite of scenarios")
+
+    p = sub.add_parser(
+        "plan", help="plan the global path of a scenario", epilog=EPILOG, formatter_class=fmt
+    )
+    p.add_argument("scenario", nargs="?", help="scenario file (default: the reference scenario)")
+    p.add_argument(
+        "--start",
+        type=float,
+        nargs=2,
+        metavar=("X", "Y"),
+        help="start (m; default: the scenario's)",
+    )
+    p.add_argument(
+        "--goal", type=float, nargs=2, metavar=("X", "Y"), help="goal (m; default: the scenario's)"
+    )
+    p.add_argument("--resolution", type=float, default=0.25, help="grid cell size (m)")
+    p.add_argument(
+        "--margin", type=float, default=0.05, help="inflation beyond the robot radius (m)"
+    )
+    p.add_argument("--heuristic", default="euclidean", choices=HEURISTICS)
+    p.add_argument("--method", default="astar", choices=METHODS)
+    p.add_argument("--backend", default="rust", choices=("rust", "python"))
+    _robot_options(p)
+    p.set_defaults(func=_plan)
+
+    c = sub.add_parser(
+        "compare",
+        help="compare architectures on a suite of scenarios",
+        epilog=EPILOG,
+        formatter_class=fmt,
+    )
     c.add_argument("--suite", default="all", choices=scenarios.SUITE_KINDS)
     c.add_argument("--n", type=int, default=10, help="seeds per suite parameter")
     c.add_argument("--seed", type=int, default=0, help="first seed of the suite")
@@ -193,7 +400,7 @@ def main(argv: list[str] | None = None) -> int:
         "--architectures",
         nargs="+",
         default=["astar", "dwa", "dwa_mpc", "full"],
-        choices=ARCHITECTURES,
+        choices=tuple(ARCHITECTURES),
     )
     c.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
     c.add_argument("--radius", type=float, default=None, help="robot radius (m; default 0.3)")
@@ -201,24 +408,37 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--progress-timeout", type=float, default=None, help="no-progress timeout (s)")
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
-    c.add_argument("--quiet", action="store_true", help="no progress line")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(func=_compare)
-    b = sub.add_parser("bench", help="time the Rust hot loops against their Python twins")
-    b.add_argument("--quick", action="store_true", help="smaller sizes (built-in runner)")
-    b.add_argument(
-        "--runner",
-        default="auto",
-        choices=("auto", "pytest", "builtin"),
-        help="auto: pytest-benchmark on benches/ beside the package if present, else built-in",
+
+    b = sub.add_parser(
+        "bench",
+        help="time the Rust hot loops beside their Python twins and peers",
+        epilog=EPILOG,
+        formatter_class=fmt,
     )
+    b.add_argument("--quick", action="store_true", help="small sizes, for a quick look")
     b.add_argument("--out", default=".", help="folder for bench.json")
     b.set_defaults(func=_bench)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``trinav`` with `argv` (default: the process's arguments); returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)  # exits with 2 on usage errors
     try:
         return int(args.func(args))
+    except UsageError as exc:
+        parser.print_usage(sys.stderr)
+        print(f"trinav: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except (TrinavError, OSError) as exc:
         print(f"trinav: error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("trinav: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -68,6 +68,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..sim import metrics as _metrics
+from ..sim.architecture import Outcome
 from ..sim.navigator import NavConfig, Navigator, NavResult
 from ..sim.scenario import Scenario
 
@@ -78,13 +79,12 @@ __all__ = [
     "DEFAULT_ARCHITECTURES",
     "OUTCOMES",
     "TABLE_METRICS",
-    "outcome",
 ]
 
 DEFAULT_ARCHITECTURES = ("astar", "dwa", "dwa_mpc", "full")
 
-#: Outcome classes of a run, in table order.
-OUTCOMES = ("goal", "collision", "timeout", "no progress", "no path", "error", "other")
+#: Outcome classes of a run (:class:`~trinav.sim.architecture.Outcome` values), in table order.
+OUTCOMES: tuple[str, ...] = tuple(o.value for o in Outcome)
 
 #: Metrics copied from :attr:`NavResult.metrics` into a record (all deterministic).
 RECORD_METRICS = (
@@ -121,17 +121,17 @@ TABLE_METRICS: tuple[tuple[str, str, float, str, bool], ...] = (
     ("per_cycle", "compute / cycle (ms)", 1e3, "{:.3f}", False),
 )
 
-_MPC_ARCHITECTURES = ("dwa_mpc", "full")
-_PATH_ARCHITECTURES = ("astar", "full", "astar_dwa")
 TRAJECTORY_POINTS = 150
 #: Seconds left out at each end of a run by the ``*_cruise`` jerk metrics.
 CRUISE_EDGE = 3.0
+#: Architecture colours: none of the outcome colours (green, red, olive, orange, grey, black)
+#: below, so a colour means one thing in the comparison figures.
 _COLORS = {
     "astar": "tab:blue",
-    "dwa": "tab:orange",
-    "dwa_mpc": "tab:green",
-    "full": "tab:red",
-    "astar_dwa": "tab:purple",
+    "dwa": "tab:purple",
+    "dwa_mpc": "tab:brown",
+    "full": "tab:pink",
+    "astar_dwa": "tab:cyan",
 }
 _OUTCOME_COLORS = {
     "goal": "tab:green",
@@ -140,27 +140,10 @@ _OUTCOME_COLORS = {
     "no progress": "tab:orange",
     "no path": "tab:gray",
     "error": "k",
-    "other": "tab:brown",
 }
 
 PathArg = Union[str, "PathLike[str]"]
 Record = dict[str, Any]
-
-
-def outcome(reason: str) -> str:
-    """The outcome class (one of :data:`OUTCOMES`) of a navigator reason."""
-    if reason == "goal reached":
-        return "goal"
-    for prefix, kind in (
-        ("collision", "collision"),
-        ("timeout", "timeout"),
-        ("no progress", "no progress"),
-        ("no global path", "no path"),
-        ("error", "error"),
-    ):
-        if reason.startswith(prefix):
-            return kind
-    return "other"
 
 
 def scenario_kind(name: str) -> str:
@@ -217,13 +200,14 @@ def error_record(scenario: str, architecture: str, exc: BaseException) -> Record
 def _record(name: str, architecture: str, result: NavResult, wall: float, points: int) -> Record:
     m = result.metrics
     metrics: dict[str, Any] = {k: _plain(m[k]) for k in RECORD_METRICS}
-    sent = "mpc" if architecture in _MPC_ARCHITECTURES else "dwa"
+    layers_used = result.architecture
+    sent = "mpc" if layers_used.uses_mpc else "dwa"
     metrics["cmd_tv_v"] = metrics[f"{sent}_tv_v"]
     metrics["cmd_tv_omega"] = metrics[f"{sent}_tv_omega"]
     metrics["rms_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 3])
     metrics["rms_angular_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 4])
     layers = {k: float(np.sum(v)) for k, v in result.layer_times.items()}
-    counted = ("dwa", "mpc") + (("astar",) if architecture in _PATH_ARCHITECTURES else ())
+    counted = ("dwa", "mpc") + (("astar",) if layers_used.global_path else ())
     cycles = len(result.plan_times)
     planning = sum(layers.get(k, 0.0) for k in counted)
     timing = {
@@ -243,7 +227,7 @@ def _record(name: str, architecture: str, result: NavResult, wall: float, points
         "success": bool(result.success),
         "collided": bool(result.collided),
         "reason": result.reason,
-        "outcome": outcome(result.reason),
+        "outcome": result.outcome.value,
         "metrics": metrics,
         "timing": timing,
         "trajectory": np.round(xy, 4).tolist(),

@@ -1,16 +1,19 @@
 """Figures of a navigation run, like the originating report's (headless, Agg backend).
 
-:func:`report` draws six panels: the map with obstacles, start (green dot), goal (red star),
-global, simplified, DWA, MPC and actual paths and a few DWA candidate fans; heading over
-time; velocities over time; motor signals; DWA vs MPC linear and angular commands.
-:func:`animate` writes a GIF of the robot driving.
+:func:`report` draws the map (obstacles, start as a green dot, goal as a red star, the
+global, simplified, DWA, MPC and actual paths, a few DWA candidate fans, the robot's outline
+at the end), the heading, the velocities, the motor signals and the commands of the planning
+layers over time. Panels of layers the run's architecture does not have say so instead of
+showing zeros. :func:`animate` writes a GIF of the robot driving, its path drawn as it goes.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import warnings
 from os import PathLike
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -18,38 +21,60 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 if TYPE_CHECKING:
+    from ..robot import Robot
     from ..sim.navigator import NavResult
     from ..sim.scenario import Scenario
 
+#: Colours of the map's elements (the robot is never drawn in the start's green).
+START, GOAL, ROBOT, ACTUAL = "tab:green", "tab:red", "tab:blue", "k"
+DWA_COLOUR, MPC_COLOUR, PATH_COLOUR = "tab:orange", "tab:purple", "tab:cyan"
+_NA = "n/a"
 
-def trajectory(ax, result: NavResult, scenario: Scenario, *, fans: bool = True, label=None):
-    """The map panel: obstacles, paths, start and goal."""
+
+def trajectory(
+    ax: Any,
+    result: NavResult,
+    scenario: Scenario,
+    *,
+    fans: bool = True,
+    label: str | None = None,
+    actual: bool = True,
+) -> None:
+    """The map panel: obstacles, paths, start and goal (and the driven path if `actual`)."""
     world = scenario.world
     for x, y, r in world.circles:
         ax.add_patch(Circle((x, y), r, color="0.55", zorder=1))
+    for poly in getattr(world, "polygons", ()):
+        ax.add_patch(Polygon(np.asarray(poly), closed=True, color="0.55", zorder=1))
+    walls = np.asarray(getattr(world, "walls", np.zeros((0, 4)))).reshape(-1, 4)
+    if len(walls):
+        ax.add_collection(LineCollection(walls.reshape(-1, 2, 2), colors="0.3", lw=2, zorder=1))
     xmin, xmax, ymin, ymax = world.bounds
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.3", lw=1)
     if fans:
         for _, trajs in result.fan:
             if len(trajs):
                 segs = [t[:, :2] for t in trajs[:: max(1, len(trajs) // 40)]]
-                ax.add_collection(LineCollection(segs, colors="tab:orange", lw=0.4, alpha=0.35))
+                ax.add_collection(LineCollection(segs, colors=DWA_COLOUR, lw=0.4, alpha=0.35))
     if len(result.global_path):
-        ax.plot(*result.global_path.T, color="tab:blue", lw=1, ls=":", label="A* path")
+        ax.plot(*result.global_path.T, color=PATH_COLOUR, lw=1, ls=":", label="A* path")
     if len(result.simplified_path):
-        ax.plot(*result.simplified_path.T, "o--", color="tab:blue", ms=3, lw=1, label="simplified")
+        ax.plot(
+            *result.simplified_path.T, "o--", color=PATH_COLOUR, ms=3, lw=1, label="simplified path"
+        )
     if result.dwa_trajectories:
         ends = np.array([tr[min(len(tr) - 1, 5), :2] for tr in result.dwa_trajectories])
-        ax.plot(*ends.T, color="tab:orange", lw=0.8, alpha=0.8, label="DWA (0.5 s ahead)")
+        ax.plot(*ends.T, color=DWA_COLOUR, lw=0.8, alpha=0.8, label="DWA (0.5 s ahead)")
     if result.mpc_trajectories:
         ends = np.array([tr[-1, :2] for tr in result.mpc_trajectories])
-        ax.plot(*ends.T, color="tab:purple", lw=0.8, alpha=0.8, label="MPC (horizon end)")
-    ax.plot(*result.states[:, :2].T, color="k", lw=1.6, label=label or "actual")
-    ax.plot(*scenario.start_xy, "o", color="tab:green", ms=9, label="start")
-    ax.plot(*scenario.goal, "*", color="tab:red", ms=14, label="goal")
+        ax.plot(*ends.T, color=MPC_COLOUR, lw=0.8, alpha=0.8, label="MPC (horizon end)")
+    if actual:
+        ax.plot(*result.states[:, :2].T, color=ACTUAL, lw=1.6, label=label or "actual path")
+    ax.plot(*scenario.start_xy, "o", color=START, ms=9, label="start", zorder=6)
+    ax.plot(*scenario.goal, "*", color=GOAL, ms=14, label="goal", zorder=6)
     ax.set_aspect("equal")
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
@@ -57,77 +82,148 @@ def trajectory(ax, result: NavResult, scenario: Scenario, *, fans: bool = True, 
     ax.set_ylabel("y (m)")
 
 
-def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | None = None):
-    """The six-panel report figure; saved as PNG to `path` when given. Returns the figure."""
-    fig = plt.figure(figsize=(18, 9), constrained_layout=True)
-    grid = fig.add_gridspec(3, 4)
-    ax = fig.add_subplot(grid[0:3, 0:2])
-    trajectory(ax, result, scenario)
-    m = result.metrics
-    ax.set_title(
-        f"{scenario.name}: {result.reason}, t = {m.get('sim_time', 0):.1f} s, "
-        f"min clearance {m.get('min_clearance', float('nan')):.2f} m"
+def robot_patch(robot: Robot, pose: Any, **style: Any) -> Polygon:
+    """The robot's outline at `pose` ``(x, y, theta)`` as a patch."""
+    return Polygon(_outline(robot, pose), closed=True, **style)
+
+
+def _outline(robot: Robot, pose: Any) -> np.ndarray:
+    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+    c, s = math.cos(th), math.sin(th)
+    local = robot.outline()
+    return np.column_stack(
+        (x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1])
     )
-    ax.legend(loc="upper left", fontsize=7)
-    t = result.times
-    s = result.states
-    ax = fig.add_subplot(grid[0, 2])
-    ax.plot(t, np.unwrap(s[:, 2]), color="k")
-    ax.set_ylabel("heading (rad)")
-    ax.set_title("heading")
-    ax = fig.add_subplot(grid[1, 2])
-    ax.plot(t, s[:, 3], label="v (m/s)")
-    ax.plot(t, s[:, 4], label="omega (rad/s)")
-    ax.set_title("velocities")
-    ax.legend(fontsize=7)
-    ax = fig.add_subplot(grid[2, 2])
-    if len(result.motor_signals):
-        tm = t[1 : len(result.motor_signals) + 1]
-        ax.plot(tm, result.motor_signals[:, 0], label="forward")
-        ax.plot(tm, result.motor_signals[:, 1], label="turn")
-    ax.set_ylim(-1.05, 1.05)
-    ax.set_title("motor signals")
-    ax.set_xlabel("time (s)")
-    ax.legend(fontsize=7)
-    for row, (k, name, unit) in enumerate(((0, "linear", "m/s"), (1, "angular", "rad/s"))):
-        ax = fig.add_subplot(grid[row, 3])
-        tp = result.plan_times
-        if len(result.dwa_commands):
-            ax.step(
-                tp[: len(result.dwa_commands)],
-                result.dwa_commands[:, k],
-                where="post",
-                label="DWA",
-                color="tab:orange",
+
+
+def _not_run(ax: Any, what: str) -> None:
+    """Mark a panel whose layer did not run."""
+    ax.text(0.5, 0.5, what, ha="center", va="center", transform=ax.transAxes, color="0.4")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return _NA if not math.isfinite(value) else f"{value:.3f}"
+    return str(value)
+
+
+def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | None = None):
+    """The report figure; saved as PNG to `path` when given. Returns the figure."""
+    arch = result.architecture
+    local = "DWA" if arch.uses_dwa else "pure pursuit"
+    with warnings.catch_warnings():
+        # Degenerate runs (start at the goal: one sample) draw flat lines, which matplotlib
+        # warns about; the figure says what happened in its title.
+        warnings.simplefilter("ignore", UserWarning)
+        fig = plt.figure(figsize=(18, 9), constrained_layout=True)
+        grid = fig.add_gridspec(3, 4)
+        ax = fig.add_subplot(grid[0:3, 0:2])
+        trajectory(ax, result, scenario)
+        if len(result.states):
+            ax.add_patch(
+                robot_patch(
+                    result.robot,
+                    result.states[-1],
+                    fill=False,
+                    ec=ROBOT,
+                    lw=1.5,
+                    label="robot (end)",
+                    zorder=5,
+                )
             )
-        if len(result.mpc_commands):
-            ax.step(
-                tp[: len(result.mpc_commands)],
-                result.mpc_commands[:, k],
-                where="post",
-                label="MPC",
-                color="tab:purple",
-            )
-        ax.set_title(f"DWA vs MPC {name} command ({unit})")
-        ax.legend(fontsize=7)
-    ax = fig.add_subplot(grid[2, 3])
-    ax.axis("off")
-    lines = [
-        f"{key}: {m[key]:.3f}" if isinstance(m.get(key), float) else f"{key}: {m.get(key)}"
-        for key in (
-            "time_to_goal",
-            "path_length",
-            "path_length_ratio",
-            "min_clearance",
-            "rms_jerk",
-            "rms_angular_jerk",
-            "dwa_tv_omega",
-            "mpc_tv_omega",
+        m = result.metrics
+        ax.set_title(
+            f"{scenario.name} ({arch.name}): {result.reason}, t = {m.get('sim_time', 0):.1f} s, "
+            f"min clearance {_fmt(m.get('min_clearance', math.nan))} m"
         )
-    ]
-    ax.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=9)
-    if path is not None:
-        fig.savefig(path, dpi=110)
+        ax.legend(loc="upper left", fontsize=7)
+        t, s = result.times, result.states
+        ax = fig.add_subplot(grid[0, 2])
+        ax.plot(t, np.unwrap(s[:, 2]), color="k")
+        ax.set_ylabel("heading (rad)")
+        ax.set_xlabel("time (s)")
+        ax.set_title("heading")
+        ax = fig.add_subplot(grid[1, 2])
+        ax.plot(t, s[:, 3], label="v (m/s)")
+        ax.plot(t, s[:, 4], label="omega (rad/s)")
+        ax.set_title("velocities")
+        ax.set_ylabel("m/s, rad/s")
+        ax.set_xlabel("time (s)")
+        ax.legend(fontsize=7)
+        ax = fig.add_subplot(grid[2, 2])
+        if len(result.motor_signals):
+            tm = t[1 : len(result.motor_signals) + 1]
+            ax.plot(tm, result.motor_signals[:, 0], label="forward")
+            ax.plot(tm, result.motor_signals[:, 1], label="turn")
+            ax.legend(fontsize=7)
+        ax.set_ylim(-1.05, 1.05)
+        ax.set_title("motor signals")
+        ax.set_ylabel("signal (1 = full)")
+        ax.set_xlabel("time (s)")
+        for row, (k, name, unit) in enumerate(((0, "linear", "m/s"), (1, "angular", "rad/s"))):
+            ax = fig.add_subplot(grid[row, 3])
+            tp = result.plan_times
+            title = f"{local} vs MPC" if arch.uses_mpc else local
+            ax.set_title(f"{title} {name} command ({unit})")
+            if len(result.dwa_commands):
+                ax.step(
+                    tp[: len(result.dwa_commands)],
+                    result.dwa_commands[:, k],
+                    where="post",
+                    label=local,
+                    color=DWA_COLOUR,
+                )
+            if len(result.mpc_commands):
+                ax.step(
+                    tp[: len(result.mpc_commands)],
+                    result.mpc_commands[:, k],
+                    where="post",
+                    label="MPC",
+                    color=MPC_COLOUR,
+                )
+            if not len(result.dwa_commands) and not len(result.mpc_commands):
+                _not_run(ax, "no planning cycle ran")
+                continue
+            if not arch.uses_mpc:
+                ax.text(
+                    0.99,
+                    0.02,
+                    "no MPC in this architecture",
+                    ha="right",
+                    va="bottom",
+                    transform=ax.transAxes,
+                    fontsize=7,
+                    color="0.4",
+                )
+            ax.set_ylabel(unit)
+            ax.set_xlabel("time (s)")
+            ax.legend(fontsize=7)
+        ax = fig.add_subplot(grid[2, 3])
+        ax.axis("off")
+        rows = [
+            ("time_to_goal", "s"),
+            ("path_length", "m"),
+            ("path_length_ratio", ""),
+            ("min_clearance", "m"),
+            ("rms_jerk", "m/s^3"),
+            ("rms_angular_jerk", "rad/s^3"),
+            ("dwa_tv_omega", "rad/s"),
+            ("mpc_tv_omega", "rad/s"),
+        ]
+        lines = []
+        for key, unit in rows:
+            value = m.get(key, math.nan)
+            label = key.replace("dwa_", "local_" if not arch.uses_dwa else "dwa_")
+            if key == "mpc_tv_omega" and not arch.uses_mpc:
+                value = _NA
+            shown = _fmt(value)
+            lines.append(f"{label}: {shown}" + (f" {unit}" if unit and shown != _NA else ""))
+        lines.append(f"robot radius: {result.robot.radius:g} m")
+        ax.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=9)
+        if path is not None:
+            fig.savefig(path, dpi=110)
     return fig
 
 
@@ -139,36 +235,58 @@ def animate(
     fps: int = 10,
     speedup: float = 4.0,
     max_frames: int = 150,
+    progress: bool = False,
 ) -> int:
-    """Write a GIF of the run: the robot disk moving over the map, its trail and, at each
-    planning cycle shown, the DWA rollout it chose. `speedup` is simulated seconds per
-    second of animation. Returns the number of frames written."""
+    """Write a GIF of the run: the robot's outline moving over the map, its path drawn as it
+    is driven and, at each planning cycle shown, the DWA rollout it chose. `speedup` is
+    simulated seconds per second of animation; `progress` shows a progress bar on stderr.
+    Returns the number of frames written."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     fig, ax = plt.subplots(figsize=(7, 5.5), constrained_layout=True)
-    trajectory(ax, result, scenario, fans=False)
+    trajectory(ax, result, scenario, fans=False, actual=False)
     times, states = result.times, result.states
-    step = max(1, round(speedup / fps / max(float(np.median(np.diff(times))), 1e-9)))
+    dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
+    step = max(1, round(speedup / fps / max(dt, 1e-9)))
     frames = list(range(0, len(states), step))[:max_frames]
-    radius = scenario.robot_radius or 0.3
-    body = Circle(tuple(states[0, :2]), radius, color="tab:green", alpha=0.6, zorder=5)
+    if frames[-1] != len(states) - 1 and len(frames) < max_frames:
+        frames.append(len(states) - 1)  # the last frame shows where the run ended
+    robot = result.robot
+    body = robot_patch(robot, states[0], color=ROBOT, alpha=0.6, zorder=5, label="robot")
     ax.add_patch(body)
+    (trail,) = ax.plot([], [], color=ACTUAL, lw=1.6, label="driven so far")
     (heading,) = ax.plot([], [], color="k", lw=2, zorder=6)
-    (plan,) = ax.plot([], [], color="tab:orange", lw=2, zorder=4)
+    (plan,) = ax.plot([], [], color=DWA_COLOUR, lw=2, zorder=4, label="chosen rollout")
+    ax.legend(loc="upper left", fontsize=7)
     plan_times = result.plan_times
 
     def draw(i: int):
         x, y, th = states[i, :3]
-        body.center = (x, y)
-        heading.set_data([x, x + radius * np.cos(th)], [y, y + radius * np.sin(th)])
+        body.set_xy(_outline(robot, states[i]))
+        trail.set_data(states[: i + 1, 0], states[: i + 1, 1])
+        reach = robot.radius
+        heading.set_data([x, x + reach * np.cos(th)], [y, y + reach * np.sin(th)])
         if result.dwa_trajectories:
             k = int(np.searchsorted(plan_times, times[i], side="right")) - 1
             k = min(max(k, 0), len(result.dwa_trajectories) - 1)
             plan.set_data(*result.dwa_trajectories[k][:, :2].T)
-        ax.set_title(f"{scenario.name}: t = {times[i]:.1f} s")
-        return body, heading, plan
+        ax.set_title(f"{scenario.name} ({result.architecture.name}): t = {times[i]:.1f} s")
+        return body, trail, heading, plan
 
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(frames), desc="GIF frames", unit="frame", leave=False)
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
-    anim.save(os.fspath(path), writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        anim.save(
+            os.fspath(path),
+            writer=PillowWriter(fps=fps),
+            progress_callback=(lambda i, n: bar.update(1)) if bar is not None else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        plt.close(fig)
     return len(frames)

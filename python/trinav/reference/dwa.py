@@ -4,6 +4,7 @@ critics, selection and recovery, in plain Python (exact circle distances by brut
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from .kinematics import advance, wrap_angle
 
@@ -83,44 +84,15 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 
 
 class ReferenceDWA:
-    """The DWA of ``trinav-core``, statement by statement. Takes the keyword arguments of
-    ``trinav._core.DwaPlanner`` (already validated there)."""
+    """The DWA of ``trinav-core``, statement by statement. Takes the mapping that
+    ``trinav._core.DwaPlanner`` is built from (already validated there)."""
 
-    def __init__(
-        self,
-        *,
-        robot_radius: float,
-        safety_margin: float,
-        v_min: float,
-        v_max: float,
-        omega_max: float,
-        accel_v: float,
-        accel_omega: float,
-        period: float,
-        dt: float,
-        predict_time: float,
-        n_v: int,
-        n_omega: int,
-        obstacle_range: float,
-        lookahead: float,
-        lookahead_gain: float,
-        recovery_v: float,
-        recovery_omega: float,
-        weights: tuple[float, ...],
-        tau_v: float,
-        tau_omega: float,
-    ):
-        self.robot_radius, self.safety_margin = robot_radius, safety_margin
-        self.v_min, self.v_max, self.omega_max = v_min, v_max, omega_max
-        self.accel_v, self.accel_omega, self.period = accel_v, accel_omega, period
-        self.dt, self.predict_time, self.n_v, self.n_omega = dt, predict_time, n_v, n_omega
-        self.obstacle_range, self.lookahead, self.lookahead_gain = (
-            obstacle_range,
-            lookahead,
-            lookahead_gain,
-        )
-        self.recovery_v, self.recovery_omega = recovery_v, recovery_omega
-        self.weights, self.tau_v, self.tau_omega = weights, tau_v, tau_omega
+    def __init__(self, values: dict[str, Any]):
+        # The same mapping the core is built from (``DWAConfig.core_values``); each value
+        # becomes an attribute of the same name.
+        self.__dict__.update(values)
+        self.n_v, self.n_omega = int(values["n_v"]), int(values["n_omega"])
+        self.weights = tuple(values["weights"])
 
     def window(self, v: float, w: float):
         dv, dw = self.accel_v * self.period, self.accel_omega * self.period

@@ -5,35 +5,9 @@ from __future__ import annotations
 
 import math
 
-from ..errors import InvalidInputError
-
-PI = math.pi
-TAU = 2.0 * math.pi
+from ..kinematics import wrap_angle
 
 State = list[float]
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle (rad) to (-pi, pi]; angles already in range are returned unchanged."""
-    if -PI < a <= PI:
-        return a
-    # The modulo may round up to TAU itself, which would give -pi: map that to pi.
-    r = PI - (PI - a) % TAU
-    return r if r > -PI else PI
-
-
-def check_dt(dt: float, tau_v: float, tau_omega: float) -> None:
-    """Raise unless `dt` (s) is finite, > 0 and < 2 * min(tau_v, tau_omega)."""
-    if not math.isfinite(dt):
-        raise InvalidInputError(f"dt must be finite, got {dt}")
-    if dt <= 0.0:
-        raise InvalidInputError(f"dt must be > 0, got {dt}")
-    limit = 2.0 * min(tau_v, tau_omega)
-    if dt >= limit:
-        raise InvalidInputError(
-            f"dt = {dt} s makes the velocity lag unstable: it must be < "
-            f"2 * min(tau_v, tau_omega) = {limit} s"
-        )
 
 
 def step(s: State, u: list[float], dt: float, tau_v: float, tau_omega: float) -> State:

@@ -14,18 +14,19 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..reference.kinematics import wrap_angle
+from ..kinematics import wrap_angle
+from ..robot import Robot
 
 if TYPE_CHECKING:
     from .navigator import NavResult
     from .scenario import Scenario
 
 
-def clearance(states: NDArray[np.float64], scenario: Scenario, robot_radius: float):
-    """Clearance (m) of the robot disk at each logged state, from exact geometry."""
+def clearance(states: NDArray[np.float64], scenario: Scenario, robot: Robot):
+    """Clearance (m) of the robot at each logged state, from exact geometry."""
     if len(states) == 0:
         return np.zeros(0)
-    return np.atleast_1d(scenario.world.distance(states[:, :2])) - robot_radius
+    return np.atleast_1d(scenario.world.distance(states[:, :2])) - robot.radius
 
 
 def total_variation(commands: NDArray[np.float64]) -> tuple[float, float]:
@@ -56,12 +57,12 @@ def timing_summary(samples: NDArray[np.float64]) -> dict[str, float]:
     }
 
 
-def compute(result: NavResult, scenario: Scenario, robot_radius: float) -> dict[str, Any]:
+def compute(result: NavResult, scenario: Scenario, robot: Robot) -> dict[str, Any]:
     """The metrics of one run (see the module docs for definitions)."""
     states, times = result.states, result.times
     steps = np.diff(states[:, :2], axis=0) if len(states) > 1 else np.zeros((0, 2))
     length = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
-    clear = clearance(states, scenario, robot_radius)
+    clear = clearance(states, scenario, robot)
     goal = np.asarray(scenario.goal)
     final = states[-1] if len(states) else np.array([*scenario.start, 0.0, 0.0])
     ref_heading = result.final_path_heading
@@ -71,7 +72,9 @@ def compute(result: NavResult, scenario: Scenario, robot_radius: float) -> dict[
     return {
         "success": result.success,
         "collided": result.collided,
+        "outcome": result.outcome.value,
         "reason": result.reason,
+        "robot_radius": robot.radius,
         "time_to_goal": float(times[-1]) if result.success and len(times) else math.nan,
         "sim_time": float(times[-1]) if len(times) else 0.0,
         "path_length": length,

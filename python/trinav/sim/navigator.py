@@ -2,106 +2,227 @@
 
 Rates: the planning layers (A* once and on replanning, then DWA and MPC) run at
 ``planning_rate`` (10 Hz); the PID loops and the simulated robot at ``control_rate`` (50 Hz),
-the robot integrating finer still. Architectures:
+the robot integrating finer still. The layers a run uses are its
+:class:`~trinav.sim.architecture.Architecture` (see :data:`ARCHITECTURES` for the named
+ones: ``astar``, ``dwa``, ``dwa_mpc``, ``full``, ``astar_dwa``).
 
-- ``"astar"``: the global path followed by pure pursuit; no local obstacle reaction.
-- ``"dwa"``: DWA straight to the goal; no global path, no MPC.
-- ``"dwa_mpc"``: DWA to the goal, refined by the MPC.
-- ``"full"``: DWA following the global path, refined by the MPC (the default).
-- ``"astar_dwa"``: DWA following the global path, without the MPC: ``"full"`` minus one
-  layer, to measure what the MPC adds.
+Every layer reads the one :class:`~trinav.robot.Robot`: ``NavConfig.robot`` when given,
+else the scenario's robot, else the default robot.
 
 The run ends when the robot is within ``goal_tolerance`` of the goal and stopped
-(success), when it collides (checked by the plant against exact geometry), at ``timeout``,
-or when it makes no progress for ``progress_timeout`` twice in a row (a recovery is tried
-in between: replanning from the current pose and a DWA reset).
+(:attr:`Outcome.GOAL`), when it collides (checked by the plant against exact geometry), at
+``timeout``, or when it makes no progress for ``progress_timeout`` twice in a row (a
+recovery is tried in between: replanning from the current pose and a DWA reset).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import InitVar, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import choice
+from .._validate import short
 from ..control.dwa import DWAConfig, DWAPlanner, DWAResult
 from ..control.mpc import MPCConfig, MPCController
-from ..control.pid import VelocityController
+from ..control.pid import VelocityController, VelocityControllerConfig
 from ..control.tracker import PursuitConfig, pure_pursuit
 from ..errors import InvalidInputError, NoPathError
 from ..planning.astar import astar
 from ..planning.grid import OccupancyGrid
 from ..planning.simplify import simplify_path
+from ..robot import Robot
 from . import metrics
+from .architecture import ARCHITECTURES, Architecture, Outcome
 from .plant import DifferentialDrive, PlantConfig
 from .scenario import Scenario
 
-ARCHITECTURES = ("astar", "dwa", "dwa_mpc", "full", "astar_dwa")
+__all__ = ["NavConfig", "NavResult", "Navigator", "Episode", "ARCHITECTURES"]
+
+#: Fields of NavConfig that must be finite and > 0, and those that must be finite and >= 0.
+_POSITIVE = (
+    "resolution",
+    "planning_rate",
+    "control_rate",
+    "goal_tolerance",
+    "stop_speed",
+    "timeout",
+    "progress_timeout",
+    "progress_distance",
+    "replan_distance",
+)
+_NON_NEGATIVE = ("inflation_margin",)
+#: Sub-configurations and their types.
+_PARTS: dict[str, type] = {
+    "dwa": DWAConfig,
+    "mpc": MPCConfig,
+    "pid": VelocityControllerConfig,
+    "plant": PlantConfig,
+    "pursuit": PursuitConfig,
+}
+#: Longest run (s) and most control steps a configuration may ask for.
+MAX_TIMEOUT = 86_400.0
+MAX_STEPS = 10_000_000
 
 
 @dataclass(frozen=True)
 class NavConfig:
-    """Navigation parameters (m, s, rad, Hz). Defaults drive a 0.3 m robot at <= 0.8 m/s."""
+    """Navigation tuning (m, s, rad, Hz); the robot is :attr:`robot`.
 
-    architecture: str = "full"
-    robot_radius: float = 0.3
+    ``NavConfig(robot_radius=r)`` is short for a robot of radius `r` (on `robot` if given).
+    A sub-configuration may name its robot too (``dwa=DWAConfig(robot=...)``); it must then
+    be the same robot, which becomes the config's when `robot` is not given.
+    """
+
+    architecture: Architecture | str = "full"
+    """A name of :data:`ARCHITECTURES` or an :class:`Architecture` (stored as the record)."""
+    robot: Robot | None = None
+    """The robot; None: the scenario's robot, else the default :class:`~trinav.robot.Robot`."""
     inflation_margin: float = 0.05
     """Extra inflation (m) of the A* grid beyond the robot radius."""
     resolution: float = 0.25
+    """A* grid cell size (m)."""
     planning_rate: float = 10.0
+    """Rate (Hz) of the planning layers (DWA, MPC, replanning checks)."""
     control_rate: float = 50.0
+    """Rate (Hz) of the PID loops; a whole multiple of `planning_rate`."""
     goal_tolerance: float = 0.2
+    """Distance (m) to the goal that counts as arrived (once stopped)."""
     stop_speed: float = 0.05
     """Speed (m/s) under which the robot counts as stopped."""
     timeout: float = 120.0
+    """Simulated time (s) after which the run ends."""
     progress_timeout: float = 8.0
     """Seconds without getting `progress_distance` closer to the goal before recovering."""
     progress_distance: float = 0.3
+    """Progress (m, along the path) that resets the progress timer."""
     replan_distance: float = 1.0
     """Replan when the robot strays this far (m) from the global path."""
     seed: int = 0
-    """Seed of the robot's noise (if its config has any)."""
-    dwa: DWAConfig | None = None
-    """DWA parameters; None derives them from the defaults and `robot_radius`."""
+    """Seed of the robot's noise (if its plant config has any)."""
+    dwa: DWAConfig = field(default_factory=DWAConfig)
+    """DWA tuning; its period is set from `planning_rate`."""
     mpc: MPCConfig | None = None
+    """MPC tuning; None: :meth:`MPCConfig.from_dwa` of `dwa`."""
+    pid: VelocityControllerConfig | None = None
+    """Velocity loop tuning; None: the defaults at `control_rate`."""
     plant: PlantConfig = field(default_factory=PlantConfig)
+    """Simulation settings of the plant (noise, slip, substep)."""
     pursuit: PursuitConfig = field(default_factory=PursuitConfig)
+    """Pure pursuit tuning (the ``astar`` architecture)."""
+    robot_radius: InitVar[float | None] = None
+    """Short for a robot of this radius (m)."""
 
-    def __post_init__(self) -> None:
-        choice("architecture", self.architecture, ARCHITECTURES)
-        for name in ("planning_rate", "control_rate", "goal_tolerance", "timeout", "resolution"):
+    def __post_init__(self, robot_radius: float | None) -> None:
+        object.__setattr__(self, "architecture", Architecture.parse(self.architecture))
+        for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InvalidInputError(f"{name} must be a finite number > 0, got {value!r}")
+            ok = (
+                isinstance(value, numbers.Real)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and (value > 0 if name in _POSITIVE else value >= 0)
+            )
+            if not ok:
+                bound = "> 0" if name in _POSITIVE else ">= 0"
+                raise InvalidInputError(
+                    f"{name} must be a finite number {bound}, got {short(value)}"
+                )
+            object.__setattr__(self, name, float(value))
+        if self.timeout > MAX_TIMEOUT:
+            raise InvalidInputError(f"timeout must be <= {MAX_TIMEOUT} s, got {self.timeout}")
+        if self.timeout * self.control_rate > MAX_STEPS:
+            raise InvalidInputError(
+                f"timeout * control_rate must be <= {MAX_STEPS} control steps, got "
+                f"{self.timeout} s at {self.control_rate} Hz"
+            )
         ratio = self.control_rate / self.planning_rate
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise InvalidInputError(
                 "control_rate must be a whole multiple of planning_rate, got "
                 f"{self.control_rate} and {self.planning_rate}"
             )
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, numbers.Integral)
+            or self.seed < 0
+        ):
+            raise InvalidInputError(f"seed must be an integer >= 0, got {short(self.seed)}")
+        for name, kind in _PARTS.items():
+            value = getattr(self, name)
+            if value is None and name in ("mpc", "pid"):
+                continue
+            if not isinstance(value, kind):
+                raise InvalidInputError(f"{name} must be a {kind.__name__}, got {short(value)}")
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
+        robot = self.robot
+        named = {
+            getattr(self, n).robot for n in ("dwa", "mpc", "pid") if getattr(self, n) is not None
+        }
+        named.discard(None)
+        if robot is None and len(named) == 1:
+            robot = named.pop()
+        elif robot is not None and named - {robot} or len(named) > 1:
+            raise InvalidInputError(
+                "the sub-configurations name a different robot than the config: set the robot "
+                "once, as NavConfig(robot=...)"
+            )
+        if robot_radius is not None:
+            robot = (robot or Robot()).with_values(radius=robot_radius)
+        object.__setattr__(self, "robot", robot)
+
+    def robot_for(self, scenario: Scenario | None = None) -> Robot:
+        """The robot of a run: :attr:`robot`, else the scenario's, else the default."""
+        if self.robot is not None:
+            return self.robot
+        if scenario is not None and scenario.robot is not None:
+            return scenario.robot
+        return Robot()
+
+    @property
+    def layers(self) -> Architecture:
+        """The architecture record (the same as :attr:`architecture`)."""
+        return self.architecture  # type: ignore[return-value]
 
     def dwa_config(self) -> DWAConfig:
-        base = self.dwa or DWAConfig()
-        return replace(base, robot_radius=self.robot_radius, period=1.0 / self.planning_rate)
+        """The DWA tuning with the planning period of `planning_rate` (robot left to the
+        planner)."""
+        return replace(self.dwa, robot=None, period=1.0 / self.planning_rate)
 
     def mpc_config(self) -> MPCConfig:
-        """MPC parameters; None derives them from the DWA's (limits, rates, radius)."""
-        return self.mpc or MPCConfig.from_dwa(self.dwa_config())
+        """MPC tuning; by default the one matching the DWA's (step, period, range)."""
+        base = self.mpc or MPCConfig.from_dwa(self.dwa_config())
+        return replace(base, robot=None, period=1.0 / self.planning_rate)
+
+    def pid_config(self) -> VelocityControllerConfig:
+        """Velocity loop tuning at the control period."""
+        base = self.pid or VelocityControllerConfig()
+        return replace(base, robot=None, dt=1.0 / self.control_rate)
+
+
+NavConfig.robot_radius = property(  # type: ignore[assignment,method-assign]
+    lambda self: self.robot_for().radius,
+    doc="The radius (m) of the config's robot (the default robot's when none is set).",
+)
 
 
 @dataclass(eq=False)
 class NavResult:
-    """Logs of one run. Per control step: `times`, `states`, `setpoints` (the command the
-    planners sent), `filtered_setpoints` (after the PID's setpoint smoothing), `motor_signals`;
-    per planning cycle: `plan_times`, `dwa_commands`, `mpc_commands` (empty where unused)."""
+    """Logs of one run. Per control step: `times`, `states` (the true states),
+    `setpoints` (the command the planners sent), `filtered_setpoints` (after the PID's
+    setpoint smoothing), `motor_signals`; per planning cycle: `plan_times`, `dwa_commands`,
+    `mpc_commands` (empty where the layer did not run)."""
 
     success: bool
     collided: bool
     reason: str
+    """What happened, in words (the navigator's own; :attr:`outcome` is the class)."""
+    outcome: Outcome
     times: NDArray[np.float64]
     states: NDArray[np.float64]
     setpoints: NDArray[np.float64]
@@ -120,6 +241,10 @@ class NavResult:
     mpc_fallbacks: int
     astar_length: float
     final_path_heading: float | None
+    robot: Robot = field(default_factory=Robot)
+    """The robot that drove."""
+    architecture: Architecture = field(default_factory=lambda: ARCHITECTURES["full"])
+    """The layers that ran."""
     metrics: dict[str, Any] = field(default_factory=dict)
     fan: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
     """A few planning cycles' DWA candidate rollouts ``(time, (n, steps + 1, 5))``."""
@@ -129,33 +254,43 @@ class Navigator:
     """Runs a :class:`Scenario` under a :class:`NavConfig`."""
 
     def __init__(self, config: NavConfig | None = None):
-        self.config = config or NavConfig()
+        self.config = config if config is not None else NavConfig()
         if not isinstance(self.config, NavConfig):
             raise InvalidInputError(f"config must be a NavConfig, got {type(config).__name__}")
 
+    def episode(self, scenario: Scenario, *, fan_every: float = 5.0) -> Episode:
+        """The layers set up for one run of `scenario` (not run yet): see :class:`Episode`."""
+        if not isinstance(scenario, Scenario):
+            raise InvalidInputError(f"scenario must be a trinav.Scenario, got {short(scenario)}")
+        fe = float(fan_every) if isinstance(fan_every, numbers.Real) else math.nan
+        if not fe > 0:
+            raise InvalidInputError(f"fan_every must be > 0 s, got {short(fan_every)}")
+        return Episode(self.config, scenario, fe)
+
     def run(self, scenario: Scenario, *, fan_every: float = 5.0) -> NavResult:
         """Drive `scenario` from start to goal; `fan_every` (s) spaces the logged DWA fans."""
-        if not isinstance(scenario, Scenario):
-            raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
-        return _Episode(self.config, scenario, fan_every).run()
+        return self.episode(scenario, fan_every=fan_every).run()
 
 
-class _Episode:
-    """One run: the layers, their logs and the loop."""
+class Episode:
+    """One run: the layers (``robot``, ``grid``, ``dwa``, ``mpc``, ``controller``,
+    ``plant``: None where the architecture has no such layer), their logs and the loop."""
 
     def __init__(self, cfg: NavConfig, scenario: Scenario, fan_every: float):
         self.cfg, self.scenario, self.fan_every = cfg, scenario, fan_every
-        arch = cfg.architecture
-        self.uses_path = arch in ("astar", "full", "astar_dwa")
-        self.plant = DifferentialDrive(cfg.plant, seed=cfg.seed)
+        self.robot = robot = cfg.robot_for(scenario)
+        arch: Architecture = cfg.layers
+        self.architecture = arch
+        self.uses_path = arch.global_path
+        self.plant = DifferentialDrive(cfg.plant, robot=robot, seed=cfg.seed)
         self.state = self.plant.reset(np.array([*scenario.start, 0.0, 0.0]))
         self.dt = 1.0 / cfg.control_rate
-        self.controller = VelocityController(plant=self.plant, dt=self.dt)
-        self.dwa = DWAPlanner(cfg.dwa_config()) if arch != "astar" else None
-        self.mpc = MPCController(cfg.mpc_config()) if arch in ("dwa_mpc", "full") else None
-        self.grid = OccupancyGrid.from_world(
-            scenario.world, cfg.resolution, cfg.robot_radius + cfg.inflation_margin
-        )
+        self.controller = VelocityController(cfg.pid_config(), robot=robot)
+        self.dwa = DWAPlanner(cfg.dwa_config(), robot=robot) if arch.uses_dwa else None
+        self.mpc = MPCController(cfg.mpc_config(), robot=robot) if arch.uses_mpc else None
+        self.inflation = robot.radius + cfg.inflation_margin
+        """Inflation (m) of the A* grid: the robot radius plus the margin."""
+        self.grid = OccupancyGrid.from_world(scenario.world, cfg.resolution, self.inflation)
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("astar", "dwa", "mpc", "pid", "plant")
         }
@@ -197,7 +332,9 @@ class _Episode:
         try:
             raw, pts = self.plan_global(self.scenario.start_xy)
         except NoPathError as exc:
-            return self.result(False, f"no global path: {exc}", [0.0], [self.state], [], [], 0.0)
+            return self.result(
+                Outcome.NO_PATH, f"no global path: {exc}", [0.0], [self.state], [], [], 0.0
+            )
         astar_length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
         if self.uses_path:
             self.raw_path, self.path = raw, pts
@@ -206,7 +343,7 @@ class _Episode:
         filtered: list[tuple[float, float]] = []
         setpoint = (0.0, 0.0)
         best_dist, last_progress, recovering = math.inf, 0.0, False
-        reason, success, step, t = "timeout", False, 0, 0.0
+        outcome, reason, step, t = Outcome.TIMEOUT, "timeout", 0, 0.0
         while t < cfg.timeout:
             state = self.state
             if step % per_plan == 0:
@@ -214,7 +351,7 @@ class _Episode:
                 if dist < cfg.goal_tolerance:
                     setpoint = (0.0, 0.0)
                     if abs(state[3]) < cfg.stop_speed and abs(state[4]) < 5 * cfg.stop_speed:
-                        reason, success = "goal reached", True
+                        outcome, reason = Outcome.GOAL, "goal reached"
                         break
                 else:
                     # Progress is measured along the global path where there is one: leaving
@@ -224,7 +361,8 @@ class _Episode:
                         best_dist, last_progress, recovering = togo, t, False
                     elif t - last_progress > cfg.progress_timeout:
                         if recovering:
-                            reason = f"no progress for {2 * cfg.progress_timeout:.0f} s"
+                            outcome = Outcome.NO_PROGRESS
+                            reason = f"no progress for {2 * cfg.progress_timeout:g} s"
                             break
                         recovering, last_progress = True, t
                         self.recoveries += 1
@@ -255,17 +393,17 @@ class _Episode:
             )
             motors.append(tuple(u))
             if self.plant.collided:
-                reason = "collision"
+                outcome, reason = Outcome.COLLISION, "collision"
                 break
         self.filtered = filtered
-        return self.result(success, reason, times, states, setpoints, motors, astar_length)
+        return self.result(outcome, reason, times, states, setpoints, motors, astar_length)
 
     def plan_local(self, t: float) -> tuple[float, float]:
         """One planning cycle of the local layers; returns the velocity setpoint."""
         state, goal = self.state, self.scenario.goal
         self.plan_times.append(t)
         if self.dwa is None:
-            cmd = pure_pursuit(state, self.path, self.cfg.pursuit)
+            cmd = pure_pursuit(state, self.path, self.cfg.pursuit, self.robot)
             self.dwa_cmds.append(cmd)
             return cmd
         want_fan = not self.fan or t - self.fan[-1][0] >= self.fan_every
@@ -295,7 +433,7 @@ class _Episode:
         self.mpc_trajs.append(ref.predicted)
         return ref.v, ref.omega
 
-    def result(self, success, reason, times, states, setpoints, motors, astar_length) -> NavResult:
+    def result(self, outcome, reason, times, states, setpoints, motors, astar_length) -> NavResult:
         ref = (
             self.path
             if len(self.path) >= 2
@@ -304,9 +442,10 @@ class _Episode:
         seg = ref[-1] - ref[-2]
         final_heading = math.atan2(seg[1], seg[0]) if np.hypot(*seg) > 0 else None
         result = NavResult(
-            success=success,
+            success=outcome is Outcome.GOAL,
             collided=bool(self.plant.collided),
             reason=reason,
+            outcome=outcome,
             times=np.asarray(times, dtype=np.float64),
             states=np.asarray(states, dtype=np.float64).reshape(-1, 5),
             setpoints=np.asarray(setpoints, dtype=np.float64).reshape(-1, 2),
@@ -325,9 +464,11 @@ class _Episode:
             mpc_fallbacks=self.mpc.fallbacks if self.mpc is not None else 0,
             astar_length=astar_length,
             final_path_heading=final_heading,
+            robot=self.robot,
+            architecture=self.architecture,
             fan=self.fan,
         )
-        result.metrics = metrics.compute(result, self.scenario, self.cfg.robot_radius)
+        result.metrics = metrics.compute(result, self.scenario, self.robot)
         return result
 
 

@@ -1,7 +1,7 @@
 """The simulated robot: a differential drive with lagged wheel motors.
 
-Model (SI units; ``r`` wheel radius, ``L`` track width, ``tau`` motor time constant,
-``w_max`` top wheel speed):
+Model (SI units; from the :class:`~trinav.robot.Robot`: ``r`` wheel radius, ``L`` wheel
+base, ``tau`` motor time constant, ``w_max`` wheel speed at full signal, ``R`` radius):
 
 * **Motor signals** ``(u_forward, u_turn)`` are each clipped to [-1, 1] and mixed into
   wheel commands ``u_left = clip(u_forward - u_turn)``, ``u_right = clip(u_forward +
@@ -21,7 +21,7 @@ Model (SI units; ``r`` wheel radius, ``L`` track width, ``tau`` motor time const
   the ground speed is ``g = r (1 - s) w + n`` with slip ``s ~ U(0, slip_fraction)`` and
   ``n ~ N(0, velocity_noise_std)`` (m/s), held over the step. Without noise nothing is drawn.
 * **Collision**: with a :class:`~trinav.planning.world.World`, the robot disk collides when the
-  exact clearance of its centre, ``world.distance(p)``, is below ``robot_radius`` at the
+  exact clearance of its centre, ``world.distance(p)``, is below ``R`` at the
   start or the end of any substep. The contact instant inside the first colliding substep is
   then found by bisection (to 1e-12 s), the robot stops there (``v = omega = 0``, wheels at
   rest), :attr:`DifferentialDrive.collided` becomes True and
@@ -34,44 +34,37 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import STATE, finite, float_array, non_negative, positive
+from .._validate import STATE, finite_pair, float_array, non_negative, positive
 from ..errors import InvalidInputError
 from ..kinematics import wrap_angle
 from ..planning.world import World
+from ..robot import Robot
 
-__all__ = ["PlantConfig", "DifferentialDrive", "Collision", "mix"]
+__all__ = ["PlantConfig", "DifferentialDrive", "Collision", "mix", "MAX_STEP"]
 
 Seed = Union[int, np.integer, np.random.Generator, None]
 _BISECTION_TOL = 1e-12  # s, contact-time tolerance
+#: Longest control step (s) one :meth:`DifferentialDrive.step` simulates.
+MAX_STEP = 10.0
+#: Shortest substep (s): with :data:`MAX_STEP` it bounds the substeps of a step (and their
+#: memory).
+MIN_SUBSTEP = 1e-4
 _MATRIX_SUBSTEPS = 64  # up to this many substeps, integrate by one matrix product
 
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """Parameters of :class:`DifferentialDrive` (m, s, rad).
+    """Simulation settings of :class:`DifferentialDrive` (s, m/s); the robot's own
+    parameters (wheels, motors, size) come from its :class:`~trinav.robot.Robot`."""
 
-    The defaults give a top speed of ``wheel_radius * max_wheel_speed = 1.0`` m/s and a top
-    turn rate of ``2 * wheel_radius * max_wheel_speed / track_width = 5.0`` rad/s.
-    """
-
-    wheel_radius: float = 0.08
-    """Wheel radius (m)."""
-    track_width: float = 0.4
-    """Distance between the wheel contact points (m)."""
-    motor_tau: float = 0.05
-    """First-order time constant of the wheel speed (s)."""
-    max_wheel_speed: float = 12.5
-    """Wheel angular speed (rad/s) at motor signal 1."""
     substep: float = 0.002
     """Longest internal integration step (s); a control step of ``dt`` uses
     ``ceil(dt / substep)`` equal substeps, at whose ends collision is checked."""
-    robot_radius: float = 0.3
-    """Radius (m) of the disk checked against the world."""
     velocity_noise_std: float = 0.0
     """Standard deviation (m/s) of the additive ground-speed noise of each wheel, drawn
     once per step."""
@@ -80,22 +73,13 @@ class PlantConfig:
     wheel is uniform in ``[0, slip_fraction]``, drawn once per step."""
 
     def __post_init__(self) -> None:
-        for name in ("wheel_radius", "track_width", "motor_tau", "max_wheel_speed", "substep"):
-            object.__setattr__(self, name, positive(name, getattr(self, name)))
-        for name in ("robot_radius", "velocity_noise_std", "slip_fraction"):
+        object.__setattr__(self, "substep", positive("substep", self.substep))
+        if self.substep < MIN_SUBSTEP:
+            raise InvalidInputError(f"substep must be >= {MIN_SUBSTEP} s, got {self.substep}")
+        for name in ("velocity_noise_std", "slip_fraction"):
             object.__setattr__(self, name, non_negative(name, getattr(self, name)))
         if self.slip_fraction >= 1.0:
             raise InvalidInputError(f"slip_fraction must be < 1, got {self.slip_fraction}")
-
-    @property
-    def top_speed(self) -> float:
-        """Linear speed (m/s) with both wheels at full speed."""
-        return self.wheel_radius * self.max_wheel_speed
-
-    @property
-    def top_turn_rate(self) -> float:
-        """Turn rate (rad/s) with the wheels at full speed in opposite directions."""
-        return 2.0 * self.wheel_radius * self.max_wheel_speed / self.track_width
 
     @property
     def noisy(self) -> bool:
@@ -124,18 +108,6 @@ def mix(u_forward: float, u_turn: float) -> tuple[float, float]:
     """Wheel commands ``(u_left, u_right)`` in [-1, 1] for motor signals (clipped first)."""
     uf, ut = _clip(u_forward), _clip(u_turn)
     return _clip(uf - ut), _clip(uf + ut)
-
-
-def finite_pair(name: str, value: Any, components: tuple[str, str]) -> tuple[float, float]:
-    """Two finite floats from a length-2 sequence or array, or raise (naming the entry)."""
-    if isinstance(value, np.ndarray) and value.shape == (2,) and value.dtype.kind in "fiu":
-        a, b = value.tolist()
-    elif isinstance(value, (tuple, list)) and len(value) == 2:
-        a, b = value
-    else:
-        arr = float_array(name, value, (2,), components)
-        return float(arr[0]), float(arr[1])
-    return finite(f"{name} {components[0]}", a), finite(f"{name} {components[1]}", b)
 
 
 class _Grid:
@@ -187,11 +159,19 @@ class DifferentialDrive:
     """
 
     def __init__(
-        self, config: PlantConfig | None = None, *, state: ArrayLike | None = None, seed: Seed = 0
+        self,
+        config: PlantConfig | None = None,
+        *,
+        robot: Robot | None = None,
+        state: ArrayLike | None = None,
+        seed: Seed = 0,
     ):
         self.config = config if config is not None else PlantConfig()
         if not isinstance(self.config, PlantConfig):
             raise InvalidInputError(f"config must be a PlantConfig, got {type(config).__name__}")
+        self.robot = robot if robot is not None else Robot()
+        if not isinstance(self.robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
         self._rng_template = _make_rng(seed)
         self._grids: dict[float, _Grid] = {}
         self.reset(state)
@@ -211,8 +191,8 @@ class DifferentialDrive:
         if seed is not None:
             self._rng_template = _make_rng(seed)
         self._rng = copy.deepcopy(self._rng_template)
-        cfg = self.config
-        r, half = cfg.wheel_radius, cfg.track_width / 2.0
+        rb = self.robot
+        r, half = rb.wheel_radius, rb.wheel_base / 2.0
         self._x, self._y, self._theta = x, y, wrap_angle(th)
         self._v, self._omega = v, w
         self._wl, self._wr = (v - w * half) / r, (v + w * half) / r
@@ -259,12 +239,12 @@ class DifferentialDrive:
     @property
     def top_speed(self) -> float:
         """Top linear speed (m/s), for feedforward."""
-        return self.config.top_speed
+        return self.robot.top_speed
 
     @property
     def top_turn_rate(self) -> float:
         """Top turn rate (rad/s), for feedforward."""
-        return self.config.top_turn_rate
+        return self.robot.top_turn_rate
 
     def __repr__(self) -> str:
         s = ", ".join(f"{v:.4g}" for v in self.state)
@@ -279,31 +259,33 @@ class DifferentialDrive:
         and return the new state; with `world`, stop at the first contact."""
         uf, ut = finite_pair("motor_signals", motor_signals, ("u_forward", "u_turn"))
         dt = positive("dt", dt)
+        if dt > MAX_STEP:
+            raise InvalidInputError(f"dt must be <= {MAX_STEP} s per step, got {dt}")
         if world is not None and not isinstance(world, World):
             raise InvalidInputError(f"world must be a trinav.World, got {type(world).__name__}")
         if self._collision is not None:
             self._time += dt
             return self.state
-        cfg = self.config
+        cfg, rb = self.config, self.robot
         ul, ur = mix(uf, ut)
         self._wheel_commands = (ul, ur)
         grid = self._grids.get(dt)
         if grid is None:
             if len(self._grids) > 32:
                 self._grids.clear()
-            grid = self._grids[dt] = _Grid(dt, cfg.substep, cfg.motor_tau)
+            grid = self._grids[dt] = _Grid(dt, cfg.substep, rb.motor_tau)
 
         # Ground speeds g_i(t) = k_i (c_i + d_i e(t)) + n_i, e(t) = exp(-t / tau).
-        cl, cr = ul * cfg.max_wheel_speed, ur * cfg.max_wheel_speed
+        cl, cr = ul * rb.max_wheel_speed, ur * rb.max_wheel_speed
         dl, dr = self._wl - cl, self._wr - cr
-        kl = kr = cfg.wheel_radius
+        kl = kr = rb.wheel_radius
         nl = nr = 0.0
         if cfg.noisy:
             slip = self._rng.random(2) * cfg.slip_fraction
             noise = self._rng.standard_normal(2) * cfg.velocity_noise_std
             kl, kr = kl * (1.0 - float(slip[0])), kr * (1.0 - float(slip[1]))
             nl, nr = float(noise[0]), float(noise[1])
-        inv_l = 1.0 / cfg.track_width
+        inv_l = 1.0 / rb.wheel_base
         av = 0.5 * (kr * cr + kl * cl + nr + nl)
         bv = 0.5 * (kr * dr + kl * dl)
         aw = (kr * cr - kl * cl + nr - nl) * inv_l
@@ -316,7 +298,7 @@ class DifferentialDrive:
 
         if world is not None:
             points = pos.view(np.float64).reshape(-1, 2)
-            hit = np.asarray(world.distance(points)) < cfg.robot_radius
+            hit = np.asarray(world.distance(points)) < rb.radius
             if hit.any():
                 self._collide(int(np.argmax(hit)), pos, grid, coeffs, world)
                 self._time += dt
@@ -341,7 +323,7 @@ class DifferentialDrive:
     ) -> None:
         """Stop at the contact inside substep `k` (0: the start pose already collides)."""
         av, bv, aw, bw = coeffs
-        tau, radius = self.config.motor_tau, self.config.robot_radius
+        tau, radius = self.robot.motor_tau, self.robot.radius
         th0 = self._theta
 
         def heading_speed(t: float) -> tuple[float, float, float]:

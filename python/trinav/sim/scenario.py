@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import InitVar, dataclass
 from typing import Any
 
 import numpy as np
@@ -18,6 +18,7 @@ from .._validate import finite, non_negative, point
 from .._validate import short as _short
 from ..errors import InvalidInputError, ScenarioError
 from ..planning.world import World
+from ..robot import Robot
 
 __all__ = ["Scenario", "validate", "to_dict", "from_dict"]
 
@@ -26,30 +27,37 @@ __all__ = ["Scenario", "validate", "to_dict", "from_dict"]
 class Scenario:
     """A start pose ``(x, y, theta)`` (m, m, rad) and a goal ``(x, y)`` (m) in a world.
 
-    ``robot_radius`` (m, optional) is the robot the scenario was made or checked for; the
-    generators set it. Two scenarios are equal when all fields are, the world compared by
-    value (bounds and circles).
+    ``robot`` (optional) is the robot the scenario is for: a run uses it unless its
+    :class:`~trinav.sim.navigator.NavConfig` names a robot itself; the generators set it.
+    ``robot_radius=r`` is short for ``robot=Robot(radius=r)``. Two scenarios are equal when
+    all fields are, the world compared by value (bounds and circles).
     """
 
     world: World
     start: tuple[float, float, float]
     goal: tuple[float, float]
     name: str = "scenario"
-    robot_radius: float | None = None
+    robot: Robot | None = None
+    robot_radius: InitVar[float | None] = None
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, robot_radius: float | None) -> None:
         if not isinstance(self.world, World):
-            raise InvalidInputError(f"world must be a trinav.World, got {type(self.world)}")
+            raise InvalidInputError(f"world must be a trinav.World, got {_short(self.world)}")
+        if isinstance(self.start, (str, bytes)) or not hasattr(self.start, "__len__"):
+            raise InvalidInputError(f"start must be (x, y, theta), got {_short(self.start)}")
         s = tuple(self.start)
         if len(s) != 3:
-            raise InvalidInputError(f"start must be (x, y, theta), got {self.start!r}")
+            raise InvalidInputError(f"start must be (x, y, theta), got {_short(self.start)}")
         start = (finite("start x", s[0]), finite("start y", s[1]), finite("start theta", s[2]))
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "goal", point("goal", self.goal))
-        if self.robot_radius is not None:
-            object.__setattr__(
-                self, "robot_radius", non_negative("robot_radius", self.robot_radius)
-            )
+        if not isinstance(self.name, str):
+            raise InvalidInputError(f"name must be a string, got {_short(self.name)}")
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise InvalidInputError(f"robot must be a trinav.Robot, got {_short(self.robot)}")
+        if robot_radius is not None:
+            base = self.robot if self.robot is not None else Robot()
+            object.__setattr__(self, "robot", base.with_values(radius=robot_radius))
 
     @property
     def start_xy(self) -> tuple[float, float]:
@@ -63,16 +71,14 @@ class Scenario:
             self.name == other.name
             and self.start == other.start
             and self.goal == other.goal
-            and self.robot_radius == other.robot_radius
+            and self.robot == other.robot
             and self.world.bounds == other.world.bounds
             and bool(np.array_equal(self.world.circles, other.world.circles))
         )
 
     def __hash__(self) -> int:
         circles = tuple(self.world.circles.ravel().tolist())
-        return hash(
-            (self.name, self.start, self.goal, self.robot_radius, self.world.bounds, circles)
-        )
+        return hash((self.name, self.start, self.goal, self.robot, self.world.bounds, circles))
 
     def to_dict(self) -> dict[str, Any]:
         """The file form: plain lists of floats (see the module docstring)."""
@@ -84,10 +90,16 @@ class Scenario:
         return from_dict(data)
 
 
+Scenario.robot_radius = property(  # type: ignore[assignment,method-assign]
+    lambda self: None if self.robot is None else self.robot.radius,
+    doc="The scenario robot's radius (m), or None without a robot.",
+)
+
+
 def validate(scenario: Scenario, robot_radius: float | None = None, margin: float = 0.0) -> None:
     """Check that the start and goal lie inside the bounds and that a disk of radius
     ``robot_radius + margin`` there overlaps no circle and crosses no wall (touching is
-    allowed). `robot_radius` defaults to ``scenario.robot_radius``, or 0 (a point robot).
+    allowed). `robot_radius` defaults to the scenario robot's radius, or 0 (a point robot).
 
     Raises :class:`ScenarioError` naming ``start`` or ``goal`` and the circle.
     """
@@ -106,10 +118,11 @@ def _robot_radius(scenario: Scenario, robot_radius: float | None) -> float:
 
 def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) -> None:
     xmin, xmax, ymin, ymax = world.bounds
-    if not (xmin <= x <= xmax and ymin <= y <= ymax):
+    # Half-open, as the grid's cells cover the bounds: a point on xmax or ymax has no cell.
+    if not (xmin <= x < xmax and ymin <= y < ymax):
         raise ScenarioError(
-            f"field '{field}': ({x}, {y}) lies outside world.bounds "
-            f"x in [{xmin}, {xmax}], y in [{ymin}, {ymax}]"
+            f"field '{field}': ({x}, {y}) lies outside world.bounds: it must satisfy "
+            f"{xmin} <= x < {xmax} and {ymin} <= y < {ymax}"
         )
     what = "the point" if clear == 0.0 else f"the robot disk of radius {clear}"
     c = world.circles
@@ -132,14 +145,15 @@ def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) 
 
 # --- the dict form (what scenario files hold) ---------------------------------------------
 
-_FIELDS = ("name", "start", "goal", "world", "robot_radius")
+_FIELDS = ("name", "start", "goal", "world", "robot", "robot_radius")
 _REQUIRED = ("name", "start", "goal", "world")
 _WORLD_FIELDS = ("bounds", "circles")
 
 
 def to_dict(scenario: Scenario) -> dict[str, Any]:
     """The file form of `scenario`: ``{name, start, goal, world: {bounds, circles}}`` plus
-    ``robot_radius`` when set, with plain Python floats."""
+    ``robot`` (every field of :class:`~trinav.robot.Robot`) when set, with plain Python
+    floats."""
     if not isinstance(scenario, Scenario):
         raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
     out: dict[str, Any] = {
@@ -151,8 +165,8 @@ def to_dict(scenario: Scenario) -> dict[str, Any]:
             "circles": scenario.world.circles.tolist(),
         },
     }
-    if scenario.robot_radius is not None:
-        out["robot_radius"] = float(scenario.robot_radius)
+    if scenario.robot is not None:
+        out["robot"] = scenario.robot.to_dict()
     return out
 
 
@@ -183,20 +197,46 @@ def from_dict(data: Any) -> Scenario:
         if r < 0.0:
             raise ScenarioError(f"field 'world.circles[{i}][2]' (r) must be >= 0, got {r}")
         circles.append((x, y, r))
-    robot_radius = data.get("robot_radius")
-    if robot_radius is not None:
-        robot_radius = _number("field 'robot_radius'", robot_radius)
-        if robot_radius < 0.0:
-            raise ScenarioError(f"field 'robot_radius' must be >= 0, got {robot_radius}")
+    robot = _robot(data)
     sc = Scenario(
         World(np.array(circles, dtype=np.float64).reshape(-1, 3), tuple(bounds)),
         (start[0], start[1], start[2]),
         (goal[0], goal[1]),
         name=name,
-        robot_radius=robot_radius,
+        robot=robot,
     )
     validate(sc)
     return sc
+
+
+def _robot(data: Mapping[str, Any]) -> Robot | None:
+    """The robot of the file form: ``robot`` (a mapping of :class:`~trinav.robot.Robot`
+    fields), or the short form ``robot_radius`` (a number), or None."""
+    raw, radius = data.get("robot"), data.get("robot_radius")
+    if raw is not None and radius is not None:
+        raise ScenarioError("give either field 'robot' or field 'robot_radius', not both")
+    if radius is not None:
+        raw = {"radius": radius}
+    if raw is None:
+        return None
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"field 'robot' must be a mapping of robot fields, got {_short(raw)}")
+    values: dict[str, Any] = {}
+    for key, value in raw.items():
+        where = "field 'robot_radius'" if radius is not None else f"field 'robot.{key}'"
+        if key == "footprint":
+            if not _is_list(value) or not all(_is_list(v) for v in value):
+                raise ScenarioError(f"{where} must be a list of [x, y], got {_short(value)}")
+            values[key] = [
+                _numbers(f"robot.footprint[{i}]", v, ("x", "y")) for i, v in enumerate(value)
+            ]
+        else:
+            values[key] = _number(where, value)
+    try:
+        return Robot.from_dict(values)
+    except InvalidInputError as exc:
+        where = "robot_radius" if radius is not None else "robot"
+        raise ScenarioError(f"field '{where}': {exc}") from None
 
 
 def _check_keys(prefix: str, data: Any, fields: Sequence[str], required: Sequence[str]) -> None:

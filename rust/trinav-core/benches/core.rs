@@ -97,7 +97,17 @@ fn bench_dwa(c: &mut Criterion) {
         let model = UnicycleModel::default();
         let state = [0.0, 0.0, 0.3, 0.4, 0.0];
         group.bench_function(format!("{n}-circles"), |b| {
-            b.iter(|| plan(&cfg, &model, black_box(&state), [7.6, 2.4], &world, None))
+            b.iter(|| {
+                plan(
+                    &cfg,
+                    &model,
+                    black_box(&state),
+                    [7.6, 2.4],
+                    &world,
+                    None,
+                    &trinav_core::cancel::Never,
+                )
+            })
         });
     }
     group.finish();

@@ -21,6 +21,7 @@
 //! from one in front, driving on from one behind) while turning the front away from it, and
 //! the result says so.
 
+use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
 use crate::kinematics::{
@@ -68,71 +69,139 @@ impl Default for Weights {
     }
 }
 
-/// DWA parameters. Units: m, s, rad.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DwaConfig {
-    /// Radius (m) of the robot disk checked against obstacles.
-    pub robot_radius: f64,
-    /// Clearance (m) a feasible rollout keeps from every obstacle, on top of the radius.
-    pub safety_margin: f64,
-    /// Slowest linear velocity (m/s); negative allows reversing.
-    pub v_min: f64,
-    /// Fastest linear velocity (m/s).
-    pub v_max: f64,
-    /// Largest angular speed (rad/s), both ways.
-    pub omega_max: f64,
-    /// Linear acceleration limit (m/s^2), also the braking deceleration.
-    pub accel_v: f64,
-    /// Angular acceleration limit (rad/s^2).
-    pub accel_omega: f64,
-    /// Planning period (s): the window holds what is reachable within it.
-    pub period: f64,
-    /// Rollout time step (s).
-    pub dt: f64,
-    /// Rollout horizon (s).
-    pub predict_time: f64,
-    /// Linear velocity samples across the window.
-    pub n_v: usize,
-    /// Angular velocity samples across the window.
-    pub n_omega: usize,
-    /// Distance (m) below which clearance is penalised by the obstacle critic.
-    pub obstacle_range: f64,
-    /// Lookahead (m) along the global path at standstill ...
-    pub lookahead: f64,
-    /// ... growing by this many metres per m/s of speed (s).
-    pub lookahead_gain: f64,
-    /// Linear velocity (m/s, < 0) of the recovery command.
-    pub recovery_v: f64,
-    /// Angular speed (rad/s) of the recovery command.
-    pub recovery_omega: f64,
-    /// Critic weights.
-    pub weights: Weights,
+/// Declares [`DwaConfig`] once: its fields, their docs and defaults, and the list of names
+/// the bindings read them by ([`DwaConfig::FIELDS`], [`DwaConfig::from_named`]).
+macro_rules! dwa_config {
+    ($( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*) => {
+        /// DWA parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`,
+        /// `v_min` .. `accel_omega`) come from the one robot record of the caller; the rest
+        /// is tuning.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct DwaConfig {
+            $( $(#[doc = $doc])* pub $name: $ty, )*
+            /// Critic weights.
+            pub weights: Weights,
+        }
+
+        impl Default for DwaConfig {
+            fn default() -> Self {
+                Self { $( $name: $default, )* weights: Weights::default() }
+            }
+        }
+
+        impl DwaConfig {
+            /// Names of the numeric fields, in declaration order (the weights apart).
+            pub const FIELDS: &'static [&'static str] = &[$( stringify!($name) ),*];
+
+            /// Builds a configuration from a lookup of every numeric field by its name (how
+            /// the bindings read a mapping) and the weights; not validated (see
+            /// [`DwaConfig::validate`]).
+            ///
+            /// # Errors
+            /// Whatever `get` returns, and [`Error::InvalidInput`] for a count field that is
+            /// not a whole number >= 0.
+            ///
+            /// ```
+            /// use trinav_core::dwa::{DwaConfig, Weights};
+            /// let d = DwaConfig::default();
+            /// let cfg = DwaConfig::from_named(|name| Ok(d.value(name).unwrap()), d.weights).unwrap();
+            /// assert_eq!(cfg, d);
+            /// ```
+            pub fn from_named(
+                mut get: impl FnMut(&str) -> Result<f64>,
+                weights: Weights,
+            ) -> Result<Self> {
+                Ok(Self {
+                    $( $name: <$ty as Field>::from_f64(stringify!($name), get(stringify!($name))?)?, )*
+                    weights,
+                })
+            }
+
+            /// The value of the numeric field `name`, or `None` for an unknown name.
+            pub fn value(&self, name: &str) -> Option<f64> {
+                match name {
+                    $( stringify!($name) => Some(<$ty as Field>::to_f64(self.$name)), )*
+                    _ => None,
+                }
+            }
+        }
+    };
 }
 
-impl Default for DwaConfig {
-    fn default() -> Self {
-        Self {
-            robot_radius: 0.3,
-            safety_margin: 0.02,
-            v_min: -0.2,
-            v_max: 0.8,
-            omega_max: 1.2,
-            accel_v: 1.0,
-            accel_omega: 3.0,
-            period: 0.1,
-            dt: 0.1,
-            predict_time: 2.0,
-            n_v: 11,
-            n_omega: 21,
-            obstacle_range: 0.45,
-            lookahead: 1.0,
-            lookahead_gain: 1.0,
-            recovery_v: -0.15,
-            recovery_omega: 0.8,
-            weights: Weights::default(),
-        }
+/// A numeric configuration field, read from and reported as `f64`.
+trait Field: Sized {
+    fn from_f64(name: &str, v: f64) -> Result<Self>;
+    fn to_f64(self) -> f64;
+}
+
+impl Field for f64 {
+    fn from_f64(_: &str, v: f64) -> Result<Self> {
+        Ok(v)
+    }
+    fn to_f64(self) -> f64 {
+        self
     }
 }
+
+impl Field for usize {
+    fn from_f64(name: &str, v: f64) -> Result<Self> {
+        // Negated so that NaN is refused too; 2^53 keeps every value exact.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(v >= 0.0 && v <= 9_007_199_254_740_992.0 && v.fract() == 0.0) {
+            return Err(Error::InvalidInput(format!(
+                "{name} must be a whole number >= 0, got {v}"
+            )));
+        }
+        Ok(v as usize)
+    }
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+
+dwa_config! {
+    /// Radius (m) of the robot disk checked against obstacles.
+    robot_radius: f64 = 0.3,
+    /// Slowest linear velocity (m/s); negative allows reversing.
+    v_min: f64 = -0.2,
+    /// Fastest linear velocity (m/s).
+    v_max: f64 = 0.8,
+    /// Largest angular speed (rad/s), both ways.
+    omega_max: f64 = 1.2,
+    /// Linear acceleration limit (m/s^2), also the braking deceleration.
+    accel_v: f64 = 1.0,
+    /// Angular acceleration limit (rad/s^2).
+    accel_omega: f64 = 3.0,
+    /// Clearance (m) a feasible rollout keeps from every obstacle, on top of the radius.
+    safety_margin: f64 = 0.02,
+    /// Planning period (s): the window holds what is reachable within it.
+    period: f64 = 0.1,
+    /// Rollout time step (s).
+    dt: f64 = 0.1,
+    /// Rollout horizon (s).
+    predict_time: f64 = 2.0,
+    /// Linear velocity samples across the window.
+    n_v: usize = 11,
+    /// Angular velocity samples across the window.
+    n_omega: usize = 21,
+    /// Distance (m) below which clearance is penalised by the obstacle critic.
+    obstacle_range: f64 = 0.45,
+    /// Lookahead (m) along the global path at standstill ...
+    lookahead: f64 = 1.0,
+    /// ... growing by this many metres per m/s of speed (s).
+    lookahead_gain: f64 = 1.0,
+    /// Linear velocity (m/s, <= 0) of the recovery command.
+    recovery_v: f64 = -0.15,
+    /// Angular speed (rad/s) of the recovery command.
+    recovery_omega: f64 = 0.8,
+}
+
+/// Most rollout steps a configuration may ask for (`predict_time / dt`).
+pub const MAX_STEPS: usize = 10_000;
+/// Most sampled commands (`n_v * n_omega`).
+pub const MAX_CANDIDATES: usize = 100_000;
+/// Most simulated states per planning step (candidates x steps): about a second of work.
+pub const MAX_STATES: usize = 50_000_000;
 
 impl DwaConfig {
     /// Checks every field.
@@ -185,10 +254,27 @@ impl DwaConfig {
                 self.recovery_v
             )));
         }
-        if self.n_v.saturating_mul(self.n_omega) > 1_000_000 {
+        let candidates = self.n_v.saturating_mul(self.n_omega);
+        if candidates > MAX_CANDIDATES {
             return Err(Error::InvalidInput(format!(
-                "n_v * n_omega must be <= 1e6, got n_v = {} and n_omega = {}",
+                "n_v * n_omega must be <= {MAX_CANDIDATES}, got n_v = {} and n_omega = {}",
                 self.n_v, self.n_omega
+            )));
+        }
+        // In floating point first: a huge ratio must not wrap or saturate unnoticed.
+        let steps = (self.predict_time / self.dt + 0.5).floor();
+        if steps > MAX_STEPS as f64 {
+            return Err(Error::InvalidInput(format!(
+                "predict_time / dt must give <= {MAX_STEPS} rollout steps, got predict_time = {} \
+                 and dt = {} ({steps} steps)",
+                self.predict_time, self.dt
+            )));
+        }
+        let states = (candidates + 2).saturating_mul(self.steps() + 1);
+        if states > MAX_STATES {
+            return Err(Error::InvalidInput(format!(
+                "a planning step would simulate {states} states (candidates x steps), more than \
+                 {MAX_STATES}: lower n_v, n_omega or predict_time / dt"
             )));
         }
         non_negative("recovery_omega", self.recovery_omega)?;
@@ -466,10 +552,14 @@ fn simulate_all_generic(
     s: &State,
     commands: &[[f64; 2]],
     steps: usize,
-) -> Vec<Outcome> {
+    cancel: &dyn Cancel,
+) -> Result<Vec<Outcome>> {
     let mut out = Vec::with_capacity(commands.len());
+    // About 10^5 states between checks: a few milliseconds.
+    let mut ticks = Every::new(cancel, (100_000 / (LANES * (steps + 1))).max(1) as u32);
     let mut groups = commands.chunks_exact(LANES);
     for group in groups.by_ref() {
+        ticks.tick()?;
         let u: [[f64; 2]; LANES] = std::array::from_fn(|l| group[l]);
         out.extend(simulate_lanes(world, cfg, g, s, &u, steps));
     }
@@ -479,7 +569,7 @@ fn simulate_all_generic(
             .iter()
             .map(|&u| simulate(world, cfg, g, s, u, steps)),
     );
-    out
+    Ok(out)
 }
 
 /// [`simulate_all_generic`] compiled for AVX2; same operations, bit-identical results.
@@ -492,8 +582,9 @@ fn simulate_all_avx2(
     s: &State,
     commands: &[[f64; 2]],
     steps: usize,
-) -> Vec<Outcome> {
-    simulate_all_generic(world, cfg, g, s, commands, steps)
+    cancel: &dyn Cancel,
+) -> Result<Vec<Outcome>> {
+    simulate_all_generic(world, cfg, g, s, commands, steps, cancel)
 }
 
 fn simulate_all(
@@ -503,13 +594,14 @@ fn simulate_all(
     s: &State,
     commands: &[[f64; 2]],
     steps: usize,
-) -> Vec<Outcome> {
+    cancel: &dyn Cancel,
+) -> Result<Vec<Outcome>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { simulate_all_avx2(world, cfg, g, s, commands, steps) };
+        return unsafe { simulate_all_avx2(world, cfg, g, s, commands, steps, cancel) };
     }
-    simulate_all_generic(world, cfg, g, s, commands, steps)
+    simulate_all_generic(world, cfg, g, s, commands, steps, cancel)
 }
 
 /// One DWA planning step from `state` towards `goal` (m), following `path` (m, polyline
@@ -517,7 +609,20 @@ fn simulate_all(
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a bad configuration, a non-finite state, goal or path point,
-/// or an empty path.
+/// or an empty path; [`Error::Interrupted`] when `cancel` asks to stop.
+///
+/// ```
+/// use trinav_core::cancel::Never;
+/// use trinav_core::dwa::{plan, DwaConfig};
+/// use trinav_core::{Bounds, UnicycleModel, World};
+///
+/// let world = World::new(&[[2.0, 0.0, 0.5]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
+/// let cfg = DwaConfig::default();
+/// let out = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], &world, None, &Never)
+///     .unwrap();
+/// assert!(!out.recovery && out.command[0] >= 0.0);
+/// assert_eq!(out.trajectory.len(), cfg.steps() + 1);
+/// ```
 pub fn plan(
     cfg: &DwaConfig,
     model: &UnicycleModel,
@@ -525,6 +630,7 @@ pub fn plan(
     goal: [f64; 2],
     world: &World,
     path: Option<&[[f64; 2]]>,
+    cancel: &dyn Cancel,
 ) -> Result<DwaPlan> {
     cfg.validate(model)?;
     check_state(state)?;
@@ -557,7 +663,7 @@ pub fn plan(
     let commands = sample_commands(cfg, state[3], state[4]);
     let mut candidates = Vec::with_capacity(commands.len());
     let mut best: Option<(usize, f64)> = None;
-    let outcomes = simulate_all(world, cfg, model.gains(cfg.dt), state, &commands, steps);
+    let outcomes = simulate_all(world, cfg, model.gains(cfg.dt), state, &commands, steps, cancel)?;
     for (k, (&u, o)) in commands.iter().zip(&outcomes).enumerate() {
         let (end, min_c) = (o.end, o.min_c);
         let braking = end[3] * end[3] / (2.0 * cfg.accel_v);
@@ -666,6 +772,7 @@ mod tests {
             [5.0, 0.0],
             &open_world(),
             None,
+            &crate::cancel::Never,
         )
         .unwrap();
         assert!(!p.recovery);
@@ -680,7 +787,16 @@ mod tests {
         let model = UnicycleModel::default();
         // Touching a circle ahead and slightly left.
         let world = World::new(&[[0.55, 0.1, 0.3]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
-        let p = plan(&cfg, &model, &[0.0, 0.0, 0.0, 0.0, 0.0], [3.0, 0.0], &world, None).unwrap();
+        let p = plan(
+            &cfg,
+            &model,
+            &[0.0, 0.0, 0.0, 0.0, 0.0],
+            [3.0, 0.0],
+            &world,
+            None,
+            &crate::cancel::Never,
+        )
+        .unwrap();
         assert!(p.recovery && p.best.is_none() && p.n_feasible() == 0);
         assert!(p.command[0] < 0.0);
         assert!(
@@ -743,6 +859,7 @@ mod tests {
             [1.0, 1.0],
             &open_world(),
             None,
+            &crate::cancel::Never,
         );
         assert!(matches!(e, Err(Error::InvalidInput(m)) if m.contains("x")));
     }

@@ -1,8 +1,14 @@
 //! Bindings of `trinav_core::dwa`.
+//!
+//! The planner is built from a mapping of the core's field names to numbers
+//! (`DwaConfig::FIELDS`, plus `weights`, `tau_v` and `tau_omega`), so that the fields are
+//! declared once on each side of the language boundary: in the core, and in
+//! `trinav.control.dwa.DWAConfig` with the robot record.
 
 use crate::arrays::rows;
-use crate::errors::to_py;
+use crate::errors::{invalid, to_py};
 use crate::geometry::PyWorld;
+use crate::signals;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -17,68 +23,76 @@ pub struct PyDwaPlanner {
     model: UnicycleModel,
 }
 
+/// `values[name]` as a float, naming the missing or bad entry.
+fn number(values: &Bound<'_, PyDict>, name: &str) -> PyResult<f64> {
+    let item = values
+        .get_item(name)?
+        .ok_or_else(|| invalid(format!("DWA values lack {name:?}")))?;
+    item.extract::<f64>()
+        .map_err(|_| invalid(format!("DWA value {name} must be a number, got {item}")))
+}
+
 #[pymethods]
 impl PyDwaPlanner {
+    /// `values`: every name of `DwaConfig::FIELDS`, `weights` (5 numbers in the order of
+    /// `critic_names()`), `tau_v` and `tau_omega` (s). Unknown names are refused.
     #[new]
-    #[pyo3(signature = (*, robot_radius, safety_margin, v_min, v_max, omega_max, accel_v, accel_omega, period, dt,
-        predict_time, n_v, n_omega, obstacle_range, lookahead, lookahead_gain, recovery_v,
-        recovery_omega, weights, tau_v, tau_omega))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        robot_radius: f64,
-        safety_margin: f64,
-        v_min: f64,
-        v_max: f64,
-        omega_max: f64,
-        accel_v: f64,
-        accel_omega: f64,
-        period: f64,
-        dt: f64,
-        predict_time: f64,
-        n_v: usize,
-        n_omega: usize,
-        obstacle_range: f64,
-        lookahead: f64,
-        lookahead_gain: f64,
-        recovery_v: f64,
-        recovery_omega: f64,
-        weights: [f64; N_CRITICS],
-        tau_v: f64,
-        tau_omega: f64,
-    ) -> PyResult<Self> {
-        let [goal, speed, heading, obstacle, path] = weights;
-        let config = DwaConfig {
-            robot_radius,
-            safety_margin,
-            v_min,
-            v_max,
-            omega_max,
-            accel_v,
-            accel_omega,
-            period,
-            dt,
-            predict_time,
-            n_v,
-            n_omega,
-            obstacle_range,
-            lookahead,
-            lookahead_gain,
-            recovery_v,
-            recovery_omega,
-            weights: Weights {
-                goal,
-                speed,
-                heading,
-                obstacle,
-                path,
-            },
+    fn new(values: &Bound<'_, PyDict>) -> PyResult<Self> {
+        for key in values.keys() {
+            let k: String = key.extract()?;
+            let known = DwaConfig::FIELDS.contains(&k.as_str())
+                || matches!(k.as_str(), "weights" | "tau_v" | "tau_omega");
+            if !known {
+                return Err(invalid(format!("unknown DWA value {k:?}")));
+            }
+        }
+        let w: [f64; N_CRITICS] = values
+            .get_item("weights")?
+            .ok_or_else(|| invalid("DWA values lack \"weights\""))?
+            .extract()
+            .map_err(|_| invalid(format!("DWA weights must be {N_CRITICS} numbers")))?;
+        let [goal, speed, heading, obstacle, path] = w;
+        let weights = Weights {
+            goal,
+            speed,
+            heading,
+            obstacle,
+            path,
         };
-        let model = UnicycleModel::new(tau_v, tau_omega).map_err(to_py)?;
+        let config = DwaConfig::from_named(
+            |name| {
+                number(values, name).map_err(|_| {
+                    trinav_core::Error::InvalidInput(format!("DWA value {name} missing or not a number"))
+                })
+            },
+            weights,
+        )
+        .map_err(to_py)?;
+        let model =
+            UnicycleModel::new(number(values, "tau_v")?, number(values, "tau_omega")?).map_err(to_py)?;
         config.validate(&model).map_err(to_py)?;
         Ok(Self { config, model })
     }
 
-    /// One planning step; returns a dict of arrays (see `trinav.dwa`).
+    /// The configuration as the core holds it: every field of `DwaConfig::FIELDS`, the
+    /// weights and the model's lags.
+    fn values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for &name in DwaConfig::FIELDS {
+            d.set_item(name, self.config.value(name))?;
+        }
+        d.set_item("weights", self.config.weights.as_array().to_vec())?;
+        d.set_item("tau_v", self.model.tau_v())?;
+        d.set_item("tau_omega", self.model.tau_omega())?;
+        Ok(d)
+    }
+
+    /// Number of rollout steps of each candidate.
+    fn steps(&self) -> usize {
+        self.config.steps()
+    }
+
+    /// One planning step; returns a dict of arrays (see `trinav.control.dwa`).
     #[pyo3(signature = (state, goal, world, path = None))]
     fn plan<'py>(
         &self,
@@ -88,21 +102,25 @@ impl PyDwaPlanner {
         world: &PyWorld,
         path: Option<PyReadonlyArray2<'py, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let s: &[[f64; 5]] = rows("state", &state)?;
-        let path: Option<&[[f64; 2]]> = path.as_ref().map(|p| rows("path", p)).transpose()?;
-        let s = s[0];
-        let out = py
-            .detach(|| {
-                dwa::plan(
-                    &self.config,
-                    &self.model,
-                    &s,
-                    [goal.0, goal.1],
-                    &world.inner,
-                    path,
-                )
-            })
-            .map_err(to_py)?;
+        // Copied while the GIL is held: another thread may rewrite the caller's arrays.
+        let s: [f64; 5] = *rows::<f64, 5, _>("state", &state)?
+            .first()
+            .ok_or_else(|| invalid("state must have 5 entries"))?;
+        let path: Option<Vec<[f64; 2]>> = path
+            .as_ref()
+            .map(|p| rows("path", p).map(<[[f64; 2]]>::to_vec))
+            .transpose()?;
+        let out = signals::detach(py, |cancel| {
+            dwa::plan(
+                &self.config,
+                &self.model,
+                &s,
+                [goal.0, goal.1],
+                &world.inner,
+                path.as_deref(),
+                cancel,
+            )
+        })?;
         let n = out.candidates.len();
         let commands: Vec<f64> = out.candidates.iter().flat_map(|c| c.command).collect();
         let critics: Vec<f64> = out.candidates.iter().flat_map(|c| c.critics).collect();
@@ -147,4 +165,45 @@ impl PyDwaPlanner {
     fn critic_names() -> Vec<&'static str> {
         dwa::CRITICS.to_vec()
     }
+
+    /// The core's default configuration: every field of `DwaConfig::FIELDS` and `weights`
+    /// (the one place the defaults are written).
+    #[staticmethod]
+    fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let cfg = DwaConfig::default();
+        let d = PyDict::new(py);
+        for &name in DwaConfig::FIELDS {
+            d.set_item(name, cfg.value(name))?;
+        }
+        d.set_item("weights", cfg.weights.as_array().to_vec())?;
+        Ok(d)
+    }
+
+    /// Names of the numeric fields the planner reads (`DwaConfig::FIELDS`).
+    #[staticmethod]
+    fn field_names() -> Vec<&'static str> {
+        DwaConfig::FIELDS.to_vec()
+    }
+}
+
+/// The lookahead point `distance` (m) along the polyline `path (m, 2)` beyond its point
+/// nearest to `point`, and the direction (rad) of the segment it lies on (None for a
+/// single-point path).
+#[pyfunction]
+pub fn lookahead_point(
+    path: PyReadonlyArray2<'_, f64>,
+    point: (f64, f64),
+    distance: f64,
+) -> PyResult<((f64, f64), Option<f64>)> {
+    let p: &[[f64; 2]] = rows("path", &path)?;
+    if p.is_empty() {
+        return Err(invalid("path must hold at least one point"));
+    }
+    if !(point.0.is_finite() && point.1.is_finite() && distance.is_finite() && distance >= 0.0) {
+        return Err(invalid(format!(
+            "point must be finite and distance finite and >= 0, got {point:?} and {distance}"
+        )));
+    }
+    let g = dwa::lookahead_point(p, [point.0, point.1], distance);
+    Ok(((g.point[0], g.point[1]), g.path_heading))
 }

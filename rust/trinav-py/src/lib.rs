@@ -23,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<kinematics::PyUnicycleModel>()?;
     m.add_class::<dwa::PyDwaPlanner>()?;
     m.add_function(wrap_pyfunction!(astar::astar, m)?)?;
+    m.add_function(wrap_pyfunction!(dwa::lookahead_point, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;
     Ok(())
