@@ -145,9 +145,8 @@ impl Field for f64 {
 
 impl Field for usize {
     fn from_f64(name: &str, v: f64) -> Result<Self> {
-        // Negated so that NaN is refused too; 2^53 keeps every value exact.
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        if !(v >= 0.0 && v <= 9_007_199_254_740_992.0 && v.fract() == 0.0) {
+        // `contains` is false for NaN; below 2^53 every whole value is exact.
+        if !((0.0..=9_007_199_254_740_992.0).contains(&v) && v.fract() == 0.0) {
             return Err(Error::InvalidInput(format!(
                 "{name} must be a whole number >= 0, got {v}"
             )));
