@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import trinav as tn
@@ -136,8 +136,7 @@ def lookahead(path, p, distance):
 
 
 def steps_of(cfg) -> int:
-    """Rollout steps, round(predict_time / dt) and at least 1 (half-integer ratios, where the
-    twins round apart, are kept out of the strategies)."""
+    """Rollout steps, floor(predict_time / dt + 1/2) and at least 1."""
     return max(int(math.floor(cfg.predict_time / cfg.dt + 0.5)), 1)
 
 
@@ -173,10 +172,6 @@ def configs(draw, n_max=(11, 21), max_predict=3.0):
     tau_omega = draw(st.floats(0.05, 0.4))
     dt = min(draw(st.floats(0.02, 0.2)), 1.9 * min(tau_v, tau_omega))
     predict_time = draw(st.floats(dt, max_predict))
-    # Known defect, kept out: at a ratio predict_time / dt of exactly k + 1/2 the core rounds
-    # half away from zero (f64::round) and the Python twin half to even (round), so the
-    # twins roll out different numbers of steps (e.g. predict_time=0.25, dt=0.1: 3 against 2).
-    assume(abs((predict_time / dt) % 1.0 - 0.5) > 1e-6)
     v_min = draw(st.floats(-0.5, 0.0))
     kw = dict(
         robot_radius=draw(st.floats(0.1, 0.45)),
@@ -192,6 +187,7 @@ def configs(draw, n_max=(11, 21), max_predict=3.0):
         n_v=draw(st.integers(1, n_max[0])),
         n_omega=draw(st.integers(1, n_max[1])),
         obstacle_range=draw(st.floats(0.05, 1.0)),
+        arrival_radius=draw(st.sampled_from([0.0, 0.0, 0.1, 0.3, 1.0])),
         lookahead=draw(st.floats(0.1, 2.0)),
         lookahead_gain=draw(st.floats(0.0, 1.5)),
         recovery_v=draw(st.floats(-0.4, -0.05)),
@@ -324,7 +320,8 @@ class Brute:
 def brute_force(case, commands) -> Brute:
     """Every candidate recomputed from the documented semantics: rollout with the one model,
     clearance by brute force, the chord rule (both ends of a chord of length l need
-    margin + l / 2), braking at the end, the critics of the table and the weighted score.
+    margin + l / 2), the end at arrival within arrival_radius of the goal (unless that state
+    collides), braking at the end, the critics of the table and the weighted score.
     For start velocities within the limits the clearance cap changes no decision, so the
     decisions here use exact clearances; only the reported `min_clearance` is capped."""
     cfg, s = case.cfg, case.state
@@ -354,8 +351,16 @@ def brute_force(case, commands) -> Brute:
         have = np.concatenate([[c[0]], np.minimum(c[:-1], c[1:])])
         bad = np.flatnonzero(have < need)
         hit = int(bad[0]) if len(bad) else None
-        last = steps if hit is None else hit
+        to_goal = np.hypot(*(traj[:, :2] - np.asarray(case.goal, float)).T)
+        arrived = np.flatnonzero(to_goal[1:] <= cfg.arrival_radius) + 1
+        arrive = int(arrived[0]) if len(arrived) else None
+        if arrive is not None and (hit is None or arrive < hit):
+            hit = None  # the rollout ends at the goal, before any collision
+            last = arrive
+        else:
+            last = steps if hit is None else hit
         gaps = list(np.abs(have[: last + 1] - need[: last + 1]))
+        gaps += list(np.abs(to_goal[1 : last + 1] - cfg.arrival_radius))
         end = traj[last]
         feasible = hit is None
         if feasible:

@@ -14,6 +14,11 @@ path       \\-    absolute angle (rad) between the end heading and the global pa
                  direction at the lookahead point (0 without a path)
 =========  ====  ===================================================================
 
+A rollout that comes within ``arrival_radius`` of the goal ends there: the robot stops at
+the goal, so what the constant command would do afterwards is neither checked nor scored
+(without it, a rollout that holds its speed past a goal near a wall could not brake in time,
+and the planner would veer off instead of arriving).
+
 Candidates that come closer than ``safety_margin`` to an obstacle within the horizon (on
 the rollout polyline, not only at its samples: both ends of every chord need the margin plus
 half the chord's length of clearance), or end with less free space than
@@ -79,6 +84,10 @@ class DWAConfig(RobotView):
     """Angular velocity samples across the window."""
     obstacle_range: float = _DEFAULTS["obstacle_range"]
     """Clearance (m) below which the obstacle critic grows."""
+    arrival_radius: float = _DEFAULTS["arrival_radius"]
+    """A rollout that comes this close (m) to the goal ends there (the robot will stop at
+    the goal): it is scored, and checked for collision and braking, up to that point only.
+    0 turns it off; the navigator sets its goal tolerance."""
     lookahead: float = _DEFAULTS["lookahead"]
     """Lookahead (m) along the global path at standstill, ..."""
     lookahead_gain: float = _DEFAULTS["lookahead_gain"]

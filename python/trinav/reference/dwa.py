@@ -146,6 +146,7 @@ class ReferenceDWA:
         else:
             local, path_heading = [goal[0], goal[1]], None
         steps = self.steps()
+        arrive2 = self.arrival_radius * self.arrival_radius
         w = self.weights
         signed = (w[0], w[1], w[2], -w[3], -w[4])
         commands = self.sample_commands(state[3], state[4])
@@ -166,6 +167,10 @@ class ReferenceDWA:
                         collided = True
                         break
                     prev = c
+                    # A rollout that arrives at the goal ends there.
+                    ax, ay = st[0] - goal[0], st[1] - goal[1]
+                    if ax * ax + ay * ay <= arrive2:
+                        break
             end_c = clearance(st)
             braking = st[3] * st[3] / (2.0 * self.accel_v)
             feasible = not collided and braking <= end_c

@@ -190,9 +190,14 @@ class NavConfig:
         return self.architecture  # type: ignore[return-value]
 
     def dwa_config(self) -> DWAConfig:
-        """The DWA tuning with the planning period of `planning_rate` (robot left to the
-        planner)."""
-        return replace(self.dwa, robot=None, period=1.0 / self.planning_rate)
+        """The DWA tuning with the planning period of `planning_rate` and the arrival radius
+        of `goal_tolerance` (the robot left to the planner)."""
+        return replace(
+            self.dwa,
+            robot=None,
+            period=1.0 / self.planning_rate,
+            arrival_radius=self.goal_tolerance,
+        )
 
     def mpc_config(self) -> MPCConfig:
         """MPC tuning; by default the one matching the DWA's (step, period, range)."""

@@ -17,6 +17,9 @@
 //! | `path`     | -    | absolute angle (rad) between the end heading and the global path's |
 //! |            |      | direction at the lookahead point (0 without a path)                |
 //!
+//! A rollout that comes within `arrival_radius` of the goal ends there (the robot stops at
+//! the goal): it is checked and scored up to that state only.
+//!
 //! No feasible candidate: a recovery command moves away from the nearest obstacle (reversing
 //! from one in front, driving on from one behind) while turning the front away from it, and
 //! the result says so.
@@ -185,6 +188,10 @@ dwa_config! {
     n_omega: usize = 21,
     /// Distance (m) below which clearance is penalised by the obstacle critic.
     obstacle_range: f64 = 0.45,
+    /// A rollout that comes this close (m) to the goal ends there: the robot stops at the
+    /// goal, so what the rollout would do afterwards neither collides nor scores. 0: off
+    /// (the navigator sets it to its goal tolerance).
+    arrival_radius: f64 = 0.0,
     /// Lookahead (m) along the global path at standstill ...
     lookahead: f64 = 1.0,
     /// ... growing by this many metres per m/s of speed (s).
@@ -244,6 +251,7 @@ impl DwaConfig {
             )));
         }
         check_positive("obstacle_range", self.obstacle_range)?;
+        non_negative("arrival_radius", self.arrival_radius)?;
         non_negative("lookahead", self.lookahead)?;
         non_negative("lookahead_gain", self.lookahead_gain)?;
         check_finite("recovery_v", self.recovery_v)?;
@@ -450,12 +458,46 @@ struct Outcome {
     collided: bool,
 }
 
+/// Where rollouts arrive: the goal and the squared arrival radius (see
+/// [`DwaConfig::arrival_radius`]).
+#[derive(Debug, Clone, Copy)]
+struct Arrival {
+    goal: [f64; 2],
+    radius2: f64,
+}
+
+impl Arrival {
+    #[inline(always)]
+    fn reached(&self, x: f64, y: f64) -> bool {
+        let (dx, dy) = (x - self.goal[0], y - self.goal[1]);
+        dx * dx + dy * dy <= self.radius2
+    }
+}
+
+/// What every rollout of one planning step shares.
+#[derive(Clone, Copy)]
+struct Sim<'a> {
+    world: &'a World,
+    cfg: &'a DwaConfig,
+    g: Gains,
+    steps: usize,
+    arrival: Arrival,
+}
+
 /// Rolls the constant command `u` out from `s`, tracking the clearance of the robot disk;
-/// stops at the first collision. The model moves along straight chords between samples, and
-/// clearance is 1-Lipschitz, so a chord of length `l` keeps the safety margin when both its
-/// ends have clearance >= `margin + l / 2`: that is the test.
+/// stops at the first collision, or where the rollout arrives at the goal. The model moves
+/// along straight chords between samples, and clearance is 1-Lipschitz, so a chord of length
+/// `l` keeps the safety margin when both its ends have clearance >= `margin + l / 2`: that
+/// is the test.
 #[inline(always)]
-fn simulate(world: &World, cfg: &DwaConfig, g: Gains, s: &State, u: [f64; 2], steps: usize) -> Outcome {
+fn simulate(sim: &Sim, s: &State, u: [f64; 2]) -> Outcome {
+    let Sim {
+        world,
+        cfg,
+        g,
+        steps,
+        arrival,
+    } = *sim;
     let cap = cfg.clearance_cap(s[3]) + cfg.robot_radius;
     let clearance = |st: &State| world.distance_capped(Point2::new(st[0], st[1]), cap) - cfg.robot_radius;
     let mut st = *s;
@@ -482,6 +524,9 @@ fn simulate(world: &World, cfg: &DwaConfig, g: Gains, s: &State, u: [f64; 2], st
             };
         }
         prev = c;
+        if arrival.reached(st[0], st[1]) {
+            break;
+        }
     }
     Outcome {
         end: st,
@@ -495,14 +540,14 @@ fn simulate(world: &World, cfg: &DwaConfig, g: Gains, s: &State, u: [f64; 2], st
 /// all lanes advance together (and vectorise), the clearance queries of different lanes
 /// overlap in the pipeline. A lane that collides keeps its outcome and idles.
 #[inline(always)]
-fn simulate_lanes<const L: usize>(
-    world: &World,
-    cfg: &DwaConfig,
-    g: Gains,
-    s: &State,
-    u: &[[f64; 2]; L],
-    steps: usize,
-) -> [Outcome; L] {
+fn simulate_lanes<const L: usize>(sim: &Sim, s: &State, u: &[[f64; 2]; L]) -> [Outcome; L] {
+    let Sim {
+        world,
+        cfg,
+        g,
+        steps,
+        arrival,
+    } = *sim;
     let cap = cfg.clearance_cap(s[3]) + cfg.robot_radius;
     let clearance = |x: f64, y: f64| world.distance_capped(Point2::new(x, y), cap) - cfg.robot_radius;
     let c0 = clearance(s[0], s[1]);
@@ -516,11 +561,12 @@ fn simulate_lanes<const L: usize>(
         return out;
     }
     let mut st: [[f64; L]; 5] = std::array::from_fn(|c| [s[c]; L]);
+    let mut done = [false; L];
     let mut alive = L;
     for _ in 0..steps {
         advance_lanes(&mut st, u, g);
         for (l, o) in out.iter_mut().enumerate() {
-            if o.collided {
+            if done[l] {
                 continue;
             }
             let c = clearance(st[0][l], st[1][l]);
@@ -528,10 +574,13 @@ fn simulate_lanes<const L: usize>(
             let here = [st[0][l], st[1][l], st[2][l], st[3][l], st[4][l]];
             if o.end_c.min(c) < cfg.safety_margin + 0.5 * here[3].abs() * cfg.dt {
                 o.collided = true;
-                alive -= 1;
             }
             o.end = here;
             o.end_c = c;
+            if o.collided || arrival.reached(here[0], here[1]) {
+                done[l] = true;
+                alive -= 1;
+            }
         }
         if alive == 0 {
             break;
@@ -545,14 +594,12 @@ const LANES: usize = 4;
 /// Outcomes of all `commands`, groups of [`LANES`] in lockstep and the rest one by one.
 #[inline(always)]
 fn simulate_all_generic(
-    world: &World,
-    cfg: &DwaConfig,
-    g: Gains,
+    sim: &Sim,
     s: &State,
     commands: &[[f64; 2]],
-    steps: usize,
     cancel: &dyn Cancel,
 ) -> Result<Vec<Outcome>> {
+    let steps = sim.steps;
     let mut out = Vec::with_capacity(commands.len());
     // About 10^5 states between checks: a few milliseconds.
     let mut ticks = Every::new(cancel, (100_000 / (LANES * (steps + 1))).max(1) as u32);
@@ -560,14 +607,9 @@ fn simulate_all_generic(
     for group in groups.by_ref() {
         ticks.tick()?;
         let u: [[f64; 2]; LANES] = std::array::from_fn(|l| group[l]);
-        out.extend(simulate_lanes(world, cfg, g, s, &u, steps));
+        out.extend(simulate_lanes(sim, s, &u));
     }
-    out.extend(
-        groups
-            .remainder()
-            .iter()
-            .map(|&u| simulate(world, cfg, g, s, u, steps)),
-    );
+    out.extend(groups.remainder().iter().map(|&u| simulate(sim, s, u)));
     Ok(out)
 }
 
@@ -575,32 +617,21 @@ fn simulate_all_generic(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn simulate_all_avx2(
-    world: &World,
-    cfg: &DwaConfig,
-    g: Gains,
+    sim: &Sim,
     s: &State,
     commands: &[[f64; 2]],
-    steps: usize,
     cancel: &dyn Cancel,
 ) -> Result<Vec<Outcome>> {
-    simulate_all_generic(world, cfg, g, s, commands, steps, cancel)
+    simulate_all_generic(sim, s, commands, cancel)
 }
 
-fn simulate_all(
-    world: &World,
-    cfg: &DwaConfig,
-    g: Gains,
-    s: &State,
-    commands: &[[f64; 2]],
-    steps: usize,
-    cancel: &dyn Cancel,
-) -> Result<Vec<Outcome>> {
+fn simulate_all(sim: &Sim, s: &State, commands: &[[f64; 2]], cancel: &dyn Cancel) -> Result<Vec<Outcome>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { simulate_all_avx2(world, cfg, g, s, commands, steps, cancel) };
+        return unsafe { simulate_all_avx2(sim, s, commands, cancel) };
     }
-    simulate_all_generic(world, cfg, g, s, commands, steps, cancel)
+    simulate_all_generic(sim, s, commands, cancel)
 }
 
 /// One DWA planning step from `state` towards `goal` (m), following `path` (m, polyline
@@ -662,7 +693,18 @@ pub fn plan(
     let commands = sample_commands(cfg, state[3], state[4]);
     let mut candidates = Vec::with_capacity(commands.len());
     let mut best: Option<(usize, f64)> = None;
-    let outcomes = simulate_all(world, cfg, model.gains(cfg.dt), state, &commands, steps, cancel)?;
+    let arrival = Arrival {
+        goal,
+        radius2: cfg.arrival_radius * cfg.arrival_radius,
+    };
+    let sim = Sim {
+        world,
+        cfg,
+        g: model.gains(cfg.dt),
+        steps,
+        arrival,
+    };
+    let outcomes = simulate_all(&sim, state, &commands, cancel)?;
     for (k, (&u, o)) in commands.iter().zip(&outcomes).enumerate() {
         let (end, min_c) = (o.end, o.min_c);
         let braking = end[3] * end[3] / (2.0 * cfg.accel_v);
