@@ -192,3 +192,58 @@ def test_animation_has_a_frame_per_step_shown(seed_runs, tmp_path):
     # 23 s at 10 simulated seconds per animated second and 5 fps: one frame per 2 s, and the
     # last state.
     assert frames == 13
+
+
+def test_full_stack_does_not_stall_before_a_goal_near_a_wall():
+    """An empty 10 x 3 m corridor, the goal 0.5 m from the end wall: every architecture
+    arrives without a recovery, the full stack about as fast as without the MPC (it used to
+    stall 0.3 m short of the goal, recover after 8 s and arrive after 23 s)."""
+    sc = tn.Scenario(tn.World(None, (0.0, 10.0, 0.0, 3.0)), (0.5, 1.5, 0.0), (9.5, 1.5))
+    runs = {a: Navigator(NavConfig(architecture=a)).run(sc) for a in tn.ARCHITECTURES}
+    for arch, r in runs.items():
+        assert r.success and not r.collided and r.recoveries == 0, (arch, r.reason)
+        assert r.metrics["min_clearance"] >= 0.0
+    full, plain = runs["full"].metrics["time_to_goal"], runs["astar_dwa"].metrics["time_to_goal"]
+    assert full <= 1.2 * plain
+    # 9 m at 0.8 m/s is 11.25 s; accelerating and braking add a little.
+    assert full < 15.0
+
+
+def test_start_at_the_goal_draws_without_warnings(tmp_path):
+    import warnings
+
+    from trinav.lab.plot import animate
+
+    sc = tn.Scenario(tn.World(None, (0.0, 5.0, 0.0, 5.0)), (2.0, 2.0, 0.0), (2.0, 2.0))
+    result = Navigator(NavConfig()).run(sc)
+    assert result.success and result.metrics["time_to_goal"] == 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        report(result, sc, tmp_path / "r.png")
+        assert animate(result, sc, tmp_path / "r.gif") == 1
+
+
+@pytest.mark.parametrize("architecture", ["astar", "dwa", "astar_dwa", "full"])
+def test_figures_say_which_layers_ran(seed_runs_all, architecture, tmp_path):
+    sc, runs = seed_runs_all
+    fig = report(runs[architecture], sc, tmp_path / "r.png")
+    titles = [ax.get_title() for ax in fig.axes]
+    texts = " ".join(t.get_text() for ax in fig.axes for t in ax.texts)
+    has_mpc = tn.ARCHITECTURES[architecture].uses_mpc
+    assert any("vs MPC" in t for t in titles) == has_mpc
+    if not has_mpc:
+        assert "no MPC in this architecture" in texts and "mpc_tv_omega: n/a" in texts
+    if architecture == "astar":
+        assert any("pure pursuit" in t for t in titles)
+    for ax in fig.axes[1:]:
+        if ax.get_visible() and ax.axison and ax.get_lines():
+            assert ax.get_xlabel() and ax.get_ylabel(), ax.get_title()
+
+
+@pytest.fixture(scope="module")
+def seed_runs_all():
+    sc = tn.scenarios.seed()
+    return sc, {
+        a: Navigator(NavConfig(architecture=a)).run(sc)
+        for a in ("astar", "dwa", "astar_dwa", "full")
+    }

@@ -156,7 +156,7 @@ def _plan(args: argparse.Namespace) -> int:
         f"trinav {__version__}: {sc.name}, {len(sc.world)} obstacles, robot radius {robot.radius} m"
     )
     print(
-        f"grid {rows} x {cols} at {grid.resolution} m, inflation {inflation} m, "
+        f"grid {rows} x {cols} at {grid.resolution:g} m, inflation {inflation:g} m, "
         f"{int(grid.occupied.sum())} cells occupied ({(t1 - t0) * 1e3:.2f} ms)"
     )
     print(

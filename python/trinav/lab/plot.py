@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
 from os import PathLike
 from typing import TYPE_CHECKING, Any
 
@@ -113,117 +112,113 @@ def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | No
     """The report figure; saved as PNG to `path` when given. Returns the figure."""
     arch = result.architecture
     local = "DWA" if arch.uses_dwa else "pure pursuit"
-    with warnings.catch_warnings():
-        # Degenerate runs (start at the goal: one sample) draw flat lines, which matplotlib
-        # warns about; the figure says what happened in its title.
-        warnings.simplefilter("ignore", UserWarning)
-        fig = plt.figure(figsize=(18, 9), constrained_layout=True)
-        grid = fig.add_gridspec(3, 4)
-        ax = fig.add_subplot(grid[0:3, 0:2])
-        trajectory(ax, result, scenario)
-        if len(result.states):
-            ax.add_patch(
-                robot_patch(
-                    result.robot,
-                    result.states[-1],
-                    fill=False,
-                    ec=ROBOT,
-                    lw=1.5,
-                    label="robot (end)",
-                    zorder=5,
-                )
+    fig = plt.figure(figsize=(18, 9), constrained_layout=True)
+    grid = fig.add_gridspec(3, 4)
+    ax = fig.add_subplot(grid[0:3, 0:2])
+    trajectory(ax, result, scenario)
+    if len(result.states):
+        ax.add_patch(
+            robot_patch(
+                result.robot,
+                result.states[-1],
+                fill=False,
+                ec=ROBOT,
+                lw=1.5,
+                label="robot (end)",
+                zorder=5,
             )
-        m = result.metrics
-        ax.set_title(
-            f"{scenario.name} ({arch.name}): {result.reason}, t = {m.get('sim_time', 0):.1f} s, "
-            f"min clearance {_fmt(m.get('min_clearance', math.nan))} m"
         )
-        ax.legend(loc="upper left", fontsize=7)
-        t, s = result.times, result.states
-        ax = fig.add_subplot(grid[0, 2])
-        ax.plot(t, np.unwrap(s[:, 2]), color="k")
-        ax.set_ylabel("heading (rad)")
-        ax.set_xlabel("time (s)")
-        ax.set_title("heading")
-        ax = fig.add_subplot(grid[1, 2])
-        ax.plot(t, s[:, 3], label="v (m/s)")
-        ax.plot(t, s[:, 4], label="omega (rad/s)")
-        ax.set_title("velocities")
-        ax.set_ylabel("m/s, rad/s")
+    m = result.metrics
+    ax.set_title(
+        f"{scenario.name} ({arch.name}): {result.reason}, t = {m.get('sim_time', 0):.1f} s, "
+        f"min clearance {_fmt(m.get('min_clearance', math.nan))} m"
+    )
+    ax.legend(loc="upper left", fontsize=7)
+    t, s = result.times, result.states
+    ax = fig.add_subplot(grid[0, 2])
+    ax.plot(t, np.unwrap(s[:, 2]), color="k")
+    ax.set_ylabel("heading (rad)")
+    ax.set_xlabel("time (s)")
+    ax.set_title("heading")
+    ax = fig.add_subplot(grid[1, 2])
+    ax.plot(t, s[:, 3], label="v (m/s)")
+    ax.plot(t, s[:, 4], label="omega (rad/s)")
+    ax.set_title("velocities")
+    ax.set_ylabel("m/s, rad/s")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=7)
+    ax = fig.add_subplot(grid[2, 2])
+    if len(result.motor_signals):
+        tm = t[1 : len(result.motor_signals) + 1]
+        ax.plot(tm, result.motor_signals[:, 0], label="forward")
+        ax.plot(tm, result.motor_signals[:, 1], label="turn")
+        ax.legend(fontsize=7)
+    ax.set_ylim(-1.05, 1.05)
+    ax.set_title("motor signals")
+    ax.set_ylabel("signal (1 = full)")
+    ax.set_xlabel("time (s)")
+    for row, (k, name, unit) in enumerate(((0, "linear", "m/s"), (1, "angular", "rad/s"))):
+        ax = fig.add_subplot(grid[row, 3])
+        tp = result.plan_times
+        title = f"{local} vs MPC" if arch.uses_mpc else local
+        ax.set_title(f"{title} {name} command ({unit})")
+        if len(result.dwa_commands):
+            ax.step(
+                tp[: len(result.dwa_commands)],
+                result.dwa_commands[:, k],
+                where="post",
+                label=local,
+                color=DWA_COLOUR,
+            )
+        if len(result.mpc_commands):
+            ax.step(
+                tp[: len(result.mpc_commands)],
+                result.mpc_commands[:, k],
+                where="post",
+                label="MPC",
+                color=MPC_COLOUR,
+            )
+        if not len(result.dwa_commands) and not len(result.mpc_commands):
+            _not_run(ax, "no planning cycle ran")
+            continue
+        if not arch.uses_mpc:
+            ax.text(
+                0.99,
+                0.02,
+                "no MPC in this architecture",
+                ha="right",
+                va="bottom",
+                transform=ax.transAxes,
+                fontsize=7,
+                color="0.4",
+            )
+        ax.set_ylabel(unit)
         ax.set_xlabel("time (s)")
         ax.legend(fontsize=7)
-        ax = fig.add_subplot(grid[2, 2])
-        if len(result.motor_signals):
-            tm = t[1 : len(result.motor_signals) + 1]
-            ax.plot(tm, result.motor_signals[:, 0], label="forward")
-            ax.plot(tm, result.motor_signals[:, 1], label="turn")
-            ax.legend(fontsize=7)
-        ax.set_ylim(-1.05, 1.05)
-        ax.set_title("motor signals")
-        ax.set_ylabel("signal (1 = full)")
-        ax.set_xlabel("time (s)")
-        for row, (k, name, unit) in enumerate(((0, "linear", "m/s"), (1, "angular", "rad/s"))):
-            ax = fig.add_subplot(grid[row, 3])
-            tp = result.plan_times
-            title = f"{local} vs MPC" if arch.uses_mpc else local
-            ax.set_title(f"{title} {name} command ({unit})")
-            if len(result.dwa_commands):
-                ax.step(
-                    tp[: len(result.dwa_commands)],
-                    result.dwa_commands[:, k],
-                    where="post",
-                    label=local,
-                    color=DWA_COLOUR,
-                )
-            if len(result.mpc_commands):
-                ax.step(
-                    tp[: len(result.mpc_commands)],
-                    result.mpc_commands[:, k],
-                    where="post",
-                    label="MPC",
-                    color=MPC_COLOUR,
-                )
-            if not len(result.dwa_commands) and not len(result.mpc_commands):
-                _not_run(ax, "no planning cycle ran")
-                continue
-            if not arch.uses_mpc:
-                ax.text(
-                    0.99,
-                    0.02,
-                    "no MPC in this architecture",
-                    ha="right",
-                    va="bottom",
-                    transform=ax.transAxes,
-                    fontsize=7,
-                    color="0.4",
-                )
-            ax.set_ylabel(unit)
-            ax.set_xlabel("time (s)")
-            ax.legend(fontsize=7)
-        ax = fig.add_subplot(grid[2, 3])
-        ax.axis("off")
-        rows = [
-            ("time_to_goal", "s"),
-            ("path_length", "m"),
-            ("path_length_ratio", ""),
-            ("min_clearance", "m"),
-            ("rms_jerk", "m/s^3"),
-            ("rms_angular_jerk", "rad/s^3"),
-            ("dwa_tv_omega", "rad/s"),
-            ("mpc_tv_omega", "rad/s"),
-        ]
-        lines = []
-        for key, unit in rows:
-            value = m.get(key, math.nan)
-            label = key.replace("dwa_", "local_" if not arch.uses_dwa else "dwa_")
-            if key == "mpc_tv_omega" and not arch.uses_mpc:
-                value = _NA
-            shown = _fmt(value)
-            lines.append(f"{label}: {shown}" + (f" {unit}" if unit and shown != _NA else ""))
-        lines.append(f"robot radius: {result.robot.radius:g} m")
-        ax.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=9)
-        if path is not None:
-            fig.savefig(path, dpi=110)
+    ax = fig.add_subplot(grid[2, 3])
+    ax.axis("off")
+    rows = [
+        ("time_to_goal", "s"),
+        ("path_length", "m"),
+        ("path_length_ratio", ""),
+        ("min_clearance", "m"),
+        ("rms_jerk", "m/s^3"),
+        ("rms_angular_jerk", "rad/s^3"),
+        ("dwa_tv_omega", "rad/s"),
+        ("mpc_tv_omega", "rad/s"),
+    ]
+    lines = []
+    for key, unit in rows:
+        value = m.get(key, math.nan)
+        label = key.replace("dwa_", "local_" if not arch.uses_dwa else "dwa_")
+        if key == "mpc_tv_omega" and not arch.uses_mpc:
+            value = _NA
+        shown = _fmt(value)
+        lines.append(f"{label}: {shown}" + (f" {unit}" if unit and shown != _NA else ""))
+    lines.append(f"robot radius: {result.robot.radius:g} m")
+    ax.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=9)
+    if path is not None:
+        fig.savefig(path, dpi=110)
     return fig
 
 

@@ -39,7 +39,7 @@ from ..robot import Robot
 from . import metrics
 from .architecture import ARCHITECTURES, Architecture, Outcome
 from .plant import DifferentialDrive, PlantConfig
-from .scenario import Scenario
+from .scenario import Scenario, validate
 
 __all__ = ["NavConfig", "NavResult", "Navigator", "Episode", "ARCHITECTURES"]
 
@@ -284,6 +284,8 @@ class Episode:
     def __init__(self, cfg: NavConfig, scenario: Scenario, fan_every: float):
         self.cfg, self.scenario, self.fan_every = cfg, scenario, fan_every
         self.robot = robot = cfg.robot_for(scenario)
+        # The robot must fit where it starts and where it is sent.
+        validate(scenario, robot.radius)
         arch: Architecture = cfg.layers
         self.architecture = arch
         self.uses_path = arch.global_path

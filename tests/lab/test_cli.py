@@ -1,0 +1,179 @@
+"""The command line: exit codes (0 reached, 1 bad input, 2 usage, 3 run failed, 130
+interrupted), a message naming what was wrong and never a traceback for a user's mistake,
+and the files it says it wrote."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import trinav as tn
+from trinav.lab import cli
+from trinav.lab import scenarios as S
+from trinav.lab.cli import main
+
+
+def run_cli(argv, capsys):
+    """``main(argv)``: (exit code, stdout, stderr); SystemExit (argparse) counts as its code."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 2
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    return code, out, err
+
+
+@pytest.fixture
+def corridor(tmp_path):
+    world = tn.World([[3.0, 1.0, 0.3]], (0.0, 6.0, 0.0, 3.0))
+    sc = tn.Scenario(world, (0.7, 1.5, 0.0), (5.3, 1.5), name="corridor")
+    return S.save(sc, tmp_path / "corridor.yaml")
+
+
+def test_help_documents_the_exit_codes(capsys):
+    for argv in (["--help"], ["run", "--help"], ["plan", "--help"]):
+        code, out, _ = run_cli(argv, capsys)
+        assert code == 0
+        for line in ("0 ", "1 ", "2 ", "3 ", "130"):
+            assert "exit codes" in out and line in out
+
+
+def test_run_reaches_the_goal_and_names_its_files(corridor, tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    code, out, _ = run_cli(["run", str(corridor), "--out", str(out_dir), "--quiet"], capsys)
+    assert code == cli.EXIT_OK == 0
+    assert str(out_dir.resolve()) in out
+    for name in ("corridor-full.png", "corridor-full.json"):
+        assert name in out and (out_dir / name).stat().st_size > 0
+    record = json.loads((out_dir / "corridor-full.json").read_text())
+    assert record["outcome"] == "goal" and record["robot"]["radius"] == 0.3
+
+
+def test_a_failed_run_exits_3(corridor, tmp_path, capsys):
+    code, _, err = run_cli(["run", str(corridor), "--timeout", "1", "--out", str(tmp_path)],
+                           capsys)  # fmt: skip
+    assert code == cli.EXIT_FAILED == 3
+    assert "run failed: timeout" in err
+
+
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--radius", "-1"], "radius"),
+        (["--v-max", "5"], "top speed"),
+        (["--timeout", "nan"], "timeout"),
+        (["--resolution", "0"], "resolution"),
+        (["--slip", "1.5"], "slip_fraction"),
+        (["--noise", "-0.1"], "velocity_noise_std"),
+        (["--radius", "1.6"], "robot disk"),  # the start no longer fits
+    ],
+)
+def test_bad_values_exit_1_naming_the_value(corridor, tmp_path, capsys, extra, words):
+    code, _, err = run_cli(["run", str(corridor), "--out", str(tmp_path), *extra], capsys)
+    assert code == cli.EXIT_BAD_INPUT == 1, err
+    assert err.startswith("trinav: error:") and words in err
+
+
+def test_bad_files_exit_1(tmp_path, capsys):
+    missing = tmp_path / "nope.yaml"
+    code, _, err = run_cli(["run", str(missing), "--out", str(tmp_path)], capsys)
+    assert code == 1 and "nope.yaml" in err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "name: x\nstart: [0, 0]\ngoal: [1, 1]\nworld: {bounds: [0, 2, 0, 2], circles: []}\n"
+    )
+    code, _, err = run_cli(["run", str(bad), "--out", str(tmp_path)], capsys)
+    assert code == 1 and "field 'start'" in err
+    wrong = tmp_path / "scenario.txt"
+    wrong.write_text("{}")
+    code, _, err = run_cli(["plan", str(wrong)], capsys)
+    assert code == 1 and "extension" in err
+
+
+def test_an_unwritable_out_is_refused_before_running(corridor, tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    ran = []
+    monkeypatch.setattr(tn.sim.navigator.Navigator, "run", lambda *a, **k: ran.append(1))
+    code, _, err = run_cli(["run", str(corridor), "--out", str(blocker / "sub")], capsys)
+    assert code == 1 and "--out" in err and not ran
+
+
+def test_usage_errors_exit_2(corridor, capsys):
+    for argv in (
+        ["drive"],
+        ["run", "--architecture", "fastest"],
+        ["run", "--radius", "big"],
+        ["run", str(corridor), "--footprint", "0.3", "0.2", "-0.3"],
+        ["plan", "--start", "1"],
+    ):
+        code, _, err = run_cli(argv, capsys)
+        assert code == cli.EXIT_USAGE == 2, argv
+        assert "usage:" in err
+
+
+def test_plan_exit_codes(corridor, capsys):
+    code, out, _ = run_cli(["plan", str(corridor)], capsys)
+    assert code == 0 and "simplified:" in out
+    code, _, err = run_cli(["plan", str(corridor), "--goal", "50", "1"], capsys)
+    assert code == 1 and "outside the grid" in err
+    a = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ring = np.column_stack((4.5 + np.cos(a), 1.5 + np.sin(a), np.full(24, 0.3)))
+    walled = tn.Scenario(tn.World(ring, (0.0, 6.0, 0.0, 3.0)), (1.0, 1.5, 0.0), (4.5, 1.5),
+                         name="walled")  # fmt: skip
+    path = S.save(walled, corridor.parent / "walled.json")
+    code, _, err = run_cli(["plan", str(path), "--radius", "0.2"], capsys)
+    assert code == 3 and "no path" in err
+
+
+def test_plan_uses_the_robot(corridor, capsys):
+    _, small, _ = run_cli(["plan", str(corridor), "--radius", "0.1"], capsys)
+    _, big, _ = run_cli(["plan", str(corridor), "--radius", "0.5"], capsys)
+    assert "inflation 0.15 m" in small and "inflation 0.55 m" in big
+
+
+def test_bench_without_the_benches_says_so(capsys, monkeypatch):
+    monkeypatch.setattr(cli, "_find_benches", lambda: None)
+    code, _, err = run_cli(["bench"], capsys)
+    assert code == 1 and "benches/" in err
+
+
+def test_bench_quick_runs_the_benches_and_writes_the_json(tmp_path):
+    """The real thing, in a subprocess with a timeout: every group of the quick run lands in
+    bench.json and in the printed table."""
+    done = subprocess.run(
+        [sys.executable, "-m", "trinav.lab.cli", "bench", "--quick", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=900, cwd=os.path.dirname(cli.__file__),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "Traceback" not in done.stderr
+    data = json.loads((tmp_path / "bench.json").read_text())
+    groups = {b["group"] for b in data["benchmarks"]}
+    assert any("rollout" in g for g in groups) and any("dwa" in g for g in groups)
+    assert len(data["benchmarks"]) >= 8
+    assert "|" in done.stdout
+
+
+def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
+    # 600 m to drive: minutes of simulated time, many seconds of wall time.
+    sc = tn.Scenario(tn.World(None, (0.0, 602.0, 0.0, 4.0)), (1.0, 2.0, 0.0), (601.0, 2.0),
+                     name="long")  # fmt: skip
+    path = S.save(sc, tmp_path / "long.yaml")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "trinav.lab.cli", "run", str(path), "--timeout", "3000",
+         "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == cli.EXIT_INTERRUPTED == 130, err
+    assert "Traceback" not in err and "interrupted" in err
