@@ -53,30 +53,9 @@ class UnicycleModel:
     ) -> NDArray[np.float64]: ...
 
 class DwaPlanner:
-    def __init__(
-        self,
-        *,
-        robot_radius: float,
-        safety_margin: float,
-        v_min: float,
-        v_max: float,
-        omega_max: float,
-        accel_v: float,
-        accel_omega: float,
-        period: float,
-        dt: float,
-        predict_time: float,
-        n_v: int,
-        n_omega: int,
-        obstacle_range: float,
-        lookahead: float,
-        lookahead_gain: float,
-        recovery_v: float,
-        recovery_omega: float,
-        weights: tuple[float, ...],
-        tau_v: float,
-        tau_omega: float,
-    ) -> None: ...
+    def __init__(self, values: dict[str, Any]) -> None: ...
+    def values(self) -> dict[str, Any]: ...
+    def steps(self) -> int: ...
     def plan(
         self,
         state: NDArray[np.float64],
@@ -86,7 +65,14 @@ class DwaPlanner:
     ) -> dict[str, Any]: ...
     @staticmethod
     def critic_names() -> list[str]: ...
+    @staticmethod
+    def defaults() -> dict[str, Any]: ...
+    @staticmethod
+    def field_names() -> list[str]: ...
 
+def lookahead_point(
+    path: NDArray[np.float64], point: tuple[float, float], distance: float
+) -> tuple[tuple[float, float], float | None]: ...
 def astar(
     grid: OccupancyGrid,
     start: tuple[int, int],

@@ -25,7 +25,7 @@ __all__ = ["Robot", "RobotView", "ROBOT_FIELDS", "DEFAULT_RADIUS"]
 DEFAULT_RADIUS = 0.3
 
 
-def _param(default: float, unit: str, doc: str) -> Any:
+def _param(default: float | None, unit: str, doc: str) -> Any:
     """A numeric robot field; its unit and meaning live in the metadata, read by the command
     line and the docs."""
     return field(default=default, metadata={"unit": unit, "doc": doc})
@@ -45,7 +45,7 @@ class Robot:
         None,
         "m",
         "radius of the robot disk, 0.3 by default (with a footprint: its circumscribed radius)",
-    )  # type: ignore[assignment]
+    )
     wheel_base: float = _param(0.4, "m", "distance between the wheel contact points")
     wheel_radius: float = _param(0.08, "m", "wheel radius")
     max_wheel_speed: float = _param(12.5, "rad/s", "wheel speed at full motor signal")

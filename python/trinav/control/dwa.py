@@ -155,9 +155,15 @@ class DWAConfig(RobotView):
         return values
 
 
-DWAConfig.robot_radius = property(  # type: ignore[assignment,method-assign]
-    lambda self: (self.robot or Robot()).radius,
-    doc="The robot's radius (m).",
+# The short form reads back too; set after the class is built, as the init-only field
+# of the same name is taken by then.
+setattr(
+    DWAConfig,
+    "robot_radius",
+    property(
+        lambda self: (self.robot or Robot()).radius,
+        doc="The robot's radius (m).",
+    ),
 )
 
 

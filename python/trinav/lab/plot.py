@@ -50,7 +50,8 @@ def trajectory(
         ax.add_patch(Polygon(np.asarray(poly), closed=True, color="0.55", zorder=1))
     walls = np.asarray(getattr(world, "walls", np.zeros((0, 4)))).reshape(-1, 4)
     if len(walls):
-        ax.add_collection(LineCollection(walls.reshape(-1, 2, 2), colors="0.3", lw=2, zorder=1))
+        segments = list(walls.reshape(-1, 2, 2))
+        ax.add_collection(LineCollection(segments, colors="0.3", lw=2, zorder=1))
     xmin, xmax, ymin, ymax = world.bounds
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.3", lw=1)
     if fans:

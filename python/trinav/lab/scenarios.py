@@ -455,9 +455,10 @@ def _scenario(
 def _seed(value: Any, name: str = "seed", limit: int = SEED_LIMIT) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InvalidInputError(f"{name} must be an integer, got {_short(value)}")
-    if not 0 <= value < limit:
+    number = int(value)
+    if not 0 <= number < limit:
         raise InvalidInputError(f"{name} must be in [0, {limit}), got {_short(value)}")
-    return int(value)
+    return number
 
 
 def _size(value: Any) -> tuple[float, float]:

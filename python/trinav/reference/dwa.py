@@ -88,11 +88,17 @@ class ReferenceDWA:
     ``trinav._core.DwaPlanner`` is built from (already validated there)."""
 
     def __init__(self, values: dict[str, Any]):
-        # The same mapping the core is built from (``DWAConfig.core_values``); each value
-        # becomes an attribute of the same name.
-        self.__dict__.update(values)
+        # The same mapping the core is built from (``DWAConfig.core_values``); its numbers
+        # read as attributes of the same name.
+        self._values = dict(values)
         self.n_v, self.n_omega = int(values["n_v"]), int(values["n_omega"])
         self.weights = tuple(values["weights"])
+
+    def __getattr__(self, name: str) -> float:
+        try:
+            return float(self.__dict__["_values"][name])
+        except KeyError:
+            raise AttributeError(name) from None
 
     def window(self, v: float, w: float):
         dv, dw = self.accel_v * self.period, self.accel_omega * self.period

@@ -121,11 +121,14 @@ class NavConfig:
         object.__setattr__(self, "architecture", Architecture.parse(self.architecture))
         for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
+            try:
+                number = float(value) if isinstance(value, numbers.Real) else math.nan
+            except OverflowError:  # an integer beyond float's range
+                number = math.inf
             ok = (
-                isinstance(value, numbers.Real)
-                and not isinstance(value, bool)
-                and math.isfinite(value)
-                and (value > 0 if name in _POSITIVE else value >= 0)
+                not isinstance(value, bool)
+                and math.isfinite(number)
+                and (number > 0 if name in _POSITIVE else number >= 0)
             )
             if not ok:
                 bound = "> 0" if name in _POSITIVE else ">= 0"
@@ -210,9 +213,15 @@ class NavConfig:
         return replace(base, robot=None, dt=1.0 / self.control_rate)
 
 
-NavConfig.robot_radius = property(  # type: ignore[assignment,method-assign]
-    lambda self: self.robot_for().radius,
-    doc="The radius (m) of the config's robot (the default robot's when none is set).",
+# The short form reads back too; set after the class is built, as the init-only field
+# of the same name is taken by then.
+setattr(
+    NavConfig,
+    "robot_radius",
+    property(
+        lambda self: self.robot_for().radius,
+        doc="The radius (m) of the config's robot (the default robot's when none is set).",
+    ),
 )
 
 

@@ -90,9 +90,15 @@ class Scenario:
         return from_dict(data)
 
 
-Scenario.robot_radius = property(  # type: ignore[assignment,method-assign]
-    lambda self: None if self.robot is None else self.robot.radius,
-    doc="The scenario robot's radius (m), or None without a robot.",
+# The short form reads back too; set after the class is built, as the init-only field
+# of the same name is taken by then.
+setattr(
+    Scenario,
+    "robot_radius",
+    property(
+        lambda self: None if self.robot is None else self.robot.radius,
+        doc="The scenario robot's radius (m), or None without a robot.",
+    ),
 )
 
 
@@ -113,7 +119,7 @@ def validate(scenario: Scenario, robot_radius: float | None = None, margin: floa
 def _robot_radius(scenario: Scenario, robot_radius: float | None) -> float:
     if robot_radius is not None:
         return non_negative("robot_radius", robot_radius)
-    return 0.0 if scenario.robot_radius is None else scenario.robot_radius
+    return 0.0 if scenario.robot is None else scenario.robot.radius
 
 
 def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) -> None:
