@@ -2,6 +2,10 @@
 
 use crate::arrays::rows;
 use crate::errors::{invalid, to_py};
+use crate::signals;
+
+/// Most states one batch may produce (sequences x (steps + 1)): 1.6 GB of output.
+const MAX_BATCH_STATES: usize = 40_000_000;
 use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
     PyUntypedArrayMethods,
@@ -54,8 +58,9 @@ impl PyUnicycleModel {
         dt: f64,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let s = state(&state0)?;
-        let u: &[[f64; 2]] = rows("commands", &commands)?;
-        let traj = py.detach(|| self.inner.rollout(&s, u, dt)).map_err(to_py)?;
+        // Copied while the GIL is held: another thread may rewrite the caller's array.
+        let u: Vec<[f64; 2]> = rows("commands", &commands)?.to_vec();
+        let traj = py.detach(|| self.inner.rollout(&s, &u, dt)).map_err(to_py)?;
         let n = traj.len();
         PyArray1::from_vec(py, traj.into_flattened()).reshape([n, 5])
     }
@@ -68,15 +73,25 @@ impl PyUnicycleModel {
         commands: PyReadonlyArray3<'py, f64>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let s: &[[f64; 5]] = rows("states", &states)?;
-        let u: &[[f64; 2]] = rows("commands", &commands)?;
         let (m, n) = (commands.shape()[0], commands.shape()[1]);
         if n == 0 {
             return Err(invalid("commands must hold at least one step per sequence"));
         }
-        let mut out = vec![[0.0; 5]; m * (n + 1)];
-        py.detach(|| self.inner.rollout_batch(s, u, n, dt, &mut out))
-            .map_err(to_py)?;
+        // Sizes first: the output is allocated before any work.
+        let cells = m
+            .checked_mul(n + 1)
+            .filter(|&c| c <= MAX_BATCH_STATES)
+            .ok_or_else(|| invalid(format!("a batch of {m} x {} states exceeds {MAX_BATCH_STATES}", n + 1)))?;
+        // Copied while the GIL is held: another thread may rewrite the caller's arrays.
+        let s: Vec<[f64; 5]> = rows("states", &states)?.to_vec();
+        let u: Vec<[f64; 2]> = rows("commands", &commands)?.to_vec();
+        let mut out = vec![[0.0; 5]; cells];
+        signals::detach(py, |cancel| {
+            if cancel.cancelled() {
+                return Err(trinav_core::Error::Interrupted);
+            }
+            self.inner.rollout_batch(&s, &u, n, dt, &mut out)
+        })?;
         PyArray1::from_vec(py, out.into_flattened()).reshape([m, n + 1, 5])
     }
 }
