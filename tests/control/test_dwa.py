@@ -1008,3 +1008,25 @@ def test_samples_never_pass_the_limits(backend):
     v, w = out.candidates.commands.T
     assert v.max() <= cfg.v_max and v.min() >= cfg.v_min
     assert np.abs(w).max() <= cfg.omega_max
+
+
+@pytest.mark.parametrize(
+    "kw, words",
+    [
+        ({"predict_time": 1e308}, "rollout steps"),
+        ({"dt": 1e-9}, "rollout steps"),
+        ({"predict_time": 2000.0, "dt": 0.1}, "rollout steps"),
+        ({"n_v": 1000, "n_omega": 1000}, r"n_v \* n_omega"),
+        ({"n_v": 300, "n_omega": 300, "predict_time": 60.0}, "states"),
+    ],
+)
+def test_work_per_step_is_bounded(kw, words):
+    """Configurations that would simulate for minutes (or forever) are refused up front."""
+    with pytest.raises(tn.InvalidInputError, match=words):
+        tn.DWAPlanner(tn.DWAConfig(**kw))
+
+
+def test_weights_must_be_a_mapping():
+    for bad in (None, [1, 2], "goal"):
+        with pytest.raises(tn.InvalidInputError, match="weights"):
+            tn.DWAConfig(weights=bad)

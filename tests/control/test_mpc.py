@@ -706,3 +706,26 @@ def test_bad_inputs():
 def test_exports():
     for name in ("MPCConfig", "MPCController", "MPCResult"):
         assert name in tn.__all__ and getattr(tn, name) is getattr(mpc_module, name)
+
+
+def test_a_state_beyond_the_limits_has_a_feasible_start():
+    """v = 1.0 against v_max = 0.8: the previous command (the state's velocity) is taken at
+    the limit, so the feasible set is never empty and SLSQP needs no more iterations than
+    from within the limits (it used to spend 25 on an empty set, then fall back)."""
+    world = tn.World(np.zeros((0, 3)), (-10.0, 10.0, -10.0, 10.0))
+    mpc = tn.MPCController()
+    model = tn.UnicycleModel()
+    for state in (
+        [0.0, 0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.5, 2.5],
+        [0.0, 0.0, 0.0, -0.9, -3.0],
+    ):
+        mpc.reset()
+        traj = model.rollout(state, np.tile((0.7, 0.0), (20, 1)), 0.1)
+        p = mpc.problem(state, traj, 0.7, 0.0, world)
+        held = p.to_z(np.tile(p.previous, (p.horizon, 1)))
+        assert p.violation(held) == 0.0  # the clamped previous command held is feasible
+        res = mpc.solve(state, traj, 0.7, 0.0, world)
+        assert res.success and not res.fallback, res.message
+        assert res.iterations <= 10
+        assert p.config.v_min <= res.v <= p.config.v_max
