@@ -37,6 +37,8 @@ def finite(name: str, value: Any) -> float:
         x = float(value)
     except (TypeError, ValueError):
         raise InvalidInputError(f"{name} must be a number, got {short(value)}") from None
+    except OverflowError:  # an integer beyond float range
+        x = math.inf if value > 0 else -math.inf
     if not math.isfinite(x):
         raise InvalidInputError(f"{name} must be finite, got {x}")
     return x
@@ -121,8 +123,8 @@ def bool_grid(name: str, value: Any) -> NDArray[np.bool_]:
 
 def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
     """One of `options`, or raise."""
-    if value not in options:
-        raise InvalidInputError(f"{name} must be one of {options}, got {value!r}")
+    if not isinstance(value, str) or value not in options:
+        raise InvalidInputError(f"{name} must be one of {options}, got {short(value)}")
     return str(value)
 
 

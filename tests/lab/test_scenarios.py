@@ -332,6 +332,17 @@ def test_suite():
         (lambda: S.u_trap(depth=math.inf), "depth"),
         (lambda: S.suite("maze"), "kind"),
         (lambda: S.suite("all", n=0), "n"),
+        (lambda: S.suite(["forest"]), "kind"),
+        (lambda: S.suite("all", n=S.MAX_SUITE_N + 1), "n must be in [1, 1000]"),
+        (lambda: S.suite("all", n=2, seed=2**32 - 1), "seed + n - 1"),
+        (lambda: S.random_forest(max_attempts=S.MAX_ATTEMPTS + 1), "max_attempts"),
+        (lambda: S.random_forest(1e9), "MAX_OBSTACLES"),
+        (lambda: S.random_forest(size=(1e300, 1e300), density=0), "MAX_GRID_CELLS"),
+        (lambda: S.random_forest(resolution=1e-6), "MAX_GRID_CELLS"),
+        (lambda: S.random_forest(size=list(range(10**6))), "size"),
+        (lambda: S.corridor_gap(1.0, wall_radius=1e-6, max_attempts=1), "MAX_OBSTACLES"),
+        (lambda: S.u_trap(0, depth=1e9), "MAX_OBSTACLES"),
+        (lambda: S.u_trap(0, width=1e300, wall_radius=1e-300), "MAX_OBSTACLES"),
     ],
 )
 def test_generator_arguments_validated(call, fragment):
@@ -339,6 +350,111 @@ def test_generator_arguments_validated(call, fragment):
         call()
     assert type(info.value) is tn.InvalidInputError
     assert fragment in str(info.value)
+
+
+def test_obstacle_counts_are_bounded_by_their_estimates():
+    """The count charged against MAX_OBSTACLES (before building) is never below the count
+    built, and a forest one over the bound is refused."""
+    n = S.MAX_OBSTACLES
+    with pytest.raises(tn.InvalidInputError, match="MAX_OBSTACLES"):
+        S.random_forest((n + 1) / 300.0, size=(20, 15), max_attempts=1)
+    # corridor_gap: the bound charges h / rc + 4 circles, at least as many as are made.
+    for rc in (0.4, 0.25, 0.13):
+        sc = S.corridor_gap(1.0, wall_radius=rc)
+        assert len(sc.world) <= sc.world.bounds[3] / rc + 4
+    for depth, width, rc in ((4.0, 3.0, 0.3), (3.0, 3.0, 0.2), (5.0, 4.0, 0.45)):
+        sc = S.u_trap(1, depth, width, wall_radius=rc)
+        assert len(sc.world) <= (width + 2 * rc) / rc + 2 * (depth + rc) / rc + 5
+
+
+REPORTED = """
+import trinav as tn
+for call in ("tn.scenarios.random_forest(1e9)", "tn.scenarios.u_trap(0, depth=1e9)",
+             "tn.scenarios.corridor_gap(1.0, wall_radius=1e-6, max_attempts=1)"):
+    try:
+        eval(call)
+    except tn.InvalidInputError as exc:
+        assert "MAX_OBSTACLES" in str(exc), exc
+        print(type(exc).__name__, exc)
+    else:
+        raise AssertionError(call + " made a scenario")
+"""
+
+
+def test_reported_sizes_are_refused_before_allocating(run_ok):
+    """These used to raise numpy's MemoryError or exhaust memory making millions of circles."""
+    out = run_ok(REPORTED, timeout=60).stdout
+    assert out.count("InvalidInputError") == 3, out
+
+
+ANY_ARGUMENTS = """
+import math
+import numpy as np
+from hypothesis import HealthCheck, given, settings, strategies as st
+import trinav as tn
+from trinav import scenarios as S
+
+wild = st.one_of(
+    st.none(), st.booleans(), st.text(max_size=4), st.just([]), st.just(()),
+    st.integers(-3, 5), st.integers(-(2**70), 2**70), st.just(10**400), st.just(-(10**400)),
+    st.floats(), st.sampled_from([0.0, -0.0, 1e-300, 1e-9, 1e9, 1e300, math.inf, math.nan]),
+    st.tuples(st.floats(), st.floats()), st.lists(st.floats(-1e3, 1e3), max_size=3),
+    st.just(np.array([1.0, 2.0])), st.just(object()),
+)
+
+def arg(plausible, *edge):
+    # Mostly a plausible value (so that calls get past the first checks), sometimes an
+    # edge of the bounds, sometimes anything.
+    # (one_of would flatten `wild` into its many branches and draw mostly those.)
+    choices = [plausible] * 6 + ([st.sampled_from(edge)] if edge else []) + [wild]
+    return st.integers(0, len(choices) - 1).flatmap(lambda k: choices[k])
+
+seed = arg(st.integers(0, 2**32 - 1), 2**32, -1)
+length = arg(st.floats(0.05, 8), 1e-9, 1e9, 1e300)
+size = arg(st.tuples(st.floats(0.5, 60), st.floats(0.5, 60)), (1e4, 1e4), (1e300, 1), (3, 1e9))
+radii = arg(st.tuples(st.floats(0.01, 3), st.floats(0.01, 3)), (1e-300, 1e300), (0.1, 1e9))
+robot = arg(st.floats(0, 1), 1e9)
+margin = arg(st.floats(0, 0.5), 1e9, 1e300)
+resolution = arg(st.floats(0.05, 1), 1e-6, 1e-300, 1e9)
+attempts = arg(st.integers(1, 3), 0, S.MAX_ATTEMPTS + 1, 10**9)
+wall = arg(st.floats(0.05, 1), 1e-6, 1e-300, 1e300)
+
+def common(d):
+    return dict(margin=d(margin), plan_margin=d(margin), resolution=d(resolution),
+                max_attempts=d(attempts))
+
+GENERATORS = {{
+    "random_forest": lambda d: S.random_forest(
+        d(arg(st.floats(0, 2), 1e4, 1e9)), d(seed), d(size), d(radii), d(robot), **common(d)),
+    "corridor_gap": lambda d: S.corridor_gap(
+        d(length), d(seed), d(size), d(wall), d(robot), **common(d)),
+    "u_trap": lambda d: S.u_trap(
+        d(seed), d(length), d(length), d(size), d(wall), d(robot), **common(d)),
+    "suite": lambda d: S.suite(
+        d(arg(st.sampled_from(S.SUITE_KINDS))), d(arg(st.just(1), 0, S.MAX_SUITE_N + 1)),
+        d(seed), d(arg(st.floats(0, 0.4)))),
+}}
+
+@settings(max_examples={n}, deadline=None, database=None,
+          suppress_health_check=list(HealthCheck))
+@given(kind=st.sampled_from(sorted(GENERATORS)), data=st.data())
+def check(kind, data):
+    try:
+        out = GENERATORS[kind](data.draw)
+    except tn.TrinavError as exc:
+        assert len(str(exc)) < 1000
+        return
+    scs = out if isinstance(out, list) else [out]
+    assert scs and all(isinstance(sc, tn.Scenario) for sc in scs)
+    assert all(len(sc.world) <= S.MAX_OBSTACLES for sc in scs)
+
+check()
+print("ok")
+"""
+
+
+def test_any_generator_arguments_give_a_scenario_or_a_trinav_error(run_ok):
+    run_ok(ANY_ARGUMENTS.format(n=500), timeout=600)
 
 
 def test_infeasible_parameters_raise_scenario_error():

@@ -32,11 +32,15 @@ and guarantee, for the ``robot_radius`` they are given:
 
 An attempt that fails either check is redrawn from the next derived seed; after
 ``max_attempts`` failures the generator raises :class:`~trinav.errors.ScenarioError`.
+
+Arguments are bounded before anything is allocated (:class:`~trinav.errors.InvalidInputError`
+beyond): at most :data:`MAX_OBSTACLES` obstacles per scenario, :data:`MAX_ATTEMPTS`
+attempts, :data:`MAX_GRID_CELLS` cells in the path check's grid, :data:`MAX_SUITE_N` seeds
+per parameter of a suite.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import numbers
@@ -55,6 +59,8 @@ from ..planning.astar import astar
 from ..planning.grid import OccupancyGrid
 from ..planning.world import World
 from ..sim.scenario import Scenario, _robot_radius, from_dict, to_dict, validate
+from . import _bounded
+from ._bounded import _yaml
 
 __all__ = [
     "Scenario",
@@ -72,6 +78,13 @@ __all__ = [
     "load",
     "SEED_CIRCLES",
     "SEED_BOUNDS",
+    "MAX_OBSTACLES",
+    "MAX_ATTEMPTS",
+    "MAX_GRID_CELLS",
+    "MAX_SUITE_N",
+    "MAX_FILE_BYTES",
+    "MAX_DEPTH",
+    "MAX_NODES",
 ]
 
 #: The 25 circular obstacles ``(x, y, r)`` (m) of the originating report.
@@ -112,6 +125,15 @@ DEFAULT_MARGIN = 0.2
 DEFAULT_PLAN_MARGIN = 0.05
 DEFAULT_RESOLUTION = 0.25
 DEFAULT_MAX_ATTEMPTS = 100
+
+#: Bounds on what a generator may be asked for, checked before anything is allocated: the
+#: obstacles of one scenario, the attempts of one generator call, the grid cells of the
+#: path check (``OccupancyGrid.from_world`` at `resolution`; A* keeps about 10 bytes a
+#: cell), and the seeds per parameter of :func:`suite`.
+MAX_OBSTACLES = 100_000
+MAX_ATTEMPTS = 1000
+MAX_GRID_CELLS = 2**22
+MAX_SUITE_N = 1000
 
 #: Parameters :func:`suite` varies (each combined with seeds ``seed .. seed + n - 1``).
 SUITE_FOREST_DENSITIES = (0.05, 0.1, 0.2)
@@ -201,9 +223,10 @@ def random_forest(
     w, h = _size(size)
     lo, hi = _range("radius_range", radius_range)
     rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
+    _grid_cells(w, h, common[1])
     edge = clear + 0.5
     _need(w > 2 * edge and h > 2 * edge, f"size {(w, h)} too small for robot_radius + margin")
-    n = int(round(dens * w * h))
+    n = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
     name = f"forest_density{dens:g}_size{w:g}x{h:g}_radius{lo:g}-{hi:g}_robot{rr:g}_seed{s}"
 
     def build(rng: np.random.Generator) -> Scenario | None:
@@ -257,9 +280,12 @@ def corridor_gap(
     w, h = _size(size)
     rc = positive("wall_radius", wall_radius)
     rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
+    _grid_cells(w, h, common[1])
     _need(g > 2 * rr, f"gap_width {g} must exceed 2 * robot_radius = {2 * rr}")
     edge = clear + 0.5
     _need(w > 2 * edge + 2 * rc and h > g + 2.0, f"size {(w, h)} too small for the gap")
+    # At most ceil(y0 / rc) + ceil((h - y1) / rc) + 2 circles, y1 - y0 > 0 (see build).
+    _obstacles(h / rc + 4.0, f"wall_radius {rc:g} over a {h:g} m high map")
     name = f"gap_width{g:g}_size{w:g}x{h:g}_wall{rc:g}_robot{rr:g}_seed{s}"
 
     def build(rng: np.random.Generator) -> Scenario | None:
@@ -312,6 +338,12 @@ def u_trap(
     rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
     _need(wd > 2 * clear, f"width {wd} must exceed 2 * (robot_radius + margin) = {2 * clear}")
     _need(d > 2 * clear, f"depth {d} must exceed 2 * (robot_radius + margin) = {2 * clear}")
+    _grid_cells(w, h, common[1])
+    # The nb + 2 * (na - 1) circles below.
+    _obstacles(
+        (wd + 2 * rc) / rc + 2 * (d + rc) / rc + 5.0,
+        f"depth {d:g} and width {wd:g} with wall_radius {rc:g}",
+    )
     name = f"utrap_depth{d:g}_width{wd:g}_size{w:g}x{h:g}_wall{rc:g}_robot{rr:g}_seed{s}"
 
     half = wd / 2 + rc
@@ -367,12 +399,12 @@ def suite(
     ``SUITE_GAP_WIDTHS`` (1.0, 1.5, 2.5 m); ``"utrap"``: :func:`u_trap` with
     ``(depth, width)`` in ``SUITE_UTRAP_SHAPES``; ``"all"``: the three in that order.
     """
-    if kind not in SUITE_KINDS:
-        raise InvalidInputError(f"kind must be one of {SUITE_KINDS}, got {kind!r}")
-    count = _seed(n, "n")
-    if count < 1:
-        raise InvalidInputError(f"n must be >= 1, got {count}")
+    if not isinstance(kind, str) or kind not in SUITE_KINDS:
+        raise InvalidInputError(f"kind must be one of {SUITE_KINDS}, got {_short(kind)}")
+    count = _count(n, "n", MAX_SUITE_N)
     s0 = _seed(seed)
+    if s0 + count > SEED_LIMIT:
+        raise InvalidInputError(f"seed + n - 1 must be below 2**32, got seed {s0} and n {count}")
     seeds = range(s0, s0 + count)
     out: list[Scenario] = []
     if kind in ("forest", "all"):
@@ -404,10 +436,35 @@ def _common(
     clear = rr + non_negative("margin", margin)
     infl = rr + non_negative("plan_margin", plan_margin)
     res = positive("resolution", resolution)
-    attempts = _seed(max_attempts, "max_attempts")
-    if attempts < 1:
-        raise InvalidInputError(f"max_attempts must be >= 1, got {attempts}")
+    attempts = _count(max_attempts, "max_attempts", MAX_ATTEMPTS)
     return rr, clear, (infl, res, rr, attempts)
+
+
+def _count(value: Any, name: str, limit: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InvalidInputError(f"{name} must be an integer, got {_short(value)}")
+    v = int(value)
+    if not 1 <= v <= limit:
+        raise InvalidInputError(f"{name} must be in [1, {limit}], got {_short(v)}")
+    return v
+
+
+def _obstacles(count: float, what: str) -> int:
+    """`count` (a float: it may be huge) rounded, if at most MAX_OBSTACLES."""
+    if not count <= MAX_OBSTACLES:
+        raise InvalidInputError(
+            f"{what} gives {count:.6g} obstacles, more than MAX_OBSTACLES = {MAX_OBSTACLES}"
+        )
+    return int(round(count))
+
+
+def _grid_cells(w: float, h: float, res: float) -> None:
+    cells = (w / res + 1.0) * (h / res + 1.0)
+    if not cells <= MAX_GRID_CELLS:
+        raise InvalidInputError(
+            f"size {(w, h)} at resolution {res} m needs a grid of about {cells:.3g} cells for "
+            f"the path check, more than MAX_GRID_CELLS = {MAX_GRID_CELLS}"
+        )
 
 
 def _generate(
@@ -455,9 +512,10 @@ def _scenario(
 def _seed(value: Any, name: str = "seed", limit: int = SEED_LIMIT) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InvalidInputError(f"{name} must be an integer, got {_short(value)}")
-    if not 0 <= value < limit:
-        raise InvalidInputError(f"{name} must be in [0, {limit}), got {_short(value)}")
-    return int(value)
+    v = int(value)
+    if not 0 <= v < limit:
+        raise InvalidInputError(f"{name} must be in [0, {limit}), got {_short(v)}")
+    return v
 
 
 def _size(value: Any) -> tuple[float, float]:
@@ -469,12 +527,12 @@ def _range(name: str, value: Any, ordered: bool = True) -> tuple[float, float]:
     try:
         a, b = value
     except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a pair of numbers, got {value!r}") from None
+        raise InvalidInputError(f"{name} must be a pair of numbers, got {_short(value)}") from None
     lo, hi = finite(f"{name}[0]", a), finite(f"{name}[1]", b)
     if ordered:
         positive(f"{name}[0]", lo)
         if hi < lo:
-            raise InvalidInputError(f"{name} must satisfy {name}[0] <= {name}[1], got {value!r}")
+            raise InvalidInputError(f"{name} must satisfy {name}[0] <= {name}[1], got {(lo, hi)}")
     return lo, hi
 
 
@@ -484,6 +542,17 @@ def _need(ok: bool, message: str) -> None:
 
 
 # --- files ----------------------------------------------------------------------------------
+
+#: Largest scenario file :func:`load` reads (bytes): 16 MiB, some 280,000 circles written at
+#: full float precision (600,000 with three decimals).
+MAX_FILE_BYTES = 16 * 2**20
+#: Deepest nesting of lists and mappings in a scenario file (the format itself uses 4).
+MAX_DEPTH = 32
+#: Most values (numbers, strings, lists, mappings) a YAML scenario file may expand to, an
+#: alias counted as a copy of what it names. Without aliases a file within
+#: :data:`MAX_FILE_BYTES` holds fewer (a value takes at least 2 bytes), so only aliases
+#: that expand the file (a "billion laughs") ever meet this limit.
+MAX_NODES = MAX_FILE_BYTES // 2
 
 _SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".json": "json"}
 
@@ -504,26 +573,41 @@ def save(scenario: Scenario, path: PathArg) -> FsPath:
 def load(path: PathArg) -> Scenario:
     """Read and validate a scenario file (format by extension: ``.yaml``, ``.yml``,
     ``.json``). Raises :class:`ScenarioError` with the path and the field on any problem
-    with the content; OS errors (a missing file) propagate."""
+    with the content; OS errors (a missing file) propagate.
+
+    Files are read within limits, each refused with a ScenarioError before it costs much:
+    at most :data:`MAX_FILE_BYTES`, nesting at most :data:`MAX_DEPTH` lists and mappings,
+    and (YAML) at most :data:`MAX_NODES` values once aliases are expanded. YAML is parsed
+    by libyaml (``yaml.CSafeLoader``, or ``yaml.SafeLoader`` where PyYAML lacks it) as
+    ``yaml.safe_load`` would, see :mod:`trinav.lab._bounded` for the few differences.
+    """
     p = FsPath(path)
     fmt = _format(p)
-    raw = p.read_bytes()
+    with open(p, "rb") as f:  # read no more than the limit, whatever the file claims
+        raw = f.read(MAX_FILE_BYTES + 1)
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(
+            f"{p}: larger than MAX_FILE_BYTES = {MAX_FILE_BYTES} bytes "
+            f"({MAX_FILE_BYTES / 2**20:g} MiB); not read"
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{p}: not UTF-8 text ({exc})") from None
-    if fmt == "yaml":
-        yaml = _yaml()
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"{p}: unreadable YAML: {exc}") from None
-    else:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ScenarioError(f"{p}: unreadable JSON: {exc}") from None
+    del raw
     try:
+        if fmt == "yaml":
+            yaml = _yaml()
+            try:
+                data = _bounded.read_yaml(text, MAX_DEPTH, MAX_NODES)
+            except yaml.YAMLError as exc:
+                raise ScenarioError(f"unreadable YAML: {exc}") from None
+        else:
+            try:
+                data = _bounded.read_json(text, MAX_DEPTH)
+            except json.JSONDecodeError as exc:
+                raise ScenarioError(f"unreadable JSON: {exc}") from None
+        del text
         return from_dict(data)
     except ScenarioError as exc:
         raise ScenarioError(f"{p}: {exc}") from None
@@ -538,17 +622,19 @@ def _format(p: FsPath) -> str:
     return _SUFFIXES[suffix]
 
 
-def _yaml() -> Any:
-    # Imported lazily (and untyped: PyYAML ships no stubs) so `import trinav` stays light.
-    return importlib.import_module("yaml")
-
-
 def _dump_yaml(data: dict[str, Any]) -> str:
     # Flow style for lists of scalars ([x, y, r]), block style around them; PyYAML writes
     # floats with repr(), which round-trips exactly. Non-ASCII characters are escaped: with
-    # allow_unicode PyYAML writes U+0085 raw, which reads back as a line break.
-    text: str = _yaml().safe_dump(
-        data, sort_keys=False, default_flow_style=None, width=1 << 16, allow_unicode=False
+    # allow_unicode PyYAML writes U+0085 raw, which reads back as a line break. libyaml's
+    # emitter (CSafeDumper) writes the same text as the pure-Python one, three times faster.
+    yaml = _yaml()
+    text: str = yaml.dump(
+        data,
+        Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper),
+        sort_keys=False,
+        default_flow_style=None,
+        width=1 << 16,
+        allow_unicode=False,
     )
     return text
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._validate import finite, non_negative, point
 from .._validate import short as _short
@@ -172,24 +173,14 @@ def from_dict(data: Any) -> Scenario:
         raise ScenarioError(
             f"field 'world.bounds' must satisfy xmin < xmax and ymin < ymax, got {bounds}"
         )
-    raw = world["circles"]
-    if not _is_list(raw):
-        raise ScenarioError(
-            f"field 'world.circles' must be a list of [x, y, r] (may be empty), got {_short(raw)}"
-        )
-    circles = []
-    for i, c in enumerate(raw):
-        x, y, r = _numbers(f"world.circles[{i}]", c, ("x", "y", "r"))
-        if r < 0.0:
-            raise ScenarioError(f"field 'world.circles[{i}][2]' (r) must be >= 0, got {r}")
-        circles.append((x, y, r))
+    circles = _circles(world["circles"])
     robot_radius = data.get("robot_radius")
     if robot_radius is not None:
         robot_radius = _number("field 'robot_radius'", robot_radius)
         if robot_radius < 0.0:
             raise ScenarioError(f"field 'robot_radius' must be >= 0, got {robot_radius}")
     sc = Scenario(
-        World(np.array(circles, dtype=np.float64).reshape(-1, 3), tuple(bounds)),
+        World(circles, tuple(bounds)),
         (start[0], start[1], start[2]),
         (goal[0], goal[1]),
         name=name,
@@ -197,6 +188,46 @@ def from_dict(data: Any) -> Scenario:
     )
     validate(sc)
     return sc
+
+
+_PLAIN = (float, int)  # what JSON and YAML numbers are; bool is neither
+
+
+def _circles(raw: Any) -> NDArray[np.float64]:
+    """``world.circles`` as a float64 ``(n, 3)`` array. A list of ``[x, y, r]`` lists of
+    floats and ints (what files hold) is converted by NumPy in one call and checked
+    vectorised; any other entry, and the first one that fails a check, goes through the
+    per-entry checks, which name it (``world.circles[3][2]``). Floats are kept exactly."""
+    if not _is_list(raw):
+        raise ScenarioError(
+            f"field 'world.circles' must be a list of [x, y, r] (may be empty), got {_short(raw)}"
+        )
+    n = len(raw)
+    out = np.full((n, 3), np.nan)
+    plain = [
+        type(c) in (list, tuple)
+        and len(c) == 3
+        and type(c[0]) in _PLAIN
+        and type(c[1]) in _PLAIN
+        and type(c[2]) in _PLAIN
+        for c in raw
+    ]
+    rows = np.flatnonzero(plain)
+    try:
+        if len(rows) == n:
+            out[:] = np.array(raw, dtype=np.float64).reshape(n, 3)
+        elif len(rows):
+            out[rows] = np.array([raw[i] for i in rows], dtype=np.float64).reshape(-1, 3)
+    except OverflowError:  # an integer beyond float range: the per-entry checks say where
+        rows = rows[:0]
+        plain = [False] * n
+    bad = ~np.isfinite(out).all(axis=1) | (out[:, 2] < 0.0)  # incl. the entries not converted
+    for i in np.flatnonzero(bad).tolist():
+        x, y, r = _numbers(f"world.circles[{i}]", raw[i], ("x", "y", "r"))
+        if r < 0.0:
+            raise ScenarioError(f"field 'world.circles[{i}][2]' (r) must be >= 0, got {r}")
+        out[i] = x, y, r
+    return out
 
 
 def _check_keys(prefix: str, data: Any, fields: Sequence[str], required: Sequence[str]) -> None:
@@ -207,8 +238,9 @@ def _check_keys(prefix: str, data: Any, fields: Sequence[str], required: Sequenc
         )
     for key in data:
         if key not in fields:
+            name = key if isinstance(key, str) and len(key) <= 60 else _short(key)
             raise ScenarioError(
-                f"unknown field '{prefix}{key}' (expected {', '.join(prefix + f for f in fields)})"
+                f"unknown field '{prefix}{name}' (expected {', '.join(prefix + f for f in fields)})"
             )
     for key in required:
         if key not in data:
