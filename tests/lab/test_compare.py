@@ -8,7 +8,16 @@ import importlib
 import json
 import math
 import multiprocessing
+import os
+import pickle
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -17,6 +26,7 @@ import trinav as tn
 from trinav import bench
 from trinav.lab.cli import main
 from trinav.lab.compare import OUTCOMES, Comparison, outcome, run_one
+from trinav.sim.navigator import NavConfig
 from trinav.sim.plant import PlantConfig
 
 # `tn.compare` is the function; the module is reached through importlib.
@@ -154,6 +164,114 @@ def test_a_raising_navigator_does_not_stop_the_sweep(monkeypatch):
     assert "n/a" in out.table()
 
 
+class PanicException(BaseException):
+    """Looks like pyo3's PanicException: a BaseException, so `except Exception` misses it."""
+
+
+@dataclass(frozen=True)
+class Sabotaged(NavConfig):
+    """A test-only NavConfig whose DWA set-up, which the navigator calls inside the run (so
+    in the worker process), misbehaves for the `target` architecture: raises SystemExit or a
+    PanicException, or kills its process. With `once` (a file path), only the first run to
+    create that file misbehaves."""
+
+    action: str = ""
+    target: str = "dwa"
+    once: str = ""
+
+    def dwa_config(self):
+        if self.architecture == self.target and self._first():
+            if self.action == "exit":
+                sys.exit(3)
+            if self.action == "panic":
+                raise PanicException("called `Option::unwrap()` on a `None` value")
+            if self.action == "kill":
+                os.kill(os.getpid(), signal.SIGKILL)
+            if self.action == "os_exit":
+                os._exit(7)
+        return super().dwa_config()
+
+    def _first(self) -> bool:
+        if not self.once:
+            return True
+        try:
+            os.close(os.open(self.once, os.O_CREAT | os.O_EXCL))
+        except FileExistsError:
+            return False
+        return True
+
+
+def few():
+    return [open_field("a"), open_field("b", goal=(4.0, 3.0)), open_field("c", goal=(3.0, 1.0))]
+
+
+@pytest.mark.parametrize("kind", ["exit", "panic"])
+def test_system_exit_and_panics_become_records_in_process(monkeypatch, kind):
+    class Broken:
+        def __init__(self, config):
+            self.config = config
+
+        def run(self, scenario):
+            if self.config.architecture == "dwa":
+                if kind == "exit":
+                    raise SystemExit(3)
+                raise PanicException("rust panicked\nat src/lib.rs")
+            return tn.Navigator(self.config).run(scenario)
+
+    monkeypatch.setattr(compare_module, "Navigator", Broken)
+    out = tn.compare(few()[:2], ("dwa", "astar"), workers=1, progress=False)
+    want = "error: SystemExit: 3" if kind == "exit" else "error: PanicException: rust panicked"
+    assert [r["reason"] for r in out.of("dwa")] == [want] * 2
+    assert all(r["success"] for r in out.of("astar"))
+    assert json.dumps(pickle.loads(pickle.dumps(out.records))) == json.dumps(out.records)
+
+
+@pytest.mark.parametrize("kind", ["exit", "panic"])
+def test_system_exit_and_panics_become_records_in_a_pool(kind):
+    """With a pool these used to abort the sweep (a PanicException with a PicklingError)."""
+    cfg = Sabotaged(action=kind, timeout=40.0)
+    out = tn.compare(few(), ("dwa", "astar"), config=cfg, workers=2, progress=False)
+    want = "error: SystemExit: 3" if kind == "exit" else "error: PanicException: called"
+    assert all(r["reason"].startswith(want) for r in out.of("dwa")), out.failures()
+    assert all(r["success"] for r in out.of("astar"))
+
+
+@pytest.mark.parametrize("how", ["kill", "os_exit"])
+def test_a_killed_worker_is_retried(tmp_path, how):
+    """A worker killed inside a run (SIGKILL, os._exit) used to turn the runs it held, and
+    those queued behind them, into error records. Now they are rerun: the same records as a
+    sweep where nothing died."""
+    marker = tmp_path / "died"
+    cfg = Sabotaged(action=how, once=str(marker), timeout=40.0)
+    archs = ("dwa", "astar", "full")
+    out = tn.compare(few(), archs, config=cfg, workers=2, progress=False)
+    assert marker.exists(), "no worker died: the test tests nothing"
+    assert [r["outcome"] for r in out.records] == ["goal"] * 9, out.failures()
+    clean = tn.compare(few(), archs, config={"timeout": 40.0}, workers=1, progress=False)
+    assert without_timing(out) == without_timing(clean)
+
+
+def test_a_run_that_always_kills_its_worker_spares_the_others():
+    """Retried alone, a run that kills its worker again gets an error record; the runs that
+    were lost with it the first time finish."""
+    cfg = Sabotaged(action="kill", timeout=40.0)
+    out = tn.compare(few(), ("dwa", "astar"), config=cfg, workers=2, progress=False)
+    for r in out.of("dwa"):
+        assert r["outcome"] == "error"
+        assert r["reason"].startswith("error: BrokenProcessPool")
+        assert r["reason"].endswith("(also on the retry, alone on a fresh pool)")
+    assert [r["outcome"] for r in out.of("astar")] == ["goal"] * 3
+
+
+def test_runs_lost_by_a_given_executor_are_rerun(tmp_path):
+    marker = tmp_path / "died"
+    cfg = Sabotaged(action="kill", once=str(marker), timeout=40.0)
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        out = tn.compare(few(), ("dwa", "astar"), config=cfg, executor=pool, progress=False)
+    assert marker.exists()
+    assert [r["outcome"] for r in out.records] == ["goal"] * 6, out.failures()
+
+
 def test_run_one_never_raises():
     rec = run_one({"name": "x", "start": [0, 0]}, "full")
     assert rec["outcome"] == "error" and rec["reason"].startswith("error: ScenarioError")
@@ -173,12 +291,13 @@ def test_same_numbers_with_one_and_two_worker_processes(tiny):
     assert spawned.table().count("|") == serial.table().count("|")
 
 
-def test_progress_line_goes_to_the_given_stream(capsys):
+def test_progress_bar_goes_to_the_given_stream(capsys):
     import io
 
     buf = io.StringIO()
-    tn.compare([open_field()], ("astar",), workers=1, progress=buf)
-    assert "[1/1]" in buf.getvalue() and "astar" in buf.getvalue()
+    tn.compare([open_field(), walled_in_goal()], ("astar",), workers=1, progress=buf)
+    final = buf.getvalue().rstrip("\n").rsplit("\r", 1)[-1]  # tqdm redraws with \r
+    assert "2/2" in final and "1 failed" in final and "astar" in final
     tn.compare([open_field()], ("astar",), workers=1, progress=False)
     assert capsys.readouterr().err == ""
 
@@ -225,6 +344,76 @@ def test_cli_compare_writes_the_files(tmp_path, capsys):
     assert "| full |" in printed.out
     assert (out / "table.md").read_text() in printed.out
     assert "6 runs" in printed.err
+
+
+def trinav_compare(*args, **popen):
+    """``trinav compare ARGS`` in its own process group (as a terminal runs it)."""
+    return subprocess.Popen(
+        [sys.executable, "-c", "import sys; from trinav.lab.cli import main; sys.exit(main())",
+         "compare", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, **popen,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("workers", ["2", "1"])
+def test_ctrl_c_stops_promptly_and_writes_the_finished_runs(tmp_path, workers):
+    """Ctrl-C used to leave a traceback and no results. Now: exit 130, no traceback, the
+    runs finished so far in runs.json and a table that says it is partial; no process left."""
+    out = tmp_path / "cmp"
+    proc = trinav_compare("--suite", "all", "--n", "2", "--workers", workers, "--out", str(out))
+    err = bytearray()
+
+    def read():
+        for chunk in iter(lambda: proc.stderr.read1(1 << 16), b""):
+            err.extend(chunk)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    try:
+        deadline = time.monotonic() + 120
+        while not re.search(rb"\b([3-9]|\d\d)/72\b", err):  # a few runs done, most to go
+            assert proc.poll() is None and time.monotonic() < deadline, err.decode()[-2000:]
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)  # the whole group, as a terminal's Ctrl-C
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        reader.join(timeout=10)
+    stdout = proc.stdout.read().decode()
+    text = err.decode()
+    assert code == 130, text[-2000:]
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text[-3000:]
+    assert "trinav: interrupted:" in text and "(partial)" in text
+    data = json.loads((out / "runs.json").read_text())
+    assert data["complete"] is False and data["planned"] == 72
+    assert 3 <= len(data["runs"]) < 72
+    assert all(r["outcome"] != "error" for r in data["runs"]), "a run cut short was recorded"
+    table = (out / "table.md").read_text()
+    assert table.startswith("**PARTIAL: the sweep was interrupted after") and table in stdout
+    assert Comparison.load(out / "runs.json").table() == table
+    assert not (out / "metrics.png").exists()
+    for _ in range(100):  # the terminated workers are gone too
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("processes of the sweep are still alive")
+
+
+def test_unwritable_out_is_reported_before_any_run(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    proc = trinav_compare("--suite", "utrap", "--n", "1", "--out", str(blocker / "sub"))
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1
+    text = stderr.decode()
+    assert "Traceback" not in text
+    assert f"--out {blocker / 'sub'} is not a writable folder" in text
+    assert "scenarios x" not in text and "runs:" not in text  # nothing ran
+    assert stdout == b""
 
 
 def test_overlay_picks_the_most_failed_scenario_per_kind(tiny, tmp_path):

@@ -15,7 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -111,9 +113,30 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from ..sim.plant import PlantConfig
-    from .compare import compare
+    try:
+        return _compare_sweep(args)
+    except KeyboardInterrupt:  # before the sweep started, or while its results are written
+        print("trinav: interrupted", file=sys.stderr)
+        return 130
 
+
+def _writable_folder(path: str) -> Path:
+    """`path` as a folder this process can write to (created if missing), or OSError."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise OSError(f"--out {path} is not a writable folder: {exc}") from None
+    return out
+
+
+def _compare_sweep(args: argparse.Namespace) -> int:
+    from ..sim.plant import PlantConfig
+    from .compare import SweepInterrupted, compare
+
+    out = _writable_folder(args.out)  # before any run: a sweep may take hours
     if args.scenarios:
         scs = [scenarios.load(f) for f in args.scenarios]
         what = f"{len(scs)} scenario files"
@@ -135,14 +158,29 @@ def _compare(args: argparse.Namespace) -> int:
         f"({', '.join(archs)})",
         file=sys.stderr,
     )
-    result = compare(
-        scs,
-        archs,
-        config=overrides,
-        workers=args.workers,
-        progress=not args.quiet,
-    )
-    paths = result.save(args.out, figures=not args.no_figures)
+    try:
+        result = compare(
+            scs,
+            archs,
+            config=overrides,
+            workers=args.workers,
+            progress=not args.quiet,
+        )
+    except SweepInterrupted as stop:
+        partial = stop.comparison
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # let the files be written
+        try:
+            paths = partial.save(out, figures=False)
+            print(partial.table())
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        print(
+            f"trinav: interrupted: {len(partial.records)} of {partial.planned} runs finished; "
+            f"wrote {', '.join(str(p) for p in paths.values())} (partial)",
+            file=sys.stderr,
+        )
+        return 130
+    paths = result.save(out, figures=not args.no_figures)
     print(result.table())
     errors = sum(r["outcome"] == "error" for r in result.records)
     print(
@@ -184,7 +222,16 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", default=".", help="folder for the figure and the metrics")
     r.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
     r.set_defaults(func=_run)
-    c = sub.add_parser("compare", help="compare architectures on a suite of scenarios")
+    c = sub.add_parser(
+        "compare",
+        help="compare architectures on a suite of scenarios",
+        description="Run architectures on a suite of scenarios (or scenario files) in "
+        "parallel; write table.md, runs.json and figures into --out.",
+        epilog="Exit status: 0 when the sweep ran (failed runs are results, in the table); "
+        "1 on an error, such as a bad scenario file or an --out folder that cannot be "
+        "written (checked before the first run); 130 on Ctrl-C, after writing the runs "
+        "finished so far (table.md says it is partial; no figures).",
+    )
     c.add_argument("--suite", default="all", choices=scenarios.SUITE_KINDS)
     c.add_argument("--n", type=int, default=10, help="seeds per suite parameter")
     c.add_argument("--seed", type=int, default=0, help="first seed of the suite")
@@ -201,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--progress-timeout", type=float, default=None, help="no-progress timeout (s)")
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
-    c.add_argument("--quiet", action="store_true", help="no progress line")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(func=_compare)
     b = sub.add_parser("bench", help="time the Rust hot loops against their Python twins")
     b.add_argument("--quick", action="store_true", help="smaller sizes (built-in runner)")

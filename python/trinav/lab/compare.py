@@ -15,8 +15,26 @@ the timings and a downsampled trajectory (for the overlay figure), a few kB.
 
 Failures never stop the sweep. A run that fails has ``success`` False, its navigator reason
 (``"timeout"``, ``"no progress for 16 s"``, ``"collision"``, ``"no global path: ..."``) and
-an ``outcome`` class (:data:`OUTCOMES`); an exception inside a run (or a worker that died)
+an ``outcome`` class (:data:`OUTCOMES`); an exception inside a run, of any kind but
+KeyboardInterrupt (``SystemExit``, a Rust ``PanicException``, which are BaseExceptions),
 becomes a record with reason ``"error: <type>: <message>"`` and outcome ``"error"``.
+
+A worker process that dies (``os._exit``, a signal, the kernel's OOM killer) breaks the
+process pool and loses the runs it held. Those runs are retried once, each alone on a fresh
+pool, so that a run lost because another one killed the pool finishes, and only a run that
+kills its worker again gets an error record (``"error: BrokenProcessPool: ... (also on the
+retry, alone on a fresh pool)"``). The default pool keeps no more runs in flight than it
+has workers, so a dead worker costs at most that many retries. Runs lost by a given
+``executor=`` (which cannot tell the runs that were running from those merely queued) are
+rerun on the default pool under the same rule.
+
+Ctrl-C (KeyboardInterrupt in the calling process) stops the sweep at once: queued runs are
+cancelled, the default pool's workers (which ignore SIGINT, so that a terminal's Ctrl-C
+reaches only this process) are terminated, and :func:`compare` raises
+:class:`SweepInterrupted`, a KeyboardInterrupt that carries the :class:`Comparison` of the
+runs finished so far (``complete`` False; its table says it is partial).
+
+Progress is a tqdm bar on stderr (``progress=False``: none).
 
 Determinism: the navigator is deterministic and the scenario dicts round-trip floats
 exactly, so every record's ``metrics`` (and reason, outcome, trajectory) is identical
@@ -51,13 +69,15 @@ navigator; it costs a few microseconds per cycle.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import importlib
 import json
 import math
 import numbers
 import os
+import signal
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from os import PathLike
@@ -66,6 +86,7 @@ from typing import Any, Callable, TextIO, Union, cast
 
 import numpy as np
 
+from .._validate import short
 from ..errors import InvalidInputError
 from ..sim import metrics as _metrics
 from ..sim.navigator import NavConfig, Navigator, NavResult
@@ -75,6 +96,7 @@ __all__ = [
     "compare",
     "run_one",
     "Comparison",
+    "SweepInterrupted",
     "DEFAULT_ARCHITECTURES",
     "OUTCOMES",
     "TABLE_METRICS",
@@ -183,23 +205,40 @@ def run_one(
     """Run one architecture on one scenario (given as :meth:`Scenario.to_dict`) and return
     its record: ``scenario``, ``kind``, ``architecture``, ``success``, ``collided``,
     ``reason``, ``outcome``, ``metrics`` (deterministic), ``timing`` (measured) and
-    ``trajectory`` (at most `trajectory_points` ``[x, y]``, 1e-4 m). Never raises: an
-    exception becomes a record with reason ``"error: <type>: <message>"``."""
-    name = str(scenario.get("name", "?")) if isinstance(scenario, Mapping) else "?"
+    ``trajectory`` (at most `trajectory_points` ``[x, y]``, 1e-4 m). Never raises but
+    KeyboardInterrupt: any other exception (SystemExit and a Rust PanicException included)
+    becomes a record with reason ``"error: <type>: <message>"``, plain strings that pickle."""
+    name = "?"
     t0 = time.perf_counter()
     try:
+        if isinstance(scenario, Mapping) and isinstance(scenario.get("name"), str):
+            name = scenario["name"]
         sc = Scenario.from_dict(scenario)
         cfg = replace(config if config is not None else NavConfig(), architecture=architecture)
         result = Navigator(cfg).run(sc)
         return _record(name, architecture, result, time.perf_counter() - t0, trajectory_points)
-    except Exception as exc:  # noqa: BLE001 - a failed run must not stop the sweep
+    except KeyboardInterrupt:  # Ctrl-C stops the sweep, not just this run
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a failed run must not stop the sweep
         return error_record(name, architecture, exc)
 
 
-def error_record(scenario: str, architecture: str, exc: BaseException) -> Record:
-    """The record of a run that raised `exc` (or whose worker failed)."""
-    message = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+#: Longest error message kept in a record's reason (characters).
+REASON_CHARS = 300
+
+
+def error_record(scenario: str, architecture: str, exc: BaseException, note: str = "") -> Record:
+    """The record of a run that raised `exc` (or whose worker failed): reason
+    ``"error: <type>: <first line of the message>"`` (at most :data:`REASON_CHARS` of it),
+    then `note` in parentheses."""
+    try:
+        text = str(exc).strip()
+    except Exception:  # noqa: BLE001 - a broken __str__ must not lose the record
+        text = ""
+    message = text.splitlines()[0][:REASON_CHARS] if text else ""
     reason = f"error: {type(exc).__name__}" + (f": {message}" if message else "")
+    if note:
+        reason += f" ({note})"
     return {
         "scenario": scenario,
         "kind": scenario_kind(scenario),
@@ -289,7 +328,10 @@ def compare(
     field overrides, e.g. ``{"timeout": 30.0}``. `workers`: processes of the default
     ProcessPoolExecutor (None: the CPU count; 1: run in this process). `executor`: any
     :class:`concurrent.futures.Executor` to use instead (not shut down here). `progress`:
-    True writes a progress line to stderr, or give a text stream; False is silent.
+    True draws a tqdm progress bar on stderr, or give a text stream; False is silent.
+
+    Raises :class:`SweepInterrupted` (a KeyboardInterrupt holding the partial comparison)
+    on Ctrl-C.
     """
     scs = [s if isinstance(s, Scenario) else Scenario.from_dict(s) for s in scenarios]
     if not scs:
@@ -298,14 +340,16 @@ def compare(
         architectures = (architectures,)
     archs = tuple(architectures)
     if not archs or not all(isinstance(a, str) for a in archs):
-        raise InvalidInputError(f"architectures must be a non-empty list of names, got {archs!r}")
+        raise InvalidInputError(
+            f"architectures must be a non-empty list of names, got {short(archs)}"
+        )
     if len(set(archs)) != len(archs):
-        raise InvalidInputError(f"architectures must not repeat, got {archs!r}")
+        raise InvalidInputError(f"architectures must not repeat, got {short(archs)}")
     base = _base_config(config)
     if workers is not None and (
         isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1
     ):
-        raise InvalidInputError(f"workers must be an integer >= 1, got {workers!r}")
+        raise InvalidInputError(f"workers must be an integer >= 1, got {short(workers)}")
     dicts = [s.to_dict() for s in scs]
     names = [d["name"] for d in dicts]
     tasks = [(i, j) for i in range(len(dicts)) for j in range(len(archs))]
@@ -313,6 +357,7 @@ def compare(
     bar = _Progress(len(tasks), stream)
     results: dict[tuple[int, int], Record] = {}
     n_workers = workers if workers is not None else _cpu_count()
+    pool_size = min(n_workers, len(tasks))
     t0 = time.perf_counter()
 
     def done(key: tuple[int, int], rec: Record) -> None:
@@ -321,27 +366,48 @@ def compare(
         results[key] = rec
         bar.update(rec)
 
-    if executor is None and n_workers == 1:
-        mode = "in-process"
-        for key in tasks:
-            done(key, run_one(dicts[key[0]], archs[key[1]], base, trajectory_points))
-    elif executor is None:
-        mode = f"{min(n_workers, len(tasks))} processes"
-        with cf.ProcessPoolExecutor(max_workers=min(n_workers, len(tasks))) as pool:
-            _drain(pool, tasks, dicts, names, archs, base, trajectory_points, done)
-    else:
-        mode = type(executor).__name__
-        _drain(executor, tasks, dicts, names, archs, base, trajectory_points, done)
-    bar.close()
-    records = [results[key] for key in tasks]
-    return Comparison(
-        records=records,
+    sweep = _Sweep(dicts, names, archs, base, trajectory_points, done)
+    interrupted = False
+    mode = "in-process" if executor is None and n_workers == 1 else f"{pool_size} processes"
+    try:
+        if executor is None and n_workers == 1:
+            for key in tasks:
+                done(key, run_one(dicts[key[0]], archs[key[1]], base, trajectory_points))
+        elif executor is None:
+            _pool_sweep(sweep, pool_size, tasks)
+        else:
+            mode = type(executor).__name__
+            lost = _drain(executor, tasks, dicts, names, archs, base, trajectory_points, done)
+            if lost:  # rerun on the default pool, under its rules
+                _pool_sweep(sweep, min(pool_size, len(lost)), lost)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    result = Comparison(
+        records=[results[key] for key in tasks if key in results],
         architectures=archs,
         scenarios=dicts,
         config=_config_summary(base),
         elapsed=time.perf_counter() - t0,
         mode=mode,
+        planned=len(tasks),
     )
+    if interrupted:
+        raise SweepInterrupted(result)
+    return result
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`compare`. A KeyboardInterrupt (so that it stops the program
+    like any Ctrl-C) carrying, as `comparison`, the runs finished before it
+    (``comparison.complete`` is False)."""
+
+    def __init__(self, comparison: Comparison):
+        super().__init__(
+            f"sweep interrupted after {len(comparison.records)} of {comparison.planned} runs"
+        )
+        self.comparison = comparison
 
 
 def _cpu_count() -> int:
@@ -352,32 +418,144 @@ def _cpu_count() -> int:
         return os.cpu_count() or 1
 
 
+Key = tuple[int, int]  # (scenario index, architecture index)
+
+
+@dataclass
+class _Sweep:
+    """What every run of a sweep shares, and where its records go."""
+
+    dicts: list[dict[str, Any]]
+    names: list[str]
+    archs: tuple[str, ...]
+    base: NavConfig
+    points: int
+    done: Callable[[Key, Record], None]
+
+    def submit(self, executor: cf.Executor, key: Key) -> cf.Future[Record]:
+        i, j = key
+        return executor.submit(run_one, self.dicts[i], self.archs[j], self.base, self.points)
+
+    def error(self, key: Key, exc: BaseException, note: str = "") -> None:
+        self.done(key, error_record(self.names[key[0]], self.archs[key[1]], exc, note))
+
+    def finish(self, key: Key, fut: cf.Future[Record]) -> None:
+        """Record a finished future that did not lose its worker."""
+        exc = fut.exception()  # returned, not raised: a run's own KeyboardInterrupt too
+        if exc is not None:  # e.g. an unpicklable argument or result
+            self.error(key, exc)
+            return
+        rec = fut.result()
+        if isinstance(rec, dict):
+            self.done(key, rec)
+        else:
+            self.error(key, TypeError(f"the task returned {type(rec).__name__}, not a record"))
+
+
 def _drain(
     executor: cf.Executor,
-    tasks: list[tuple[int, int]],
+    tasks: list[Key],
     dicts: list[dict[str, Any]],
     names: list[str],
     archs: tuple[str, ...],
     base: NavConfig,
     points: int,
-    done: Callable[[tuple[int, int], Record], None],
-) -> None:
-    futures: dict[cf.Future[Record], tuple[int, int]] = {}
-    for key in tasks:
-        i, j = key
-        try:
-            futures[executor.submit(run_one, dicts[i], archs[j], base, points)] = key
-        except Exception as exc:  # noqa: BLE001 - e.g. a broken pool: record and go on
-            done(key, error_record(names[i], archs[j], exc))
-    for fut in cf.as_completed(futures):
-        key = futures[fut]
-        try:
-            rec = fut.result()
-            if not isinstance(rec, dict):
-                raise TypeError(f"the task returned {type(rec).__name__}, not a record")
-        except Exception as exc:  # noqa: BLE001 - a dead worker, an unpicklable result
-            rec = error_record(names[key[0]], archs[key[1]], exc)
-        done(key, rec)
+    done: Callable[[Key, Record], None],
+) -> list[Key]:
+    """Run `tasks` on a given executor, all submitted at once; returns the runs lost to a
+    broken executor (a dead worker), for a retry. On KeyboardInterrupt the runs not yet
+    started are cancelled (the executor is the caller's: it is not shut down)."""
+    sweep = _Sweep(dicts, names, archs, base, points, done)
+    futures: dict[cf.Future[Record], Key] = {}
+    lost: list[Key] = []
+    try:
+        for key in tasks:
+            try:
+                futures[sweep.submit(executor, key)] = key
+            except cf.BrokenExecutor:
+                lost.append(key)
+            except Exception as exc:  # noqa: BLE001 - an executor that refuses the task
+                sweep.error(key, exc)
+        for fut in cf.as_completed(futures):
+            if isinstance(fut.exception(), cf.BrokenExecutor):
+                lost.append(futures[fut])
+            else:
+                sweep.finish(futures[fut], fut)
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        raise
+    return sorted(lost)
+
+
+def _pool_sweep(sweep: _Sweep, workers: int, tasks: list[Key]) -> None:
+    """Run `tasks` on a process pool of `workers`, at most `workers` in flight. The runs
+    lost to a dead worker are retried one at a time, alone on a fresh pool, so that a
+    second loss is their own doing: those get an error record. A broken pool is replaced by
+    a fresh one. On KeyboardInterrupt the pool is shut down without waiting and its workers
+    terminated."""
+    todo: deque[Key] = deque(tasks)
+    retry: deque[Key] = deque()
+    pool: cf.ProcessPoolExecutor | None = None
+    flight: dict[cf.Future[Record], tuple[Key, bool]] = {}  # future -> (run, is its retry)
+    try:
+        while todo or retry or flight:
+            if pool is None:
+                pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+            broken = False
+            try:
+                if retry:
+                    if not flight:
+                        flight[sweep.submit(pool, retry[0])] = (retry[0], True)
+                        retry.popleft()
+                else:
+                    while todo and len(flight) < workers:
+                        flight[sweep.submit(pool, todo[0])] = (todo[0], False)
+                        todo.popleft()
+            except cf.BrokenExecutor:  # broke before this run was queued: it is not lost
+                broken = True
+            finished: set[cf.Future[Record]] = set()
+            if flight and not broken:
+                finished = cf.wait(flight, return_when=cf.FIRST_COMPLETED).done
+                broken = any(isinstance(f.exception(), cf.BrokenExecutor) for f in finished)
+            if broken:  # every run in flight is lost with it: collect them all
+                finished = cf.wait(flight).done
+            for fut in finished:
+                key, retried = flight.pop(fut)
+                exc = fut.exception()
+                if not isinstance(exc, cf.BrokenExecutor):
+                    sweep.finish(key, fut)
+                elif retried:
+                    sweep.error(key, exc, "also on the retry, alone on a fresh pool")
+                else:
+                    retry.append(key)
+            if broken:
+                pool.shutdown(wait=True)
+                pool = None
+    except KeyboardInterrupt:
+        if pool is not None:
+            _stop(pool)
+            pool = None
+        raise
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True)
+
+
+def _worker_init() -> None:
+    """Workers ignore SIGINT: a terminal's Ctrl-C, which reaches the whole process group,
+    is the parent's to handle (it terminates them)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop(pool: cf.ProcessPoolExecutor) -> None:
+    """Shut `pool` down now: cancel the queued runs and terminate the running ones (their
+    records are not wanted, and a run can take a while)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    # The executor offers no way to stop running tasks; its processes are a private
+    # attribute, read defensively.
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
 
 
 def _base_config(config: NavConfig | Mapping[str, Any] | None) -> NavConfig:
@@ -412,34 +590,29 @@ def _config_summary(cfg: NavConfig) -> dict[str, Any]:
 
 
 class _Progress:
-    """``[ 37/180] 12.3 s, 2 failed  full  forest_...`` on one line (a tty) or every 10 %."""
+    """A tqdm bar ``runs: 37/180 [00:12<01:02, 2.4run/s, 2 failed, full forest_...]`` on
+    `stream`, or nothing when `stream` is None."""
 
     def __init__(self, total: int, stream: TextIO | None):
-        self.total, self.stream, self.count, self.failed = total, stream, 0, 0
-        self.t0 = time.perf_counter()
-        self.tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
-        self.step = max(1, total // 10)
+        tqdm = importlib.import_module("tqdm").tqdm  # untyped: tqdm ships no stubs
+
+        class Bar(tqdm):  # type: ignore[misc,valid-type]
+            monitor_interval = 0  # no monitor thread: the pool forks this process
+
+        self.failed = 0
+        self.bar = Bar(
+            total=total, desc="runs", unit="run", file=stream, disable=stream is None, leave=True
+        )
 
     def update(self, rec: Record) -> None:
-        self.count += 1
         self.failed += not rec["success"]
-        if self.stream is None:
-            return
-        width = len(str(self.total))
-        line = (
-            f"[{self.count:>{width}}/{self.total}] {time.perf_counter() - self.t0:6.1f} s, "
-            f"{self.failed} failed  {rec['architecture']:<9} {rec['scenario'][:48]}"
+        self.bar.set_postfix_str(
+            f"{self.failed} failed, {rec['architecture']} {rec['scenario'][:40]}", refresh=False
         )
-        if self.tty:
-            self.stream.write("\r" + line.ljust(100)[:100])
-        elif self.count % self.step == 0 or self.count == self.total:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+        self.bar.update(1)
 
     def close(self) -> None:
-        if self.stream is not None and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.bar.close()
 
 
 # --- the result -------------------------------------------------------------------------------
@@ -489,6 +662,17 @@ class Comparison:
     config: dict[str, Any] = field(default_factory=dict)
     elapsed: float = 0.0
     mode: str = ""
+    planned: int | None = None
+    """Runs the sweep was to make (None: as many as it has records)."""
+
+    def __post_init__(self) -> None:
+        if self.planned is None:
+            self.planned = len(self.records)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every planned run has a record (False after Ctrl-C)."""
+        return len(self.records) >= (self.planned or 0)
 
     def of(self, architecture: str) -> list[Record]:
         """The records of one architecture, in scenario order."""
@@ -572,8 +756,15 @@ class Comparison:
     def table(self) -> str:
         """The markdown tables (see the module docs for what each cell is)."""
         n_sc, n_ar = len(self.scenarios), len(self.architectures)
-        lines = [
-            f"{n_sc} scenarios x {n_ar} architectures = {len(self.records)} runs. "
+        lines = []
+        if not self.complete:
+            lines += [
+                f"**PARTIAL: the sweep was interrupted after {len(self.records)} of "
+                f"{self.planned} runs; the tables below cover the finished runs only.**",
+                "",
+            ]
+        lines += [
+            f"{n_sc} scenarios x {n_ar} architectures = {self.planned} runs. "
             "Cells: median [p10, p90] over scenarios; time to goal, path length ratio, jerks "
             "and command TV over each architecture's successful runs, clearance and compute "
             "over all its runs." + (f" NavConfig overrides: {self.config}." if self.config else ""),
@@ -651,6 +842,8 @@ class Comparison:
                 "config": self.config,
                 "mode": self.mode,
                 "elapsed": self.elapsed,
+                "planned": self.planned,
+                "complete": self.complete,
                 "summary": self.summary(),
                 "runs": runs,
             }
@@ -692,6 +885,7 @@ class Comparison:
             config=data.get("config", {}),
             elapsed=float(data.get("elapsed", 0.0)),
             mode=str(data.get("mode", "")),
+            planned=data.get("planned"),
         )
 
     def plot_metrics(self, path: PathArg) -> FsPath:
