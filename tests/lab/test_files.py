@@ -533,3 +533,18 @@ def test_any_text_gives_a_scenario_or_a_scenario_error(tmp_path, text):
             S.load(path)
         except tn.ScenarioError:
             pass
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "a: &{x} [1]\nb: &{x} [2]\n",  # a duplicate anchor
+        "a: !{x} 1\n",  # an unknown tag
+        "a: *{x}\n",  # an undefined alias
+        "{x}: 1\n",  # an unknown field
+        "name: !!float {x}\n",  # a tag that does not fit
+    ],
+)
+def test_messages_stay_short_whatever_the_names(tmp_path, text):
+    message = refused(tmp_path, text.format(x="n" * 10**6), "")
+    assert len(message) < 400 + len(str(tmp_path)), len(message)

@@ -129,7 +129,10 @@ def _build(yaml: Any, loader: Any, max_depth: int, max_nodes: int) -> Any:
             return value, False
         if tag not in _SCALARS:
             raise error(
-                None, None, f"could not determine a constructor for the tag {tag!r}", e.start_mark
+                None,
+                None,
+                f"could not determine a constructor for the tag {short(tag)}",
+                e.start_mark,
             )
         if tag == _INT and value.count(":") >= _BASE60_PLACES:
             raise error(
@@ -149,7 +152,9 @@ def _build(yaml: Any, loader: Any, max_depth: int, max_nodes: int) -> Any:
                 return (-math.inf if value.startswith("-") else math.inf), False
             raise error(None, None, f"{short(value)} is no {tag}", e.start_mark) from None
         except Exception as exc:  # e.g. !!bool maybe (a KeyError), !!float '' (an IndexError)
-            raise error(None, None, f"{short(value)} is no {tag} ({exc!r})", e.start_mark) from None
+            raise error(
+                None, None, f"{short(value)} is no {tag} ({short(exc)})", e.start_mark
+            ) from None
 
     def refuse(what: str, e: Any) -> ScenarioError:
         m = e.start_mark
@@ -180,12 +185,14 @@ def _build(yaml: Any, loader: Any, max_depth: int, max_nodes: int) -> Any:
                 raise error(
                     None,
                     None,
-                    f"the tag {e.tag!r} is not supported in scenario files",
+                    f"the tag {short(e.tag)} is not supported in scenario files",
                     e.start_mark,
                 )
             if e.anchor is not None:
                 if e.anchor in anchors or e.anchor in opened:
-                    raise error(None, None, f"found duplicate anchor {e.anchor!r}", e.start_mark)
+                    raise error(
+                        None, None, f"found duplicate anchor {short(e.anchor)}", e.start_mark
+                    )
                 opened.add(e.anchor)
             stack.append(_Frame({} if is_map else [], is_map, e.anchor))
             if total > max_nodes:
@@ -206,9 +213,9 @@ def _build(yaml: Any, loader: Any, max_depth: int, max_nodes: int) -> Any:
                 anchor = None
         elif kind is alias_ev:
             if e.anchor in opened:
-                raise refuse(f"refers to {e.anchor!r} inside itself (a recursive alias)", e)
+                raise refuse(f"refers to {short(e.anchor)} inside itself (a recursive alias)", e)
             if e.anchor not in anchors:
-                raise error(None, None, f"found undefined alias {e.anchor!r}", e.start_mark)
+                raise error(None, None, f"found undefined alias {short(e.anchor)}", e.start_mark)
             value, size, _ = anchors[e.anchor]
             total += size
             anchor = None
@@ -228,7 +235,7 @@ def _build(yaml: Any, loader: Any, max_depth: int, max_nodes: int) -> Any:
             )
         if anchor is not None:  # an anchored scalar
             if anchor in anchors or anchor in opened:
-                raise error(None, None, f"found duplicate anchor {anchor!r}", e.start_mark)
+                raise error(None, None, f"found duplicate anchor {short(anchor)}", e.start_mark)
             anchors[anchor] = (value, 1, e.start_mark)
         if not stack:
             root = value

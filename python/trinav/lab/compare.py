@@ -964,7 +964,7 @@ class Comparison:
         by_name = {d["name"]: d for d in self.scenarios}
         for n in names:
             if n not in by_name:
-                raise InvalidInputError(f"no scenario named {n!r} in this comparison")
+                raise InvalidInputError(f"no scenario named {short(n)} in this comparison")
         fig, axes = plt.subplots(
             1, max(1, len(names)), figsize=(5.2 * max(1, len(names)), 4.6), squeeze=False
         )

@@ -219,8 +219,7 @@ def _circles(raw: Any) -> NDArray[np.float64]:
         elif len(rows):
             out[rows] = np.array([raw[i] for i in rows], dtype=np.float64).reshape(-1, 3)
     except OverflowError:  # an integer beyond float range: the per-entry checks say where
-        rows = rows[:0]
-        plain = [False] * n
+        out[:] = np.nan
     bad = ~np.isfinite(out).all(axis=1) | (out[:, 2] < 0.0)  # incl. the entries not converted
     for i in np.flatnonzero(bad).tolist():
         x, y, r = _numbers(f"world.circles[{i}]", raw[i], ("x", "y", "r"))
