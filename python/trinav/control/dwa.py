@@ -157,13 +157,10 @@ class DWAConfig(RobotView):
 
 # The short form reads back too; set after the class is built, as the init-only field
 # of the same name is taken by then.
-setattr(
+setattr(  # noqa: B010 (assigned, it would read as a second field to type checkers)
     DWAConfig,
     "robot_radius",
-    property(
-        lambda self: (self.robot or Robot()).radius,
-        doc="The robot's radius (m).",
-    ),
+    property(lambda self: (self.robot or Robot()).radius, doc="The robot's radius (m)."),
 )
 
 

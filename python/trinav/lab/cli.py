@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -108,7 +109,7 @@ def _out_folder(path: str) -> Path:
             pass
     except OSError as exc:
         raise OSError(
-            f"--out {str(out)!r} is not a writable folder: {exc.strerror or exc}"
+            f"--out {out} is not a writable folder: {exc.strerror or exc}"
         ) from None
     return out
 
@@ -235,8 +236,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .compare import compare
+    from .compare import SweepInterrupted, compare
 
+    out = _out_folder(args.out)  # before any run: a sweep may take hours
     if args.scenarios:
         scs = [scenarios.load(f) for f in args.scenarios]
         what = f"{len(scs)} scenario files"
@@ -257,14 +259,29 @@ def _compare(args: argparse.Namespace) -> int:
         f"({', '.join(archs)})",
         file=sys.stderr,
     )
-    result = compare(
-        scs,
-        archs,
-        config=overrides,
-        workers=args.workers,
-        progress=not args.quiet,
-    )
-    paths = result.save(args.out, figures=not args.no_figures)
+    try:
+        result = compare(
+            scs,
+            archs,
+            config=overrides,
+            workers=args.workers,
+            progress=not args.quiet,
+        )
+    except SweepInterrupted as stop:
+        partial = stop.comparison
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # let the files be written
+        try:
+            paths = partial.save(out, figures=False)
+            print(partial.table())
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        print(
+            f"trinav: interrupted: {len(partial.records)} of {partial.planned} runs finished; "
+            f"wrote {', '.join(str(p) for p in paths.values())} (partial)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    paths = result.save(out, figures=not args.no_figures)
     print(result.table())
     errors = sum(r["outcome"] == "error" for r in result.records)
     print(
@@ -389,6 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser(
         "compare",
         help="compare architectures on a suite of scenarios",
+        description="Run architectures on a suite of scenarios (or scenario files) in "
+        "parallel; write table.md, runs.json and figures into --out. Failed runs are results "
+        "(in the table), not errors; on Ctrl-C the runs finished so far are written (table.md "
+        "says it is partial; no figures). --out is checked before the first run.",
         epilog=EPILOG,
         formatter_class=fmt,
     )

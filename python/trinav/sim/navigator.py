@@ -215,7 +215,7 @@ class NavConfig:
 
 # The short form reads back too; set after the class is built, as the init-only field
 # of the same name is taken by then.
-setattr(
+setattr(  # noqa: B010 (assigned, it would read as a second field to type checkers)
     NavConfig,
     "robot_radius",
     property(
