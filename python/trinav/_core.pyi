@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __version__: str
+MAX_CELLS: int  # grids larger than this many cells are refused
 
 class World:
     def __init__(

@@ -15,6 +15,10 @@ from .world import World
 
 Cell = tuple[int, int]
 
+MAX_CELLS: int = _core.MAX_CELLS
+"""Grids with more cells than this (2**28, 16384 x 16384) are refused, by the core and by
+the map readers before they decode a file."""
+
 
 class OccupancyGrid:
     """Boolean occupancy ``occupied[row, col]`` (row = y index, col = x index).

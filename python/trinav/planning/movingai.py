@@ -9,6 +9,7 @@ CRLF line endings and a missing final newline.
 Grids come back with resolution 1 and origin (0, 0), ``occupied[y, x]``: the file's row y is
 grid row y (so the picture is flipped vertically in world coordinates, which changes no
 path length). The centre of the map's cell ``(x, y)`` is world point ``(x + 0.5, y + 0.5)``.
+:func:`trinav.load_map` reads a ``.map`` file the same way, as a :class:`~trinav.GridMap`.
 """
 
 from __future__ import annotations
@@ -18,11 +19,12 @@ from os import PathLike
 from pathlib import Path as FsPath
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import InvalidInputError
-from .grid import OccupancyGrid
+from .grid import MAX_CELLS, OccupancyGrid
 
-PASSABLE = frozenset(".GS")
+PASSABLE = b".GS"  # every other character (byte) is blocked
 
 
 @dataclass(frozen=True)
@@ -53,29 +55,46 @@ def _lines(path: str | PathLike[str]) -> list[str]:
     return [line.rstrip("\r") for line in text.split("\n")]
 
 
-def load_map(path: str | PathLike[str]) -> OccupancyGrid:
-    """Read a MovingAI ``.map`` file as an :class:`OccupancyGrid` (resolution 1)."""
-    lines = _lines(path)
-    header: dict[str, str] = {}
+def read_cells(path: str | PathLike[str]) -> NDArray[np.bool_]:
+    """The blocked cells of a MovingAI ``.map`` file, ``occupied[y, x]`` (file row y = row y).
+
+    A few bytes per cell beyond the file itself; a header asking for more than
+    :data:`~trinav.planning.grid.MAX_CELLS` cells is refused before the rows are read.
+    """
+    # Bytes, not text: a byte that is not ASCII is one (blocked) cell, as it would be one
+    # replacement character after decoding.
+    lines = [line.rstrip(b"\r") for line in FsPath(path).read_bytes().split(b"\n")]
+    header: dict[bytes, bytes] = {}
     i = 0
-    while i < len(lines) and lines[i].strip().lower() != "map":
+    while i < len(lines) and lines[i].strip().lower() != b"map":
         parts = lines[i].split()
         if len(parts) == 2:
             header[parts[0].lower()] = parts[1]
         i += 1
     try:
-        height, width = int(header["height"]), int(header["width"])
+        height, width = int(header[b"height"]), int(header[b"width"])
     except (KeyError, ValueError):
         raise InvalidInputError(f"{path}: missing or bad 'height'/'width' header") from None
+    if height < 1 or width < 1:
+        raise InvalidInputError(f"{path}: 'height' and 'width' must be >= 1, got {height}, {width}")
+    if height * width > MAX_CELLS:
+        raise InvalidInputError(
+            f"{path}: height {height} x width {width} exceeds the grid limit of {MAX_CELLS} cells"
+        )
     rows = lines[i + 1 : i + 1 + height]
     if len(rows) != height or any(len(r) < width for r in rows):
         raise InvalidInputError(
             f"{path}: expected {height} rows of {width} characters after 'map', "
             f"got {len(rows)} rows"
         )
-    chars = np.array([list(r[:width]) for r in rows])
-    passable = np.isin(chars, list(PASSABLE))
-    return OccupancyGrid(~passable, resolution=1.0, origin=(0.0, 0.0))
+    chars = np.frombuffer(b"".join(r[:width] for r in rows), dtype=np.uint8)
+    passable = np.isin(chars, np.frombuffer(PASSABLE, dtype=np.uint8))
+    return ~passable.reshape(height, width)
+
+
+def load_map(path: str | PathLike[str]) -> OccupancyGrid:
+    """Read a MovingAI ``.map`` file as an :class:`OccupancyGrid` (resolution 1)."""
+    return OccupancyGrid(read_cells(path), resolution=1.0, origin=(0.0, 0.0))
 
 
 def load_scenarios(path: str | PathLike[str]) -> list[MovingAIScenario]:

@@ -18,6 +18,7 @@ mod simplify;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_CELLS", trinav_core::grid::MAX_CELLS)?;
     m.add_class::<geometry::PyWorld>()?;
     m.add_class::<grid::PyOccupancyGrid>()?;
     m.add_class::<kinematics::PyUnicycleModel>()?;
