@@ -31,6 +31,7 @@ from .lab.compare import compare
 from .planning import movingai
 from .planning.astar import Path, astar
 from .planning.grid import OccupancyGrid
+from .planning.maps import GridMap, load_map, save_map
 from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import World
 from .robot import Robot
@@ -59,6 +60,9 @@ __all__ = [
     "Episode",
     "World",
     "OccupancyGrid",
+    "GridMap",
+    "load_map",
+    "save_map",
     "Path",
     "astar",
     "simplify_path",
