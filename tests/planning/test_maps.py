@@ -579,6 +579,10 @@ def test_bad_files(tmp_path):
     (tmp_path / "zero.pgm").write_bytes(b"P5\n0 3\n255\n")
     with pytest.raises(tn.InvalidInputError, match="zero.pgm"):
         tn.load_map(tmp_path / "zero.pgm")
+    with pytest.raises(tn.InvalidInputError, match="path must be a str or os.PathLike"):
+        tn.load_map(3)  # type: ignore[arg-type]
+    with pytest.raises(tn.InvalidInputError, match="path must be a str or os.PathLike"):
+        tn.save_map(tn.GridMap(np.zeros((1, 1), bool), 1.0), None)  # type: ignore[arg-type]
     for name in ("none.yaml", "none.pgm", "none.npy", "none.map"):
         with pytest.raises(FileNotFoundError):
             tn.load_map(tmp_path / name)

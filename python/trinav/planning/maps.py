@@ -187,7 +187,7 @@ def load_map(
     doubled, about 179 M pixels by default, refuses earlier), a YAML file over 1 MB, an
     unknown extension. A missing `path` raises :class:`FileNotFoundError`.
     """
-    p = FsPath(path)
+    p = _path(path)
     suffix = p.suffix.lower()
     keywords = {
         "resolution": resolution,
@@ -212,6 +212,13 @@ def load_map(
         return _fresh(occ, None, 1.0, (0.0, 0.0), p)
     expected = ", ".join((*_YAML_SUFFIXES, *IMAGE_SUFFIXES, ".npy", ".map"))
     raise InvalidInputError(f"{p}: unknown map file extension {suffix!r} (expected {expected})")
+
+
+def _path(path: Any) -> FsPath:
+    try:
+        return FsPath(path)
+    except TypeError:
+        raise InvalidInputError(f"path must be a str or os.PathLike, got {short(path)}") from None
 
 
 def _fresh(
@@ -558,7 +565,7 @@ def save_map(grid_map: GridMap, path: PathArg) -> FsPath:
 
     if not isinstance(grid_map, GridMap):
         raise InvalidInputError(f"grid_map must be a trinav.GridMap, got {type(grid_map).__name__}")
-    p = FsPath(path)
+    p = _path(path)
     if p.suffix.lower() not in _YAML_SUFFIXES:
         raise InvalidInputError(f"{p}: a map is saved as a .yaml or .yml file")
     image_path = p.with_suffix(".pgm")
