@@ -305,7 +305,7 @@ def test_sixteen_bit_grey(tmp_path, fmt):
         image = tmp_path / "w.png"
     else:
         image = write_pgm(tmp_path / "w.pgm", pixels, plain=fmt == "P2", maxval=65535)
-    m = tn.load_map(image)
+    m = tn.load_map(image, free_thresh=0.25)
     assert_cells(m, *expected_cells(pixels, maxval=65535))
     assert m.occupied[-1, :4].tolist() == [True, True, True, False]
     assert m.unknown is not None and m.unknown[-1, :4].tolist() == [False, True, True, False]
@@ -377,7 +377,12 @@ def test_image_defaults(tmp_path):
     write_pgm(tmp_path / "d.pgm", np.array([[0, 205, 254]], dtype=np.uint8))
     m = tn.load_map(tmp_path / "d.pgm")
     assert (m.resolution, m.origin) == (0.05, (0.0, 0.0))
-    assert m.occupied.tolist() == [[True, False, False]]  # free_thresh 0.25: 205 is free
+    # free_thresh 0.196 (ROS 1's): SLAM's unknown grey 205 stays unknown, so occupied.
+    assert m.occupied.tolist() == [[True, True, False]]
+    assert m.unknown is not None and m.unknown.tolist() == [[False, True, False]]
+    assert tn.load_map(tmp_path / "d.pgm", free_thresh=0.25).occupied.tolist() == [
+        [True, False, False]
+    ]
     assert m.source == tmp_path / "d.pgm" and m.name == "d"
 
 

@@ -108,9 +108,7 @@ def _out_folder(path: str) -> Path:
         with tempfile.TemporaryFile(dir=out):
             pass
     except OSError as exc:
-        raise OSError(
-            f"--out {out} is not a writable folder: {exc.strerror or exc}"
-        ) from None
+        raise OSError(f"--out {out} is not a writable folder: {exc.strerror or exc}") from None
     return out
 
 

@@ -35,10 +35,10 @@ DEFAULT_RESOLUTION = 0.05
 """Resolution (m per cell) of an image or array read without one."""
 DEFAULT_OCCUPIED_THRESH = 0.65
 """``occupied_thresh`` of an image read without a YAML file (nav2's map_saver default)."""
-DEFAULT_FREE_THRESH = 0.25
-"""``free_thresh`` of an image read without a YAML file (nav2's map_saver default). With it a
-SLAM map's unknown grey (205, p = 0.196) reads as *free*: pass ``free_thresh=0.196`` or less
-to keep it unknown."""
+DEFAULT_FREE_THRESH = 0.196
+"""``free_thresh`` of an image read without a YAML file: ROS 1 map_saver's, which keeps a SLAM
+map's unknown grey (205, p = 50/255 = 0.196) unknown. (nav2's map_saver writes 0.25, with
+which 205 reads as free: pass ``free_thresh=0.25`` for that.)"""
 MAX_YAML_BYTES = 1 << 20
 """Map YAML files larger than this are refused unread."""
 MODES = ("trinary", "scale", "raw")
@@ -161,7 +161,7 @@ def load_map(
     - ``.pgm`` (P2 or P5, 8 or 16 bits), ``.png`` (grey, grey + alpha, RGB, RGBA, palette,
       8 or 16-bit grey), ``.ppm``, ``.pnm``, ``.bmp``: an image alone, read as a ``trinary``
       ROS map with `resolution` (default 0.05 m), `origin` (default (0, 0)),
-      `occupied_thresh` (0.65), `free_thresh` (0.25) and `negate` (0).
+      `occupied_thresh` (0.65), `free_thresh` (0.196) and `negate` (0).
     - ``.npy``: a 2-D array, row 0 at the bottom (as ``nav_msgs/OccupancyGrid`` data
       reshaped to ``(height, width)``): bool (True = occupied), or integers -1..100 (0 free,
       -1 unknown, anything else occupied; so 0/1 flags work too). `resolution` (0.05 m) and
