@@ -4,7 +4,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use trinav_core::dwa::{plan, DwaConfig};
-use trinav_core::{astar, AStarOptions, Bounds, Heuristic, Method, OccupancyGrid, UnicycleModel, World};
+use trinav_core::{
+    astar, AStarOptions, Bounds, Heuristic, Method, OccupancyGrid, Planner, UnicycleModel, World,
+};
 
 /// Deterministic uniform numbers in [0, 1).
 fn lcg(seed: u64) -> impl FnMut() -> f64 {
@@ -31,14 +33,17 @@ fn random_grid(n: usize, density: f64) -> OccupancyGrid {
 
 fn bench_astar(c: &mut Criterion) {
     let n = 1024;
-    let grid = random_grid(n, 0.2);
+    // Searches on a planner reuse its memory, as replanning on one grid does.
+    let planner = Planner::new(random_grid(n, 0.2));
     let mut group = c.benchmark_group("astar-1024x1024-20pct");
     group.sample_size(20);
     for (name, method, heuristic) in [
+        ("auto", Method::Auto, Heuristic::Auto),
         ("astar-octile", Method::AStar, Heuristic::Octile),
         ("astar-euclidean", Method::AStar, Heuristic::Euclidean),
         ("jps-octile", Method::JumpPoint, Heuristic::Octile),
         ("astar-bfs", Method::AStar, Heuristic::Bfs),
+        ("jps-bfs", Method::JumpPoint, Heuristic::Bfs),
     ] {
         let opts = AStarOptions {
             heuristic,
@@ -46,9 +51,20 @@ fn bench_astar(c: &mut Criterion) {
             ..Default::default()
         };
         group.bench_function(name, |b| {
-            b.iter(|| astar(black_box(&grid), (0, 0), (n - 1, n - 1), opts))
+            b.iter(|| planner.astar((0, 0), (n - 1, n - 1), black_box(opts)))
         });
     }
+    // The one-off function: the memory and the statistic of the choice built every time.
+    group.bench_function("auto-one-off", |b| {
+        b.iter(|| {
+            astar(
+                black_box(planner.grid()),
+                (0, 0),
+                (n - 1, n - 1),
+                AStarOptions::default(),
+            )
+        })
+    });
     group.finish();
 }
 

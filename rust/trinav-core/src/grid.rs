@@ -10,7 +10,6 @@
 
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
-use crate::scratch::SearchCache;
 
 /// A grid cell `(row, col)`.
 pub type Cell = (usize, usize);
@@ -25,9 +24,11 @@ pub struct OccupancyGrid {
     resolution: f64,
     origin: [f64; 2],
     occupied: Vec<bool>,
-    /// Memory reused by searches on this grid (compares equal and clones empty).
-    search: SearchCache,
 }
+
+/// [`OccupancyGrid::nearest_free`] refuses points farther than this many cells (2^53) from
+/// the origin along x or y: beyond it a float no longer tells neighbouring cells apart.
+pub const MAX_POINT_CELLS: f64 = 9_007_199_254_740_992.0;
 
 /// Grids larger than this many cells (16384 x 16384) are refused: A* numbers its open-list
 /// pushes (at most 8 per cell) and padded cells with `u32`.
@@ -46,17 +47,7 @@ impl OccupancyGrid {
         resolution: f64,
         origin: [f64; 2],
     ) -> Result<Self> {
-        if rows == 0 || cols == 0 {
-            return Err(Error::InvalidInput(format!(
-                "grid must have at least one cell, got {rows} x {cols}"
-            )));
-        }
-        let n = rows
-            .checked_mul(cols)
-            .filter(|&n| n <= MAX_CELLS)
-            .ok_or_else(|| {
-                Error::InvalidInput(format!("grid of {rows} x {cols} cells exceeds {MAX_CELLS} cells"))
-            })?;
+        let n = Self::check_size(rows, cols)?;
         if occupied.len() != n {
             return Err(Error::InvalidInput(format!(
                 "occupied has {} cells, expected rows * cols = {rows} * {cols} = {n}",
@@ -66,13 +57,40 @@ impl OccupancyGrid {
         check_positive("resolution", resolution)?;
         check_finite("origin x", origin[0])?;
         check_finite("origin y", origin[1])?;
+        // Every cell centre and the extent must be finite numbers too.
+        let far = [
+            origin[0] + cols as f64 * resolution,
+            origin[1] + rows as f64 * resolution,
+        ];
+        if !(far[0].is_finite() && far[1].is_finite()) {
+            return Err(Error::InvalidInput(format!(
+                "a {rows} x {cols} grid of resolution {resolution} from origin ({}, {}) reaches \
+                 ({}, {}): its extent must be finite",
+                origin[0], origin[1], far[0], far[1]
+            )));
+        }
         Ok(Self {
             rows,
             cols,
             resolution,
             origin,
             occupied,
-            search: SearchCache::default(),
+        })
+    }
+
+    /// The number of cells of a `rows x cols` grid, checked before anything that size is
+    /// allocated.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for an empty grid or one of more than [`MAX_CELLS`] cells.
+    pub fn check_size(rows: usize, cols: usize) -> Result<usize> {
+        if rows == 0 || cols == 0 {
+            return Err(Error::InvalidInput(format!(
+                "grid must have at least one cell, got {rows} x {cols}"
+            )));
+        }
+        rows.checked_mul(cols).filter(|&n| n <= MAX_CELLS).ok_or_else(|| {
+            Error::InvalidInput(format!("grid of {rows} x {cols} cells exceeds {MAX_CELLS} cells"))
         })
     }
 
@@ -153,7 +171,6 @@ impl OccupancyGrid {
             resolution,
             origin,
             occupied,
-            search: SearchCache::default(),
         })
     }
 
@@ -176,10 +193,6 @@ impl OccupancyGrid {
     /// Row-major occupancy.
     pub fn occupied(&self) -> &[bool] {
         &self.occupied
-    }
-    /// Memory reused by searches on this grid.
-    pub(crate) fn search_cache(&self) -> &SearchCache {
-        &self.search
     }
     /// Flat index of a cell (no bounds check beyond debug builds).
     #[inline]
@@ -230,21 +243,52 @@ impl OccupancyGrid {
         ]
     }
 
-    /// The free cell whose centre is nearest to `(x, y)` (ties: lowest row, then column), or
-    /// `None` when no cell is free. A linear scan: it runs once per plan, not per step.
-    pub fn nearest_free(&self, x: f64, y: f64) -> Option<Cell> {
-        let mut best: Option<(f64, usize)> = None;
+    /// The free cell whose centre is nearest to `(x, y)` (m) (ties: lowest row, then
+    /// column), or `None` when no cell is free. A linear scan: it runs once per plan, not
+    /// per step.
+    ///
+    /// Exact at any distance: cells are compared through the difference of their squared
+    /// distances, `(c1 - c2)(c1 + c2 - 2u) + (r1 - r2)(r1 + r2 - 2v)` with `(u, v)` the
+    /// point in cell units, not through the squared distances themselves (which, for a
+    /// point far away, round to the same number for cells of one column). Two cells of a
+    /// row or a column are then told apart exactly, any two others up to a relative
+    /// 1e-16 of their distance.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a NaN or infinite coordinate, or a point more than
+    /// [`MAX_POINT_CELLS`] cells from the origin along x or y.
+    ///
+    /// ```
+    /// use trinav_core::OccupancyGrid;
+    /// let g = OccupancyGrid::new(vec![false; 100], 10, 10, 1.0, [0.0, 0.0])?;
+    /// assert_eq!(g.nearest_free(1e15, 9.5)?, Some((9, 9)));
+    /// assert!(g.nearest_free(1e300, 9.5).is_err());
+    /// # Ok::<(), trinav_core::Error>(())
+    /// ```
+    pub fn nearest_free(&self, x: f64, y: f64) -> Result<Option<Cell>> {
+        check_finite("x", x)?;
+        check_finite("y", y)?;
+        // The point in cell units, from the centre of cell (0, 0).
+        let u = (x - self.origin[0]) / self.resolution - 0.5;
+        let v = (y - self.origin[1]) / self.resolution - 0.5;
+        if !(u.abs() <= MAX_POINT_CELLS && v.abs() <= MAX_POINT_CELLS) {
+            return Err(Error::InvalidInput(format!(
+                "point ({x:?}, {y:?}) is more than 2^53 cells from the grid's origin"
+            )));
+        }
+        let mut best: Option<(f64, f64, usize)> = None;
         for (i, &occ) in self.occupied.iter().enumerate() {
             if occ {
                 continue;
             }
-            let [cx, cy] = self.cell_center((i / self.cols, i % self.cols));
-            let d2 = (cx - x) * (cx - x) + (cy - y) * (cy - y);
-            if best.is_none_or(|(b, _)| d2 < b) {
-                best = Some((d2, i));
+            let (r, c) = ((i / self.cols) as f64, (i % self.cols) as f64);
+            match best {
+                Some((br, bc, _)) if (c - bc) * (c + bc - 2.0 * u) + (r - br) * (r + br - 2.0 * v) >= 0.0 => {
+                }
+                _ => best = Some((r, c, i)),
             }
         }
-        best.map(|(_, i)| (i / self.cols, i % self.cols))
+        Ok(best.map(|(_, _, i)| (i / self.cols, i % self.cols)))
     }
 
     /// Euclidean distance field: for every cell, the distance (m) from its centre to the
@@ -425,7 +469,41 @@ mod tests {
             [0.0, 0.0],
         )
         .unwrap();
-        assert_eq!(g.nearest_free(1.5, 0.5), Some((0, 0)));
-        assert_eq!(g.nearest_free(1.5, 1.6), Some((1, 0)));
+        assert_eq!(g.nearest_free(1.5, 0.5), Ok(Some((0, 0))));
+        assert_eq!(g.nearest_free(1.5, 1.6), Ok(Some((1, 0))));
+    }
+
+    /// Far points: a brute force in exact integer arithmetic (points on a lattice of
+    /// quarter cells, so every squared distance is an integer number of sixteenths)
+    /// agrees, at distances where the squared distances themselves round together.
+    #[test]
+    fn nearest_free_is_exact_far_away() {
+        let mut rng = Lcg::new(99);
+        for round in 0..300 {
+            let (rows, cols) = (1 + rng.index() % 9, 1 + rng.index() % 9);
+            let occ: Vec<bool> = (0..rows * cols).map(|_| rng.index().is_multiple_of(3)).collect();
+            let g = OccupancyGrid::new(occ.clone(), rows, cols, 1.0, [0.0, 0.0]).unwrap();
+            let scale = [1i128, 1 << 20, 1 << 40, 1 << 48][round % 4];
+            let pick = |rng: &mut Lcg| (rng.index() as i128 % 80 - 40) * scale + rng.index() as i128 % 40;
+            // Quarter cells: x = qx / 4.
+            let (qx, qy) = (pick(&mut rng), pick(&mut rng));
+            let want = (0..rows * cols)
+                .filter(|&i| !occ[i])
+                .min_by_key(|&i| {
+                    let (cx, cy) = (4 * (i % cols) as i128 + 2, 4 * (i / cols) as i128 + 2);
+                    ((cx - qx).pow(2) + (cy - qy).pow(2), i)
+                })
+                .map(|i| (i / cols, i % cols));
+            let got = g.nearest_free(qx as f64 / 4.0, qy as f64 / 4.0).unwrap();
+            assert_eq!(got, want, "round {round}: ({qx}, {qy}) / 4");
+        }
+        let g = OccupancyGrid::new(vec![false; 100], 10, 10, 1.0, [0.0, 0.0]).unwrap();
+        assert_eq!(g.nearest_free(1e150 / 1e140, 9.5), Ok(Some((9, 9))));
+        assert_eq!(g.nearest_free(-4e15, 9.5), Ok(Some((9, 0))));
+        assert!(matches!(g.nearest_free(1e150, 9.5), Err(Error::InvalidInput(_))));
+        assert!(matches!(
+            g.nearest_free(f64::NAN, 9.5),
+            Err(Error::InvalidInput(_))
+        ));
     }
 }

@@ -8,26 +8,21 @@
 //! Units are SI throughout (metres, seconds, radians); angles are wrapped to (-pi, pi].
 //! Grids are row-major `occupied[row * cols + col]`, row = y index, col = x index.
 
-pub mod astar;
 pub mod cancel;
 pub mod dwa;
 pub mod error;
 pub mod geometry;
 pub mod grid;
-pub mod jps;
 pub mod kinematics;
-mod move_counts;
-mod open_list;
-mod scan_maps;
-mod scratch;
+pub mod search;
 pub mod simplify;
 #[cfg(test)]
 mod test_rng;
 
-pub use astar::{astar, AStarOptions, GridPath, Heuristic, Method};
 pub use dwa::{DwaConfig, DwaPlan, Weights};
 pub use error::{Error, Result};
 pub use geometry::{Bounds, World};
 pub use grid::{Cell, OccupancyGrid};
 pub use kinematics::{sin_cos, wrap_angle, Command, State, UnicycleModel};
+pub use search::{astar, AStarOptions, GridPath, Heuristic, Method, Planner};
 pub use simplify::{segment_is_free, simplify_cells};

@@ -124,7 +124,7 @@ pub fn simplify_cells(grid: &OccupancyGrid, cells: &[Cell], epsilon: f64) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::astar::{astar, AStarOptions};
+    use crate::search::{astar, AStarOptions};
 
     use crate::grid::from_art as grid;
 

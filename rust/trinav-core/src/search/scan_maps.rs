@@ -1,4 +1,4 @@
-//! Where the straight scans of jump point search ([`crate::jps`]) stop, as bit maps, 64
+//! Where the straight scans of jump point search (module `jps`) stop, as bit maps, 64
 //! cells to a word.
 //!
 //! A straight scan stops at the first cell that is blocked or has a forced side (a side

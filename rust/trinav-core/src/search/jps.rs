@@ -16,18 +16,20 @@
 //! The open list is plain A*'s (module `open_list`); successor directions
 //! are tried in the order of [`MOVES`]. The Python twin does the same.
 //!
-//! Speed: where a straight scan stops depends on the map alone, so the grid keeps it as
-//! bit maps (module `scan_maps`) and a scan of any length is a 64-cell window and a bit
-//! count. Diagonal scans step cell by cell, each step running the two straight scans.
+//! Speed: where a straight scan stops depends on the map alone, so the grid's search
+//! memory keeps it as bit maps (module `scan_maps`) and a scan of any length is a 64-cell
+//! window and a bit count. Diagonal scans step cell by cell, each step running the two
+//! straight scans.
 
-use crate::astar::{
-    check_endpoints, finish, rank, unrank, AStarOptions, Divider, Estimate, GridPath, Steps, MOVES,
-};
-use crate::error::{Error, Result};
+use super::estimate::Estimate;
+use super::open_list::OpenList;
+use super::options::{GridPath, Heuristic, Method};
+use super::scan_maps::{Along, ScanMaps, Way};
+use super::scratch::{Scratch, SearchMemory, CLOSED_FLAG};
+use super::steps::{rank, unrank, Divider, Steps, MOVES};
+use crate::cancel::Every;
+use crate::error::Result;
 use crate::grid::{Cell, OccupancyGrid};
-use crate::open_list::OpenList;
-use crate::scan_maps::{Along, ScanMaps, Way};
-use crate::scratch::{Scratch, CLOSED_FLAG};
 
 struct Scan<'a> {
     /// The padded free map (0: blocked).
@@ -61,43 +63,51 @@ impl Scan<'_> {
         Some((p + step * m as isize, m))
     }
 
-    /// Diagonal scan from `p` at padded `(row, col)` along `(dr, dc)`.
+    /// Diagonal scan from `p` at padded `(row, col)` along `(dr, dc)`, one tick per step.
     fn diagonal(
         &self,
         p: isize,
         (row, col): (usize, usize),
         (dr, dc): (isize, isize),
-    ) -> Option<(isize, u32)> {
+        ticks: &mut Every,
+    ) -> Result<Option<(isize, u32)>> {
         let (vert, horiz) = (dr * self.w, dc);
         let (mut n, mut at, mut k) = (p, (row as isize, col as isize), 0u32);
         loop {
+            ticks.tick()?;
             if self.blocked(n + vert) || self.blocked(n + horiz) {
-                return None;
+                return Ok(None);
             }
             n += vert + horiz;
             at = (at.0 + dr, at.1 + dc);
             k += 1;
             if self.blocked(n) {
-                return None;
+                return Ok(None);
             }
             let cell = (at.0 as usize, at.1 as usize);
             if n as usize == self.goal
                 || self.straight(n, cell, (dr, 0)).is_some()
                 || self.straight(n, cell, (0, dc)).is_some()
             {
-                return Some((n, k));
+                return Ok(Some((n, k)));
             }
         }
     }
 
     /// Jump from `p` at padded `(row, col)` in direction `MOVES[k]`.
     #[inline]
-    fn jump(&self, p: isize, at: (usize, usize), k: usize) -> Option<(isize, u32)> {
+    fn jump(
+        &self,
+        p: isize,
+        at: (usize, usize),
+        k: usize,
+        ticks: &mut Every,
+    ) -> Result<Option<(isize, u32)>> {
         let (dr, dc) = MOVES[k];
         if dr != 0 && dc != 0 {
-            self.diagonal(p, at, (dr, dc))
+            self.diagonal(p, at, (dr, dc), ticks)
         } else {
-            self.straight(p, at, (dr, dc))
+            Ok(self.straight(p, at, (dr, dc)))
         }
     }
 
@@ -136,21 +146,25 @@ fn direction(dr: isize, dc: isize) -> usize {
     t - usize::from(t > 4)
 }
 
-/// Shortest path by jump point search; same contract and errors as [`crate::astar()`].
+/// Shortest path from `start` to `goal` (free cells inside `grid`) by jump point search
+/// (no corner cutting) with `heuristic` (not `Auto`), in the arrays of `scratch` (taken
+/// from `memory`, which belongs to `grid`, with parents): `Ok(None)` when there is none.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] when `options.allow_corner_cutting` is set (the pruning rules
-/// assume no corner cutting); otherwise as [`crate::astar()`].
-pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions) -> Result<GridPath> {
-    if options.allow_corner_cutting {
-        return Err(Error::InvalidInput(
-            "jump point search needs allow_corner_cutting = false; use plain A* to cut corners".into(),
-        ));
-    }
-    check_endpoints(grid, start, goal)?;
+/// [`crate::Error::Interrupted`] when `ticks` says so (one tick per expansion and per
+/// diagonal step, and per tile of the move count of [`Heuristic::Bfs`]).
+pub(crate) fn search(
+    grid: &OccupancyGrid,
+    memory: &SearchMemory,
+    scratch: &mut Scratch,
+    start: Cell,
+    goal: Cell,
+    heuristic: Heuristic,
+    ticks: &mut Every,
+) -> Result<Option<GridPath>> {
     let w = grid.cols() + 2;
-    let free = grid.search_cache().free(grid);
-    let maps = grid.search_cache().scan_maps(grid);
+    let free = memory.free(grid);
+    let maps = memory.scan_maps(grid);
     let pad = |(r, c): Cell| ((r + 1) * w + c + 1) as isize;
     let rows_of = Divider::new(w);
     let rc = |p: isize| {
@@ -158,9 +172,9 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         (r as isize - 1, c as isize - 1)
     };
     let (s, t) = (pad(start), pad(goal));
-    // best: cost ranks (see `astar::rank`; blocked cells marked); arrival: the direction a jump point was reached
-    // in, plus CLOSED_FLAG once expanded; parent: the jump point it was reached from.
-    let mut scratch = grid.search_cache().take(grid, true);
+    // best: cost ranks (module `steps`; blocked cells marked); arrival: the direction a
+    // jump point was reached in, plus CLOSED_FLAG once expanded; parent: the jump point it
+    // was reached from.
     let Scratch {
         best,
         step: arrival,
@@ -168,10 +182,20 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         touched,
         open: spare_open,
         moves,
-    } = &mut scratch;
-    // No estimate when the move count finds the start cut off: there is no path.
-    let Some(estimate) = Estimate::new(grid, options.heuristic, start, goal, false, moves) else {
-        return finish(grid, scratch, start, goal, None);
+    } = scratch;
+    let heuristic = if heuristic == Heuristic::Auto {
+        Heuristic::Octile
+    } else {
+        heuristic
+    };
+    let estimate = if heuristic == Heuristic::Bfs {
+        // No estimate when the move count finds the start cut off: there is no path.
+        match Estimate::counted(memory.free_tiles(grid), moves, start, goal, false, ticks)? {
+            Some(estimate) => estimate,
+            None => return Ok(None),
+        }
+    } else {
+        Estimate::plain(heuristic, goal)
     };
     let f_of = |g: Steps, (r, c): (isize, isize)| estimate.f(g, r, c);
     best[s as usize] = rank(Steps::ZERO);
@@ -199,13 +223,14 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
         if i == t as usize {
             break;
         }
+        ticks.tick()?;
         let at = rows_of.div_rem(i);
         let came = (i != s as usize).then_some((arrival[i] & !CLOSED_FLAG) as usize);
         let set = scan.successors(i as isize, came);
         let mut found = [(0isize, 0u32, 0usize); 8];
         let mut n_found = 0;
         for k in (0..8).filter(|k| set & (1 << k) != 0) {
-            if let Some((j, steps)) = scan.jump(i as isize, at, k) {
+            if let Some((j, steps)) = scan.jump(i as isize, at, k, ticks)? {
                 found[n_found] = (j, steps, k);
                 n_found += 1;
             }
@@ -254,8 +279,10 @@ pub fn jps(grid: &OccupancyGrid, start: Cell, goal: Cell, options: AStarOptions)
             cells,
             cost: unrank(best[t as usize]) * grid.resolution(),
             expanded,
+            heuristic,
+            method: Method::JumpPoint,
         }
     });
     *spare_open = Some(open);
-    finish(grid, scratch, start, goal, path)
+    Ok(path)
 }

@@ -1,4 +1,4 @@
-//! The open list of [`crate::astar`](mod@crate::astar) and [`crate::jps`].
+//! The open list of the searches (modules `astar` and `jps`).
 //!
 //! Order: lowest `f` first; among equal `f`, the entry pushed last (last in, first out,
 //! which favours depth like the usual larger-`g` rule). An entry is never ranked below the
@@ -9,7 +9,7 @@
 //! A* pops `f` in non-decreasing order and every entry it pushes lies within two steps of
 //! the current `f`, so a binary heap's `log n` per operation is avoidable. Entries go to a
 //! ring of narrow buckets (a fraction of a cell wide, see [`OpenList::new`]), each a stack.
-//! Path costs are exact step counts ([`crate::astar`](mod@crate::astar)), so on an 8-connected grid with the
+//! Path costs are exact step counts (module `steps`), so on an 8-connected grid with the
 //! octile heuristic a bucket holds a single `f`: it is then exactly a last-in-first-out
 //! stack, and pushes and pops are O(1). A bucket holding several `f` values (the Euclidean
 //! heuristic makes most `f` distinct) is sorted when its turn comes; buckets are narrow, so

@@ -1,10 +1,12 @@
-//! Working memory of the grid searches ([`crate::astar`](mod@crate::astar), [`crate::jps`]), kept per grid.
+//! Working memory of the grid searches (modules `astar` and `jps`), kept per grid by a
+//! [`super::Planner`].
 
-use crate::astar::{BLOCKED, UNREACHED};
+use super::choice::Openness;
+use super::move_counts::{FreeTiles, MoveScratch};
+use super::open_list::OpenList;
+use super::scan_maps::ScanMaps;
+use super::steps::{BLOCKED, UNREACHED};
 use crate::grid::OccupancyGrid;
-use crate::move_counts::{FreeTiles, MoveScratch};
-use crate::open_list::OpenList;
-use crate::scan_maps::ScanMaps;
 use std::sync::{Mutex, OnceLock};
 
 /// The grid as a padded array of 0 (blocked) and 1 (free), one blocked cell of padding on
@@ -22,10 +24,11 @@ fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
     free
 }
 
-/// Memory that searches on one grid reuse, kept in the grid (never shared between grids):
-/// the padded free map, built on first use, and the arrays and open list of a finished
-/// search, handed back cleared. One search at a time borrows them; a search that finds
-/// them taken allocates its own.
+/// Memory that searches on one grid reuse, kept beside the grid (never shared between
+/// grids; every method takes that grid): the padded free map, built on first use, what
+/// the searches derive from it, and the arrays and open list of a finished search, handed
+/// back cleared. One search at a time borrows the arrays; a search that finds them taken
+/// allocates its own.
 ///
 /// Why: fresh arrays are fresh pages, and mapping them cost about a quarter of a search on
 /// a 1024 x 1024 grid. Planning again on the same grid, as a navigator replanning does,
@@ -33,8 +36,10 @@ fn padded_free(grid: &OccupancyGrid) -> Vec<u8> {
 /// (about 15 after a jump point search, which adds its scan maps: 6 bits per cell; 2 to 7
 /// more after a search with the `bfs` heuristic, for its tiles and the log of its count).
 #[derive(Default)]
-pub(crate) struct SearchCache {
+pub(crate) struct SearchMemory {
     free: OnceLock<Vec<u8>>,
+    /// The statistic the automatic choice reads.
+    openness: OnceLock<Openness>,
     /// Where straight scans stop (jump point search only).
     scan_maps: OnceLock<ScanMaps>,
     /// The free cells as bits (the `bfs` heuristic only).
@@ -42,8 +47,8 @@ pub(crate) struct SearchCache {
     spare: Mutex<Option<Scratch>>,
 }
 
-/// The arrays of one search, one entry per padded cell: `best`, cost ranks ([`crate::astar`](mod@crate::astar),
-/// with blocked cells marked `BLOCKED` once and for all); `step`, the move that reached the
+/// The arrays of one search, one entry per padded cell: `best`, cost ranks (module
+/// `steps`, with blocked cells marked `BLOCKED` once and for all); `step`, the move that reached the
 /// cell (jump point search adds [`CLOSED_FLAG`]); `parent`, the jump point it came from
 /// (jump point search only, else empty). Between searches `best` holds only `UNREACHED`
 /// and `BLOCKED` and `step` is all zero; `parent` is read only where `best` was written.
@@ -98,10 +103,17 @@ impl Touched {
 /// Marks a closed cell in [`Scratch::step`] (jump point search).
 pub(crate) const CLOSED_FLAG: u8 = 8;
 
-impl SearchCache {
-    /// The padded free map of `grid` (this cache's grid).
+impl SearchMemory {
+    /// The padded free map of `grid` (this memory's grid).
     pub(crate) fn free(&self, grid: &OccupancyGrid) -> &[u8] {
         self.free.get_or_init(|| padded_free(grid))
+    }
+
+    /// How open `grid` is, counted once.
+    pub(crate) fn openness(&self, grid: &OccupancyGrid) -> Openness {
+        *self
+            .openness
+            .get_or_init(|| Openness::count(self.free(grid), grid.rows() + 2, grid.cols() + 2))
     }
 
     /// The stop maps of the straight scans of jump point search on `grid`.
@@ -117,7 +129,7 @@ impl SearchCache {
             .get_or_init(|| FreeTiles::new(self.free(grid), grid.rows() + 2, grid.cols() + 2))
     }
 
-    /// Cleared arrays for `grid` (this cache's grid), with `parent` if `with_parent`: the
+    /// Cleared arrays for `grid` (this memory's grid), with `parent` if `with_parent`: the
     /// spare ones if any, else new ones.
     pub(crate) fn take(&self, grid: &OccupancyGrid, with_parent: bool) -> Scratch {
         let (rows, len) = (grid.rows() + 2, (grid.rows() + 2) * (grid.cols() + 2));
@@ -156,23 +168,9 @@ impl SearchCache {
     }
 }
 
-impl Clone for SearchCache {
-    /// A copy of a grid starts with an empty cache.
-    fn clone(&self) -> Self {
-        Self::default()
-    }
-}
-
-impl PartialEq for SearchCache {
-    /// Caches hold no information of their own: grids compare by their cells.
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl std::fmt::Debug for SearchCache {
+impl std::fmt::Debug for SearchMemory {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("SearchCache")
+        f.write_str("SearchMemory")
     }
 }
 

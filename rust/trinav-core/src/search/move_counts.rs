@@ -1,5 +1,5 @@
 //! The fewest moves from every cell to the goal, by a breadth-first search on 8 x 8 tiles
-//! of bits: the table behind [`Heuristic::Bfs`](crate::astar::Heuristic::Bfs).
+//! of bits: the table behind [`Heuristic::Bfs`](super::options::Heuristic::Bfs).
 //!
 //! Why: a path of `s` straight and `d` diagonal steps makes `s + d >= K` moves, `K` the
 //! fewest moves from its cell to the goal, and covers `s + 2d >= M`, `M` the Manhattan
@@ -19,7 +19,9 @@
 //! start; a cell it did not reach is at least one move further, which is what the table
 //! says of it.
 
-use crate::scan_maps::pack8;
+use super::scan_maps::pack8;
+use crate::cancel::Every;
+use crate::error::Result;
 use std::cell::RefCell;
 
 /// Moves are counted up to this; a count above it reads as this (still a lower bound, and
@@ -198,16 +200,21 @@ impl MoveCounts<'_> {
 
 impl MoveScratch {
     /// Counts the fewest moves from every cell to padded cell `goal` under the corner rule
-    /// `cut` (as in [`crate::astar::AStarOptions::allow_corner_cutting`]), level by level
-    /// until padded cell `start` is reached. `None` when it cannot be: the frontier dies
-    /// out first. The scratch must be cleared ([`MoveScratch::clear`]) before the next call.
+    /// `cut` (as in [`super::options::AStarOptions::allow_corner_cutting`]), level by level
+    /// until padded cell `start` is reached. `Ok(None)` when it cannot be: the frontier dies
+    /// out first. The scratch must be cleared ([`MoveScratch::clear`]) before the next call,
+    /// also after an error.
+    ///
+    /// # Errors
+    /// [`crate::Error::Interrupted`] when `ticks` says so (one tick per tile computed).
     pub(crate) fn count<'a>(
         &'a mut self,
         free: &'a FreeTiles,
         goal: (usize, usize),
         start: (usize, usize),
         cut: bool,
-    ) -> Option<MoveCounts<'a>> {
+        ticks: &mut Every,
+    ) -> Result<Option<MoveCounts<'a>>> {
         if self.tiles.len() != free.tiles.len() {
             let tile = |&avail: &u64| Tile {
                 avail,
@@ -238,34 +245,48 @@ impl MoveScratch {
         let mut level = 0u32;
         let reached = loop {
             if self.tiles[start_at].avail & start_bit == 0 {
-                break true;
+                break Ok(true);
             }
             if *self.level_start.last().unwrap_or(&0) as usize == self.log.len() {
-                break false;
+                break Ok(false);
             }
-            match (level % 2, cut) {
-                (0, false) => self.level::<0, false>(free.stride, level),
-                (0, true) => self.level::<0, true>(free.stride, level),
-                (_, false) => self.level::<1, false>(free.stride, level),
-                (_, true) => self.level::<1, true>(free.stride, level),
+            let done = match (level % 2, cut) {
+                (0, false) => self.level::<0, false>(free.stride, level, ticks),
+                (0, true) => self.level::<0, true>(free.stride, level, ticks),
+                (_, false) => self.level::<1, false>(free.stride, level, ticks),
+                (_, true) => self.level::<1, true>(free.stride, level, ticks),
             };
             level += 1;
+            if let Err(e) = done {
+                break Err(e);
+            }
         };
+        // Also after an interruption: the marks of its levels must mean nothing to the next
+        // count (the clearing of the scratch leaves them).
         self.epoch += level + 1;
-        reached.then_some(MoveCounts {
+        if !reached? {
+            return Ok(None);
+        }
+        Ok(Some(MoveCounts {
             tiles: &self.tiles,
             log: &self.log,
             level_start: &self.level_start,
             decoded: RefCell::new(&mut self.decoded),
             free,
             beyond: (level + 1).min(CAP),
-        })
+        }))
     }
 
     /// Level `level` of the search: the cells one move from frontier `NOW` (the last
     /// level's log entries) that were not reached before become frontier `1 - NOW` and the
-    /// next level's entries; frontier `NOW` is cleared.
-    fn level<const NOW: usize, const CUT: bool>(&mut self, stride: usize, level: u32) {
+    /// next level's entries; frontier `NOW` is cleared. An interruption leaves the level
+    /// half done, for [`MoveScratch::clear`] to undo.
+    fn level<const NOW: usize, const CUT: bool>(
+        &mut self,
+        stride: usize,
+        level: u32,
+        ticks: &mut Every,
+    ) -> Result<()> {
         let then = 1 - NOW;
         let from = *self.level_start.last().unwrap_or(&0) as usize;
         let to = self.log.len();
@@ -307,6 +328,7 @@ impl MoveScratch {
         }
         self.level_start.push(to as u32);
         for &at in queue.iter() {
+            ticks.tick()?;
             let at = at as usize;
             let grown = grow::<NOW, CUT>(tiles, at, stride);
             let tile = &mut tiles[at];
@@ -331,6 +353,7 @@ impl MoveScratch {
         for logged in &self.log[to..] {
             tiles[logged.at as usize].avail &= !logged.bits;
         }
+        Ok(())
     }
 
     /// Undoes what the last [`MoveScratch::count`] wrote (`free`: the tiles it ran on).
@@ -401,8 +424,10 @@ pub(crate) fn bound(moves: u32, manhattan: u32) -> (u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cancel::Never;
     use crate::test_rng::Lcg;
     use std::collections::VecDeque;
+    use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// Moves from every cell to `goal` by a plain breadth-first search over cells (padded
     /// map `free`, `cols` padded columns), `None` where unreachable.
@@ -461,9 +486,26 @@ mod tests {
                 if free[goal.0 * w + goal.1] == 0 || free[start.0 * w + start.1] == 0 {
                     continue;
                 }
+                // An interrupted count first, now and then: it must leave nothing behind.
+                if next() % 2 == 0 {
+                    let calls = AtomicUsize::new(0);
+                    let stop_at = next() % 4;
+                    let cancel = || calls.fetch_add(1, Ordering::Relaxed) >= stop_at;
+                    let other = (1 + next() % rows, 1 + next() % cols);
+                    let period = 1 + (next() % 3) as u32;
+                    if free[other.0 * w + other.1] != 0 {
+                        let mut ticks = Every::new(&cancel, period);
+                        let out = scratch.count(&tiles, other, start, cut, &mut ticks);
+                        assert!(matches!(out, Ok(_) | Err(crate::Error::Interrupted)));
+                        scratch.clear(&tiles);
+                    }
+                }
                 let want = reference(&free, w, goal.0 * w + goal.1, cut);
                 let start_moves = want[start.0 * w + start.1];
-                match scratch.count(&tiles, goal, start, cut) {
+                match scratch
+                    .count(&tiles, goal, start, cut, &mut Every::new(&Never, 1))
+                    .unwrap()
+                {
                     None => assert_eq!(start_moves, None, "round {round}: start reachable"),
                     Some(counts) => {
                         let last = start_moves.expect("start unreachable but counted");
