@@ -3,25 +3,41 @@
 Units: metres, seconds, radians. Errors are raised as the classes of ``trinav.errors``.
 """
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
 
-__version__: str
+__all__ = [
+    "DwaPlanner",
+    "MAX_CELLS",
+    "OccupancyGrid",
+    "UnicycleModel",
+    "World",
+    "__version__",
+    "astar",
+    "search_choice",
+    "segment_is_free",
+    "simplify_cells",
+]
 
+__version__: str
+MAX_CELLS: int
+
+@final
 class World:
-    def __init__(
-        self, circles: NDArray[np.float64], bounds: tuple[float, float, float, float]
-    ) -> None: ...
+    def __new__(
+        cls, circles: NDArray[np.float64], bounds: tuple[float, float, float, float]
+    ) -> World: ...
     def distance(self, points: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def distance_disk(self, points: NDArray[np.float64], radius: float) -> NDArray[np.float64]: ...
     def __len__(self) -> int: ...
 
+@final
 class OccupancyGrid:
-    def __init__(
-        self, occupied: NDArray[np.bool_], resolution: float, origin: tuple[float, float]
-    ) -> None: ...
+    def __new__(
+        cls, occupied: NDArray[np.bool_], resolution: float, origin: tuple[float, float]
+    ) -> OccupancyGrid: ...
     @staticmethod
     def from_world(world: World, resolution: float, inflation: float) -> OccupancyGrid: ...
     @property
@@ -37,9 +53,11 @@ class OccupancyGrid:
     def world_to_cell(self, x: float, y: float) -> tuple[int, int] | None: ...
     def cell_center(self, row: int, col: int) -> tuple[float, float]: ...
     def nearest_free(self, x: float, y: float) -> tuple[int, int] | None: ...
+    def openness(self) -> tuple[int, int]: ...
 
+@final
 class UnicycleModel:
-    def __init__(self, tau_v: float, tau_omega: float) -> None: ...
+    def __new__(cls, tau_v: float, tau_omega: float) -> UnicycleModel: ...
     @property
     def tau_v(self) -> float: ...
     @property
@@ -52,9 +70,10 @@ class UnicycleModel:
         self, states: NDArray[np.float64], commands: NDArray[np.float64], dt: float
     ) -> NDArray[np.float64]: ...
 
+@final
 class DwaPlanner:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         robot_radius: float,
         safety_margin: float,
@@ -76,7 +95,7 @@ class DwaPlanner:
         weights: tuple[float, ...],
         tau_v: float,
         tau_omega: float,
-    ) -> None: ...
+    ) -> DwaPlanner: ...
     def plan(
         self,
         state: NDArray[np.float64],
@@ -91,10 +110,16 @@ def astar(
     grid: OccupancyGrid,
     start: tuple[int, int],
     goal: tuple[int, int],
-    heuristic: str = "euclidean",
+    heuristic: str = "auto",
     allow_corner_cutting: bool = False,
-    method: str = "astar",
-) -> tuple[NDArray[np.int64], float, int]: ...
+    method: str = "auto",
+) -> tuple[NDArray[np.int64], float, int, str, str]: ...
+def search_choice(
+    grid: OccupancyGrid,
+    heuristic: str = "auto",
+    allow_corner_cutting: bool = False,
+    method: str = "auto",
+) -> tuple[str, str]: ...
 def simplify_cells(
     grid: OccupancyGrid, cells: NDArray[np.int64], epsilon: float
 ) -> NDArray[np.int64]: ...

@@ -7,6 +7,7 @@ Each helper returns the value converted to the form the core expects, or raises
 from __future__ import annotations
 
 import math
+import operator
 import reprlib
 from typing import Any
 
@@ -104,13 +105,40 @@ def point(name: str, value: Any) -> tuple[float, float]:
     return float(arr[0]), float(arr[1])
 
 
-def bool_grid(name: str, value: Any) -> NDArray[np.bool_]:
-    """A non-empty C-contiguous 2-D bool array; integer arrays of 0/1 are accepted."""
-    arr = np.asarray(value)
+def integer(name: str, value: Any) -> int:
+    """An integer (Python or NumPy, not a bool), or raise: a float such as 1.0 is refused
+    rather than truncated."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(f"{name} must be an integer, got {short(value)}")
+    try:
+        return operator.index(value)
+    except TypeError:
+        raise InvalidInputError(f"{name} must be an integer, got {short(value)}") from None
+
+
+def flag(name: str, value: Any) -> bool:
+    """A bool (Python or NumPy), or raise: ``"no"`` or ``0.5`` do not silently mean True."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InvalidInputError(f"{name} must be True or False, got {short(value)}")
+
+
+def bool_grid(name: str, value: Any, max_cells: int | None = None) -> NDArray[np.bool_]:
+    """A non-empty C-contiguous 2-D bool array; integer arrays of 0/1 are accepted. The
+    shape is checked against `max_cells` before anything is converted or copied (an array
+    already bool and C-contiguous comes back as it is)."""
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as exc:  # ragged nested lists and the like
+        raise InvalidInputError(f"{name} must be a 2-D array of 0/1 or bools: {exc}") from None
     if arr.ndim != 2:
         raise InvalidInputError(f"{name} must be a 2-D array, got shape {arr.shape}")
     if arr.size == 0:
         raise InvalidInputError(f"{name} must have at least one cell, got shape {arr.shape}")
+    if max_cells is not None and arr.size > max_cells:
+        raise InvalidInputError(
+            f"{name} of shape {arr.shape} has {arr.size} cells, more than {max_cells}"
+        )
     if arr.dtype != np.bool_:
         if not np.issubdtype(arr.dtype, np.integer) or not np.isin(arr, (0, 1)).all():
             raise InvalidInputError(
@@ -120,10 +148,10 @@ def bool_grid(name: str, value: Any) -> NDArray[np.bool_]:
 
 
 def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
-    """One of `options`, or raise."""
-    if value not in options:
-        raise InvalidInputError(f"{name} must be one of {options}, got {value!r}")
-    return str(value)
+    """One of `options` (strings), or raise."""
+    if not isinstance(value, str) or value not in options:
+        raise InvalidInputError(f"{name} must be one of {options}, got {short(value)}")
+    return value
 
 
 BACKENDS = ("rust", "python")

@@ -11,14 +11,14 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .._validate import backend as check_backend
-from .._validate import choice, point
-from ..errors import NoPathError, OccupiedCellError, OutOfGridError
+from .._validate import choice, flag, point, positive
+from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGridError
 from ..reference import astar as reference
 from ..reference import jps as reference_jps
-from .grid import Cell, OccupancyGrid
+from .grid import Cell, OccupancyGrid, cell_array
 
-HEURISTICS = ("euclidean", "octile", "zero", "bfs")
-METHODS = ("astar", "jps")
+HEURISTICS = ("auto", "euclidean", "octile", "zero", "bfs")
+METHODS = ("auto", "astar", "jps")
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,12 +30,15 @@ class Path:
         cost: sum of the step costs (m); for A* the optimal cost.
         cells: ``(n, 2)`` int64 ``(row, col)`` of each point.
         expanded: cells expanded by the search that produced the path.
+        heuristic, method: the search that produced it (what ``"auto"`` chose), or None.
     """
 
     points: NDArray[np.float64]
     cost: float
     cells: NDArray[np.int64]
     expanded: int = 0
+    heuristic: str | None = None
+    method: str | None = None
 
     def __len__(self) -> int:
         return len(self.points)
@@ -51,53 +54,62 @@ def astar(
     start: Any,
     goal: Any,
     *,
-    heuristic: str = "euclidean",
+    heuristic: str = "auto",
     allow_corner_cutting: bool = False,
     snap: bool = False,
-    method: str = "astar",
+    method: str = "auto",
     backend: str = "rust",
 ) -> Path:
     """Shortest 8-connected path between world points `start` and `goal` (m).
 
     Steps cost ``resolution`` (straight) or ``resolution * sqrt(2)`` (diagonal); a diagonal
     step needs both cells it squeezes between to be free unless `allow_corner_cutting`
-    (then one suffices). `heuristic` is ``"euclidean"`` (default), ``"octile"`` (tighter,
-    faster, same optimal cost), ``"zero"`` (Dijkstra) or ``"bfs"``: a bound from the fewest
-    moves to the goal, counted by a breadth-first search over the grid before the search.
-    In clutter and mazes that bound is within a cell or so of the true cost, where the
-    octile one falls short by a tenth of it, so A* expands little more than the path (the
-    same optimal cost); the breadth-first search costs a few milliseconds per million
-    cells, so on open maps ``"octile"`` is faster. Ties are broken deterministically, so both
-    backends return the same path.
+    (then one suffices). Every choice below returns an optimal path, of the same cost; they
+    differ in speed, and two of them may return different ones of the equally short paths.
 
-    `method` ``"astar"`` expands cells one by one; ``"jps"`` (jump point search, no corner
-    cutting only) expands only jump points: the same optimal cost, possibly a different one of
-    the equally short paths. It is much faster on maps with rooms, streets or corridors
-    (1.3x to 85x faster than plain A* on the MovingAI maps) and slower on uniform random
-    clutter.
+    The defaults, ``heuristic="auto"`` and ``method="auto"``, pick the fastest exact search
+    for the grid from one statistic counted once per grid: the share of free cells that
+    touch a blocked one (8-neighbourhood; the grid's border counts as blocked). Below a
+    quarter (open maps: streets, rooms, wide corridors) that is octile jump point search,
+    from a quarter up (clutter, mazes) the ``"bfs"`` bound with jump point search; with
+    `allow_corner_cutting`, plain A*. The measurements behind the choice are in
+    ``docs/search.md``; the returned :class:`Path` says what ran.
+
+    `heuristic` can also name one: ``"euclidean"`` (the classic one; the slowest),
+    ``"octile"`` (exact in free space), ``"zero"`` (Dijkstra) or ``"bfs"``: a bound from
+    the fewest moves to the goal, counted by a breadth-first search over the grid before
+    the search. In clutter and mazes that bound is within a cell or so of the true cost,
+    where the octile one falls short by a tenth of it, so A* expands little more than the
+    path; on open maps the breadth-first search costs more than it saves. `method` can name
+    ``"astar"`` (cells expanded one by one) or ``"jps"`` (jump point search, no corner
+    cutting: expands only jump points; fastest by far on open maps).
 
     With `snap`, a start or goal in an occupied cell moves to the nearest free cell (useful
     when inflation swallows a pose near an obstacle); otherwise that raises
     :class:`~trinav.errors.OccupiedCellError`. Raises
-    :class:`~trinav.errors.OutOfGridError` for points outside the grid and
-    :class:`~trinav.errors.NoPathError` when the goal is unreachable.
+    :class:`~trinav.errors.OutOfGridError` for points outside the grid,
+    :class:`~trinav.errors.NoPathError` when the goal is unreachable and
+    :class:`~trinav.errors.InvalidInputError` for bad arguments. The Rust search runs
+    without the GIL and stops with KeyboardInterrupt on Ctrl-C.
     """
     if not isinstance(grid, OccupancyGrid):
-        raise TypeError(f"grid must be a trinav.OccupancyGrid, got {type(grid).__name__}")
+        raise InvalidInputError(f"grid must be a trinav.OccupancyGrid, got {type(grid).__name__}")
     be = check_backend(backend)
     h = choice("heuristic", heuristic, HEURISTICS)
     m = choice("method", method, METHODS)
-    s = _endpoint_cell(grid, "start", start, snap)
-    g = _endpoint_cell(grid, "goal", goal, snap)
+    cut = flag("allow_corner_cutting", allow_corner_cutting)
+    do_snap = flag("snap", snap)
+    s = _endpoint_cell(grid, "start", start, do_snap)
+    g = _endpoint_cell(grid, "goal", goal, do_snap)
     if be == "rust":
-        cells, cost, expanded = _core.astar(grid._inner, s, g, h, bool(allow_corner_cutting), m)
+        cells, cost, expanded, h, m = _core.astar(grid._inner, s, g, h, cut, m)
     else:
+        occupied = grid.occupied.tolist()
+        h, m = reference.resolve(occupied, h, m, cut)
         search = reference.astar_cells if m == "astar" else reference_jps.jps_cells
-        cell_list, cost, expanded = search(
-            grid.occupied.tolist(), grid.resolution, s, g, h, bool(allow_corner_cutting)
-        )
+        cell_list, cost, expanded = search(occupied, grid.resolution, s, g, h, cut)
         cells = np.asarray(cell_list, dtype=np.int64).reshape(-1, 2)
-    return Path(grid.cells_to_points(cells), float(cost), cells, int(expanded))
+    return Path(grid.cells_to_points(cells), float(cost), cells, int(expanded), h, m)
 
 
 def _endpoint_cell(grid: OccupancyGrid, name: str, value: Any, snap: bool) -> Cell:
@@ -122,9 +134,12 @@ def _endpoint_cell(grid: OccupancyGrid, name: str, value: Any, snap: bool) -> Ce
     return near
 
 
-def path_cost(cells: NDArray[np.int64], resolution: float) -> float:
-    """Polyline length (m) through the centres of `cells`, summed in order."""
+def path_cost(cells: Any, resolution: float) -> float:
+    """Polyline length (m) through the centres of `cells` (``(n, 2)`` integer (row, col))
+    at `resolution` (m), summed in order."""
+    c = cell_array("cells", cells)
+    res = positive("resolution", resolution)
     total = 0.0
-    for (r0, c0), (r1, c1) in zip(cells.tolist(), cells[1:].tolist()):
-        total += resolution * math.sqrt((r1 - r0) ** 2 + (c1 - c0) ** 2)
+    for (r0, c0), (r1, c1) in zip(c.tolist(), c[1:].tolist()):
+        total += res * math.sqrt((r1 - r0) ** 2 + (c1 - c0) ** 2)
     return total

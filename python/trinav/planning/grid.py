@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import bool_grid, finite, non_negative, point, positive
+from .._validate import bool_grid, finite, integer, non_negative, point, positive, short
 from ..errors import InvalidInputError, OutOfGridError
 from .world import World
 
@@ -22,24 +22,25 @@ class OccupancyGrid:
     ``origin`` is the world coordinate (m) of the outer corner of cell ``(0, 0)``; the centre
     of cell ``(row, col)`` is ``origin + ((col + 0.5) * resolution, (row + 0.5) * resolution)``.
 
-    A grid is immutable. Once planned on, it keeps the working memory of its last search
+    A grid is immutable: it holds one copy of the cells (in the Rust core; `occupied` is a
+    read-only view of it). Once planned on, it keeps the working memory of its last search
     (10 bytes per cell; about 15 after a jump point search, 2 to 7 more after one with the
     ``"bfs"`` heuristic) so that the next search on it maps no fresh memory; that memory goes
-    with the grid.
+    with the grid. Grids have at most ``2**28`` cells (16384 x 16384); a larger array is
+    refused before anything is copied.
     """
 
     __slots__ = ("_occupied", "_resolution", "_origin", "_inner", "_distance")
 
     def __init__(self, occupied: ArrayLike, resolution: float = 1.0, origin: Any = (0.0, 0.0)):
-        occ = bool_grid("occupied", occupied)
+        occ = bool_grid("occupied", occupied, max_cells=_core.MAX_CELLS)
         res = positive("resolution", resolution)
         org = point("origin", origin)
-        self._setup(_core.OccupancyGrid(occ, res, org), occ.copy())
+        self._setup(_core.OccupancyGrid(occ, res, org))
 
-    def _setup(self, inner: _core.OccupancyGrid, occupied: NDArray[np.bool_]) -> None:
-        occupied.setflags(write=False)
+    def _setup(self, inner: _core.OccupancyGrid) -> None:
         self._inner = inner
-        self._occupied = occupied
+        self._occupied = inner.occupied()  # a read-only view of the core's cells
         self._resolution = float(inner.resolution)
         self._origin = tuple(inner.origin)
         self._distance: NDArray[np.float64] | None = None
@@ -62,7 +63,7 @@ class OccupancyGrid:
         infl = non_negative("inflation", inflation)
         inner = _core.OccupancyGrid.from_world(world._inner, res, infl)
         grid = cls.__new__(cls)
-        grid._setup(inner, inner.occupied())
+        grid._setup(inner)
         return grid
 
     @property
@@ -116,30 +117,42 @@ class OccupancyGrid:
         return cell
 
     def cell_center(self, row: int, col: int) -> tuple[float, float]:
-        """World coordinates (m) of the centre of cell ``(row, col)``."""
-        self._check_cell(row, col)
-        return self._inner.cell_center(int(row), int(col))
+        """World coordinates (m) of the centre of cell ``(row, col)`` (integers inside the
+        grid; otherwise :class:`~trinav.errors.InvalidInputError`, or
+        :class:`~trinav.errors.OutOfGridError` outside)."""
+        r, c = integer("row", row), integer("col", col)
+        self._check_cell(r, c)
+        return self._inner.cell_center(r, c)
 
     def cells_to_points(self, cells: ArrayLike) -> NDArray[np.float64]:
         """World coordinates ``(n, 2)`` of the centres of cells ``(n, 2)`` given as (row, col).
 
-        Cells need not lie inside the grid (the formula extends it); they must be integers.
+        Cells need not lie inside the grid (the formula extends it); they must be integers
+        (int64) whose centres are finite numbers.
         """
-        raw = np.asarray(cells)
-        if raw.size and not np.issubdtype(raw.dtype, np.integer):
-            raise InvalidInputError(f"cells must be integers (row, col), got dtype {raw.dtype}")
-        c = raw.astype(np.int64, copy=False).reshape(-1, 2)
+        c = cell_array("cells", cells)
         ox, oy = self._origin
         res = self._resolution
-        return np.column_stack((ox + (c[:, 1] + 0.5) * res, oy + (c[:, 0] + 0.5) * res))
+        out = np.column_stack((ox + (c[:, 1] + 0.5) * res, oy + (c[:, 0] + 0.5) * res))
+        if not np.isfinite(out).all():
+            bad = c[np.argwhere(~np.isfinite(out))[0][0]]
+            raise InvalidInputError(f"cell {tuple(int(v) for v in bad)} has no finite centre")
+        return out
 
     def is_free(self, row: int, col: int) -> bool:
-        """Whether cell ``(row, col)`` is inside the grid and free."""
+        """Whether cell ``(row, col)`` (integers) is inside the grid and free."""
+        r, c = integer("row", row), integer("col", col)
         rows, cols = self.shape
-        return 0 <= row < rows and 0 <= col < cols and not self._occupied[row, col]
+        return 0 <= r < rows and 0 <= c < cols and not self._occupied[r, c]
 
     def nearest_free(self, x: float, y: float) -> Cell | None:
-        """The free cell whose centre is nearest to ``(x, y)`` (ties: lowest row, then col)."""
+        """The free cell whose centre is nearest to ``(x, y)`` (m) (ties: lowest row, then
+        col), or None when no cell is free.
+
+        Exact at any distance up to ``2**53`` cells from the origin along x or y (beyond,
+        a float no longer tells neighbouring cells apart, and the point is refused with
+        :class:`~trinav.errors.InvalidInputError`).
+        """
         return self._inner.nearest_free(finite("x", x), finite("y", y))
 
     def distance_field(self) -> NDArray[np.float64]:
@@ -158,3 +171,21 @@ class OccupancyGrid:
         rows, cols = self.shape
         if not (0 <= row < rows and 0 <= col < cols):
             raise OutOfGridError(f"cell ({row}, {col}) is outside the {rows} x {cols} grid")
+
+
+def cell_array(name: str, value: Any) -> NDArray[np.int64]:
+    """Cells ``(n, 2)`` as (row, col) integers in int64 (an empty sequence is ``(0, 2)``),
+    or raise :class:`~trinav.errors.InvalidInputError` naming `name`."""
+    try:
+        raw = np.asarray(value)
+    except (ValueError, TypeError) as exc:  # ragged lists and the like
+        raise InvalidInputError(f"{name} must be an (n, 2) array of integers: {exc}") from None
+    if raw.size == 0 and raw.ndim == 1:
+        return np.zeros((0, 2), np.int64)
+    if raw.ndim != 2 or raw.shape[1] != 2:
+        raise InvalidInputError(f"{name} must have shape (n, 2), got {raw.shape}")
+    if raw.size and not np.issubdtype(raw.dtype, np.integer):
+        raise InvalidInputError(f"{name} must be integers (row, col), got dtype {raw.dtype}")
+    if raw.dtype == np.uint64 and raw.size and raw.max() > np.iinfo(np.int64).max:
+        raise InvalidInputError(f"{name} must fit int64, got {short(raw.max())}")
+    return np.ascontiguousarray(raw, dtype=np.int64)

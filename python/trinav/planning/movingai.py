@@ -4,7 +4,10 @@
 characters; ``.`` ``G`` ``S`` are passable, ``@`` ``O`` ``T`` ``W`` (and anything else) are
 blocked. ``.scen``: ``version 1`` then tab-separated rows
 ``bucket map width height start_x start_y goal_x goal_y optimal_length``. Both tolerate
-CRLF line endings and a missing final newline.
+CRLF line endings and a missing final newline. Malformed content raises
+:class:`~trinav.errors.InvalidInputError` naming the file (and line); OS errors (a missing
+file) propagate. Files are read whole, so their size is bounded first: a map file may hold
+at most twice the grid cell limit in bytes (plus 1 MiB), a scenario file 64 MiB.
 
 Grids come back with resolution 1 and origin (0, 0), ``occupied[y, x]``: the file's row y is
 grid row y (so the picture is flipped vertically in world coordinates, which changes no
@@ -13,16 +16,21 @@ path length). The centre of the map's cell ``(x, y)`` is world point ``(x + 0.5,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path as FsPath
 
 import numpy as np
 
+from .. import _core
+from .._validate import short
 from ..errors import InvalidInputError
 from .grid import OccupancyGrid
 
 PASSABLE = frozenset(".GS")
+MAX_MAP_BYTES = 2 * _core.MAX_CELLS + (1 << 20)
+MAX_SCEN_BYTES = 64 << 20
 
 
 @dataclass(frozen=True)
@@ -48,14 +56,21 @@ class MovingAIScenario:
         return (self.goal[0] + 0.5, self.goal[1] + 0.5)
 
 
-def _lines(path: str | PathLike[str]) -> list[str]:
-    text = FsPath(path).read_text(encoding="ascii", errors="replace")
+def _lines(path: str | PathLike[str], limit: int) -> list[str]:
+    try:
+        p = FsPath(path)
+    except TypeError:
+        raise InvalidInputError(f"path must be a str or os.PathLike, got {short(path)}") from None
+    size = p.stat().st_size
+    if size > limit:
+        raise InvalidInputError(f"{p}: {size} bytes, more than the {limit} this reader takes")
+    text = p.read_text(encoding="ascii", errors="replace")
     return [line.rstrip("\r") for line in text.split("\n")]
 
 
 def load_map(path: str | PathLike[str]) -> OccupancyGrid:
     """Read a MovingAI ``.map`` file as an :class:`OccupancyGrid` (resolution 1)."""
-    lines = _lines(path)
+    lines = _lines(path, MAX_MAP_BYTES)
     header: dict[str, str] = {}
     i = 0
     while i < len(lines) and lines[i].strip().lower() != "map":
@@ -67,38 +82,54 @@ def load_map(path: str | PathLike[str]) -> OccupancyGrid:
         height, width = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
         raise InvalidInputError(f"{path}: missing or bad 'height'/'width' header") from None
+    if height < 1 or width < 1 or height * width > _core.MAX_CELLS:
+        raise InvalidInputError(
+            f"{path}: 'height' {height} and 'width' {width} must be >= 1 and give at most "
+            f"{_core.MAX_CELLS} cells"
+        )
     rows = lines[i + 1 : i + 1 + height]
     if len(rows) != height or any(len(r) < width for r in rows):
         raise InvalidInputError(
             f"{path}: expected {height} rows of {width} characters after 'map', "
             f"got {len(rows)} rows"
         )
-    chars = np.array([list(r[:width]) for r in rows])
-    passable = np.isin(chars, list(PASSABLE))
+    # One byte per cell (characters the ASCII decoding replaced become '?', blocked).
+    text = "".join(r[:width] for r in rows).encode("ascii", errors="replace")
+    codes = np.frombuffer(text, dtype=np.uint8).reshape(height, width)
+    passable = np.isin(codes, np.frombuffer("".join(sorted(PASSABLE)).encode(), np.uint8))
     return OccupancyGrid(~passable, resolution=1.0, origin=(0.0, 0.0))
 
 
 def load_scenarios(path: str | PathLike[str]) -> list[MovingAIScenario]:
-    """Read every row of a MovingAI ``.scen`` file (version 1)."""
+    """Read every row of a MovingAI ``.scen`` file (version 1). Sizes must be positive,
+    coordinates and lengths non-negative, lengths finite."""
     out = []
-    for n, line in enumerate(_lines(path)):
+    for n, line in enumerate(_lines(path, MAX_SCEN_BYTES)):
         if not line.strip() or line.lower().startswith("version"):
             continue
         f = line.split("\t") if "\t" in line else line.split()
         if len(f) != 9:
             raise InvalidInputError(f"{path}:{n + 1}: expected 9 fields, got {len(f)}")
         try:
-            out.append(
-                MovingAIScenario(
-                    bucket=int(f[0]),
-                    map_name=f[1],
-                    width=int(f[2]),
-                    height=int(f[3]),
-                    start=(int(f[4]), int(f[5])),
-                    goal=(int(f[6]), int(f[7])),
-                    optimal_length=float(f[8]),
-                )
+            row = MovingAIScenario(
+                bucket=int(f[0]),
+                map_name=f[1],
+                width=int(f[2]),
+                height=int(f[3]),
+                start=(int(f[4]), int(f[5])),
+                goal=(int(f[6]), int(f[7])),
+                optimal_length=float(f[8]),
             )
         except ValueError as exc:
             raise InvalidInputError(f"{path}:{n + 1}: {exc}") from None
+        if row.width < 1 or row.height < 1 or min(*row.start, *row.goal) < 0:
+            raise InvalidInputError(
+                f"{path}:{n + 1}: sizes must be >= 1 and coordinates >= 0, got width "
+                f"{row.width}, height {row.height}, start {row.start}, goal {row.goal}"
+            )
+        if not (math.isfinite(row.optimal_length) and row.optimal_length >= 0.0):
+            raise InvalidInputError(
+                f"{path}:{n + 1}: optimal_length must be finite and >= 0, got {short(f[8])}"
+            )
+        out.append(row)
     return out

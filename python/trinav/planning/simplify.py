@@ -8,11 +8,11 @@ import numpy as np
 
 from .. import _core
 from .._validate import backend as check_backend
-from .._validate import non_negative
+from .._validate import non_negative, short
 from ..errors import InvalidInputError
 from ..reference import simplify as reference
 from .astar import Path, path_cost
-from .grid import OccupancyGrid
+from .grid import OccupancyGrid, cell_array
 
 
 def simplify_path(
@@ -41,7 +41,9 @@ def simplify_path(
         eps = math.inf
     else:
         eps = non_negative("epsilon", epsilon)
-    cells = np.ascontiguousarray(path.cells, dtype=np.int64).reshape(-1, 2)
+    cells = cell_array("path.cells", path.cells)
+    if len(cells) == 0:
+        raise InvalidInputError("path has no cells")
     if be == "rust":
         keep = _core.simplify_cells(grid._inner, cells, eps)
     else:
@@ -52,7 +54,14 @@ def simplify_path(
             dtype=np.int64,
         )
     kept = cells[keep]
-    return Path(grid.cells_to_points(kept), path_cost(kept, grid.resolution), kept, path.expanded)
+    return Path(
+        grid.cells_to_points(kept),
+        path_cost(kept, grid.resolution),
+        kept,
+        path.expanded,
+        path.heuristic,
+        path.method,
+    )
 
 
 def segment_is_free(grid: OccupancyGrid, a: tuple[int, int], b: tuple[int, int]) -> bool:
@@ -68,7 +77,10 @@ def segment_is_free(grid: OccupancyGrid, a: tuple[int, int], b: tuple[int, int])
 
 
 def _cell(name: str, value: object) -> tuple[int, int]:
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError):  # ragged and the like
+        arr = np.empty(0)
     if arr.shape != (2,) or not np.issubdtype(arr.dtype, np.integer):
-        raise InvalidInputError(f"{name} must be a (row, col) pair of integers, got {value!r}")
+        raise InvalidInputError(f"{name} must be a (row, col) pair of integers, got {short(value)}")
     return int(arr[0]), int(arr[1])

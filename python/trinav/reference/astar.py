@@ -1,6 +1,7 @@
-"""Reference twin of ``trinav-core/src/astar.rs``: optimal 8-connected A* with the same
-rules: costs as exact step counts, neighbours in the order of MOVES, and the open list of
-:class:`OpenList`."""
+"""Reference twin of ``trinav-core/src/search/astar.rs``: optimal 8-connected A* with the
+same rules: costs as exact step counts, neighbours in the order of MOVES, and the open list
+of :class:`OpenList`; with the twins of the heuristics (``search/estimate.rs``,
+``search/move_counts.rs``) and of the automatic choice (``search/choice.rs``)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,12 @@ from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGri
 
 MOVES = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 SQRT_2 = math.sqrt(2.0)
-HEURISTICS = ("euclidean", "octile", "zero", "bfs")
+HEURISTICS = ("auto", "euclidean", "octile", "zero", "bfs")
 # Move counts of the "bfs" heuristic read at most this, as in Rust's `move_counts::CAP`.
 MOVES_CAP = 65534
+# As Rust's `choice::EDGE_NUM / EDGE_DEN`: a map is cluttered when at least a quarter of its
+# free cells have a blocked 8-neighbour.
+EDGE_NUM, EDGE_DEN = 1, 4
 
 # A path cost as in Rust's `Steps`: straight unit steps times 2**32 plus sqrt(2) steps. Its
 # length in cells is `(steps >> 32) + (steps & LOW) * SQRT_2`, the same float operations as
@@ -66,8 +70,48 @@ def check_heuristic(heuristic: str) -> None:
     """Raise unless `heuristic` names one (the message as Rust's)."""
     if heuristic not in HEURISTICS:
         raise InvalidInputError(
-            f"heuristic must be 'euclidean', 'octile', 'zero' or 'bfs', got {heuristic!r}"
+            f"heuristic must be 'auto', 'euclidean', 'octile', 'zero' or 'bfs', got {heuristic!r}"
         )
+
+
+def openness(occupied: list[list[bool]]) -> tuple[int, int]:
+    """Twin of Rust's ``Openness::count``: the free cells, and those with a blocked cell
+    among their 8 neighbours (cells beyond the border do not count as blocked). Rows are
+    Python ints of bits, bit ``c + 1`` = column ``c`` free, with a free column of padding on
+    either side, so that a row costs a few big-integer operations."""
+    cols = len(occupied[0])
+    padded = [
+        int("1" + "".join("0" if o else "1" for o in reversed(line)) + "1", 2) for line in occupied
+    ]
+    full = (1 << (cols + 2)) - 1
+    inside = full & ~1 & ~(1 << (cols + 1))
+    free = edge = 0
+    for r, here in enumerate(padded):
+        up = padded[r - 1] if r > 0 else full
+        down = padded[r + 1] if r + 1 < len(padded) else full
+        v = up & here & down  # free columns of the 3 x 1 block around each cell
+        open_ = v & (v << 1) & (v >> 1)  # and of the 3 x 3 block
+        cells = here & inside
+        free += bin(cells).count("1")
+        edge += bin(cells & ~open_).count("1")
+    return free, edge
+
+
+def resolve(
+    occupied: list[list[bool]], heuristic: str, method: str, allow_corner_cutting: bool
+) -> tuple[str, str]:
+    """Twin of Rust's ``search::choice::resolve``: `heuristic` and `method` with each
+    ``"auto"`` replaced by the choice for the map (octile jump point search on open maps,
+    the bfs bound with jump point search on cluttered ones, plain A* when corners may be
+    cut)."""
+    if heuristic == "auto" or method == "auto":
+        free, edge = openness(occupied)
+        cluttered = free > 0 and edge * EDGE_DEN >= free * EDGE_NUM
+        if heuristic == "auto":
+            heuristic = "bfs" if cluttered else "octile"
+        if method == "auto":
+            method = "astar" if allow_corner_cutting else "jps"
+    return heuristic, method
 
 
 def move_counts(
@@ -173,11 +217,12 @@ def astar_cells(
     resolution: float,
     start: tuple[int, int],
     goal: tuple[int, int],
-    heuristic: str = "euclidean",
+    heuristic: str = "auto",
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells ``(row, col)``: ``(cells, cost_m, expanded)``."""
     check_heuristic(heuristic)
+    heuristic, _ = resolve(occupied, heuristic, "astar", allow_corner_cutting)
     check_endpoints(occupied, start, goal)
     f_of = estimate_for(heuristic, occupied, start, goal, allow_corner_cutting)
     if f_of is None:

@@ -1,4 +1,4 @@
-"""Reference twin of ``trinav-core/src/jps.rs``: jump point search with the pruning rules
+"""Reference twin of ``trinav-core/src/search/jps.rs``: jump point search with the pruning rules
 of the no-corner-cutting variant, the same open list and the same direction order."""
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from .astar import (
     check_endpoints,
     check_heuristic,
     estimate_for,
+    resolve,
 )
 
 
@@ -24,7 +25,7 @@ def jps_cells(
     resolution: float,
     start: tuple[int, int],
     goal: tuple[int, int],
-    heuristic: str = "euclidean",
+    heuristic: str = "auto",
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells by jump point search: ``(cells, cost_m, expanded)``."""
@@ -33,6 +34,7 @@ def jps_cells(
             "jump point search needs allow_corner_cutting = false; use plain A* to cut corners"
         )
     check_heuristic(heuristic)
+    heuristic, _ = resolve(occupied, heuristic, "jps", False)
     check_endpoints(occupied, start, goal)
     f_of = estimate_for(heuristic, occupied, start, goal, False)
     if f_of is None:

@@ -22,7 +22,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<grid::PyOccupancyGrid>()?;
     m.add_class::<kinematics::PyUnicycleModel>()?;
     m.add_class::<dwa::PyDwaPlanner>()?;
+    m.add("MAX_CELLS", trinav_core::grid::MAX_CELLS)?;
     m.add_function(wrap_pyfunction!(astar::astar, m)?)?;
+    m.add_function(wrap_pyfunction!(astar::search_choice, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;
     Ok(())

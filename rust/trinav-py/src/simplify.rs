@@ -26,7 +26,7 @@ pub fn simplify_cells<'py>(
         })
         .collect::<PyResult<_>>()?;
     let keep = py
-        .detach(|| trinav_core::simplify_cells(&grid.inner, &cells, epsilon))
+        .detach(|| trinav_core::simplify_cells(grid.grid(), &cells, epsilon))
         .map_err(to_py)?;
     Ok(keep
         .into_iter()
@@ -38,5 +38,5 @@ pub fn simplify_cells<'py>(
 /// Whether the segment between the centres of cells `a` and `b` touches only free cells.
 #[pyfunction]
 pub fn segment_is_free(grid: &PyOccupancyGrid, a: (usize, usize), b: (usize, usize)) -> bool {
-    trinav_core::segment_is_free(&grid.inner, a, b)
+    trinav_core::segment_is_free(grid.grid(), a, b)
 }
