@@ -26,13 +26,15 @@ from scipy.sparse.csgraph import dijkstra
 
 import trinav as tn
 from trinav import _core
+from trinav.reference import astar as reference
 
 SQRT_2 = math.sqrt(2.0)
 BACKENDS = ("rust", "python")
-HEURISTICS = ("euclidean", "octile", "zero", "bfs")
+HEURISTICS = ("auto", "euclidean", "octile", "zero", "bfs")
 METHODS = ("astar", "jps")
-# (method, allow_corner_cutting): jump point search exists only without corner cutting.
-MODES = [("astar", False), ("astar", True), ("jps", False)]
+# (method, allow_corner_cutting): jump point search exists only without corner cutting;
+# "auto" runs it without, plain A* with.
+MODES = [("astar", False), ("astar", True), ("jps", False), ("auto", False), ("auto", True)]
 RESOLUTIONS = (0.25, 1.0, 0.5, 0.1, 2.0, 0.3)
 # Property tests are derandomized so that CI runs are reproducible.
 PROPERTY = settings(
@@ -117,8 +119,10 @@ def plan(grid, start_cell, goal_cell, **kw):
 def min_expanded(path, method: str) -> int:
     """A lower bound on ``path.expanded``: plain A* expands every path cell; JPS expands at
     least the start, the goal and every cell where the path changes direction (the path
-    between two consecutive jump points is one straight or diagonal run)."""
-    if method == "astar":
+    between two consecutive jump points is one straight or diagonal run). For "auto", the
+    method the path reports."""
+    assert path.method == method or method == "auto", (path.method, method)
+    if path.method == "astar":
         return len(path)
     d = np.diff(np.asarray(path.cells), axis=0)
     turns = int((d[1:] != d[:-1]).any(axis=1).sum())
@@ -218,7 +222,7 @@ def test_jps_expands_only_jump_points(backend, check_path):
     p = plan(corridor, (0, 8), (0, 0), method="jps", backend=backend)
     assert p.expanded == 2 and p.cost == 4.0
     assert p.cells.tolist() == [[0, c] for c in range(8, -1, -1)]
-    assert plan(corridor, (0, 8), (0, 0), backend=backend).expanded == 9
+    assert plan(corridor, (0, 8), (0, 0), method="astar", backend=backend).expanded == 9
     # An open 4 x 6 grid: the start's only jump point is (3, 3), found by the diagonal
     # scan (its scan east hits the goal); then the goal.
     open_grid = tn.OccupancyGrid(np.zeros((4, 6), bool))
@@ -312,14 +316,14 @@ def test_dijkstra_cases_cover_what_they_should():
     assert 10 <= n_unreachable <= 250, n_unreachable
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", [*METHODS, "auto"])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_optimal_against_scipy_dijkstra(backend, method, check_path):
     checked = unreachable = 0
     for k, grid, pairs in DIJKSTRA_CASES:
         res, cols = grid.resolution, grid.shape[1]
         # Jump point search has no corner-cutting variant (see test_jps_rejects_corner_cutting).
-        cuttings = (False, True) if k % 3 == 0 and method == "astar" else (False,)
+        cuttings = (False, True) if k % 3 == 0 and method != "jps" else (False,)
         for cutting in cuttings:
             graph = move_graph(grid.occupied, res, cutting)
             for s, s_xy, t, t_xy in pairs:
@@ -529,6 +533,96 @@ def test_searches_sharing_a_grid_from_threads():
     with ThreadPoolExecutor(max_workers=4) as pool:
         together = list(pool.map(lambda job: plan(*job), jobs * 3))
     assert together == alone * 3
+
+
+# --------------------------------------------------------------------------- the default
+
+
+def numpy_openness(occ: np.ndarray) -> tuple[int, int]:
+    """Free cells, and free cells with a blocked 8-neighbour (off the grid counts as free),
+    by NumPy shifts: independent of both backends' counts."""
+    free = ~occ
+    padded = np.pad(free, 1, constant_values=True)
+    rows, cols = occ.shape
+    open8 = np.ones_like(free)
+    for dr, dc in [(0, 0), *OFFSETS]:
+        open8 &= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+    return int(free.sum()), int((free & ~open8).sum())
+
+
+def _threshold_grids():
+    """Random grids, and grids built to sit one cell either side of the threshold (a quarter
+    of the free cells touching a blocked one): a free grid with k isolated blocked cells."""
+    rng = np.random.default_rng(31)
+    grids = [
+        rng.random((int(rng.integers(1, 70)), int(rng.integers(1, 70)))) < d
+        for d in rng.uniform(0.0, 0.6, size=60)
+    ]
+    for n in (20, 33, 64):
+        for k in range(1, 40):
+            occ = np.zeros((n, n), bool)
+            # Isolated cells on a lattice of step 3: each makes 8 free cells edge cells.
+            spots = [(r, c) for r in range(1, n - 1, 3) for c in range(1, n - 1, 3)][:k]
+            for r, c in spots:
+                occ[r, c] = True
+            grids.append(occ)
+    return grids
+
+
+THRESHOLD_GRIDS = _threshold_grids()
+
+
+def test_auto_choice_twins_agree_around_the_threshold():
+    """Both backends count the same statistic as an independent NumPy count and make the
+    same choice, on grids on both sides of the threshold and exactly on it."""
+    sides = set()
+    for occ in THRESHOLD_GRIDS:
+        grid = tn.OccupancyGrid(occ)
+        free, edge = numpy_openness(occ)
+        assert grid._inner.openness() == (free, edge)
+        assert reference.openness(occ.tolist()) == (free, edge)
+        cluttered = free > 0 and 4 * edge >= free
+        sides.add((cluttered, 4 * edge == free))
+        for h, m, cut in [
+            ("auto", "auto", False),
+            ("auto", "auto", True),
+            ("euclidean", "auto", False),
+            ("auto", "astar", False),
+            ("zero", "jps", False),
+        ]:
+            rust = _core.search_choice(grid._inner, h, cut, m)
+            assert rust == reference.resolve(occ.tolist(), h, m, cut)
+            want_h = ("bfs" if cluttered else "octile") if h == "auto" else h
+            want_m = ("astar" if cut else "jps") if m == "auto" else m
+            assert rust == (want_h, want_m), (occ.shape, free, edge, h, m, cut)
+    # Open, cluttered and exactly-on-the-threshold grids were all seen.
+    assert {(False, False), (True, False), (True, True)} <= sides
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_default_call_is_the_auto_choice(backend, check_path):
+    """The default is heuristic="auto", method="auto"; the path says what ran; open grids
+    get octile jump point search, cluttered ones the bfs bound, corner cutting plain A*;
+    naming a search still runs exactly that one."""
+    open_grid = tn.OccupancyGrid(np.zeros((30, 40), bool), resolution=0.5)
+    occ = np.zeros((31, 41), bool)
+    occ[1::2, 1::2] = True  # pillars: every free cell touches one
+    pillars = tn.OccupancyGrid(occ, resolution=0.5)
+    for grid, want in [(open_grid, ("octile", "jps")), (pillars, ("bfs", "jps"))]:
+        rows, cols = grid.shape
+        ends = (0, 0), (rows - 1, cols - 1)
+        default = plan(grid, *ends, backend=backend)
+        explicit = plan(grid, *ends, heuristic="auto", method="auto", backend=backend)
+        assert (default.heuristic, default.method) == want
+        assert np.array_equal(default.cells, explicit.cells) and default.cost == explicit.cost
+        check_path(grid, default, *ends)
+        named = plan(grid, *ends, heuristic=want[0], method=want[1], backend=backend)
+        assert np.array_equal(named.cells, default.cells) and named.expanded == default.expanded
+        cut = plan(grid, *ends, allow_corner_cutting=True, backend=backend)
+        assert (cut.heuristic, cut.method) == (want[0], "astar")
+        euclid = plan(grid, *ends, heuristic="euclidean", method="astar", backend=backend)
+        assert (euclid.heuristic, euclid.method) == ("euclidean", "astar")
+        assert euclid.cost == default.cost
 
 
 # --------------------------------------------------------------------------- properties
@@ -879,8 +973,9 @@ def test_bad_backend(backend):
 )
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_wrong_grid_type(not_a_grid, backend):
-    with pytest.raises(TypeError, match="OccupancyGrid"):
+    with pytest.raises(tn.InvalidInputError, match="OccupancyGrid") as info:
         tn.astar(not_a_grid, (0.5, 0.5), (1.5, 1.5), backend=backend)
+    assert type(not_a_grid).__name__ in str(info.value)
 
 
 def test_error_hierarchy():
@@ -894,7 +989,7 @@ def test_error_hierarchy():
 
 def test_path_arrays():
     g = tn.OccupancyGrid(np.zeros((5, 5), bool), resolution=0.25, origin=(1.0, -1.0))
-    p = tn.astar(g, (1.1, -0.9), (2.2, 0.2))
+    p = tn.astar(g, (1.1, -0.9), (2.2, 0.2), method="astar")
     assert p.cells.dtype == np.int64 and p.points.dtype == np.float64
     assert isinstance(p.cost, float) and isinstance(p.expanded, int)
     assert p.points[0].tolist() == [1.125, -0.875]
