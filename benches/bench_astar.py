@@ -1,7 +1,9 @@
 """A* on a 1024 x 1024 grid with 20 % random blocks, corner to corner.
 
-Rust (plain A* and jump point search; Euclidean, octile and bfs heuristics) beside the
-pure-Python twin, and beside pyastar2d where installed (``pip install .[peers]``).
+The default call (``heuristic="auto"``, ``method="auto"``: what it picks is in
+``extra_info``), Rust plain A* and jump point search with the Euclidean, octile and bfs
+heuristics, beside the pure-Python twin, and beside pyastar2d where installed
+(``pip install .[peers]``).
 pyastar2d solves an easier problem: diagonal steps cost 1 (not sqrt 2) and corners may be
 cut, so its paths are not length-optimal; it is here as a speed reference only.
 
@@ -16,6 +18,16 @@ import pytest
 import trinav as tn
 
 GROUP = "astar-1024x1024-20pct"
+
+
+def test_rust_default(benchmark, grid_1024):
+    """``tn.astar(grid, start, goal)``: the call a user makes."""
+    benchmark.group = GROUP
+    _, grid, start, goal = grid_1024
+    path = benchmark(tn.astar, grid, start, goal)
+    benchmark.extra_info.update(
+        cost=path.cost, expanded=path.expanded, chose=f"{path.heuristic}/{path.method}"
+    )
 
 
 @pytest.mark.parametrize("method", ["astar", "jps"])
@@ -54,7 +66,7 @@ def test_pyastar2d(benchmark, grid_1024):
     )
 
 
-@pytest.mark.parametrize("heuristic", ["octile", "bfs"])
+@pytest.mark.parametrize("heuristic", ["auto", "octile", "bfs"])
 def test_rust_first_search(benchmark, grid_1024, heuristic):
     """The first search on a fresh grid: it also builds the grid's search memory (the cases
     above reuse it, as replanning on one grid does). The grid is made outside the timing."""

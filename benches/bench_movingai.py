@@ -1,6 +1,7 @@
-"""Plain A* beside jump point search on the MovingAI maps (octile and bfs heuristics): the 30
-longest queries of each map's ``.scen`` file, timed as one batch, beside pyastar2d where
-installed (its paths are not optimal: unit diagonals, corner cutting).
+"""The default call beside plain A* and jump point search on the MovingAI maps (octile and
+bfs heuristics): the 30 longest queries of each map's ``.scen`` file, timed as one batch,
+beside pyastar2d where installed (its paths are not optimal: unit diagonals, corner
+cutting).
 
 Random clutter (the 1024 x 1024 benchmark) is JPS's worst case; maps with rooms, streets or
 wide corridors are where it pays. The data are the project's MovingAI files
@@ -45,6 +46,12 @@ def queries(request):
     return request.param, grid, rows
 
 
+@pytest.mark.parametrize("method, heuristic", [("auto", "auto")])
+def test_rust_default(benchmark, queries, method, heuristic):
+    """``tn.astar(grid, start, goal)``, what a user calls (the choice is in extra_info)."""
+    test_rust(benchmark, queries, method, heuristic)
+
+
 @pytest.mark.parametrize("method", ["astar", "jps"])
 @pytest.mark.parametrize("heuristic", ["octile", "bfs"])
 def test_rust(benchmark, queries, method, heuristic):
@@ -61,7 +68,10 @@ def test_rust(benchmark, queries, method, heuristic):
     for path, row in zip(paths, rows):
         assert abs(path.cost - row.optimal_length) < 1e-4, (name, row)
     benchmark.extra_info.update(
-        map=name, cells=grid.occupied.size, expanded=sum(p.expanded for p in paths)
+        map=name,
+        cells=grid.occupied.size,
+        expanded=sum(p.expanded for p in paths),
+        chose=f"{paths[0].heuristic}/{paths[0].method}",
     )
 
 

@@ -34,26 +34,23 @@ def data_dir() -> Path:
     env = os.environ.get("TRINAV_MOVINGAI_DIR")
     if env:
         return Path(env).expanduser().resolve()
-    return (Path(__file__).resolve().parent.parent / ".." / "shared" / "data" / "movingai").resolve()
+    repo = Path(__file__).resolve().parent.parent
+    return (repo / ".." / "shared" / "data" / "movingai").resolve()
 
 
-def grid_statistics(occ: np.ndarray) -> dict[str, float]:
-    """Candidate statistics of a map, in NumPy (independent of the core's own count)."""
+def grid_statistics(grid: tn.OccupancyGrid) -> dict[str, float]:
+    """The statistic of the choice (``edge``: the share of free cells with a blocked
+    8-neighbour, cells beyond the border not counting as blocked, as the core counts it)
+    and two others that were candidates: the share of blocked cells and the mean length of
+    the horizontal and vertical runs of free cells."""
+    occ = grid.occupied
     free = ~occ
-    rows, cols = occ.shape
-    padded = np.pad(free, 1, constant_values=False)
-    open8 = np.ones_like(free)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            open8 &= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-    n_free = int(free.sum())
-    edge = int((free & ~open8).sum())
-    # Horizontal and vertical runs of free cells.
+    n_free, n_edge = grid._inner.openness()
     starts_h = int((free & ~np.pad(free, ((0, 0), (1, 0)))[:, :-1]).sum())
     starts_v = int((free & ~np.pad(free, ((1, 0), (0, 0)))[:-1, :]).sum())
     return {
         "blocked": float(occ.mean()),
-        "edge": edge / n_free,
+        "edge": n_edge / n_free,
         "run": 2 * n_free / (starts_h + starts_v),
     }
 
@@ -74,7 +71,7 @@ def median_times(fns: dict, repeat: int) -> dict[str, float]:
 
 def measure(name, grid, pairs, repeat, optimal=None):
     occ = grid.occupied
-    row = {"map": name, "size": f"{occ.shape[0]} x {occ.shape[1]}", **grid_statistics(occ)}
+    row = {"map": name, "size": f"{occ.shape[0]} x {occ.shape[1]}", **grid_statistics(grid)}
     fns = {}
     for h, m in [*SEARCHES, ("auto", "auto")]:
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -109,3 +111,32 @@ def _check_path(grid, path, start_cell, goal_cell, *, allow_corner_cutting=False
 def check_path():
     """The path checker (see ``_check_path``), as a fixture so test modules need no import."""
     return _check_path
+
+
+def _run_capped(code: str, *, timeout: float = 60.0, memory_mb: int = 1500, **popen):
+    """Run `code` in a fresh Python with its address space capped at `memory_mb` (RLIMIT_AS)
+    and a wall-clock `timeout` (s): a crash, a runaway allocation or a hang then fails the
+    calling test instead of the whole run. Returns the CompletedProcess (text output)."""
+
+    def cap():
+        import resource
+
+        limit = memory_mb << 20
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=cap,
+        env=env,
+        **popen,
+    )
+
+
+@pytest.fixture(scope="session")
+def run_capped():
+    """``run_capped(code, timeout=..., memory_mb=...)``: see ``_run_capped``."""
+    return _run_capped

@@ -120,7 +120,7 @@ def core_grid(occ, res=1.0, origin=(0.0, 0.0)):
             lambda: _core.simplify_cells(
                 core_grid(np.zeros((3, 3))), np.array([[0, 0], [-1, 1]], np.int64), 1.0
             ),
-            "negative",
+            "path cell 1 (-1, 1) is outside the 3 x 3 grid",
         ),
         (
             lambda: _core.astar(core_grid(np.zeros((3, 3))), (0, 0), (2, 2), "manhattan"),

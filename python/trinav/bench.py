@@ -19,14 +19,15 @@ sizes (A* on 256 x 256 instead of 1024 x 1024, rollout 200 instead of 1000 seque
 the 25-circle forest only, the full-stack episode only): the pytest suite's sizes are fixed
 in its files.
 
-Cases (groups): A* (Rust plain and jump point search with Euclidean, octile and bfs heuristics,
-the Python twin of each search with octile; the twin is compared with the Rust case of the
-same method and heuristic), batch rollout (Rust, Python twin, vectorised NumPy), one DWA
-step (Rust, Python twin) in forests of 25, 100 and 400 circles, the planning cycle on the
-reference scenario (DWA + MPC, DWA only, MPC solve) and whole reference episodes. The
-pytest suite has no Python twin of the full planning cycle; the ``planning-cycle-twin``
-group (DWA Rust + MPC against DWA Python twin + MPC, on the same logged states) is always
-timed by the built-in runner, in both modes, so that its ratio comes from one runner.
+Cases (groups): A* (the default call; Rust plain and jump point search with Euclidean,
+octile and bfs heuristics, the Python twin of each search with octile; the twin is compared
+with the Rust case of the same method and heuristic), batch rollout (Rust, Python twin,
+vectorised NumPy), one DWA step (Rust, Python twin) in forests of 25, 100 and 400 circles,
+the planning cycle on the reference scenario (DWA + MPC, DWA only, MPC solve) and whole
+reference episodes. The pytest suite has no Python twin of the full planning cycle; the
+``planning-cycle-twin`` group (DWA Rust + MPC against DWA Python twin + MPC, on the same
+logged states) is always timed by the built-in runner, in both modes, so that its ratio
+comes from one runner.
 
 The report (also written as JSON) lists every case (group, name, implementation, median,
 min, rounds, extra numbers) and, per Python case, its median over the matching Rust case's.
@@ -356,6 +357,11 @@ def builtin_cases(
         n = 256 if quick else 1024
         group = f"astar-{n}x{n}-20pct"
         grid, start, goal, seed = _astar_case(n)
+        plan = partial(tn.astar, grid, start, goal)
+        path = plan()
+        add(group, "rust[default]", "rust", fast(plan), params={"heuristic": "auto"},
+            cost=path.cost, expanded=path.expanded, chose=f"{path.heuristic}-{path.method}",
+            grid_seed=seed)  # fmt: skip
         for method in ("astar", "jps"):
             for h in ("euclidean", "octile", "bfs"):
                 plan = partial(tn.astar, grid, start, goal, heuristic=h, method=method)

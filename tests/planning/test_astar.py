@@ -14,6 +14,7 @@ backends of one method they must be identical.
 from __future__ import annotations
 
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -995,3 +996,93 @@ def test_path_arrays():
     assert p.points[0].tolist() == [1.125, -0.875]
     assert p.points[-1].tolist() == [2.125, 0.125]
     assert p.expanded >= len(p) == 5
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("name", ["allow_corner_cutting", "snap"])
+@pytest.mark.parametrize("bad", ["no", "False", 0.5, 1, None, [True]])
+def test_flags_must_be_bools(backend, name, bad):
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    with pytest.raises(tn.InvalidInputError, match=name):
+        tn.astar(g, (0.5, 0.5), (2.5, 2.5), backend=backend, **{name: bad})
+    assert tn.astar(g, (0.5, 0.5), (2.5, 2.5), backend=backend, **{name: np.bool_(True)})
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("name", ["heuristic", "method", "backend"])
+def test_option_names_must_be_strings(backend, name):
+    """An array or a list is refused with the usual error, not an ambiguous-truth crash."""
+    g = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    for bad in (np.array(["auto", "jps"]), ["auto"], b"auto"):
+        kw = {"backend": backend, name: bad}
+        with pytest.raises(tn.InvalidInputError, match=name):
+            tn.astar(g, (0.5, 0.5), (2.5, 2.5), **kw)
+
+
+def test_path_cost_checks_its_arguments():
+    assert tn.planning.astar.path_cost([[0, 0], [1, 1], [1, 2]], 0.5) == pytest.approx(
+        0.5 * (SQRT_2 + 1)
+    )
+    assert tn.planning.astar.path_cost(np.zeros((0, 2), np.int64), 1.0) == 0.0
+    for cells, res in [([[0.5, 0]], 1.0), ([0, 1, 2], 1.0), ([[0, 0]], 0.0), ([[0, 0]], "x")]:
+        with pytest.raises(tn.InvalidInputError):
+            tn.planning.astar.path_cost(cells, res)
+
+
+INTERRUPT = """
+import sys, time
+import numpy as np
+import trinav as tn
+n = {n}
+occ = np.random.default_rng(3).random((n, n)) < {density}
+occ[:2, :2] = False
+occ[-3:, -3:] = True
+occ[-1, -1] = False  # a walled-in goal: the search visits every cell it can reach
+grid = tn.OccupancyGrid(occ)
+print("ready", flush=True)
+try:
+    tn.astar(grid, (0.5, 0.5), (n - 0.5, n - 0.5), heuristic="zero", method={method!r})
+except KeyboardInterrupt:
+    print("interrupted", time.monotonic(), flush=True)
+except tn.NoPathError:
+    print("finished", time.monotonic(), flush=True)
+"""
+
+
+@pytest.mark.parametrize("method, density", [("astar", 0.0), ("jps", 0.3)])
+def test_ctrl_c_stops_a_long_search(method, density):
+    """SIGINT half a second into a search that runs 10 s to 15 s uninterrupted (Dijkstra
+    over 36 million cells, the GIL released) raises KeyboardInterrupt out of tn.astar
+    within a second of the signal. In a capped subprocess, as crash-prone cases are."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = INTERRUPT.format(n=6000, density=density, method=method)
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+
+    def cap():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=cap,
+    )
+    try:
+        assert child.stdout.readline().strip() == "ready", child.stderr.read()
+        time.sleep(0.5)  # well into the search
+        sent = time.monotonic()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+    finally:
+        child.kill()
+    word, when = out.split()
+    assert word == "interrupted", (out, err)
+    assert float(when) - sent < 1.0, float(when) - sent

@@ -502,3 +502,168 @@ def test_nearest_free_none_and_bad_input():
     assert free.nearest_free(1.2, 2.9) == (2, 1)
     with pytest.raises(tn.InvalidInputError):
         free.nearest_free(math.nan, 0.0)
+
+
+# --- reliability: every public method answers right or raises InvalidInputError -----------------
+
+
+@pytest.mark.parametrize("bad", [0.5, 0.9, 1.0, "1", None, True, np.float64(1.0), (0,)])
+def test_cells_must_be_integers(bad):
+    grid = tn.OccupancyGrid(np.zeros((3, 3), bool))
+    for call in (grid.is_free, grid.cell_center):
+        for args, name in (((bad, 0), "row"), ((0, bad), "col")):
+            with pytest.raises(tn.InvalidInputError, match=name) as info:
+                call(*args)
+            assert type(info.value) is tn.InvalidInputError
+    # NumPy integers are integers.
+    assert grid.is_free(np.int64(2), np.uint8(1))
+    assert grid.cell_center(np.int32(2), np.int64(1)) == (1.5, 2.5)
+    assert not grid.is_free(2**70, 0) and not grid.is_free(-1, 0)
+
+
+@pytest.mark.parametrize(
+    "occupied",
+    [[[0, 1], [1]], [[True], [False, True]], [[0, 1], 1], [[0, None], [1, 0]], "ab", None],
+)
+def test_malformed_occupied_is_invalid_input(occupied):
+    with pytest.raises(tn.InvalidInputError, match="occupied"):
+        tn.OccupancyGrid(occupied)
+
+
+def test_grid_extent_must_be_finite():
+    with pytest.raises(tn.InvalidInputError, match="extent"):
+        tn.OccupancyGrid(np.zeros((2, 3), bool), resolution=1e308)
+    with pytest.raises(tn.InvalidInputError, match="extent"):
+        tn.OccupancyGrid(np.zeros((2, 3), bool), origin=(1.7e308, 0.0), resolution=1e307)
+    assert tn.OccupancyGrid(np.zeros((2, 3), bool), resolution=1e300).extent[1] == 3e300
+
+
+@pytest.mark.parametrize(
+    ("cells", "fragment"),
+    [
+        ([[0.5, 1.0]], "integers"),
+        (np.zeros((3,), np.int64), "(n, 2)"),
+        (np.zeros((2, 3), np.int64), "(n, 2)"),
+        ([[0, 1], [2]], "(n, 2)"),
+        (np.array([[2**63, 0]], np.uint64), "int64"),
+        ([[2**70, 0]], "integers"),
+        ([[2**62, 0]], "finite"),
+    ],
+)
+def test_cells_to_points_rejects_bad_cells(cells, fragment):
+    grid = tn.OccupancyGrid(np.zeros((3, 3), bool), resolution=1e300)
+    with pytest.raises(tn.InvalidInputError) as info:
+        grid.cells_to_points(cells)
+    assert fragment in str(info.value)
+    assert grid.cells_to_points([]).shape == (0, 2)
+
+
+def test_occupied_is_a_read_only_view_that_stays_read_only():
+    occ = np.random.default_rng(8).random((6, 7)) < 0.4
+    grid = tn.OccupancyGrid(occ)
+    view = grid.occupied
+    np.testing.assert_array_equal(view, occ)
+    assert not view.flags.writeable and not view.flags.owndata
+    for arr in (view, grid._inner.occupied()):
+        with pytest.raises(ValueError):
+            arr.setflags(write=True)
+        with pytest.raises(ValueError):
+            arr[0, 0] = not arr[0, 0]
+    # The view keeps the cells alive after the grid is gone.
+    del grid
+    np.testing.assert_array_equal(view, occ)
+
+
+def _exact_squared_distances(grid, x, y):
+    """Exact squared distances (cell units, as Fractions) from the point to every free cell,
+    the point taken in cell units as the core rounds it: ``(x - ox) / res - 0.5``."""
+    from fractions import Fraction
+
+    ox, oy = grid.origin
+    u = Fraction((x - ox) / grid.resolution - 0.5)
+    v = Fraction((y - oy) / grid.resolution - 0.5)
+    return {
+        (int(r), int(c)): (c - u) ** 2 + (r - v) ** 2 for r, c in np.argwhere(~grid.occupied)
+    }, max(abs(u), abs(v))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(1, 7),
+    st.integers(1, 7),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([1.0, 1e3, 1e6, 1e9, 1e12, 1e15]),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+)
+def test_nearest_free_far_away(rows, cols, seed, scale, fx, fy):
+    """Far from the grid the squared distances of a column's cells round to one number in
+    floats. The answer is the exact nearest cell (lowest row, then column, on exact ties)
+    whenever the candidates share a row or a column, and otherwise a cell whose exact
+    squared distance is within rounding of the best: 1e-12 of the point's distance times
+    the grid's size, in cells squared (the naive sum erred by the distance squared)."""
+    occ = np.random.default_rng(seed).random((rows, cols)) < 0.5
+    grid = tn.OccupancyGrid(occ, resolution=0.5, origin=(-1.0, 2.0))
+    x, y = fx * scale, fy * scale + 3.0
+    got = grid.nearest_free(x, y)
+    d2, far = _exact_squared_distances(grid, x, y)
+    if not d2:
+        assert got is None
+        return
+    best = min(d2.values())
+    if rows == 1 or cols == 1:
+        assert got == min(cell for cell, d in d2.items() if d == best)
+    else:
+        assert d2[got] - best <= 1e-12 * (1 + far) * (rows + cols), (got, d2)
+
+
+def test_nearest_free_at_huge_magnitudes():
+    grid = tn.OccupancyGrid(np.zeros((10, 10), bool))
+    assert grid.nearest_free(1e15, 9.5) == (9, 9)
+    assert grid.nearest_free(9.5, -1e15) == (0, 9)
+    for x, y in [(1e150, 9.5), (9.5, -1e16), (1e300, 1e300)]:
+        with pytest.raises(tn.InvalidInputError, match="2\\^53"):
+            grid.nearest_free(x, y)
+
+
+OVERSIZED = """
+import numpy as np, trinav as tn
+for shape in [(100000, 100000), (40000, 40000), (16385, 16384)]:
+    for value in (np.False_, np.int8(0)):
+        try:
+            tn.OccupancyGrid(np.broadcast_to(value, shape))
+        except tn.InvalidInputError as exc:
+            assert str(shape) in str(exc) and "cells" in str(exc), exc
+        else:
+            raise SystemExit(f"{shape} accepted")
+print("refused")
+"""
+
+
+def test_oversized_arrays_are_refused_before_any_copy(run_capped):
+    """Shape checked first: a 100000 x 100000 view (no memory of its own) is refused within
+    a 1 GB address space, where a single copy of it would need 10 GB."""
+    out = run_capped(OVERSIZED, memory_mb=1000, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "refused", out.stderr
+
+
+COPY_ONCE = """
+import numpy as np, trinav as tn
+def peak():
+    return next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM")) << 10
+occ = np.zeros((4096, 8192), bool)  # 32 MiB of bools, every page touched
+occ[::3] = True
+with open("/proc/self/clear_refs", "w") as f:  # the peak restarts from the current size
+    f.write("5")
+before = peak()
+grid = tn.OccupancyGrid(occ)
+print((peak() - before) / occ.nbytes)
+"""
+
+
+def test_an_array_grid_copies_its_cells_once(run_capped):
+    """A C-contiguous bool array is copied once, into the core; `occupied` is a view of it.
+    (Three copies were made before: NumPy's, the binding's and the Python view's.)"""
+    out = run_capped(COPY_ONCE, memory_mb=1500, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout) < 1.5, out.stdout

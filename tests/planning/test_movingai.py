@@ -389,3 +389,64 @@ def test_corner_cutting_never_longer_on_real_map(loaded, check_path):
             allow_corner_cutting=True,
         )
         assert cut.cost <= s.optimal_length + TOLERANCE
+
+
+def test_default_search_matches_optimal_lengths(movingai_map, loaded, check_path):
+    """The default call (heuristic and method "auto") on the sampled rows of every map:
+    legal paths of the published optimal length, by the search the twin's choice names."""
+    from trinav.reference import astar as reference
+
+    name = movingai_map
+    grid, scens = loaded(name)
+    choice = reference.resolve(grid.occupied.tolist(), "auto", "auto", False)
+    failures = []
+    for i in _sample_rows(scens, name):
+        s = scens[i]
+        path = tn.astar(grid, s.start_xy, s.goal_xy)
+        assert (path.heuristic, path.method) == choice
+        check_path(grid, path, (s.start[1], s.start[0]), (s.goal[1], s.goal[0]))
+        if abs(path.cost - s.optimal_length) >= TOLERANCE:
+            failures.append((i, s.start, s.goal, s.optimal_length, path.cost))
+    assert not failures, failures
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        pytest.param("type octile\nheight 0\nwidth 4\nmap\n", ">= 1", id="zero-height"),
+        pytest.param("type octile\nheight -2\nwidth 4\nmap\n....\n", ">= 1", id="negative"),
+        pytest.param("type octile\nheight 20000\nwidth 20000\nmap\n", "cells", id="too-big"),
+    ],
+)
+def test_map_bad_sizes(tmp_path, text, fragment):
+    path = _write(tmp_path, "bad.map", text)
+    with pytest.raises(tn.InvalidInputError, match=fragment) as info:
+        tn.movingai.load_map(path)
+    assert "bad.map" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "row, fragment",
+    [
+        pytest.param("0\tm.map\t4\t3\t0\t0\t3\t2\tnan", "optimal_length", id="nan-length"),
+        pytest.param("0\tm.map\t4\t3\t0\t0\t3\t2\tinf", "optimal_length", id="inf-length"),
+        pytest.param("0\tm.map\t4\t3\t0\t0\t3\t2\t-1.5", "optimal_length", id="negative"),
+        pytest.param("0\tm.map\t4\t3\t-1\t0\t3\t2\t3.8", "coordinates", id="negative-x"),
+        pytest.param("0\tm.map\t0\t3\t0\t0\t3\t2\t3.8", "sizes", id="zero-width"),
+    ],
+)
+def test_scen_bad_numbers(tmp_path, row, fragment):
+    path = _write(tmp_path, "bad.map.scen", f"version 1\n{SCEN_OK_ROW}\n{row}\n")
+    with pytest.raises(tn.InvalidInputError, match=fragment) as info:
+        tn.movingai.load_scenarios(path)
+    assert "bad.map.scen:3" in str(info.value)
+
+
+@pytest.mark.parametrize("reader", ["load_map", "load_scenarios"])
+def test_readers_take_paths_only(tmp_path, reader):
+    read = getattr(tn.movingai, reader)
+    for bad in (None, 3, ["a.map"]):
+        with pytest.raises(tn.InvalidInputError, match="path"):
+            read(bad)
+    with pytest.raises(FileNotFoundError):
+        read(tmp_path / "missing.map")

@@ -402,6 +402,34 @@ def test_bad_path_and_grid_rejected(small, backend):
         bad = tn.Path(np.zeros((len(c), 2)), 0.0, c)
         with pytest.raises(tn.InvalidInputError):
             tn.simplify_path(bad, grid, backend=backend)
+    # Cells that are not (n, 2) integers are refused, not cast or reshaped.
+    for cells in (np.array([[0.0, 0.0], [1.4, 1.0]]), np.array([0, 0, 1]), [[0, 0], [1]]):
+        bad = tn.Path(np.zeros((2, 2)), 0.0, cells)
+        with pytest.raises(tn.InvalidInputError, match="cells"):
+            tn.simplify_path(bad, grid, backend=backend)
+
+
+@pytest.mark.parametrize("backend", ["rust", "python"])
+def test_out_of_grid_cells_get_the_same_error(small, backend):
+    """Both backends name the first cell outside the grid, negative or too large, alike."""
+    grid, _ = small
+    for cells in ([(0, 0), (-1, 1), (9, 9)], [(0, 0), (5, 1)]):
+        c = np.array(cells, dtype=np.int64)
+        bad = tn.Path(np.zeros((len(c), 2)), 0.0, c)
+        with pytest.raises(tn.InvalidInputError) as info:
+            tn.simplify_path(bad, grid, backend=backend)
+        assert f"path cell 1 {tuple(cells[1])} is outside the 5 x 5 grid" in str(info.value)
+
+
+def test_segment_is_free_checks_its_cells(small):
+    grid, _ = small
+    for bad in ([0, 1, 2], [[0, 1]], [0.5, 1], "ab", [[0], [1, 2]]):
+        with pytest.raises(tn.InvalidInputError, match="a must be"):
+            tn.segment_is_free(grid, bad, (1, 1))
+    assert tn.segment_is_free(grid, np.array([0, 0]), (4, 4))
+    assert not tn.segment_is_free(grid, (0, 0), (2**40, 0))  # outside the grid
+    with pytest.raises(tn.InvalidInputError, match="b must be"):
+        tn.segment_is_free(grid, (0, 0), (2**70, 0))  # no integer type holds it
 
 
 def test_bad_backend_rejected(small):

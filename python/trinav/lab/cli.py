@@ -47,7 +47,8 @@ def _plan(args: argparse.Namespace) -> int:
         f"{int(grid.occupied.sum())} cells occupied ({(t1 - t0) * 1e3:.2f} ms)"
     )
     print(
-        f"A* ({args.heuristic}, {args.backend}): {len(path)} cells, cost {path.cost:.4f} m, "
+        f"A* ({path.heuristic}, {path.method}, {args.backend}): {len(path)} cells, "
+        f"cost {path.cost:.4f} m, "
         f"{path.expanded} expanded ({(t2 - t1) * 1e3:.2f} ms)"
     )
     print(
@@ -173,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resolution", type=float, default=0.25, help="grid cell size (m)")
     p.add_argument("--radius", type=float, default=0.3, help="robot radius (m)")
     p.add_argument("--margin", type=float, default=0.05, help="extra inflation (m)")
-    p.add_argument("--heuristic", default="euclidean", choices=HEURISTICS)
+    p.add_argument("--heuristic", default="auto", choices=HEURISTICS)
     p.add_argument("--backend", default="rust", choices=("rust", "python"))
     p.set_defaults(func=_plan)
     r = sub.add_parser("run", help="drive a scenario (default: the reference scenario)")

@@ -133,7 +133,8 @@ class OccupancyGrid:
         c = cell_array("cells", cells)
         ox, oy = self._origin
         res = self._resolution
-        out = np.column_stack((ox + (c[:, 1] + 0.5) * res, oy + (c[:, 0] + 0.5) * res))
+        with np.errstate(over="ignore"):  # checked right below
+            out = np.column_stack((ox + (c[:, 1] + 0.5) * res, oy + (c[:, 0] + 0.5) * res))
         if not np.isfinite(out).all():
             bad = c[np.argwhere(~np.isfinite(out))[0][0]]
             raise InvalidInputError(f"cell {tuple(int(v) for v in bad)} has no finite centre")
@@ -149,9 +150,11 @@ class OccupancyGrid:
         """The free cell whose centre is nearest to ``(x, y)`` (m) (ties: lowest row, then
         col), or None when no cell is free.
 
-        Exact at any distance up to ``2**53`` cells from the origin along x or y (beyond,
+        Right at any distance up to ``2**53`` cells from the origin along x or y (beyond,
         a float no longer tells neighbouring cells apart, and the point is refused with
-        :class:`~trinav.errors.InvalidInputError`).
+        :class:`~trinav.errors.InvalidInputError`): cells of one row or column are told
+        apart exactly however far the point, any two others up to rounding (about 1e-16 of
+        the point's distance times the grid's size).
         """
         return self._inner.nearest_free(finite("x", x), finite("y", y))
 

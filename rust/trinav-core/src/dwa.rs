@@ -34,6 +34,10 @@ pub const N_CRITICS: usize = 5;
 /// Names of the critics, in the order of [`Candidate::critics`] and [`Weights::as_array`].
 pub const CRITICS: [&str; N_CRITICS] = ["goal", "speed", "heading", "obstacle", "path"];
 
+/// [`plan`] refuses coordinates (m) and rollout reaches beyond this: every position of a
+/// rollout then stays below it, and squared distances stay finite numbers.
+pub const MAX_COORDINATE: f64 = 1e150;
+
 /// Weights of the critics (all >= 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Weights {
@@ -517,7 +521,7 @@ fn simulate_all(
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a bad configuration, a non-finite state, goal or path point,
-/// or an empty path.
+/// an empty path, or coordinates beyond [`MAX_COORDINATE`].
 pub fn plan(
     cfg: &DwaConfig,
     model: &UnicycleModel,
@@ -540,6 +544,18 @@ pub fn plan(
                 p[k]
             )));
         }
+    }
+    // Speeds move monotonically from the state's towards the limits (stable lags), so a
+    // rollout moves at most `fastest * predict_time` from the state.
+    let fastest = cfg.v_min.abs().max(cfg.v_max.abs()).max(state[3].abs());
+    let reach = state[0].abs().max(state[1].abs()) + fastest * cfg.predict_time;
+    let far = |q: [f64; 2]| q[0].abs().max(q[1].abs()) > MAX_COORDINATE;
+    // No NaN here: everything is finite, and a product that overflows is +inf.
+    if reach > MAX_COORDINATE || far(goal) || path.is_some_and(|p| p.iter().any(|&q| far(q))) {
+        return Err(Error::InvalidInput(format!(
+            "positions and the rollout's reach (|state x, y| + fastest speed * predict_time \
+             = {reach:e} m) must be at most {MAX_COORDINATE:e} m, as must the goal and the path"
+        )));
     }
     let local_goal = match path {
         Some(p) => lookahead_point(

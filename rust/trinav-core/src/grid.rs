@@ -39,7 +39,9 @@ impl OccupancyGrid {
     ///
     /// # Errors
     /// [`Error::InvalidInput`] for an empty grid, a length that is not `rows * cols`, too many
-    /// cells, a non-positive or non-finite resolution or a non-finite origin.
+    /// cells, a non-positive or non-finite resolution, a non-finite origin, or a resolution
+    /// so large that the extent or a path length (up to `2 * rows * cols * resolution`) is
+    /// not a finite number.
     pub fn new(
         occupied: Vec<bool>,
         rows: usize,
@@ -57,7 +59,8 @@ impl OccupancyGrid {
         check_positive("resolution", resolution)?;
         check_finite("origin x", origin[0])?;
         check_finite("origin y", origin[1])?;
-        // Every cell centre and the extent must be finite numbers too.
+        // Every cell centre, the extent and the length of any path (at most two steps per
+        // cell) must be finite numbers too.
         let far = [
             origin[0] + cols as f64 * resolution,
             origin[1] + rows as f64 * resolution,
@@ -67,6 +70,12 @@ impl OccupancyGrid {
                 "a {rows} x {cols} grid of resolution {resolution} from origin ({}, {}) reaches \
                  ({}, {}): its extent must be finite",
                 origin[0], origin[1], far[0], far[1]
+            )));
+        }
+        if !(n as f64 * resolution * 2.0).is_finite() {
+            return Err(Error::InvalidInput(format!(
+                "resolution {resolution} is too large for a {rows} x {cols} grid: path lengths \
+                 would overflow"
             )));
         }
         Ok(Self {
@@ -247,12 +256,13 @@ impl OccupancyGrid {
     /// column), or `None` when no cell is free. A linear scan: it runs once per plan, not
     /// per step.
     ///
-    /// Exact at any distance: cells are compared through the difference of their squared
+    /// Right at any distance: cells are compared through the difference of their squared
     /// distances, `(c1 - c2)(c1 + c2 - 2u) + (r1 - r2)(r1 + r2 - 2v)` with `(u, v)` the
     /// point in cell units, not through the squared distances themselves (which, for a
-    /// point far away, round to the same number for cells of one column). Two cells of a
-    /// row or a column are then told apart exactly, any two others up to a relative
-    /// 1e-16 of their distance.
+    /// point far away, round to the same number for every cell of a column). Two cells of
+    /// one row or one column are told apart exactly (for `(u, v)` as rounded), any two
+    /// others unless their squared distances agree to within about 1e-16 of the point's
+    /// distance times the grid's size, in cells squared.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] for a NaN or infinite coordinate, or a point more than

@@ -15,14 +15,18 @@ pub fn simplify_cells<'py>(
     epsilon: f64,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let raw: &[[i64; 2]] = rows("cells", &cells)?;
+    let (n_rows, n_cols) = (grid.grid().rows(), grid.grid().cols());
+    // Copied before the GIL is released; negative cells get the core's out-of-grid message.
     let cells: Vec<(usize, usize)> = raw
         .iter()
         .enumerate()
         .map(|(i, &[r, c])| {
             let ok = |v: i64| usize::try_from(v).ok();
-            ok(r)
-                .zip(ok(c))
-                .ok_or_else(|| invalid(format!("path cell {i} ({r}, {c}) has a negative index")))
+            ok(r).zip(ok(c)).ok_or_else(|| {
+                invalid(format!(
+                    "path cell {i} ({r}, {c}) is outside the {n_rows} x {n_cols} grid"
+                ))
+            })
         })
         .collect::<PyResult<_>>()?;
     let keep = py

@@ -16,7 +16,7 @@ use super::scan_maps::pack8;
 
 /// A map is cluttered when at least `EDGE_NUM / EDGE_DEN` (a quarter) of its free cells
 /// have a blocked 8-neighbour. On the measured maps (`docs/search.md`) the open ones have
-/// at most 0.14 and the cluttered ones at least 0.34.
+/// at most 0.13 and the cluttered ones at least 0.33.
 pub const EDGE_NUM: u64 = 1;
 /// See [`EDGE_NUM`].
 pub const EDGE_DEN: u64 = 4;

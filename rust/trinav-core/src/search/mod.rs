@@ -235,7 +235,17 @@ fn plan(
     };
     // Also after an interruption: what the search wrote is cleared for the next one.
     memory.give(grid, scratch);
-    found?.ok_or_else(|| Error::NoPath(format!("no path from start cell {start:?} to goal cell {goal:?}")))
+    let path = found?
+        .ok_or_else(|| Error::NoPath(format!("no path from start cell {start:?} to goal cell {goal:?}")))?;
+    if !path.cost.is_finite() {
+        // Only a grid rasterised at an absurd resolution gets here (`OccupancyGrid::new`
+        // refuses such grids).
+        return Err(Error::InvalidInput(format!(
+            "the path's cost overflows at resolution {}",
+            grid.resolution()
+        )));
+    }
+    Ok(path)
 }
 
 /// Checks that `start` and `goal` are inside the grid and free.
