@@ -73,8 +73,11 @@ def test_rust_first_search(benchmark, grid_1024, heuristic):
     benchmark.group = GROUP
     occ, _, start, goal = grid_1024
 
+    # A named heuristic runs with plain A*: the first search beside the reused rust[...-astar].
+    method = "auto" if heuristic == "auto" else "astar"
+
     def fresh_grid():
-        return (tn.OccupancyGrid(occ), start, goal), {"heuristic": heuristic}
+        return (tn.OccupancyGrid(occ), start, goal), {"heuristic": heuristic, "method": method}
 
     path = benchmark.pedantic(tn.astar, setup=fresh_grid, rounds=15, iterations=1)
     benchmark.extra_info.update(cost=path.cost, expanded=path.expanded)

@@ -107,8 +107,8 @@ pub(crate) fn resolve(options: AStarOptions, openness: Openness) -> (Heuristic, 
         Heuristic::Auto => Heuristic::Octile,
         h => h,
     };
-    // Jump point search on both kinds of map: with the bfs bound it was the faster method
-    // on four of the six cluttered maps measured, and as fast on one more.
+    // Jump point search on both kinds of map: with the bfs bound neither method was
+    // faster throughout on the cluttered maps measured (the count dominates both).
     let method = match options.method {
         Method::Auto if options.allow_corner_cutting => Method::AStar,
         Method::Auto => Method::JumpPoint,
