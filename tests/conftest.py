@@ -123,9 +123,20 @@ CAP = 1536 << 20
 
 
 def _run_capped(
-    code: str, *, timeout: float = 120.0, memory: int = CAP, cwd: str | None = None
+    code: str,
+    *,
+    timeout: float = 120.0,
+    memory: int | None = None,
+    memory_mb: int | None = None,
+    cwd: str | None = None,
+    **popen,
 ) -> subprocess.CompletedProcess[str]:
-    prologue = f"import resource\nresource.setrlimit(resource.RLIMIT_AS, ({memory}, {memory}))\n"
+    """Run `code` (dedented) in a fresh Python with its address space capped at `memory`
+    bytes (or `memory_mb` MiB; default :data:`CAP`) and a wall-clock `timeout` (s): a crash,
+    a runaway allocation or a hang then fails the calling test instead of the whole run.
+    Returns the CompletedProcess (text output); a timeout fails the test."""
+    limit = memory if memory is not None else (memory_mb << 20 if memory_mb else CAP)
+    prologue = f"import resource\nresource.setrlimit(resource.RLIMIT_AS, ({limit}, {limit}))\n"
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONFAULTHANDLER="1")
     try:
         return subprocess.run(
@@ -135,6 +146,7 @@ def _run_capped(
             timeout=timeout,
             env=env,
             cwd=cwd,
+            **popen,
         )
     except subprocess.TimeoutExpired as exc:
         pytest.fail(f"no answer within {timeout} s; output so far: {exc.stderr!r}"[-2000:])

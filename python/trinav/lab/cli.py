@@ -159,8 +159,9 @@ def _plan(args: argparse.Namespace) -> int:
         f"{int(grid.occupied.sum())} cells occupied ({(t1 - t0) * 1e3:.2f} ms)"
     )
     print(
-        f"A* ({args.heuristic}, {args.method}, {args.backend}): {len(path)} cells, cost "
-        f"{path.cost:.4f} m, {path.expanded} expanded ({(t2 - t1) * 1e3:.2f} ms)"
+        f"A* ({path.heuristic}, {path.method}, {args.backend}): {len(path)} cells, "
+        f"cost {path.cost:.4f} m, "
+        f"{path.expanded} expanded ({(t2 - t1) * 1e3:.2f} ms)"
     )
     print(
         f"simplified: {len(short)} waypoints, length {short.cost:.4f} m ({(t3 - t2) * 1e3:.2f} ms)"

@@ -81,7 +81,12 @@ impl PyUnicycleModel {
         let cells = m
             .checked_mul(n + 1)
             .filter(|&c| c <= MAX_BATCH_STATES)
-            .ok_or_else(|| invalid(format!("a batch of {m} x {} states exceeds {MAX_BATCH_STATES}", n + 1)))?;
+            .ok_or_else(|| {
+                invalid(format!(
+                    "a batch of {m} x {} states exceeds {MAX_BATCH_STATES}",
+                    n + 1
+                ))
+            })?;
         // Copied while the GIL is held: another thread may rewrite the caller's arrays.
         let s: Vec<[f64; 5]> = rows("states", &states)?.to_vec();
         let u: Vec<[f64; 2]> = rows("commands", &commands)?.to_vec();
