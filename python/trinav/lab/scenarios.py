@@ -57,7 +57,7 @@ from .._validate import short as _short
 from ..errors import InvalidInputError, NoPathError, ScenarioError
 from ..planning.astar import astar
 from ..planning.grid import OccupancyGrid
-from ..planning.world import World
+from ..planning.world import World, box_polygon
 from ..sim.scenario import Scenario, _robot_radius, from_dict, to_dict, validate
 from . import _bounded
 from ._bounded import _yaml
@@ -69,6 +69,8 @@ __all__ = [
     "random_forest",
     "corridor_gap",
     "u_trap",
+    "box_field",
+    "rooms",
     "suite",
     "validate",
     "has_path",
@@ -139,7 +141,9 @@ MAX_SUITE_N = 1000
 SUITE_FOREST_DENSITIES = (0.05, 0.1, 0.2)
 SUITE_GAP_WIDTHS = (1.0, 1.5, 2.5)
 SUITE_UTRAP_SHAPES = ((3.0, 3.0), (4.0, 3.0), (5.0, 4.0))  # (depth, width)
-SUITE_KINDS = ("forest", "gap", "utrap", "all")
+SUITE_BOX_DENSITIES = (0.03, 0.06, 0.1)
+SUITE_ROOM_GRIDS = ((2, 2), (2, 3), (3, 3))  # (rows, cols) of rooms
+SUITE_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "all", "shapes")
 
 #: Seeds are below 2**32: NumPy splits larger integers into 32-bit words, so ``[2**32, t]``
 #: would seed like ``[0, 1, t]``, and two seeds could draw the same scenario.
@@ -389,6 +393,124 @@ def u_trap(
     return _generate(name, s, build, clear, common)
 
 
+def box_field(
+    density: float = 0.05,
+    seed: int = 0,
+    size: Any = (20, 15),
+    side_range: Any = (0.4, 1.4),
+    robot_radius: float = 0.3,
+    *,
+    margin: float = DEFAULT_MARGIN,
+    plan_margin: float = DEFAULT_PLAN_MARGIN,
+    resolution: float = DEFAULT_RESOLUTION,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> Scenario:
+    """Rectangles (convex polygons) at uniform positions and angles over a ``size = (width,
+    height)`` (m) map: ``round(density * width * height)`` of them, each side uniform in
+    `side_range` (m). Boxes whose circumscribed circle would come within ``robot_radius +
+    margin`` of the start or goal are redrawn; start and goal are placed as in
+    :func:`random_forest`.
+    """
+    s = _seed(seed)
+    dens = non_negative("density", density)
+    w, h = _size(size)
+    lo, hi = _range("side_range", side_range)
+    rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
+    _grid_cells(w, h, common[1])
+    edge = clear + 0.5
+    _need(w > 2 * edge and h > 2 * edge, f"size {(w, h)} too small for robot_radius + margin")
+    n = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    name = f"boxes_density{dens:g}_size{w:g}x{h:g}_side{lo:g}-{hi:g}_robot{rr:g}_seed{s}"
+
+    def build(rng: np.random.Generator) -> Scenario | None:
+        sy, gy = rng.uniform(edge, h - edge, size=2)
+        sx, gx = edge, w - edge
+        boxes: list[NDArray[np.float64]] = []
+        for _ in range(100 * max(n, 1)):
+            if len(boxes) >= n:
+                break
+            cx, cy = rng.uniform(0, w), rng.uniform(0, h)
+            sides = rng.uniform(lo, hi, 2)
+            angle = rng.uniform(-math.pi, math.pi)
+            reach = 0.5 * math.hypot(*sides)
+            if min(math.hypot(cx - sx, cy - sy), math.hypot(cx - gx, cy - gy)) - reach < clear:
+                continue
+            boxes.append(box_polygon((cx, cy), sides, angle))
+        if len(boxes) < n:
+            return None
+        world = World(None, (0.0, w, 0.0, h), polygons=boxes)
+        return _placed(world, (sx, sy), (gx, gy), name, rr)
+
+    return _generate(name, s, build, clear, common)
+
+
+def rooms(
+    seed: int = 0,
+    grid: Any = (2, 3),
+    room_size: Any = (5.0, 4.0),
+    door_width: float = 1.0,
+    wall_thickness: float = 0.15,
+    robot_radius: float = 0.3,
+    *,
+    margin: float = DEFAULT_MARGIN,
+    plan_margin: float = DEFAULT_PLAN_MARGIN,
+    resolution: float = DEFAULT_RESOLUTION,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> Scenario:
+    """A floor plan: ``grid = (rows, cols)`` rooms of ``room_size = (width, height)`` (m)
+    separated by walls of `wall_thickness` (m, axis-aligned boxes), the outer walls being the
+    bounds. Every wall between two neighbouring rooms has one door of `door_width` (m) at a
+    uniform place along it (at least a wall thickness from its ends). The start is in the
+    bottom left room, the goal in the top right one, each at a uniform point at least
+    ``robot_radius + margin`` from the walls.
+    """
+    s = _seed(seed)
+    rows, cols = (_count(v, name, 100) for v, name in zip(_pair_ints(grid), ("grid rows", "grid cols")))
+    rw, rh = _size(room_size)
+    door = positive("door_width", door_width)
+    t = positive("wall_thickness", wall_thickness)
+    rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
+    w, h = cols * rw, rows * rh
+    _grid_cells(w, h, common[1])
+    _need(door + 2 * t <= min(rw, rh), f"door_width {door} does not fit in a {rw} x {rh} m room")
+    _need(min(rw, rh) > 2 * clear + t, f"rooms of {rw} x {rh} m are too small for the robot")
+    _obstacles(2.0 * rows * cols * 2, "the walls")
+    name = f"rooms_{rows}x{cols}_room{rw:g}x{rh:g}_door{door:g}_robot{rr:g}_seed{s}"
+
+    def build(rng: np.random.Generator) -> Scenario | None:
+        boxes = []
+        # Vertical walls between columns: x = c * rw, one door per room row.
+        for c in range(1, cols):
+            x = c * rw
+            for r in range(rows):
+                y0, y1 = r * rh, (r + 1) * rh
+                d = rng.uniform(y0 + t, y1 - t - door)
+                boxes += [(x - t / 2, x + t / 2, y0, d), (x - t / 2, x + t / 2, d + door, y1)]
+        # Horizontal walls between rows: y = r * rh, one door per room column.
+        for r in range(1, rows):
+            y = r * rh
+            for c in range(cols):
+                x0, x1 = c * rw, (c + 1) * rw
+                d = rng.uniform(x0 + t, x1 - t - door)
+                boxes += [(x0, d, y - t / 2, y + t / 2), (d + door, x1, y - t / 2, y + t / 2)]
+        inset = clear + t
+        start = (rng.uniform(inset, rw - inset), rng.uniform(inset, rh - inset))
+        goal = (w - rw + rng.uniform(inset, rw - inset), h - rh + rng.uniform(inset, rh - inset))
+        box_array = np.array(boxes, dtype=np.float64).reshape(-1, 4)
+        world = World(None, (0.0, w, 0.0, h), boxes=box_array)
+        return _placed(world, start, goal, name, rr)
+
+    return _generate(name, s, build, clear, common)
+
+
+def _pair_ints(value: Any) -> tuple[Any, Any]:
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"grid must be a pair of integers, got {_short(value)}") from None
+    return a, b
+
+
 def suite(
     kind: str = "all", n: int = 1, seed: int = 0, robot_radius: float = 0.3
 ) -> list[Scenario]:
@@ -397,7 +519,10 @@ def suite(
     ``"forest"``: :func:`random_forest` at densities ``SUITE_FOREST_DENSITIES`` (0.05, 0.1,
     0.2 circles per m^2); ``"gap"``: :func:`corridor_gap` with gap widths
     ``SUITE_GAP_WIDTHS`` (1.0, 1.5, 2.5 m); ``"utrap"``: :func:`u_trap` with
-    ``(depth, width)`` in ``SUITE_UTRAP_SHAPES``; ``"all"``: the three in that order.
+    ``(depth, width)`` in ``SUITE_UTRAP_SHAPES``; ``"all"``: the three in that order;
+    ``"boxes"``: :func:`box_field` at densities ``SUITE_BOX_DENSITIES`` (0.03, 0.06, 0.1
+    boxes per m^2); ``"rooms"``: :func:`rooms` with ``(rows, cols)`` in ``SUITE_ROOM_GRIDS``;
+    ``"shapes"``: boxes and rooms.
     """
     if not isinstance(kind, str) or kind not in SUITE_KINDS:
         raise InvalidInputError(f"kind must be one of {SUITE_KINDS}, got {_short(kind)}")
@@ -423,6 +548,14 @@ def suite(
             for dep, wid in SUITE_UTRAP_SHAPES
             for s in seeds
         ]
+    if kind in ("boxes", "shapes"):
+        out += [
+            box_field(dens, s, robot_radius=robot_radius)
+            for dens in SUITE_BOX_DENSITIES
+            for s in seeds
+        ]
+    if kind in ("rooms", "shapes"):
+        out += [rooms(s, g, robot_radius=robot_radius) for g in SUITE_ROOM_GRIDS for s in seeds]
     return out
 
 
@@ -492,6 +625,20 @@ def _generate(
         f"{name}: no scenario with free start and goal and a path (grid {res} m, inflation "
         f"{infl} m) in {attempts} attempts; relax the parameters or raise max_attempts"
     )
+
+
+def _placed(
+    world: World,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    name: str,
+    robot_radius: float,
+) -> Scenario:
+    """The scenario in `world` from `start` (heading at the goal) to `goal`."""
+    sx, sy = float(start[0]), float(start[1])
+    gx, gy = float(goal[0]), float(goal[1])
+    theta = math.atan2(gy - sy, gx - sx)
+    return Scenario(world, (sx, sy, theta), (gx, gy), name=name, robot_radius=robot_radius)
 
 
 def _scenario(
