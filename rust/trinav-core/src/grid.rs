@@ -84,77 +84,7 @@ impl OccupancyGrid {
     /// [`Error::InvalidInput`] for a non-positive resolution, a negative or non-finite
     /// inflation, or a grid that would exceed [`MAX_CELLS`].
     pub fn from_world(world: &World, resolution: f64, inflation: f64) -> Result<Self> {
-        check_positive("resolution", resolution)?;
-        check_finite("inflation", inflation)?;
-        if inflation < 0.0 {
-            return Err(Error::InvalidInput(format!(
-                "inflation must be >= 0, got {inflation}"
-            )));
-        }
-        let b = world.bounds();
-        let cols_f = ((b.xmax - b.xmin) / resolution).ceil();
-        let rows_f = ((b.ymax - b.ymin) / resolution).ceil();
-        // Negated so that a NaN size (overflowing bounds) is refused too.
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        if !(cols_f * rows_f <= MAX_CELLS as f64) {
-            return Err(Error::InvalidInput(format!(
-                "resolution {resolution} gives a {rows_f} x {cols_f} grid, more than {MAX_CELLS} cells"
-            )));
-        }
-        let (rows, cols) = (rows_f as usize, cols_f as usize);
-        let origin = [b.xmin, b.ymin];
-        let mut occupied = vec![false; rows * cols];
-
-        // Walls: a cell is occupied when part of it is closer than `inflation` to a wall.
-        for row in 0..rows {
-            let ylo = origin[1] + row as f64 * resolution;
-            let yhi = ylo + resolution;
-            let row_blocked = ylo < b.ymin + inflation || yhi > b.ymax - inflation;
-            for col in 0..cols {
-                let xlo = origin[0] + col as f64 * resolution;
-                let xhi = xlo + resolution;
-                if row_blocked || xlo < b.xmin + inflation || xhi > b.xmax - inflation {
-                    occupied[row * cols + col] = true;
-                }
-            }
-        }
-
-        // Circles: visit only the cells of each inflated circle's bounding box.
-        for [cx, cy, r] in world.circles() {
-            let reach = r + inflation;
-            let reach2 = reach * reach;
-            let span = |lo: f64, o: f64, n: usize| -> Option<(usize, usize)> {
-                let a = ((lo - reach - o) / resolution).floor();
-                let z = ((lo + reach - o) / resolution).floor();
-                if z < 0.0 || a >= n as f64 {
-                    return None;
-                }
-                Some((a.max(0.0) as usize, (z as usize).min(n - 1)))
-            };
-            let (Some((c0, c1)), Some((r0, r1))) = (span(cx, origin[0], cols), span(cy, origin[1], rows))
-            else {
-                continue;
-            };
-            for row in r0..=r1 {
-                let ylo = origin[1] + row as f64 * resolution;
-                let dy = cy.clamp(ylo, ylo + resolution) - cy;
-                for col in c0..=c1 {
-                    let xlo = origin[0] + col as f64 * resolution;
-                    let dx = cx.clamp(xlo, xlo + resolution) - cx;
-                    if dx * dx + dy * dy < reach2 {
-                        occupied[row * cols + col] = true;
-                    }
-                }
-            }
-        }
-        Ok(Self {
-            rows,
-            cols,
-            resolution,
-            origin,
-            occupied,
-            search: SearchCache::default(),
-        })
+        crate::geometry::raster::grid_from_world(world, resolution, inflation, &crate::cancel::Never)
     }
 
     /// Number of rows (y direction).

@@ -1,0 +1,217 @@
+//! A bounding-volume hierarchy over the obstacles' bounding boxes.
+//!
+//! Built top down: each node splits its obstacles at the median of their box centres
+//! along the longer side of the centres' extent (so the depth is `log2(n / LEAF)` whatever
+//! the layout, duplicates included), down to leaves of at most [`LEAF`] obstacles. The
+//! obstacles are reordered so that every leaf's are consecutive, which also keeps
+//! neighbours in space together in memory. Nodes are stored depth first (a node's left
+//! child follows it); about 20 bytes per obstacle; the build costs `O(n log n)`, about
+//! 50 ms for 180,000 obstacles.
+//!
+//! The search is a plain loop with a fixed stack and no panic path (every access is a
+//! `get`), since it runs inside the distance query's slow path (see `index.rs`).
+//! parry2d's `Bvh` was measured for this role and is not used: it builds in about 0.15 s
+//! for 180,000 boxes and its best-first search goes through closures behind a call
+//! (`docs/geometry.md`).
+
+use super::shapes::Rect;
+
+/// Obstacles per leaf, at most.
+pub(crate) const LEAF: usize = 4;
+
+/// `b == 0`: an inner node, right child at `a` (the left one follows this node);
+/// `b > 0`: a leaf with the obstacles `a .. a + b` (in tree order).
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    r: Rect,
+    a: u32,
+    b: u32,
+}
+
+/// See the module documentation.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Tree {
+    nodes: Vec<Node>,
+}
+
+impl Tree {
+    /// The tree over obstacles with bounding boxes `boxes`, and the tree order: position
+    /// `k` of the tree holds obstacle `order[k]` of `boxes`.
+    pub fn new(boxes: &[Rect]) -> (Tree, Vec<u32>) {
+        // Centres (doubled) beside the obstacle numbers: the splits move these values, not
+        // indices into `boxes`.
+        let mut items: Vec<([f64; 2], u32)> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| ([b.x0 + b.x1, b.y0 + b.y1], i as u32))
+            .collect();
+        let mut tree = Tree {
+            nodes: Vec::with_capacity(2 * boxes.len() / LEAF + 1),
+        };
+        if !boxes.is_empty() {
+            tree.split(boxes, &mut items, 0);
+        }
+        (tree, items.into_iter().map(|(_, i)| i).collect())
+    }
+
+    /// Builds the subtree of `items`, which sit at `offset` in the tree order; returns its
+    /// box.
+    fn split(&mut self, boxes: &[Rect], items: &mut [([f64; 2], u32)], offset: usize) -> Rect {
+        let me = self.nodes.len();
+        if items.len() <= LEAF {
+            let r = items[1..]
+                .iter()
+                .fold(boxes[items[0].1 as usize], |r, it| r.union(&boxes[it.1 as usize]));
+            self.nodes.push(Node {
+                r,
+                a: offset as u32,
+                b: items.len() as u32,
+            });
+            return r;
+        }
+        self.nodes.push(Node {
+            r: boxes[items[0].1 as usize],
+            a: 0,
+            b: 0,
+        });
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (c, _) in items.iter() {
+            for k in 0..2 {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+        let axis = usize::from(hi[0] - lo[0] < hi[1] - lo[1]);
+        let mid = items.len() / 2;
+        items.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+        let (left, right) = items.split_at_mut(mid);
+        let rl = self.split(boxes, left, offset);
+        self.nodes[me].a = self.nodes.len() as u32;
+        let rr = self.split(boxes, right, offset + mid);
+        let r = rl.union(&rr);
+        self.nodes[me].r = r;
+        r
+    }
+
+    /// Bytes held.
+    pub fn memory(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<Node>()
+    }
+
+    /// Depth-first branch and bound, nearer child first. Visits the nodes whose
+    /// `bound(box)` is below `best` (or equal to it, with `TIES`), calling
+    /// `leaf(obstacle, best)` for each obstacle (its tree position) of the leaves reached;
+    /// `leaf` returns the new `best` (never larger). Returns the final `best`. A `leaf`
+    /// that returns minus infinity ends the search.
+    #[inline(always)]
+    pub fn search<const TIES: bool>(
+        &self,
+        mut best: f64,
+        bound: impl Fn(&Rect) -> f64,
+        mut leaf: impl FnMut(usize, f64) -> f64,
+    ) -> f64 {
+        let visit = |lb: f64, best: f64| if TIES { lb <= best } else { lb < best };
+        let Some(root) = self.nodes.first() else {
+            return best;
+        };
+        if !visit(bound(&root.r), best) {
+            return best;
+        }
+        // At most one sibling waits per level (fewer than 31 levels for 2^30 obstacles).
+        let mut stack = [(0.0f64, 0u32); 64];
+        let mut sp = 0usize;
+        let mut cur = 0usize;
+        loop {
+            let mut next = None;
+            if let Some(node) = self.nodes.get(cur) {
+                if node.b > 0 {
+                    for e in node.a..node.a + node.b {
+                        best = leaf(e as usize, best);
+                    }
+                } else if let (Some(l), Some(r)) = (self.nodes.get(cur + 1), self.nodes.get(node.a as usize))
+                {
+                    let (ll, lr) = (bound(&l.r), bound(&r.r));
+                    let (near, ln, far, lf) = if lr < ll {
+                        (node.a as usize, lr, cur + 1, ll)
+                    } else {
+                        (cur + 1, ll, node.a as usize, lr)
+                    };
+                    if visit(lf, best) {
+                        if let Some(slot) = stack.get_mut(sp) {
+                            *slot = (lf, far as u32);
+                            sp += 1;
+                        }
+                    }
+                    if visit(ln, best) {
+                        next = Some(near);
+                    }
+                }
+            }
+            cur = match next {
+                Some(n) => n,
+                None => loop {
+                    let Some(&(lb, n)) = sp.checked_sub(1).and_then(|t| stack.get(t)) else {
+                        return best;
+                    };
+                    sp -= 1;
+                    if visit(lb, best) {
+                        break n as usize;
+                    }
+                },
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_rng::Lcg;
+
+    #[test]
+    fn search_finds_every_box_within_the_bound() {
+        let mut rng = Lcg::new(2);
+        for n in [1, 3, 4, 5, 17, 64, 1000] {
+            let mut boxes: Vec<Rect> = (0..n)
+                .map(|_| {
+                    let (x, y) = (rng.unit() * 100.0, rng.unit() * 100.0);
+                    Rect {
+                        x0: x,
+                        x1: x + rng.unit() * 5.0,
+                        y0: y,
+                        y1: y + rng.unit() * 5.0,
+                    }
+                })
+                .collect();
+            if n > 10 {
+                boxes[3] = boxes[5]; // duplicates are fine
+            }
+            let (tree, order) = Tree::new(&boxes);
+            let mut sorted = order.clone();
+            sorted.sort();
+            assert_eq!(sorted, (0..n as u32).collect::<Vec<_>>());
+            for _ in 0..50 {
+                let (x, y) = (rng.unit() * 100.0, rng.unit() * 100.0);
+                let p = Rect {
+                    x0: x,
+                    x1: x,
+                    y0: y,
+                    y1: y,
+                };
+                let d = |r: &Rect| r.lowest_over(&p);
+                let want = boxes.iter().map(d).fold(f64::INFINITY, f64::min);
+                let got =
+                    tree.search::<false>(f64::INFINITY, d, |e, best| best.min(d(&boxes[order[e] as usize])));
+                assert_eq!(got, want);
+                // Every box within 10 m is reached.
+                let mut seen = vec![];
+                tree.search::<true>(10.0, d, |e, best| {
+                    seen.push(order[e] as usize);
+                    best
+                });
+                let all: Vec<usize> = (0..n).filter(|&e| d(&boxes[e]) <= 10.0).collect();
+                assert!(all.iter().all(|e| seen.contains(e)));
+            }
+        }
+    }
+}
