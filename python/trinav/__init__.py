@@ -32,7 +32,7 @@ from .planning import movingai
 from .planning.astar import Path, astar
 from .planning.grid import OccupancyGrid
 from .planning.simplify import segment_is_free, simplify_path
-from .planning.world import World
+from .planning.world import World, box_polygon
 from .sim.navigator import ARCHITECTURES, NavConfig, Navigator, NavResult
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
 from .sim.scenario import Scenario
@@ -50,6 +50,7 @@ def __getattr__(name: str):
 __all__ = [
     "__version__",
     "World",
+    "box_polygon",
     "OccupancyGrid",
     "Path",
     "astar",

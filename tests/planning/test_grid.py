@@ -20,6 +20,18 @@ TOL = 1e-9
 # --- an independent NumPy rasteriser -------------------------------------------------------------
 
 
+def cells_along(lo, hi, res):
+    """Cells of `res` from `lo` that cover up to `hi`: the fewest `n` with
+    ``lo + n * res >= hi`` in floating point (a plain ceil of ``(hi - lo) / res`` can count
+    one more, a column that starts at `hi` itself)."""
+    n = max(1, math.ceil((hi - lo) / res))
+    while n > 1 and lo + (n - 1) * res >= hi:
+        n -= 1
+    while lo + n * res < hi:
+        n += 1
+    return n
+
+
 def reference_raster(circles, bounds, res, infl):
     """The rule of DESIGN/grid.rs, vectorised: returns (occupied, ambiguous).
 
@@ -28,12 +40,12 @@ def reference_raster(circles, bounds, res, infl):
     marks cells whose verdict hinges on a comparison within TOL of its threshold.
     """
     xmin, xmax, ymin, ymax = bounds
-    cols = math.ceil((xmax - xmin) / res)
-    rows = math.ceil((ymax - ymin) / res)
+    cols = cells_along(xmin, xmax, res)
+    rows = cells_along(ymin, ymax, res)
     xlo = xmin + np.arange(cols, dtype=float) * res
-    xhi = xlo + res
+    xhi = xmin + np.arange(1, cols + 1, dtype=float) * res
     ylo = ymin + np.arange(rows, dtype=float) * res
-    yhi = ylo + res
+    yhi = ymin + np.arange(1, rows + 1, dtype=float) * res
     # Each condition "a < b" as a margin b - a: true when > 0.
     margins = [
         np.broadcast_to((ymin + infl - ylo)[:, None], (rows, cols)),
@@ -104,7 +116,7 @@ def test_from_world_shape_and_origin(case):
     world, res, infl = case
     grid = tn.OccupancyGrid.from_world(world, resolution=res, inflation=infl)
     xmin, xmax, ymin, ymax = world.bounds
-    assert grid.shape == (math.ceil((ymax - ymin) / res), math.ceil((xmax - xmin) / res))
+    assert grid.shape == (cells_along(ymin, ymax, res), cells_along(xmin, xmax, res))
     assert grid.occupied.shape == grid.shape
     assert grid.occupied.dtype == np.bool_
     assert grid.origin == (xmin, ymin)

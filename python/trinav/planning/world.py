@@ -1,50 +1,125 @@
-"""The static world: circular obstacles inside rectangular bounds (walls)."""
+"""The static world: circles, convex polygons, axis-aligned boxes and walls inside
+rectangular bounds (which act as walls too), with exact distance queries."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import float_array, non_negative
+from .._validate import bool_grid, finite, float_array, non_negative, point, positive, short
 from ..errors import InvalidInputError
 
 Bounds = tuple[float, float, float, float]
 
+__all__ = ["World", "box_polygon"]
+
+
+def box_polygon(center: ArrayLike, size: ArrayLike, angle: float = 0.0) -> NDArray[np.float64]:
+    """The ``(4, 2)`` vertices (m), counter-clockwise, of a rectangle of ``size = (width,
+    height)`` (m) centred at ``center = (x, y)`` (m) and turned by `angle` (rad,
+    counter-clockwise): a polygon for :class:`World`."""
+    cx, cy = point("center", center)
+    w, h = (positive(name, v) for name, v in zip(("width", "height"), _pair("size", size)))
+    a = finite("angle", angle)
+    c, s = math.cos(a), math.sin(a)
+    half = np.array([[w, -h], [w, h], [-w, h], [-w, -h]]) / 2.0
+    rot = np.array([[c, -s], [s, c]])
+    return np.asarray(half @ rot.T + (cx, cy), dtype=np.float64)
+
 
 class World:
-    """Circles ``(x, y, r)`` (metres) inside ``bounds = (xmin, xmax, ymin, ymax)``.
+    """Obstacles inside ``bounds = (xmin, xmax, ymin, ymax)`` (m).
 
-    The bounds act as walls: the clearance of a point is its distance to the nearest circle
-    surface or wall, negative inside a circle or outside the bounds. Geometry is exact
-    (parry2d balls in the Rust core).
+    * ``circles``: ``(n, 3)`` rows ``(x, y, r)``;
+    * ``polygons``: convex polygons, each a ``(k, 2)`` array of vertices (``k >= 3``, either
+      orientation); :func:`box_polygon` makes a rotated rectangle;
+    * ``boxes``: ``(n, 4)`` axis-aligned rectangles ``(xmin, xmax, ymin, ymax)`` (the form a
+      grid map takes, see :meth:`from_occupancy`);
+    * ``walls``: ``(n, 4)`` line segments ``(x1, y1, x2, y2)`` of zero thickness.
+
+    The clearance of a point is its signed distance to the nearest obstacle or wall:
+    negative inside a circle, polygon or box, or outside the bounds; walls never give a
+    negative value. Every query is exact: it returns the same number as a scan over all
+    obstacles (the Rust core's broad phase only decides which obstacles to measure; see
+    ``docs/geometry.md``). Coordinates, radii and bounds must lie within +-1e9 m.
+
+    Obstacles are numbered circles first, then polygons, boxes and walls (input order);
+    where two are equally near, the one with the smaller number decides the gradient.
     """
 
-    __slots__ = ("_circles", "_bounds", "_inner")
+    __slots__ = ("_circles", "_polygons", "_boxes", "_walls", "_bounds", "_inner")
 
-    def __init__(self, circles: ArrayLike | None = None, bounds: Any = (-10.0, 10.0, -10.0, 10.0)):
-        if circles is None:
-            circles = np.zeros((0, 3))
-        arr = np.asarray(circles, dtype=object if _ragged(circles) else None)
-        if arr.size == 0:
-            arr = np.zeros((0, 3))
-        c = float_array("circles", arr, (None, 3))
+    def __init__(
+        self,
+        circles: ArrayLike | None = None,
+        bounds: Any = (-10.0, 10.0, -10.0, 10.0),
+        *,
+        polygons: Sequence[ArrayLike] | None = None,
+        walls: ArrayLike | None = None,
+        boxes: ArrayLike | None = None,
+    ):
+        c = _rows("circles", circles, 3)
         bad = np.flatnonzero(c[:, 2] < 0)
         if bad.size:
             i = int(bad[0])
             raise InvalidInputError(f"circle {i} radius must be >= 0, got {c[i, 2]}")
+        polys = _polygons(polygons)
+        w = _rows("walls", walls, 4)
+        bx = _rows("boxes", boxes, 4)
         b = float_array("bounds", bounds, (4,))
         if not (b[0] < b[1] and b[2] < b[3]):
             raise InvalidInputError(
                 f"bounds must satisfy xmin < xmax and ymin < ymax, got {tuple(b.tolist())}"
             )
-        c = c.copy()  # never freeze the caller's array
-        c.setflags(write=False)
-        self._circles = c
-        self._bounds: Bounds = (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
-        self._inner = _core.World(c, self._bounds)
+        bounds_t: Bounds = (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
+        verts = np.concatenate(polys) if polys else np.zeros((0, 2))
+        sizes = np.array([len(p) for p in polys], dtype=np.int64)
+        inner = _core.World(c, bounds_t, np.ascontiguousarray(verts), sizes, bx, w)
+        self._setup(inner, c, polys, bx, w, bounds_t)
+
+    def _setup(
+        self,
+        inner: _core.World,
+        circles: NDArray[np.float64],
+        polygons: list[NDArray[np.float64]],
+        boxes: NDArray[np.float64],
+        walls: NDArray[np.float64],
+        bounds: Bounds,
+    ) -> None:
+        for a in (circles, boxes, walls, *polygons):
+            a.setflags(write=False)
+        self._inner = inner
+        self._circles = circles
+        self._polygons = tuple(polygons)
+        self._boxes = boxes
+        self._walls = walls
+        self._bounds = bounds
+
+    @classmethod
+    def from_occupancy(
+        cls, occupied: ArrayLike, resolution: float = 1.0, origin: Any = (0.0, 0.0)
+    ) -> World:
+        """The occupied cells of a grid map as obstacles: ``occupied[row, col]`` (row = y
+        index) with cell edge `resolution` (m) and the outer corner of cell (0, 0) at
+        `origin` (m), as the few boxes that merge runs of cells along rows and then equal
+        runs of consecutive rows; the map's extent is the bounds.
+
+        Distances are then exact to the map's own cells, and
+        ``OccupancyGrid.from_world(world, resolution, 0.0)`` gives back `occupied`.
+        """
+        occ = bool_grid("occupied", occupied)
+        res = positive("resolution", resolution)
+        org = point("origin", origin)
+        inner = _core.World.from_occupancy(occ, res, org)
+        world = cls.__new__(cls)
+        boxes = np.ascontiguousarray(inner.boxes())
+        world._setup(inner, np.zeros((0, 3)), [], boxes, np.zeros((0, 4)), inner.bounds)
+        return world
 
     @property
     def circles(self) -> NDArray[np.float64]:
@@ -52,15 +127,39 @@ class World:
         return self._circles
 
     @property
+    def polygons(self) -> list[NDArray[np.float64]]:
+        """The convex polygons as given: a new list of read-only ``(k, 2)`` arrays (m)."""
+        return list(self._polygons)
+
+    @property
+    def boxes(self) -> NDArray[np.float64]:
+        """Read-only ``(n, 4)`` array of boxes ``(xmin, xmax, ymin, ymax)`` in metres."""
+        return self._boxes
+
+    @property
+    def walls(self) -> NDArray[np.float64]:
+        """Read-only ``(n, 4)`` array of walls ``(x1, y1, x2, y2)`` in metres."""
+        return self._walls
+
+    @property
     def bounds(self) -> Bounds:
         """``(xmin, xmax, ymin, ymax)`` in metres."""
         return self._bounds
 
     def __len__(self) -> int:
-        return len(self._circles)
+        """Number of obstacles (circles, polygons, boxes and walls)."""
+        return len(self._inner)
 
     def __repr__(self) -> str:
-        return f"World({len(self)} circles, bounds={self._bounds})"
+        parts = [f"{len(self._circles)} circles"]
+        for name, n in (
+            ("polygons", len(self._polygons)),
+            ("boxes", len(self._boxes)),
+            ("walls", len(self._walls)),
+        ):
+            if n:
+                parts.append(f"{n} {name}")
+        return f"World({', '.join(parts)}, bounds={self._bounds})"
 
     def distance(self, points: ArrayLike) -> NDArray[np.float64] | float:
         """Signed clearance (m) of a point ``(2,)`` or points ``(n, 2)``."""
@@ -74,6 +173,85 @@ class World:
         pts, single = _points(points)
         d = self._inner.distance_disk(pts, r)
         return float(d[0]) if single else d
+
+    def distance_gradient(
+        self, points: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | tuple[float, NDArray[np.float64]]:
+        """Signed clearance (m) and its gradient (unit vectors) at a point or points:
+        ``(d (n,), g (n, 2))``, or ``(float, (2,))`` for one point.
+
+        The gradient is that of the nearest obstacle's (or the bounds') signed distance.
+        Where it has none: zero at a circle's centre; a wall's left normal on the wall;
+        on the medial axis or the boundary of a box or polygon, the outward normal of the
+        nearest side (the first: boxes left, right, bottom, top; polygons counter-clockwise
+        from their first vertex, once made counter-clockwise); the inward normal of the
+        nearest side of the bounds (left, right, bottom, top). Between equally near
+        obstacles the one with the smaller number.
+        """
+        pts, single = _points(points)
+        d, g = self._inner.distance_gradient(pts)
+        if single:
+            return float(d[0]), g[0]
+        return d, g
+
+    def escape_direction(self, points: ArrayLike) -> NDArray[np.float64] | None:
+        """Unit vector(s) of steepest clearance increase, away from the nearest obstacle
+        (any shape, or the bounds): ``(2,)`` for a point (None on a circle's centre, where
+        there is none), ``(n, 2)`` for points (NaN rows there)."""
+        pts, single = _points(points)
+        e = self._inner.escape_direction(pts)
+        if single:
+            return None if np.isnan(e[0, 0]) else e[0]
+        return e
+
+    def footprint_distance(
+        self, poses: ArrayLike, footprint: ArrayLike
+    ) -> NDArray[np.float64] | float:
+        """Signed distance (m) between a convex robot `footprint` ``(k, 2)`` (robot frame,
+        m, ``k >= 3``, either orientation) placed at a pose ``(3,)`` or poses ``(n, 3)``
+        ``(x, y, theta)`` and the world.
+
+        Positive: the gap to the nearest obstacle or wall. Negative: minus the penetration
+        depth of the deepest overlap (the shortest translation separating the footprint
+        from that obstacle; for the bounds, how far the vertex furthest out is beyond a
+        side). Exactly 0 at touching and continuous in the pose.
+        """
+        arr = np.asarray(poses)
+        single = arr.ndim == 1
+        if single:
+            p = float_array("pose", arr, (3,), ("x", "y", "theta")).reshape(1, 3)
+        else:
+            p = float_array("poses", arr, (None, 3), ("x", "y", "theta"))
+        fp = float_array("footprint", footprint, (None, 2))
+        d = self._inner.footprint_distance(p, fp)
+        return float(d[0]) if single else d
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    arr = float_array(name, value, (2,))
+    return float(arr[0]), float(arr[1])
+
+
+def _rows(name: str, value: Any, width: int) -> NDArray[np.float64]:
+    """A private ``(n, width)`` float64 copy of `value` (None or empty: no rows)."""
+    if value is None:
+        return np.zeros((0, width))
+    arr = np.asarray(value, dtype=object if _ragged(value) else None)
+    if arr.size == 0:
+        return np.zeros((0, width))
+    return float_array(name, arr, (None, width)).copy()
+
+
+def _polygons(value: Any) -> list[NDArray[np.float64]]:
+    if value is None:
+        return []
+    if isinstance(value, np.ndarray) and value.ndim == 3:
+        value = list(value)
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise InvalidInputError(
+            f"polygons must be a list of (k, 2) arrays of vertices, got {short(value)}"
+        )
+    return [float_array(f"polygons[{i}]", p, (None, 2)).copy() for i, p in enumerate(value)]
 
 
 def _ragged(value: Any) -> bool:

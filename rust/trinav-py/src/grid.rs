@@ -30,12 +30,13 @@ impl PyOccupancyGrid {
         Ok(Self { inner })
     }
 
-    /// Rasterises `world` at `resolution` (m) with obstacles inflated by `inflation` (m).
+    /// Rasterises `world` at `resolution` (m) with obstacles inflated by `inflation` (m);
+    /// interruptible (Ctrl-C).
     #[staticmethod]
     fn from_world(py: Python<'_>, world: &PyWorld, resolution: f64, inflation: f64) -> PyResult<Self> {
-        let inner = py
-            .detach(|| OccupancyGrid::from_world(&world.inner, resolution, inflation))
-            .map_err(to_py)?;
+        let inner = crate::signals::detach(py, |cancel| {
+            trinav_core::geometry::raster::grid_from_world(&world.inner, resolution, inflation, cancel)
+        })?;
         Ok(Self { inner })
     }
 
