@@ -2,8 +2,13 @@
 //! `cargo bench -p trinav-core`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Isometry2, Point2};
+use parry2d_f64::query::{self as pq, PointQuery};
+use parry2d_f64::shape::{Ball, ConvexPolygon, Cuboid, Segment};
 use std::hint::black_box;
+use trinav_core::cancel::Never;
 use trinav_core::dwa::{plan, DwaConfig};
+use trinav_core::geometry::{Footprint, Obstacles};
 use trinav_core::{astar, AStarOptions, Bounds, Heuristic, Method, OccupancyGrid, UnicycleModel, World};
 
 /// Deterministic uniform numbers in [0, 1).
@@ -103,5 +108,215 @@ fn bench_dwa(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_astar, bench_rollout, bench_dwa);
+/// A convex polygon of `k` vertices around `(x, y)`, counter-clockwise.
+fn polygon(rnd: &mut impl FnMut() -> f64, x: f64, y: f64, size: f64, k: usize) -> Vec<[f64; 2]> {
+    let rot = rnd() * 6.0;
+    (0..k)
+        .map(|j| {
+            let a = rot + (j as f64 + 0.5 * rnd()) * std::f64::consts::TAU / k as f64;
+            [x + size * a.cos(), y + 0.7 * size * a.sin()]
+        })
+        .collect()
+}
+
+/// Worlds of `n` shapes of one kind at the DWA benchmark's density (12 m^2 per shape).
+fn shape_world(kind: &str, n: usize) -> (World, f64) {
+    let mut rnd = lcg(21);
+    let half = (n as f64 * 12.0).sqrt() / 2.0;
+    let bounds = Bounds::new(-half, half, -half, half).expect("bounds");
+    let mut circles = Vec::new();
+    let mut verts = Vec::new();
+    let mut sizes = Vec::new();
+    let mut walls = Vec::new();
+    for _ in 0..n {
+        let (x, y) = (rnd() * 2.0 * half - half, rnd() * 2.0 * half - half);
+        match kind {
+            "circles" => circles.push([x, y, 0.2 + 0.3 * rnd()]),
+            "polygons" => {
+                let k = 5 + (rnd() * 3.0) as usize;
+                let size = 0.3 + 0.3 * rnd();
+                verts.extend(polygon(&mut rnd, x, y, size, k));
+                sizes.push(k);
+            }
+            _ => {
+                let (a, l) = (rnd() * 6.3, 0.5 + rnd());
+                walls.push([x, y, x + l * a.cos(), y + l * a.sin()]);
+            }
+        }
+    }
+    let obstacles = Obstacles {
+        circles: &circles,
+        polygon_vertices: &verts,
+        polygon_sizes: &sizes,
+        walls: &walls,
+        ..Obstacles::default()
+    };
+    (World::build(obstacles, bounds, &Never).expect("world"), half)
+}
+
+/// Distance queries on worlds of each shape: 4096 random points per iteration.
+fn bench_geometry(c: &mut Criterion) {
+    let mut group = c.benchmark_group("world-distance-4096");
+    for kind in ["circles", "polygons", "walls"] {
+        for n in [25usize, 400, 10_000] {
+            let (world, half) = shape_world(kind, n);
+            let mut rnd = lcg(5);
+            let pts: Vec<Point2<f64>> = (0..4096)
+                .map(|_| Point2::new(rnd() * 2.0 * half - half, rnd() * 2.0 * half - half))
+                .collect();
+            group.bench_function(format!("{kind}-{n}"), |b| {
+                b.iter(|| pts.iter().map(|&p| world.distance(black_box(p))).sum::<f64>())
+            });
+        }
+    }
+    group.finish();
+    let mut group = c.benchmark_group("world-build");
+    group.sample_size(10);
+    let mut rnd = lcg(1);
+    let n = 180_000;
+    let side = (n as f64 * 12.0).sqrt();
+    let circles: Vec<[f64; 3]> = (0..n)
+        .map(|_| [rnd() * side, rnd() * side, 0.2 + 0.3 * rnd()])
+        .collect();
+    let bounds = Bounds::new(0.0, side, 0.0, side).expect("bounds");
+    group.bench_function("180k-circles", |b| {
+        b.iter(|| World::new(black_box(&circles), bounds))
+    });
+    group.finish();
+}
+
+/// One shape, one formula: the world's (grid lookup and the hand-written exact formula)
+/// beside parry2d's point projection (GJK for the polygon) on the same points.
+fn bench_shapes(c: &mut Criterion) {
+    let mut rnd = lcg(9);
+    let pts: Vec<Point2<f64>> = (0..1024)
+        .map(|_| Point2::new(rnd() * 8.0 - 4.0, rnd() * 8.0 - 4.0))
+        .collect();
+    let square = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]];
+    let hexagon = polygon(&mut rnd, 0.0, 0.0, 1.0, 6);
+    let bounds = Bounds::new(-5.0, 5.0, -5.0, 5.0).expect("bounds");
+    let build = |o: Obstacles<'_>| World::build(o, bounds, &Never).expect("world");
+    let worlds = [
+        (
+            "circle",
+            build(Obstacles {
+                circles: &[[0.0, 0.0, 1.0]],
+                ..Obstacles::default()
+            }),
+        ),
+        (
+            "box",
+            build(Obstacles {
+                boxes: &[[-0.5, 0.5, -0.5, 0.5]],
+                ..Obstacles::default()
+            }),
+        ),
+        (
+            "wall",
+            build(Obstacles {
+                walls: &[[-1.0, -0.3, 1.0, 0.6]],
+                ..Obstacles::default()
+            }),
+        ),
+        (
+            "hexagon",
+            build(Obstacles {
+                polygon_vertices: &hexagon,
+                polygon_sizes: &[6],
+                ..Obstacles::default()
+            }),
+        ),
+    ];
+    let id = Isometry2::identity();
+    let signed = |proj: pq::PointProjection, p: &Point2<f64>| {
+        let d = (proj.point - p).norm();
+        if proj.is_inside {
+            -d
+        } else {
+            d
+        }
+    };
+    let ball = Ball::new(1.0);
+    let cuboid = Cuboid::new([0.5, 0.5].into());
+    let seg = Segment::new([-1.0, -0.3].into(), [1.0, 0.6].into());
+    let hex = ConvexPolygon::from_convex_polyline(hexagon.iter().map(|v| Point2::new(v[0], v[1])).collect())
+        .expect("convex");
+    let mut group = c.benchmark_group("shape-distance-1024");
+    for (name, world) in &worlds {
+        group.bench_function(format!("world-{name}"), |b| {
+            b.iter(|| pts.iter().map(|&p| world.distance(black_box(p))).sum::<f64>())
+        });
+    }
+    group.bench_function("parry-circle", |b| {
+        b.iter(|| {
+            pts.iter()
+                .map(|p| signed(ball.project_point(&id, black_box(p), false), p))
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("parry-box", |b| {
+        b.iter(|| {
+            pts.iter()
+                .map(|p| signed(cuboid.project_point(&id, black_box(p), false), p))
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("parry-wall", |b| {
+        b.iter(|| {
+            pts.iter()
+                .map(|p| seg.distance_to_point(&id, black_box(p), true))
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("parry-hexagon", |b| {
+        b.iter(|| {
+            pts.iter()
+                .map(|p| signed(hex.project_point(&id, black_box(p), false), p))
+                .sum::<f64>()
+        })
+    });
+    group.finish();
+
+    // Footprint against one polygon: the world's separating-axis distance and penetration
+    // depth beside parry's GJK distance and contact (EPA) for the same poses.
+    let fp = Footprint::new(&square).expect("footprint");
+    let poses: Vec<[f64; 3]> = (0..1024)
+        .map(|_| [rnd() * 6.0 - 3.0, rnd() * 6.0 - 3.0, rnd() * 6.3])
+        .collect();
+    let robot = ConvexPolygon::from_convex_polyline(square.iter().map(|v| Point2::new(v[0], v[1])).collect())
+        .expect("convex");
+    let mut group = c.benchmark_group("footprint-1024");
+    group.bench_function("world-hexagon", |b| {
+        b.iter(|| {
+            poses
+                .iter()
+                .map(|&q| worlds[3].1.footprint_distance(&fp, black_box(q)))
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("parry-hexagon", |b| {
+        b.iter(|| {
+            poses
+                .iter()
+                .map(|q| {
+                    let pose = Isometry2::new([q[0], q[1]].into(), q[2]);
+                    match pq::contact(&pose, &robot, &id, &hex, 0.0).expect("supported") {
+                        Some(c) => c.dist,
+                        None => pq::distance(&pose, &robot, &id, &hex).expect("supported"),
+                    }
+                })
+                .sum::<f64>()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_astar,
+    bench_rollout,
+    bench_dwa,
+    bench_geometry,
+    bench_shapes
+);
 criterion_main!(benches);

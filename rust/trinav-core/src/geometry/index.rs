@@ -36,7 +36,7 @@
 //! either way, still finds its nearest obstacle: the fast path returns bit for bit what a
 //! scan over all obstacles returns.
 
-use super::shapes::{Prim, Rect, Shapes, P2};
+use super::shapes::{box_sd, circle_sd, Prim, Rect, Shapes, P2};
 use super::tree::Tree;
 use crate::cancel::{Cancel, Every};
 use crate::error::Result;
@@ -59,7 +59,7 @@ pub fn max_cells(n: usize) -> usize {
     if n <= 1 << 15 {
         (32 * n).clamp(1 << 12, 1 << 16)
     } else {
-        n.min(1 << 20)
+        n.min(super::MAX_INDEX_CELLS)
     }
 }
 
@@ -87,6 +87,31 @@ struct CircleItem {
     entry: u32,
 }
 
+/// A cell's candidate box, its data inline: `[xmin, xmax, ymin, ymax]`, the lowest distance
+/// over the cell rounded down, and the entry.
+#[derive(Debug, Clone, Copy)]
+struct BoxItem {
+    b: [f64; 4],
+    lowest: f32,
+    entry: u32,
+}
+
+/// Where a cell's candidates are: its circles, boxes and other shapes each start at
+/// `first[k]` of their list; `counts` packs their numbers (at most [`CELL_CAP`], a byte
+/// each) as `circles | boxes << 8 | others << 16`, or is [`OVERFLOW`].
+#[derive(Debug, Clone, Copy)]
+struct Header {
+    first: [u32; 3],
+    counts: u32,
+}
+
+impl Header {
+    const OVER: Header = Header {
+        first: [0; 3],
+        counts: OVERFLOW,
+    };
+}
+
 /// See the module documentation.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Index {
@@ -95,12 +120,13 @@ pub(crate) struct Index {
     cell: f64,
     cols: usize,
     rows: usize,
-    /// Per cell, row-major: `[first circle item, circles | others << 8, first other item]`
-    /// ([`Index::parts`]); a middle word of [`OVERFLOW`] sends the query to the tree.
-    cells: Vec<[u32; 3]>,
-    /// Circles with their data inline, in worlds of at most [`EMBED_LIMIT`] distinct
-    /// obstacles; in larger ones circles are listed like the other shapes (less memory).
+    /// Per cell, row-major; an [`OVERFLOW`] count sends the query to the tree.
+    cells: Vec<Header>,
+    /// Circles and boxes with their data inline, in worlds of at most [`EMBED_LIMIT`]
+    /// distinct obstacles; in larger ones they are listed like the other shapes (less
+    /// memory).
     circle_items: Vec<CircleItem>,
+    box_items: Vec<BoxItem>,
     items: Vec<Item>,
     entries: Vec<Entry>,
     tree: Tree,
@@ -182,6 +208,33 @@ fn point_rect(p: P2) -> Rect {
         y0: p[1],
         y1: p[1],
     }
+}
+
+/// `best` lowered by the listed circles, scanned until none can beat it.
+#[inline(always)]
+fn scan_circles(items: &[CircleItem], p: P2, mut best: f64) -> f64 {
+    for it in items {
+        if it.lowest as f64 >= best {
+            break;
+        }
+        let d = circle_sd(&it.c, p);
+        // A plain comparison (one minsd); d is never NaN for a finite p.
+        best = if d < best { d } else { best };
+    }
+    best
+}
+
+/// `best` lowered by the listed boxes.
+#[inline(always)]
+fn scan_boxes(items: &[BoxItem], p: P2, mut best: f64) -> f64 {
+    for it in items {
+        if it.lowest as f64 >= best {
+            break;
+        }
+        let d = box_sd(&it.b, p);
+        best = if d < best { d } else { best };
+    }
+    best
 }
 
 /// The slow path of [`Index::distance_below`], called from the caller's inner loop. On
@@ -311,29 +364,38 @@ impl Index {
                 );
                 seed = bounded_by;
                 gather.retain(|&(lo, _)| lo <= bound);
-                let used = self.circle_items.len() + self.items.len();
+                let used = self.circle_items.len() + self.box_items.len() + self.items.len();
                 if aborted || gather.len() > CELL_CAP || used + gather.len() > budget {
-                    cells.push([0, OVERFLOW, 0]);
+                    cells.push(Header::OVER);
                     continue;
                 }
                 gather.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                let first_circle = self.circle_items.len() as u32;
-                let first_other = self.items.len() as u32;
+                let first = [
+                    self.circle_items.len() as u32,
+                    self.box_items.len() as u32,
+                    self.items.len() as u32,
+                ];
                 for &(lo, e) in &gather {
                     let lowest = f32_down(lo);
                     match self.entries[e as usize].prim {
                         Prim::Circle(c) if embed => {
                             self.circle_items.push(CircleItem { c, lowest, entry: e })
                         }
+                        Prim::Box(b) if embed => self.box_items.push(BoxItem { b, lowest, entry: e }),
                         _ => self.items.push(Item { lowest, entry: e }),
                     }
                 }
-                let nc = self.circle_items.len() as u32 - first_circle;
-                let no = self.items.len() as u32 - first_other;
-                cells.push(Self::header(first_circle, nc, first_other, no));
+                let nc = self.circle_items.len() as u32 - first[0];
+                let nb = self.box_items.len() as u32 - first[1];
+                let no = self.items.len() as u32 - first[2];
+                cells.push(Header {
+                    first,
+                    counts: nc | nb << 8 | no << 16,
+                });
             }
         }
         self.circle_items.shrink_to_fit();
+        self.box_items.shrink_to_fit();
         self.items.shrink_to_fit();
         self.origin = [xmin, ymin];
         self.cell = cell;
@@ -344,17 +406,20 @@ impl Index {
         Ok(())
     }
 
-    /// A cell's header (the counts are at most [`CELL_CAP`], so a byte each).
-    fn header(first_circle: u32, circles: u32, first_other: u32, others: u32) -> [u32; 3] {
-        [first_circle, circles | (others << 8), first_other]
-    }
-
-    /// `(circle items, other items)` of a cell header that is not overflowing.
+    /// `(circle items, box items, other items)` of a cell that is not overflowing (empty
+    /// for one that is). No panic path: see [`distance_slow`].
     #[inline(always)]
-    fn parts(&self, h: [u32; 3]) -> (&[CircleItem], &[Item]) {
-        let (nc, no) = ((h[1] & 0xff) as usize, (h[1] >> 8) as usize);
-        let (c, o) = (h[0] as usize, h[2] as usize);
-        (&self.circle_items[c..c + nc], &self.items[o..o + no])
+    fn parts(&self, h: Header) -> (&[CircleItem], &[BoxItem], &[Item]) {
+        if h.counts == OVERFLOW {
+            return (&[], &[], &[]);
+        }
+        let n = |k: u32| ((h.counts >> (8 * k)) & 0xff) as usize;
+        let [c, b, o] = h.first.map(|f| f as usize);
+        (
+            self.circle_items.get(c..c + n(0)).unwrap_or(&[]),
+            self.box_items.get(b..b + n(1)).unwrap_or(&[]),
+            self.items.get(o..o + n(2)).unwrap_or(&[]),
+        )
     }
 
     /// The distinct obstacles, in index order.
@@ -364,20 +429,21 @@ impl Index {
 
     /// Grid statistics: `(cols, rows, cell edge (m), listed entries, overflowing cells)`.
     pub fn stats(&self) -> (usize, usize, f64, usize, usize) {
-        let over = self.cells.iter().filter(|c| c[1] == OVERFLOW).count();
+        let over = self.cells.iter().filter(|c| c.counts == OVERFLOW).count();
         (
             self.cols,
             self.rows,
             self.cell,
-            self.circle_items.len() + self.items.len(),
+            self.circle_items.len() + self.box_items.len() + self.items.len(),
             over,
         )
     }
 
     /// Bytes held by the grid, the entries and the tree.
     pub fn memory(&self) -> usize {
-        self.cells.capacity() * 12
+        self.cells.capacity() * std::mem::size_of::<Header>()
             + self.circle_items.capacity() * std::mem::size_of::<CircleItem>()
+            + self.box_items.capacity() * std::mem::size_of::<BoxItem>()
             + self.items.capacity() * std::mem::size_of::<Item>()
             + self.entries.capacity() * std::mem::size_of::<Entry>()
             + self.tree.memory()
@@ -386,7 +452,7 @@ impl Index {
     /// The header of the grid cell holding `p`, or `None` outside the grid (or no grid, or
     /// NaN).
     #[inline(always)]
-    fn cell_of(&self, p: P2) -> Option<[u32; 3]> {
+    fn cell_of(&self, p: P2) -> Option<Header> {
         let col = (p[0] - self.origin[0]) * self.inv_cell;
         let row = (p[1] - self.origin[1]) * self.inv_cell;
         // Written so that NaN fails; truncation is floor for these non-negatives.
@@ -397,25 +463,26 @@ impl Index {
     }
 
     /// `min(best, distance to the nearest obstacle)` at `p`, exactly. The common case, a
-    /// cell that lists circles only, is inlined into the caller; the rest is one cold call
-    /// ([`distance_slow`]).
+    /// cell that lists circles and boxes only, is inlined into the caller; the rest is one
+    /// cold call ([`distance_slow`]).
     #[inline(always)]
-    pub fn distance_below(&self, shapes: &Shapes, p: P2, mut best: f64) -> f64 {
-        if let Some(h) = self.cell_of(p) {
-            // Circles only (no other shapes, not overflowing): no call.
-            if h[1] & !0xff == 0 {
-                let c = h[0] as usize;
-                for it in &self.circle_items[c..c + h[1] as usize] {
-                    if it.lowest as f64 >= best {
-                        break;
-                    }
-                    let [x, y, r] = it.c;
-                    let (dx, dy) = (p[0] - x, p[1] - y);
-                    let d = (dx * dx + dy * dy).sqrt() - r;
-                    // A plain comparison (one minsd); d is never NaN for a finite p.
-                    best = if d < best { d } else { best };
-                }
-                return best;
+    pub fn distance_below(&self, shapes: &Shapes, p: P2, best: f64) -> f64 {
+        let col = (p[0] - self.origin[0]) * self.inv_cell;
+        let row = (p[1] - self.origin[1]) * self.inv_cell;
+        // Written so that NaN fails; truncation is floor for these non-negatives.
+        if col >= 0.0 && row >= 0.0 && col < self.cols as f64 && row < self.rows as f64 {
+            let h = &self.cells[row as usize * self.cols + col as usize];
+            // No other shapes (and not overflowing): no call.
+            if h.counts >> 16 == 0 {
+                let (c, nc) = (h.first[0] as usize, (h.counts & 0xff) as usize);
+                let best = scan_circles(&self.circle_items[c..c + nc], p, best);
+                let nb = (h.counts >> 8) as usize;
+                return if nb == 0 {
+                    best
+                } else {
+                    let b = h.first[1] as usize;
+                    scan_boxes(&self.box_items[b..b + nb], p, best)
+                };
             }
         }
         distance_slow(self, shapes, p[0], p[1], best)
@@ -433,22 +500,10 @@ impl Index {
                 .map_or(f64::INFINITY, |e| shapes.sd(&e.prim, p))
         };
         if let Some(h) = self.cell_of(p) {
-            if h[1] != OVERFLOW {
-                let (c, nc, o, no) = (
-                    h[0] as usize,
-                    (h[1] & 0xff) as usize,
-                    h[2] as usize,
-                    (h[1] >> 8) as usize,
-                );
-                for it in self.circle_items.get(c..c + nc).unwrap_or(&[]) {
-                    if it.lowest as f64 >= best {
-                        break;
-                    }
-                    let [x, y, r] = it.c;
-                    let (dx, dy) = (p[0] - x, p[1] - y);
-                    best = least(best, (dx * dx + dy * dy).sqrt() - r);
-                }
-                for it in self.items.get(o..o + no).unwrap_or(&[]) {
+            if h.counts != OVERFLOW {
+                let (circles, boxes, others) = self.parts(h);
+                best = scan_boxes(boxes, p, scan_circles(circles, p, best));
+                for it in others {
                     if it.lowest as f64 >= best {
                         break;
                     }
@@ -478,9 +533,15 @@ impl Index {
             }
         };
         if let Some(h) = self.cell_of(p) {
-            if h[1] != OVERFLOW {
-                let (circles, others) = self.parts(h);
+            if h.counts != OVERFLOW {
+                let (circles, boxes, others) = self.parts(h);
                 for it in circles {
+                    if it.lowest as f64 > best.0 {
+                        break;
+                    }
+                    offer(it.entry as usize, &mut best);
+                }
+                for it in boxes {
                     if it.lowest as f64 > best.0 {
                         break;
                     }

@@ -5,7 +5,7 @@
 //! bounds: negative inside a circle, box or polygon, or outside the bounds; walls never give
 //! a negative value. Every query is exact (the same number a scan over all obstacles gives):
 //! the broad phase (`index.rs`: a bounding-volume hierarchy and a grid of candidate lists,
-//! bounded in memory, see [`MAX_INDEX_CELLS`]) only decides which obstacles need to be measured; the
+//! bounded in memory, see [`World`]) only decides which obstacles need to be measured; the
 //! shape formulas are closed-form (`shapes.rs`). Rasterisation into occupancy grids is in
 //! [`raster`].
 //!
@@ -45,7 +45,7 @@ pub mod raster;
 mod shapes;
 mod tree;
 
-pub use index::{max_cells, CELL_CAP, ITEM_BUDGET};
+pub use index::{max_cells, CELL_CAP, EMBED_LIMIT, ITEM_BUDGET};
 pub use shapes::ShapeKind;
 
 use crate::cancel::{Cancel, Never};
@@ -217,6 +217,14 @@ pub struct IndexStats {
 }
 
 /// A static world of obstacles inside bounds. See the module documentation.
+///
+/// Memory is bounded whatever the obstacles (duplicates, huge or tiny shapes, clusters):
+/// each obstacle takes about 80 bytes (its shape and its share of the bounding-volume
+/// hierarchy; each polygon edge 56 more), and the grid of candidate lists at most 26 MB up
+/// to 32768 distinct obstacles and at most 108 bytes per obstacle beyond (113 MB at most);
+/// see [`max_cells`], [`ITEM_BUDGET`], [`CELL_CAP`] and [`EMBED_LIMIT`]. A cell whose list
+/// would not fit is answered, as exactly, by the hierarchy. Building costs about one nearest
+/// query per grid cell: about 0.6 s for 180,000 circles.
 #[derive(Debug, Clone)]
 pub struct World {
     bounds: Bounds,

@@ -140,6 +140,23 @@ fn norm(v: P2) -> f64 {
     (v[0] * v[0] + v[1] * v[1]).sqrt()
 }
 
+/// Signed distance from `p` to the disk `[x, y, r]`.
+#[inline(always)]
+pub(crate) fn circle_sd(&[x, y, r]: &[f64; 3], p: P2) -> f64 {
+    let (dx, dy) = (p[0] - x, p[1] - y);
+    (dx * dx + dy * dy).sqrt() - r
+}
+
+/// Signed distance from `p` to the box `[xmin, xmax, ymin, ymax]`, branch-free: of the two
+/// terms one is 0 on each side of the boundary.
+#[inline(always)]
+pub(crate) fn box_sd(&[x0, x1, y0, y1]: &[f64; 4], p: P2) -> f64 {
+    let dx = (x0 - p[0]).max(p[0] - x1);
+    let dy = (y0 - p[1]).max(p[1] - y1);
+    let (ox, oy) = (dx.max(0.0), dy.max(0.0));
+    (ox * ox + oy * oy).sqrt() + dx.max(dy).min(0.0)
+}
+
 /// Distance from `p` to the segment `a b` (a point when `a == b`) and `p - q` for its
 /// closest point `q`.
 #[inline(always)]
@@ -310,17 +327,8 @@ impl Shapes {
     #[inline(always)]
     pub fn sd(&self, prim: &Prim, p: P2) -> f64 {
         match *prim {
-            Prim::Circle([x, y, r]) => {
-                let (dx, dy) = (p[0] - x, p[1] - y);
-                (dx * dx + dy * dy).sqrt() - r
-            }
-            Prim::Box([x0, x1, y0, y1]) => {
-                let dx = (x0 - p[0]).max(p[0] - x1);
-                let dy = (y0 - p[1]).max(p[1] - y1);
-                // Branch-free: one term is 0 on each side of the boundary.
-                let (ox, oy) = (dx.max(0.0), dy.max(0.0));
-                (ox * ox + oy * oy).sqrt() + dx.max(dy).min(0.0)
-            }
+            Prim::Circle(c) => circle_sd(&c, p),
+            Prim::Box(b) => box_sd(&b, p),
             Prim::Wall([x1, y1, x2, y2]) => norm(segment_offset([x1, y1], [x2, y2], p)),
             Prim::Polygon { start, len } => polygon_sd(self.poly(start, len), p),
         }
