@@ -52,8 +52,7 @@ use crate::cancel::{Cancel, Never};
 use crate::error::{check_finite, Error, Result};
 use index::Index;
 use nalgebra::{Point2, Vector2};
-use shapes::{convex_ccw, convex_convex_sd, edges_of, polygon_sd, PolygonFault, Prim, Rect, Shapes, P2};
-use std::cell::RefCell;
+use shapes::{convex_ccw, edges_of, Edge, PolygonFault, Prim, Rect, Shapes, P2};
 
 /// Largest magnitude (m) accepted for a coordinate, radius or bound.
 pub const MAX_COORDINATE: f64 = 1e9;
@@ -162,6 +161,8 @@ pub struct Obstacles<'a> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Footprint {
     vertices: Vec<P2>,
+    /// Its edges in the robot frame, turned and moved to each pose.
+    edges: Vec<Edge>,
 }
 
 impl Footprint {
@@ -176,7 +177,8 @@ impl Footprint {
             check_coordinate(&format!("footprint vertex {j} y"), v[1])?;
         }
         let vertices = convex_ccw(vertices).map_err(|f| polygon_error("footprint", vertices.len(), f))?;
-        Ok(Self { vertices })
+        let edges = edges_of(&vertices).collect();
+        Ok(Self { vertices, edges })
     }
 
     /// The vertices (m, robot frame), counter-clockwise.
@@ -548,12 +550,17 @@ impl World {
             return f64::NAN;
         }
         let (s, c) = pose[2].sin_cos();
-        let placed: Vec<P2> = footprint
-            .vertices
-            .iter()
-            .map(|v| [pose[0] + c * v[0] - s * v[1], pose[1] + s * v[0] + c * v[1]])
-            .collect();
-        let edges: Vec<_> = edges_of(&placed).collect();
+        let turn = |v: P2| [c * v[0] - s * v[1], s * v[0] + c * v[1]];
+        // Up to 16 vertices on the stack: no allocation per pose.
+        let mut stack = [Edge::new([0.0, 0.0], [1.0, 0.0]); 16];
+        let mut heap = Vec::new();
+        let edges: &mut [Edge] = match footprint.edges.len() {
+            k if k <= stack.len() => &mut stack[..k],
+            k => {
+                heap.resize(k, stack[0]);
+                &mut heap
+            }
+        };
         let mut bounds = f64::INFINITY;
         let mut aabb = Rect {
             x0: f64::INFINITY,
@@ -561,7 +568,16 @@ impl World {
             y0: f64::INFINITY,
             y1: f64::NEG_INFINITY,
         };
-        for v in &placed {
+        for (out, e) in edges.iter_mut().zip(&footprint.edges) {
+            let [x, y] = turn(e.v);
+            let (v, n) = ([x + pose[0], y + pose[1]], turn(e.n));
+            *out = Edge {
+                v,
+                e: turn(e.e),
+                n,
+                c: n[0] * v[0] + n[1] * v[1],
+                inv_len2: e.inv_len2,
+            };
             bounds = bounds.min(self.bounds.wall_distance(Point2::new(v[0], v[1])));
             aabb = aabb.union(&Rect {
                 x0: v[0],
@@ -570,18 +586,11 @@ impl World {
                 y1: v[1],
             });
         }
-        let buffer = RefCell::new(Vec::new());
+        let edges = &*edges;
         self.index.min_cost(
             bounds,
             |r| aabb.signed_gap(r),
-            |prim| match *prim {
-                Prim::Circle([x, y, r]) => polygon_sd(&edges, [x, y]) - r,
-                _ => {
-                    let mut b = buffer.borrow_mut();
-                    self.shapes.vertices(prim, &mut b);
-                    convex_convex_sd(&placed, &b)
-                }
-            },
+            |prim| self.shapes.pair_sd(edges, prim),
         )
     }
 

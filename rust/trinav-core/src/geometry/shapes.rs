@@ -101,7 +101,8 @@ pub(crate) struct Edge {
 }
 
 impl Edge {
-    fn new(a: P2, b: P2) -> Edge {
+    /// The edge from `a` to `b` (distinct points).
+    pub fn new(a: P2, b: P2) -> Edge {
         let e = [b[0] - a[0], b[1] - a[1]];
         let len2 = e[0] * e[0] + e[1] * e[1];
         let len = len2.sqrt();
@@ -117,13 +118,13 @@ impl Edge {
 
     /// Signed distance of `p` to the edge's line, positive outside.
     #[inline(always)]
-    fn side(&self, p: P2) -> f64 {
+    pub fn side(&self, p: P2) -> f64 {
         self.n[0] * p[0] + self.n[1] * p[1] - self.c
     }
 
     /// Closest point of the edge segment to `p`, as the vector `p - q`.
     #[inline(always)]
-    fn offset(&self, p: P2) -> P2 {
+    pub fn offset(&self, p: P2) -> P2 {
         let w = [p[0] - self.v[0], p[1] - self.v[1]];
         let t = ((w[0] * self.e[0] + w[1] * self.e[1]) * self.inv_len2).clamp(0.0, 1.0);
         [w[0] - t * self.e[0], w[1] - t * self.e[1]]
@@ -463,6 +464,21 @@ impl Shapes {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// Signed distance between the convex set with `edges` (at least 3, counter-clockwise)
+    /// and the obstacle: see [`convex_pair_sd`]; against a disk, the polygon's signed
+    /// distance at its centre minus its radius (exact: the disk is the centre grown by it).
+    pub fn pair_sd(&self, edges: &[Edge], prim: &Prim) -> f64 {
+        match *prim {
+            Prim::Circle([x, y, r]) => polygon_sd(edges, [x, y]) - r,
+            Prim::Box(b) => convex_pair_sd(edges, &box_edges(&b)),
+            Prim::Wall([x1, y1, x2, y2]) => match segment_edges([x1, y1], [x2, y2]) {
+                Some(w) => convex_pair_sd(edges, &w),
+                None => polygon_sd(edges, [x1, y1]),
+            },
+            Prim::Polygon { start, len } => convex_pair_sd(edges, self.poly(start, len)),
+        }
+    }
+
     /// Vertices of a box, polygon or wall as a convex polygon (counter-clockwise; a wall
     /// gives its two end points), or `None` for a circle.
     pub fn vertices(&self, prim: &Prim, out: &mut Vec<P2>) -> bool {
@@ -555,58 +571,83 @@ pub(crate) fn convex_ccw(v: &[P2]) -> Result<Vec<P2>, PolygonFault> {
     Ok(out)
 }
 
-/// Signed distance between two convex polygons `a` and `b` given by their vertices
-/// (counter-clockwise; `b` may be a segment of two points, or a single point): the
-/// distance between them when apart, minus the penetration depth (the shortest translation
-/// that separates them) when they overlap. Both are found exactly: by the separating axis
-/// theorem the penetration depth is the smallest overlap of the projections on the edge
-/// normals, and the distance of disjoint convex polygons is reached at a vertex of one.
-pub(crate) fn convex_convex_sd(a: &[P2], b: &[P2]) -> f64 {
+/// Signed distance between two convex sets given by their edges (a convex polygon
+/// counter-clockwise, or a segment as its two opposite edges): the distance between them
+/// when apart, minus the penetration depth (the shortest translation that separates them)
+/// when they overlap. Both exactly: by the separating axis theorem the depth is the smallest
+/// overlap along the outward edge normals of either, the first axis with a gap proves them
+/// apart, and the distance of disjoint convex polygons is reached at a vertex of one.
+pub(crate) fn convex_pair_sd(a: &[Edge], b: &[Edge]) -> f64 {
     let mut sep = f64::NEG_INFINITY;
-    let mut axis = |poly: &[P2]| {
-        let k = poly.len();
-        if k < 2 {
-            return;
-        }
-        let count = if k == 2 { 1 } else { k };
-        for i in 0..count {
-            let (p, q) = (poly[i], poly[(i + 1) % k]);
-            let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
-            let l = (ex * ex + ey * ey).sqrt();
-            if l == 0.0 {
-                continue;
+    for (s, t) in [(a, b), (b, a)] {
+        for e in s {
+            // How far the other set lies beyond this edge's line (negative: overlap).
+            let lo = t
+                .iter()
+                .map(|f| e.n[0] * f.v[0] + e.n[1] * f.v[1])
+                .fold(f64::INFINITY, f64::min);
+            let gap = lo - e.c;
+            if gap > 0.0 {
+                return vertex_edge_distance(a, b);
             }
-            let n = [ey / l, -ex / l];
-            let proj = |s: &[P2]| {
-                s.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                    let t = n[0] * v[0] + n[1] * v[1];
-                    (lo.min(t), hi.max(t))
-                })
-            };
-            let (alo, ahi) = proj(a);
-            let (blo, bhi) = proj(b);
-            sep = sep.max((blo - ahi).max(alo - bhi));
+            sep = sep.max(gap);
         }
-    };
-    axis(a);
-    axis(b);
-    if sep <= 0.0 {
-        return sep;
     }
-    // Apart: the closest vertex-edge pair.
+    sep
+}
+
+/// Distance between two disjoint convex sets given by their edges: the closest pair of a
+/// vertex of one and an edge of the other.
+fn vertex_edge_distance(a: &[Edge], b: &[Edge]) -> f64 {
     let mut d2 = f64::INFINITY;
-    let mut pairs = |s: &[P2], t: &[P2]| {
-        let k = t.len();
-        for &v in s {
-            for i in 0..k {
-                let o = segment_offset(t[i], t[(i + 1) % k], v);
+    for (s, t) in [(a, b), (b, a)] {
+        for v in s {
+            for e in t {
+                let o = e.offset(v.v);
                 d2 = d2.min(o[0] * o[0] + o[1] * o[1]);
             }
         }
-    };
-    pairs(a, b);
-    pairs(b, a);
+    }
     d2.sqrt()
+}
+
+/// The two opposite edges of the segment `p q` (`None` when it has no length).
+pub(crate) fn segment_edges(p: P2, q: P2) -> Option<[Edge; 2]> {
+    (p != q).then(|| [Edge::new(p, q), Edge::new(q, p)])
+}
+
+/// The four edges of the box `[xmin, xmax, ymin, ymax]`, counter-clockwise, computed
+/// without rounding (axis normals).
+pub(crate) fn box_edges(&[x0, x1, y0, y1]: &[f64; 4]) -> [Edge; 4] {
+    let edge = |v: P2, e: P2, n: P2| Edge {
+        v,
+        e,
+        n,
+        c: n[0] * v[0] + n[1] * v[1],
+        inv_len2: 1.0 / (e[0] * e[0] + e[1] * e[1]),
+    };
+    let (w, h) = (x1 - x0, y1 - y0);
+    [
+        edge([x0, y0], [w, 0.0], [0.0, -1.0]),
+        edge([x1, y0], [0.0, h], [1.0, 0.0]),
+        edge([x1, y1], [-w, 0.0], [0.0, 1.0]),
+        edge([x0, y1], [0.0, -h], [-1.0, 0.0]),
+    ]
+}
+
+/// [`convex_pair_sd`] of two convex polygons given by their vertices (either orientation;
+/// `b` may be a segment of two points or a single point).
+#[cfg(test)]
+pub(crate) fn convex_convex_sd(a: &[P2], b: &[P2]) -> f64 {
+    let ea: Vec<Edge> = edges_of(&convex_ccw(a).expect("convex")).collect();
+    match b.len() {
+        1 => polygon_sd(&ea, b[0]),
+        2 => segment_edges(b[0], b[1]).map_or_else(|| polygon_sd(&ea, b[0]), |eb| convex_pair_sd(&ea, &eb)),
+        _ => convex_pair_sd(
+            &ea,
+            &edges_of(&convex_ccw(b).expect("convex")).collect::<Vec<_>>(),
+        ),
+    }
 }
 
 #[cfg(test)]
