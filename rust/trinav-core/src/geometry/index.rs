@@ -22,13 +22,14 @@
 //!
 //! Memory: the grid has at most [`max_cells`]`(n)` cells for `n` distinct obstacles
 //! (`32 n` clamped to `4096 ..= 65536` up to [`EMBED_LIMIT`] = 32768 obstacles, `n` up to
-//! `2^20` beyond), each a 12-byte header plus on average at most [`ITEM_BUDGET`] = 12
-//! entries. Up to [`EMBED_LIMIT`] obstacles a circle entry holds the circle (32 bytes, so the
-//! common query reads no other memory), other entries take 8 bytes; beyond, every entry
-//! takes 8. So the grid takes at most `12 + 12 * 32 = 396` bytes per cell, 26 MB, up to
-//! 32768 obstacles, and at most `12 + 12 * 8 = 108` bytes per obstacle beyond (113 MB at
-//! most). Each obstacle adds 48 bytes (its shape) and about 30 for the tree; each polygon
-//! edge 56 bytes. Measured: 180,000 random circles take 33 MB in all (`docs/geometry.md`).
+//! `2^20` beyond), each a 16-byte header plus on average at most [`ITEM_BUDGET`] = 12
+//! entries. Up to [`EMBED_LIMIT`] obstacles a circle's entry holds the circle (32 bytes) and
+//! a box's the box (40 bytes), so that the common query reads no other memory; other entries
+//! take 8 bytes; beyond, every entry takes 8. So the grid takes at most
+//! `16 + 12 * 40 = 496` bytes per cell, 32.5 MB, up to 32768 obstacles, and at most
+//! `16 + 12 * 8 = 112` bytes per obstacle beyond (117 MB at most). Each obstacle adds 48
+//! bytes (its shape) and about 30 for the tree; each polygon edge 56 bytes. Measured: 180,000
+//! random circles take 33 MB in all (`docs/geometry.md`).
 //!
 //! Exactness: every bound is computed on the cell grown by a tolerance `tol` (`1e-12` times
 //! the largest magnitude in the world, far above the rounding of the formulas) and widened
@@ -578,5 +579,20 @@ impl Index {
             |node| lower(node) - tol,
             |e, best| best.min(cost(&self.entries[e].prim)),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_are_as_documented() {
+        use std::mem::size_of;
+        assert_eq!(size_of::<Header>(), 16);
+        assert_eq!(size_of::<CircleItem>(), 32);
+        assert_eq!(size_of::<BoxItem>(), 40);
+        assert_eq!(size_of::<Item>(), 8);
+        assert_eq!(size_of::<Entry>(), 48);
     }
 }

@@ -222,8 +222,8 @@ pub struct IndexStats {
 ///
 /// Memory is bounded whatever the obstacles (duplicates, huge or tiny shapes, clusters):
 /// each obstacle takes about 80 bytes (its shape and its share of the bounding-volume
-/// hierarchy; each polygon edge 56 more), and the grid of candidate lists at most 26 MB up
-/// to 32768 distinct obstacles and at most 108 bytes per obstacle beyond (113 MB at most);
+/// hierarchy; each polygon edge 56 more), and the grid of candidate lists at most 32.5 MB
+/// up to 32768 distinct obstacles and at most 112 bytes per obstacle beyond (117 MB at most);
 /// see [`max_cells`], [`ITEM_BUDGET`], [`CELL_CAP`] and [`EMBED_LIMIT`]. A cell whose list
 /// would not fit is answered, as exactly, by the hierarchy. Building costs about one nearest
 /// query per grid cell: about 0.6 s for 180,000 circles.

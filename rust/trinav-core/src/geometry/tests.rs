@@ -706,8 +706,3 @@ fn raster_size_is_checked_before_allocating() {
     assert_eq!((r.rows, r.cols), (11, 3));
     assert!(!r.occupied.iter().any(|&o| o));
 }
-
-#[test]
-fn entry_sizes_are_as_documented() {
-    assert_eq!(std::mem::size_of::<super::index::Entry>(), 48);
-}
