@@ -403,7 +403,8 @@ def test_file_contents(tmp_path):
     assert "[1.2, 10.8, 0.6]" in (tmp_path / "a.json").read_text()  # one circle a line
 
 
-finite = st.floats(-1e150, 1e150, allow_nan=False, allow_infinity=False)
+# Within the World's range: coordinates and radii beyond +-1e9 m are refused.
+finite = st.floats(-1e9, 1e9, allow_nan=False, allow_infinity=False)
 
 
 @st.composite
@@ -415,7 +416,7 @@ def scenarios_st(draw):
     start = (draw(inside_x), draw(inside_y), draw(finite))
     goal = (draw(inside_x), draw(inside_y))
     raw = draw(
-        st.lists(st.tuples(finite, finite, st.floats(0, 1e150, allow_nan=False)), max_size=8)
+        st.lists(st.tuples(finite, finite, st.floats(0, 1e9, allow_nan=False)), max_size=8)
     )
     circles = [
         c

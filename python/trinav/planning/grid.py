@@ -50,11 +50,14 @@ class OccupancyGrid:
     ) -> OccupancyGrid:
         """Rasterise `world` at `resolution` (m), inflating obstacles by `inflation` (m).
 
-        A cell is occupied when any point of it lies strictly closer than ``r + inflation``
-        to a circle (or closer than `inflation` to a wall): every point of a free cell keeps
-        at least `inflation` of clearance. So a cell whose centre is within ``r + inflation``
-        is always occupied, and none is occupied whose centre is farther than that plus half
-        a cell diagonal.
+        A cell is occupied when any point of its closed square lies strictly closer than
+        `inflation` to an obstacle (circle, polygon, box or wall) or inside one, or closer
+        than `inflation` to the bounds (or past them): every point of a free cell keeps at
+        least `inflation` of clearance. So a cell whose centre has less clearance than
+        `inflation` is always occupied, and none is occupied whose centre has more than that
+        plus half a cell diagonal. With ``inflation = 0`` walls, of zero thickness, occupy no
+        cell. A world from :meth:`World.from_occupancy` rasterises back, at the map's
+        resolution with ``inflation = 0``, to exactly the map's cells.
         """
         if not isinstance(world, World):
             raise InvalidInputError(f"world must be a trinav.World, got {type(world).__name__}")
