@@ -146,3 +146,34 @@ def test_raster_too_large_is_refused_before_allocating():
         memory_mb=512,
     )
     assert r.returncode == 0 and r.stdout.startswith("refused:") and "cells" in r.stdout, r.stderr
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        "tn.OccupancyGrid.from_world(tn.World([[0, 0, 1]], (0, 160, 0, 160)), 0.01, 0.3)",
+        "tn.World(np.random.default_rng(0).uniform(0, 2000, (600_000, 3)) * [1, 1, 0.001],"
+        " (0, 2000, 0, 2000))",
+    ],
+    ids=["rasterise", "build"],
+)
+def test_long_calls_are_interruptible(call):
+    """A signal handler that raises (as Ctrl-C's does) stops a long build or rasterisation:
+    the core checks for it as it goes, with the GIL released."""
+    r = gb.run_limited(
+        f"""
+        import signal, numpy as np, trinav as tn
+        def stop(*_):
+            raise KeyboardInterrupt
+        signal.signal(signal.SIGALRM, stop)
+        signal.setitimer(signal.ITIMER_REAL, 0.1)
+        try:
+            {call}
+            print("finished")
+        except KeyboardInterrupt:
+            print("interrupted")
+        """,
+        timeout=120,
+        memory_mb=2048,
+    )
+    assert r.returncode == 0 and r.stdout.strip() == "interrupted", (r.stdout, r.stderr[-2000:])
