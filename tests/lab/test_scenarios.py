@@ -415,9 +415,7 @@ def scenarios_st(draw):
     inside_y = st.floats(y0, y1, allow_nan=False)
     start = (draw(inside_x), draw(inside_y), draw(finite))
     goal = (draw(inside_x), draw(inside_y))
-    raw = draw(
-        st.lists(st.tuples(finite, finite, st.floats(0, 1e9, allow_nan=False)), max_size=8)
-    )
+    raw = draw(st.lists(st.tuples(finite, finite, st.floats(0, 1e9, allow_nan=False)), max_size=8))
     circles = [
         c
         for c in raw
