@@ -241,7 +241,7 @@ def test_circle_messages_name_the_first_bad_entry(circles, message):
 
 
 def test_circles_of_other_number_types_are_accepted_exactly():
-    circles = [[5.0, 5.0, 1.0], (9, 9, 0), [2**60, np.float32(0.5), np.int64(0)], [9, 1, 0.25]]
+    circles = [[5.0, 5.0, 1.0], (9, 9, 0), [2**29 + 1, np.float32(0.5), np.int64(0)], [9, 1, 0.25]]
     got = S.from_dict(with_circles(circles)).world.circles
     want = np.array([[float(v) for v in c] for c in circles])
     assert got.tobytes() == want.tobytes()

@@ -465,7 +465,9 @@ def rooms(
     ``robot_radius + margin`` from the walls.
     """
     s = _seed(seed)
-    rows, cols = (_count(v, name, 100) for v, name in zip(_pair_ints(grid), ("grid rows", "grid cols")))
+    rows, cols = (
+        _count(v, name, 100) for v, name in zip(_pair_ints(grid), ("grid rows", "grid cols"))
+    )
     rw, rh = _size(room_size)
     door = positive("door_width", door_width)
     t = positive("wall_thickness", wall_thickness)

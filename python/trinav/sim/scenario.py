@@ -195,8 +195,12 @@ def from_dict(data: Any) -> Scenario:
         )
     circles = _circles(world["circles"])
     robot = _robot(data)
+    try:
+        world_obj = World(circles, tuple(bounds))
+    except InvalidInputError as exc:  # e.g. magnitudes beyond what the geometry carries
+        raise ScenarioError(f"field 'world': {exc}") from None
     sc = Scenario(
-        World(circles, tuple(bounds)),
+        world_obj,
         (start[0], start[1], start[2]),
         (goal[0], goal[1]),
         name=name,

@@ -44,12 +44,13 @@ impl PyOccupancyGrid {
         })
     }
 
-    /// Rasterises `world` at `resolution` (m) with obstacles inflated by `inflation` (m).
+    /// Rasterises `world` at `resolution` (m) with obstacles inflated by `inflation` (m);
+    /// interruptible (Ctrl-C).
     #[staticmethod]
     fn from_world(py: Python<'_>, world: &PyWorld, resolution: f64, inflation: f64) -> PyResult<Self> {
-        let grid = py
-            .detach(|| OccupancyGrid::from_world(&world.inner, resolution, inflation))
-            .map_err(to_py)?;
+        let grid = crate::signals::detach(py, |cancel| {
+            trinav_core::geometry::raster::grid_from_world(&world.inner, resolution, inflation, cancel)
+        })?;
         Ok(Self {
             planner: Planner::new(grid),
         })
