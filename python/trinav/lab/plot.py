@@ -220,6 +220,7 @@ def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | No
     ax.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=9)
     if path is not None:
         fig.savefig(path, dpi=110)
+        plt.close(fig)  # saved: pyplot need not keep it (the returned figure stays usable)
     return fig
 
 
