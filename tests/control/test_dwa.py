@@ -355,16 +355,16 @@ def brute_force(case, commands) -> Brute:
         arrived = np.flatnonzero(to_goal[1:] <= cfg.arrival_radius) + 1
         arrive = int(arrived[0]) if len(arrived) else None
         if arrive is not None and (hit is None or arrive < hit):
-            hit = None  # the rollout ends at the goal, before any collision
-            last = arrive
+            # Checked up to the arrival; the critics read the horizon's end.
+            hit, last, end = None, arrive, traj[steps]
         else:
             last = steps if hit is None else hit
+            end = traj[last]
         gaps = list(np.abs(have[: last + 1] - need[: last + 1]))
         gaps += list(np.abs(to_goal[1 : last + 1] - cfg.arrival_radius))
-        end = traj[last]
         feasible = hit is None
         if feasible:
-            braking = end[3] ** 2 / (2.0 * cfg.accel_v)
+            braking = traj[last][3] ** 2 / (2.0 * cfg.accel_v)
             gaps.append(abs(c[last] - braking))
             feasible = braking <= c[last]
         min_c = c[: last + 1].min()

@@ -96,8 +96,15 @@ def _robot(args: argparse.Namespace, scenario: Scenario) -> Robot:
     return base.with_values(**changes) if changes else base
 
 
-def _scenario(path: str | None) -> Scenario:
-    return scenarios.load(path) if path else scenarios.seed()
+def _scenario(path: str | None, start: Any = None, goal: Any = None) -> Scenario:
+    """The scenario of a scenario file or a map file (then `start` and `goal` are needed),
+    or the reference scenario; `start`/`goal` replace the file's."""
+    if path:
+        return scenarios.scenario_from(path, start, goal)
+    sc = scenarios.seed()
+    if start is None and goal is None:
+        return sc
+    return Scenario(sc.world, start or sc.start, goal or sc.goal, name=sc.name)
 
 
 def _out_folder(path: str) -> Path:
@@ -126,13 +133,17 @@ def _json_safe(value: Any) -> Any:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    sc = _scenario(args.scenario)
+    # A map file needs a start and a goal; a theta is not needed to plan.
+    start3 = None if args.start is None else (args.start[0], args.start[1], 0.0)
+    sc = _scenario(args.scenario, start3, args.goal)
     robot = _robot(args, sc)
-    start = tuple(args.start) if args.start else sc.start_xy
-    goal = tuple(args.goal) if args.goal else sc.goal
-    inflation = robot.radius + args.margin
+    start, goal = sc.start_xy, sc.goal
+    inflation = robot.inscribed_radius + args.margin
+    # A grid map is planned on at its own cells unless a resolution is asked for.
+    default = sc.grid_map.resolution if sc.grid_map is not None else 0.25
+    resolution = default if args.resolution is None else args.resolution
     t0 = time.perf_counter()
-    grid = OccupancyGrid.from_world(sc.world, args.resolution, inflation)
+    grid = OccupancyGrid.from_world(sc.world, resolution, inflation)
     t1 = time.perf_counter()
     try:
         path = astar(
@@ -182,7 +193,7 @@ def _run(args: argparse.Namespace) -> int:
     from . import plot
 
     out = _out_folder(args.out)
-    sc = _scenario(args.scenario)
+    sc = _scenario(args.scenario, args.start, args.goal)
     robot = _robot(args, sc)
     settings: dict[str, Any] = {}
     for name in ("timeout", "resolution"):
@@ -361,7 +372,16 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=fmt,
     )
-    r.add_argument("scenario", nargs="?", help="scenario file (.yaml, .yml or .json)")
+    r.add_argument(
+        "scenario",
+        nargs="?",
+        help="scenario file (.yaml, .yml, .json), or a map file (ROS map .yaml, .png, .pgm, "
+        ".npy, MovingAI .map) with --start and --goal",
+    )
+    r.add_argument(
+        "--start", type=float, nargs=3, metavar=("X", "Y", "THETA"), help="start pose (m, rad)"
+    )
+    r.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), help="goal (m)")
     r.add_argument("--architecture", default="full", choices=tuple(ARCHITECTURES))
     r.add_argument(
         "--timeout", type=float, default=None, help="simulated time limit (s; default 120)"
@@ -381,7 +401,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "plan", help="plan the global path of a scenario", epilog=EPILOG, formatter_class=fmt
     )
-    p.add_argument("scenario", nargs="?", help="scenario file (default: the reference scenario)")
+    p.add_argument(
+        "scenario",
+        nargs="?",
+        help="scenario file, or a map file with --start and --goal (default: the reference "
+        "scenario)",
+    )
     p.add_argument(
         "--start",
         type=float,
@@ -392,12 +417,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--goal", type=float, nargs=2, metavar=("X", "Y"), help="goal (m; default: the scenario's)"
     )
-    p.add_argument("--resolution", type=float, default=0.25, help="grid cell size (m)")
+    p.add_argument(
+        "--resolution",
+        type=float,
+        default=None,
+        help="grid cell size (m; default 0.25, a map's own cell size for a map)",
+    )
     p.add_argument(
         "--margin", type=float, default=0.05, help="inflation beyond the robot radius (m)"
     )
-    p.add_argument("--heuristic", default="euclidean", choices=HEURISTICS)
-    p.add_argument("--method", default="astar", choices=METHODS)
+    p.add_argument("--heuristic", default="auto", choices=HEURISTICS)
+    p.add_argument("--method", default="auto", choices=METHODS)
     p.add_argument("--backend", default="rust", choices=("rust", "python"))
     _robot_options(p)
     p.set_defaults(func=_plan)

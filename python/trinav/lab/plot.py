@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -44,14 +44,25 @@ def trajectory(
 ) -> None:
     """The map panel: obstacles, paths, start and goal (and the driven path if `actual`)."""
     world = scenario.world
-    for x, y, r in world.circles:
-        ax.add_patch(Circle((x, y), r, color="0.55", zorder=1))
-    for poly in getattr(world, "polygons", ()):
-        ax.add_patch(Polygon(np.asarray(poly), closed=True, color="0.55", zorder=1))
-    walls = np.asarray(getattr(world, "walls", np.zeros((0, 4)))).reshape(-1, 4)
-    if len(walls):
-        segments = list(walls.reshape(-1, 2, 2))
-        ax.add_collection(LineCollection(segments, colors="0.3", lw=2, zorder=1))
+    grid_map = getattr(scenario, "grid_map", None)
+    if grid_map is not None:
+        # The map's own cells: occupied dark, unknown light, free white.
+        shade = np.where(grid_map.occupied, 0.45, 1.0)
+        if grid_map.unknown is not None:
+            shade = np.where(grid_map.unknown, 0.82, shade)
+        xmin, xmax, ymin, ymax = grid_map.extent
+        ax.imshow(shade, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", zorder=0,
+                  extent=(xmin, xmax, ymin, ymax), interpolation="nearest")  # fmt: skip
+    else:
+        for x, y, r in world.circles:
+            ax.add_patch(Circle((x, y), r, color="0.55", zorder=1))
+        for poly in world.polygons:
+            ax.add_patch(Polygon(np.asarray(poly), closed=True, color="0.55", zorder=1))
+        for x0, x1, y0, y1 in world.boxes:
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.55", zorder=1))
+        if len(world.walls):
+            segments = list(world.walls.reshape(-1, 2, 2))
+            ax.add_collection(LineCollection(segments, colors="0.3", lw=2, zorder=1))
     xmin, xmax, ymin, ymax = world.bounds
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.3", lw=1)
     if fans:

@@ -78,6 +78,8 @@ __all__ = [
     "from_dict",
     "save",
     "load",
+    "scenario_from",
+    "is_map_file",
     "SEED_CIRCLES",
     "SEED_BOUNDS",
     "MAX_OBSTACLES",
@@ -448,7 +450,7 @@ def rooms(
     seed: int = 0,
     grid: Any = (2, 3),
     room_size: Any = (5.0, 4.0),
-    door_width: float = 1.0,
+    door_width: float = 1.2,
     wall_thickness: float = 0.15,
     robot_radius: float = 0.3,
     *,
@@ -460,7 +462,9 @@ def rooms(
     """A floor plan: ``grid = (rows, cols)`` rooms of ``room_size = (width, height)`` (m)
     separated by walls of `wall_thickness` (m, axis-aligned boxes), the outer walls being the
     bounds. Every wall between two neighbouring rooms has one door of `door_width` (m) at a
-    uniform place along it (at least a wall thickness from its ends). The start is in the
+    uniform place along it (at least a wall thickness from its ends). The default door
+    leaves a 0.3 m robot (with the navigator's 0.05 m margin) at least two cells of its
+    0.25 m grid to plan through. The start is in the
     bottom left room, the goal in the top right one, each at a uniform point at least
     ``robot_radius + margin`` from the walls.
     """
@@ -714,7 +718,7 @@ def save(scenario: Scenario, path: PathArg) -> FsPath:
     Returns the path. The scenario is not validated (:func:`load` will be)."""
     p = FsPath(path)
     fmt = _format(p)
-    data = to_dict(scenario)
+    data = to_dict(scenario, base=p.parent)
     p.write_text(_dump_yaml(data) if fmt == "yaml" else _dump_json(data), encoding="utf-8")
     return p
 
@@ -757,9 +761,62 @@ def load(path: PathArg) -> Scenario:
             except json.JSONDecodeError as exc:
                 raise ScenarioError(f"unreadable JSON: {exc}") from None
         del text
-        return from_dict(data)
+        if isinstance(data, dict) and "image" in data and "start" not in data:
+            raise ScenarioError(
+                "this is a map (ROS map_server YAML), not a scenario: name it in a scenario "
+                "file's world.map, or give a start and a goal (trinav run MAP --start X Y "
+                "THETA --goal X Y)"
+            )
+        return from_dict(data, base=p.parent)
     except ScenarioError as exc:
         raise ScenarioError(f"{p}: {exc}") from None
+
+
+#: Extensions of the map files :func:`scenario_from` reads as maps.
+MAP_SUFFIXES = (".png", ".pgm", ".ppm", ".pnm", ".bmp", ".npy", ".map")
+
+
+def is_map_file(path: PathArg) -> bool:
+    """Whether `path` is a map file (an image, an array, a MovingAI map, or a ROS map YAML:
+    one with an ``image`` field) rather than a scenario file."""
+    p = FsPath(path)
+    suffix = p.suffix.lower()
+    if suffix in MAP_SUFFIXES:
+        return True
+    if suffix in (".yaml", ".yml") and p.is_file() and p.stat().st_size <= MAX_FILE_BYTES:
+        try:
+            data = _bounded.read_yaml(p.read_text(encoding="utf-8"), MAX_DEPTH, MAX_NODES)
+        except Exception:  # not readable as YAML: load() will say why
+            return False
+        return isinstance(data, dict) and "image" in data and "start" not in data
+    return False
+
+
+def scenario_from(
+    path: PathArg, start: Any = None, goal: Any = None, *, name: str | None = None
+) -> Scenario:
+    """The scenario of a scenario file (:func:`load`), or of a map file (see
+    :func:`is_map_file`, read by :func:`~trinav.load_map`) with `start` ``(x, y, theta)``
+    and `goal` ``(x, y)``, both required for a map."""
+    if not is_map_file(path):
+        if start is not None or goal is not None:
+            sc = load(path)
+            return Scenario(
+                sc.grid_map if sc.grid_map is not None else sc.world,
+                tuple(start) if start is not None else sc.start,
+                tuple(goal) if goal is not None else sc.goal,
+                name=sc.name,
+                robot=sc.robot,
+            )
+        return load(path)
+    if start is None or goal is None:
+        raise ScenarioError(f"{path}: a map file needs a start (x, y, theta) and a goal (x, y)")
+    from ..planning.maps import load_map
+
+    grid_map = load_map(path)
+    sc = Scenario(grid_map, tuple(start), tuple(goal), name=name or grid_map.name or "map")
+    validate(sc)
+    return sc
 
 
 def _format(p: FsPath) -> str:

@@ -28,6 +28,7 @@ from .._validate import bool_grid, point, positive, short
 from ..errors import InvalidInputError
 from . import movingai
 from .grid import MAX_CELLS, OccupancyGrid
+from .world import World
 
 PathArg = Union[str, "PathLike[str]"]
 
@@ -127,6 +128,16 @@ class GridMap:
         """A new :class:`OccupancyGrid` of `occupied` (unknown cells included, no inflation)
         at the map's resolution and origin."""
         return OccupancyGrid(self.occupied, self.resolution, self.origin)
+
+    def world(self) -> World:
+        """The map as a :class:`~trinav.planning.world.World`: its occupied cells (unknown
+        included) as exact boxes, its extent as the bounds (:meth:`World.from_occupancy`).
+        Distances, collisions and the lidar then see the map's own cells. Built once."""
+        cached = self.__dict__.get("_world")
+        if cached is None:
+            cached = World.from_occupancy(self.occupied, self.resolution, self.origin)
+            object.__setattr__(self, "_world", cached)
+        return cached
 
     def __repr__(self) -> str:
         rows, cols = self.shape

@@ -163,22 +163,27 @@ class ReferenceDWA:
             prev = clearance(st)
             min_c = prev
             collided = min_c < self.safety_margin
+            check_c, check_v = prev, st[3]
             if not collided:
+                arrived = False
                 for _ in range(steps):
                     st = advance(st, u, self.dt, kv, kw)
+                    if arrived:
+                        continue  # past the goal: the end moves on, nothing is checked
                     c = clearance(st)
                     min_c = min(min_c, c)
                     # Both ends of each chord need the margin plus half its length.
                     if min(prev, c) < self.safety_margin + 0.5 * abs(st[3]) * self.dt:
                         collided = True
+                        check_c, check_v = c, st[3]
                         break
-                    prev = c
-                    # A rollout that arrives at the goal ends there.
+                    prev = check_c = c
+                    check_v = st[3]
+                    # A rollout that arrives at the goal is checked no further.
                     ax, ay = st[0] - goal[0], st[1] - goal[1]
-                    if ax * ax + ay * ay <= arrive2:
-                        break
-            end_c = clearance(st)
-            braking = st[3] * st[3] / (2.0 * self.accel_v)
+                    arrived = ax * ax + ay * ay <= arrive2
+            end_c = check_c
+            braking = check_v * check_v / (2.0 * self.accel_v)
             feasible = not collided and braking <= end_c
             gx, gy = local[0] - st[0], local[1] - st[1]
             d = math.sqrt(gx * gx + gy * gy)

@@ -85,7 +85,8 @@ class NavConfig:
     inflation_margin: float = 0.05
     """Extra inflation (m) of the A* grid beyond the robot radius."""
     resolution: float = 0.25
-    """A* grid cell size (m)."""
+    """A* grid cell size (m) in a World of shapes; a scenario made from a grid map is
+    planned on the map's own cells (its resolution and origin)."""
     planning_rate: float = 10.0
     """Rate (Hz) of the planning layers (DWA, MPC, replanning checks)."""
     control_rate: float = 50.0
@@ -306,7 +307,12 @@ class Episode:
         self.mpc = MPCController(cfg.mpc_config(), robot=robot) if arch.uses_mpc else None
         self.inflation = robot.radius + cfg.inflation_margin
         """Inflation (m) of the A* grid: the robot radius plus the margin."""
-        self.grid = OccupancyGrid.from_world(scenario.world, cfg.resolution, self.inflation)
+        # A grid map is planned on at its own cells: its World's bounds are the map's extent,
+        # so the grid built at the map's resolution has the map's cells.
+        gm = scenario.grid_map
+        self.resolution = gm.resolution if gm is not None else cfg.resolution
+        """A* grid cell size (m) of this run."""
+        self.grid = OccupancyGrid.from_world(scenario.world, self.resolution, self.inflation)
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("astar", "dwa", "mpc", "pid", "plant")
         }

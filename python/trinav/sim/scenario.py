@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import InitVar, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,7 @@ from numpy.typing import NDArray
 from .._validate import finite, non_negative, point
 from .._validate import short as _short
 from ..errors import InvalidInputError, ScenarioError
+from ..planning.maps import GridMap, load_map
 from ..planning.world import World
 from ..robot import Robot
 
@@ -28,10 +31,15 @@ __all__ = ["Scenario", "validate", "to_dict", "from_dict"]
 class Scenario:
     """A start pose ``(x, y, theta)`` (m, m, rad) and a goal ``(x, y)`` (m) in a world.
 
+    `world` is a :class:`~trinav.planning.world.World` (circles, polygons, boxes, walls) or a
+    grid map (:class:`~trinav.planning.maps.GridMap`, from :func:`~trinav.load_map`): a map
+    becomes the World of its occupied cells (``world``) and stays as ``grid_map``, so that the
+    run plans on the map's own cells and the figures draw the map.
+
     ``robot`` (optional) is the robot the scenario is for: a run uses it unless its
     :class:`~trinav.sim.navigator.NavConfig` names a robot itself; the generators set it.
     ``robot_radius=r`` is short for ``robot=Robot(radius=r)``. Two scenarios are equal when
-    all fields are, the world compared by value (bounds and circles).
+    all fields are, the world compared by value (bounds and every shape).
     """
 
     world: World
@@ -40,10 +48,24 @@ class Scenario:
     name: str = "scenario"
     robot: Robot | None = None
     robot_radius: InitVar[float | None] = None
+    grid_map: GridMap | None = None
+    """The grid map the world was made from, if any."""
 
     def __post_init__(self, robot_radius: float | None) -> None:
+        if isinstance(self.world, GridMap):
+            if self.grid_map is not None and self.grid_map is not self.world:
+                raise InvalidInputError("give the grid map once: as world or as grid_map")
+            object.__setattr__(self, "grid_map", self.world)
+            object.__setattr__(self, "world", self.world.world())
+        elif self.grid_map is not None:
+            if not isinstance(self.grid_map, GridMap):
+                raise InvalidInputError(f"grid_map must be a GridMap, got {_short(self.grid_map)}")
+            if self.world is not self.grid_map.world():
+                raise InvalidInputError("world must be grid_map.world() when a grid map is given")
         if not isinstance(self.world, World):
-            raise InvalidInputError(f"world must be a trinav.World, got {_short(self.world)}")
+            raise InvalidInputError(
+                f"world must be a trinav.World or a grid map, got {_short(self.world)}"
+            )
         if isinstance(self.start, (str, bytes)) or not hasattr(self.start, "__len__"):
             raise InvalidInputError(f"start must be (x, y, theta), got {_short(self.start)}")
         s = tuple(self.start)
@@ -73,8 +95,7 @@ class Scenario:
             and self.start == other.start
             and self.goal == other.goal
             and self.robot == other.robot
-            and self.world.bounds == other.world.bounds
-            and bool(np.array_equal(self.world.circles, other.world.circles))
+            and same_world(self.world, other.world)
         )
 
     def __hash__(self) -> int:
@@ -86,9 +107,24 @@ class Scenario:
         return to_dict(self)
 
     @classmethod
-    def from_dict(cls, data: Any) -> Scenario:
-        """Parse and validate the file form; raises :class:`ScenarioError` naming the field."""
-        return from_dict(data)
+    def from_dict(cls, data: Any, base: Any = None) -> Scenario:
+        """Parse and validate the file form; raises :class:`ScenarioError` naming the field.
+        A map file is found relative to `base` (a folder; default: the working folder)."""
+        return from_dict(data, base)
+
+
+def same_world(a: World, b: World) -> bool:
+    """Whether two worlds hold the same bounds and shapes (in the same order)."""
+    if a is b:
+        return True
+    if a.bounds != b.bounds or len(a.polygons) != len(b.polygons):
+        return False
+    return (
+        bool(np.array_equal(a.circles, b.circles))
+        and bool(np.array_equal(a.boxes, b.boxes))
+        and bool(np.array_equal(a.walls, b.walls))
+        and all(np.array_equal(p, q) for p, q in zip(a.polygons, b.polygons))
+    )
 
 
 # The short form reads back too; set after the class is built, as the init-only field
@@ -154,60 +190,136 @@ def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) 
 
 _FIELDS = ("name", "start", "goal", "world", "robot", "robot_radius")
 _REQUIRED = ("name", "start", "goal", "world")
-_WORLD_FIELDS = ("bounds", "circles")
+_SHAPE_FIELDS = ("bounds", "circles", "polygons", "boxes", "walls")
+_MAP_FIELDS = ("map", "resolution", "origin", "occupied_thresh", "free_thresh", "negate")
+#: Map formats read with a resolution and an origin of their own (the others carry theirs).
+_BARE_MAPS = (".png", ".pgm", ".ppm", ".pnm", ".bmp", ".npy")
 
 
-def to_dict(scenario: Scenario) -> dict[str, Any]:
-    """The file form of `scenario`: ``{name, start, goal, world: {bounds, circles}}`` plus
-    ``robot`` (every field of :class:`~trinav.robot.Robot`) when set, with plain Python
-    floats."""
+def to_dict(scenario: Scenario, base: Any = None) -> dict[str, Any]:
+    """The file form of `scenario`: ``{name, start, goal, world}`` plus ``robot`` (every
+    field of :class:`~trinav.robot.Robot`) when set, with plain Python floats. ``world`` is
+    ``{bounds, circles}`` and, when the world has them, ``polygons``, ``boxes`` and ``walls``;
+    for a scenario made from a grid map it is ``{map: path}`` (with ``resolution`` and
+    ``origin`` for an image or array map), the path relative to the folder `base` when it
+    can be (the folder the file will be written to)."""
     if not isinstance(scenario, Scenario):
         raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
+    w = scenario.world
+    world: dict[str, Any]
+    if scenario.grid_map is not None:
+        gm = scenario.grid_map
+        if gm.source is None:
+            raise ScenarioError(
+                "a scenario made from a grid map is written with the map's file: write the map "
+                "first (tn.save_map) and load it (tn.load_map)"
+            )
+        world = {"map": _map_path(gm.source, base)}
+        if gm.source.suffix.lower() in _BARE_MAPS:
+            world["resolution"] = float(gm.resolution)
+            world["origin"] = [float(v) for v in gm.origin]
+    else:
+        world = {"bounds": [float(v) for v in w.bounds], "circles": w.circles.tolist()}
+        if len(w.polygons):
+            world["polygons"] = [p.tolist() for p in w.polygons]
+        if len(w.boxes):
+            world["boxes"] = w.boxes.tolist()
+        if len(w.walls):
+            world["walls"] = w.walls.tolist()
     out: dict[str, Any] = {
         "name": str(scenario.name),
         "start": [float(v) for v in scenario.start],
         "goal": [float(v) for v in scenario.goal],
-        "world": {
-            "bounds": [float(v) for v in scenario.world.bounds],
-            "circles": scenario.world.circles.tolist(),
-        },
+        "world": world,
     }
     if scenario.robot is not None:
         out["robot"] = scenario.robot.to_dict()
     return out
 
 
-def from_dict(data: Any) -> Scenario:
-    """Parse and validate the file form (see the module docstring); raises
-    :class:`ScenarioError` naming the field."""
+def _map_path(source: Path, base: Any) -> str:
+    if base is not None:
+        try:
+            return os.path.relpath(source.resolve(), Path(base).resolve())
+        except ValueError:  # another drive (Windows)
+            pass
+    return str(source.resolve())
+
+
+def from_dict(data: Any, base: Any = None) -> Scenario:
+    """Parse and validate the file form (see :mod:`trinav.lab.scenarios`); raises
+    :class:`ScenarioError` naming the field. A ``world.map`` path is relative to the folder
+    `base` (the scenario file's; default: the working folder)."""
     _check_keys("", data, _FIELDS, _REQUIRED)
     name = data["name"]
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"field 'name' must be a non-empty string, got {_short(name)}")
     start = _numbers("start", data["start"], ("x", "y", "theta"))
     goal = _numbers("goal", data["goal"], ("x", "y"))
-    world = data["world"]
-    _check_keys("world.", world, _WORLD_FIELDS, _WORLD_FIELDS)
+    world_field = data["world"]
+    if isinstance(world_field, Mapping) and "map" in world_field:
+        _check_keys("world.", world_field, _MAP_FIELDS, ("map",))
+        world: World | GridMap = _grid_map(world_field, base)
+    else:
+        _check_keys("world.", world_field, _SHAPE_FIELDS, ("bounds",))
+        world = _shapes(world_field)
+    robot = _robot(data)
+    sc = Scenario(world, (start[0], start[1], start[2]), (goal[0], goal[1]), name=name, robot=robot)
+    validate(sc)
+    return sc
+
+
+def _shapes(world: Mapping[str, Any]) -> World:
+    """The World of the file form's ``bounds``, ``circles``, ``polygons``, ``boxes``, ``walls``."""
     bounds = _numbers("world.bounds", world["bounds"], ("xmin", "xmax", "ymin", "ymax"))
     if not (bounds[0] < bounds[1] and bounds[2] < bounds[3]):
         raise ScenarioError(
             f"field 'world.bounds' must satisfy xmin < xmax and ymin < ymax, got {bounds}"
         )
-    circles = _circles(world["circles"])
-    robot = _robot(data)
+    circles = _circles(world.get("circles", []))
+    boxes = _table("world.boxes", world.get("boxes", []), ("xmin", "xmax", "ymin", "ymax"))
+    walls = _table("world.walls", world.get("walls", []), ("x1", "y1", "x2", "y2"))
+    raw_polys = world.get("polygons", [])
+    if not _is_list(raw_polys):
+        raise ScenarioError(
+            f"field 'world.polygons' must be a list of polygons, each a list of [x, y], "
+            f"got {_short(raw_polys)}"
+        )
+    polygons = [_table(f"world.polygons[{i}]", p, ("x", "y")) for i, p in enumerate(raw_polys)]
     try:
-        world_obj = World(circles, tuple(bounds))
+        return World(circles, tuple(bounds), polygons=polygons, boxes=boxes, walls=walls)
     except InvalidInputError as exc:  # e.g. magnitudes beyond what the geometry carries
         raise ScenarioError(f"field 'world': {exc}") from None
-    sc = Scenario(
-        world_obj,
-        (start[0], start[1], start[2]),
-        (goal[0], goal[1]),
-        name=name,
-        robot=robot,
-    )
-    validate(sc)
-    return sc
+
+
+def _grid_map(world: Mapping[str, Any], base: Any) -> GridMap:
+    """The grid map a file's ``world.map`` names, read with the optional overrides."""
+    raw = world["map"]
+    if not isinstance(raw, str) or not raw:
+        raise ScenarioError(f"field 'world.map' must be a path (a string), got {_short(raw)}")
+    path = Path(raw)
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    options: dict[str, Any] = {}
+    for key in ("resolution", "occupied_thresh", "free_thresh"):
+        if key in world:
+            options[key] = _number(f"field 'world.{key}'", world[key])
+    if "origin" in world:
+        options["origin"] = tuple(_numbers("world.origin", world["origin"], ("x", "y")))
+    if "negate" in world:
+        if not isinstance(world["negate"], (bool, int)) or world["negate"] not in (0, 1):
+            raise ScenarioError(
+                f"field 'world.negate' must be 0 or 1, got {_short(world['negate'])}"
+            )
+        options["negate"] = int(world["negate"])
+    try:
+        return load_map(path, **options)
+    except OSError as exc:
+        raise ScenarioError(
+            f"field 'world.map': cannot read {path}: {exc.strerror or exc}"
+        ) from None
+    except InvalidInputError as exc:
+        raise ScenarioError(f"field 'world.map': {exc}") from None
 
 
 def _robot(data: Mapping[str, Any]) -> Robot | None:
@@ -244,38 +356,47 @@ _PLAIN = (float, int)  # what JSON and YAML numbers are; bool is neither
 
 
 def _circles(raw: Any) -> NDArray[np.float64]:
-    """``world.circles`` as a float64 ``(n, 3)`` array. A list of ``[x, y, r]`` lists of
+    """``world.circles`` as a float64 ``(n, 3)`` array (radii >= 0); see :func:`_table`."""
+    out = _table("world.circles", raw, ("x", "y", "r"), last_non_negative=True)
+    return out
+
+
+def _table(
+    field: str, raw: Any, labels: tuple[str, ...], last_non_negative: bool = False
+) -> NDArray[np.float64]:
+    """A list of rows of ``len(labels)`` numbers as a float64 array. A list of lists of
     floats and ints (what files hold) is converted by NumPy in one call and checked
     vectorised; any other entry, and the first one that fails a check, goes through the
     per-entry checks, which name it (``world.circles[3][2]``). Floats are kept exactly."""
+    k = len(labels)
     if not _is_list(raw):
         raise ScenarioError(
-            f"field 'world.circles' must be a list of [x, y, r] (may be empty), got {_short(raw)}"
+            f"field '{field}' must be a list of [{', '.join(labels)}] (may be empty), "
+            f"got {_short(raw)}"
         )
     n = len(raw)
-    out = np.full((n, 3), np.nan)
+    out = np.full((n, k), np.nan)
     plain = [
-        type(c) in (list, tuple)
-        and len(c) == 3
-        and type(c[0]) in _PLAIN
-        and type(c[1]) in _PLAIN
-        and type(c[2]) in _PLAIN
-        for c in raw
+        type(c) in (list, tuple) and len(c) == k and all(type(v) in _PLAIN for v in c) for c in raw
     ]
     rows = np.flatnonzero(plain)
     try:
         if len(rows) == n:
-            out[:] = np.array(raw, dtype=np.float64).reshape(n, 3)
+            out[:] = np.array(raw, dtype=np.float64).reshape(n, k)
         elif len(rows):
-            out[rows] = np.array([raw[i] for i in rows], dtype=np.float64).reshape(-1, 3)
+            out[rows] = np.array([raw[i] for i in rows], dtype=np.float64).reshape(-1, k)
     except OverflowError:  # an integer beyond float range: the per-entry checks say where
         out[:] = np.nan
-    bad = ~np.isfinite(out).all(axis=1) | (out[:, 2] < 0.0)  # incl. the entries not converted
+    bad = ~np.isfinite(out).all(axis=1)  # incl. the entries not converted
+    if last_non_negative:
+        bad |= out[:, -1] < 0.0
     for i in np.flatnonzero(bad).tolist():
-        x, y, r = _numbers(f"world.circles[{i}]", raw[i], ("x", "y", "r"))
-        if r < 0.0:
-            raise ScenarioError(f"field 'world.circles[{i}][2]' (r) must be >= 0, got {r}")
-        out[i] = x, y, r
+        values = _numbers(f"{field}[{i}]", raw[i], labels)
+        if last_non_negative and values[-1] < 0.0:
+            raise ScenarioError(
+                f"field '{field}[{i}][{k - 1}]' ({labels[-1]}) must be >= 0, got {values[-1]}"
+            )
+        out[i] = values
     return out
 
 

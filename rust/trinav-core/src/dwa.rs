@@ -17,8 +17,10 @@
 //! | `path`     | -    | absolute angle (rad) between the end heading and the global path's |
 //! |            |      | direction at the lookahead point (0 without a path)                |
 //!
-//! A rollout that comes within `arrival_radius` of the goal ends there (the robot stops at
-//! the goal): it is checked and scored up to that state only.
+//! A rollout that comes within `arrival_radius` of the goal is checked (collision, braking,
+//! the obstacle critic) up to that state only: the robot stops at the goal. The goal,
+//! heading and path critics still read the end of the whole horizon, so a candidate that
+//! would carry the robot far past the goal scores worse than one that arrives slowly.
 //!
 //! No feasible candidate: a recovery command moves away from the nearest obstacle (reversing
 //! from one in front, driving on from one behind) while turning the front away from it, and
@@ -453,12 +455,14 @@ impl DwaPlan {
 /// What rolling one candidate out found.
 #[derive(Debug, Clone, Copy)]
 struct Outcome {
-    /// Last state simulated (at the collision, if any).
+    /// Last state simulated (at the collision, if any; the horizon's end after arrival).
     end: State,
-    /// Smallest clearance (m) of the robot disk at the samples.
+    /// Smallest clearance (m) of the robot disk at the samples checked.
     min_c: f64,
-    /// Clearance (m) at `end`.
+    /// Clearance (m) at the last state checked (`end`, or the arrival state).
     end_c: f64,
+    /// Speed (m/s) at the last state checked: what the braking rule reads.
+    end_v: f64,
     collided: bool,
 }
 
@@ -512,11 +516,17 @@ fn simulate(sim: &Sim, s: &State, u: [f64; 2]) -> Outcome {
             end: st,
             min_c,
             end_c: prev,
+            end_v: st[3],
             collided: true,
         };
     }
+    let mut arrived = false;
+    let mut end_v = st[3];
     for _ in 0..steps {
         st = advance(&st, &u, g);
+        if arrived {
+            continue;
+        }
         let c = clearance(&st);
         min_c = min_c.min(c);
         if prev.min(c) < cfg.safety_margin + 0.5 * st[3].abs() * cfg.dt {
@@ -524,18 +534,22 @@ fn simulate(sim: &Sim, s: &State, u: [f64; 2]) -> Outcome {
                 end: st,
                 min_c,
                 end_c: c,
+                end_v: st[3],
                 collided: true,
             };
         }
         prev = c;
-        if arrival.reached(st[0], st[1]) {
-            break;
-        }
+        end_v = st[3];
+        // Past the goal nothing is checked (the robot stops there), but the rollout goes on
+        // for the goal and heading critics: one that would carry the robot far past the
+        // goal scores worse than one that arrives slowly.
+        arrived = arrival.reached(st[0], st[1]);
     }
     Outcome {
         end: st,
         min_c,
         end_c: prev,
+        end_v,
         collided: false,
     }
 }
@@ -559,32 +573,36 @@ fn simulate_lanes<const L: usize>(sim: &Sim, s: &State, u: &[[f64; 2]; L]) -> [O
         end: *s,
         min_c: c0,
         end_c: c0,
+        end_v: s[3],
         collided: c0 < cfg.safety_margin,
     }; L];
     if c0 < cfg.safety_margin {
         return out;
     }
     let mut st: [[f64; L]; 5] = std::array::from_fn(|c| [s[c]; L]);
-    let mut done = [false; L];
+    // A lane that arrived keeps its end moving (for the critics) but is checked no more.
+    let mut arrived = [false; L];
     let mut alive = L;
     for _ in 0..steps {
         advance_lanes(&mut st, u, g);
         for (l, o) in out.iter_mut().enumerate() {
-            if done[l] {
+            if o.collided {
+                continue;
+            }
+            let here = [st[0][l], st[1][l], st[2][l], st[3][l], st[4][l]];
+            o.end = here;
+            if arrived[l] {
                 continue;
             }
             let c = clearance(st[0][l], st[1][l]);
             o.min_c = o.min_c.min(c);
-            let here = [st[0][l], st[1][l], st[2][l], st[3][l], st[4][l]];
             if o.end_c.min(c) < cfg.safety_margin + 0.5 * here[3].abs() * cfg.dt {
                 o.collided = true;
-            }
-            o.end = here;
-            o.end_c = c;
-            if o.collided || arrival.reached(here[0], here[1]) {
-                done[l] = true;
                 alive -= 1;
             }
+            o.end_c = c;
+            o.end_v = here[3];
+            arrived[l] = arrival.reached(here[0], here[1]);
         }
         if alive == 0 {
             break;
@@ -724,7 +742,7 @@ pub fn plan(
     let outcomes = simulate_all(&sim, state, &commands, cancel)?;
     for (k, (&u, o)) in commands.iter().zip(&outcomes).enumerate() {
         let (end, min_c) = (o.end, o.min_c);
-        let braking = end[3] * end[3] / (2.0 * cfg.accel_v);
+        let braking = o.end_v * o.end_v / (2.0 * cfg.accel_v);
         let feasible = !o.collided && braking <= o.end_c;
         let (gx, gy) = (local_goal.point[0] - end[0], local_goal.point[1] - end[1]);
         let (sin_e, cos_e) = sin_cos(end[2]);
