@@ -597,7 +597,6 @@ BAD = {
     "missing goal": (mutate(["goal"], DELETE), "missing field 'goal'"),
     "missing world": (mutate(["world"], DELETE), "missing field 'world'"),
     "missing bounds": (mutate(["world", "bounds"], DELETE), "missing field 'world.bounds'"),
-    "missing bounds": (mutate(["world", "bounds"], DELETE), "missing field 'world.bounds'"),
     "unknown field": (mutate(["robot_radus"], 0.3), "unknown field 'robot_radus'"),
     "unknown world field": (mutate(["world", "trees"], []), "unknown field 'world.trees'"),
     "map and shapes": (mutate(["world", "map"], "m.yaml"), "unknown field 'world.bounds'"),

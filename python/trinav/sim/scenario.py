@@ -12,7 +12,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import InitVar, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +50,19 @@ class Scenario:
     robot_radius: InitVar[float | None] = None
     grid_map: GridMap | None = None
     """The grid map the world was made from, if any."""
+
+    if TYPE_CHECKING:  # the constructor takes a map too; the attribute is always a World
+
+        def __init__(
+            self,
+            world: World | GridMap,
+            start: Any,
+            goal: Any,
+            name: str = "scenario",
+            robot: Robot | None = None,
+            robot_radius: float | None = None,
+            grid_map: GridMap | None = None,
+        ) -> None: ...
 
     def __post_init__(self, robot_radius: float | None) -> None:
         if isinstance(self.world, GridMap):
