@@ -61,6 +61,14 @@ def non_negative(name: str, value: Any) -> float:
     return x
 
 
+def as_array(name: str, value: Any) -> NDArray[Any]:
+    """``np.asarray(value)``, or raise (ragged lists and the like) naming `name`."""
+    try:
+        return np.asarray(value)
+    except Exception as exc:
+        raise InvalidInputError(f"{name} must be an array of numbers: {short(exc, 120)}") from None
+
+
 def float_array(
     name: str,
     value: Any,

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._validate import COMMAND, STATE, finite, float_array, positive
+from ._validate import COMMAND, STATE, as_array, finite, float_array, positive
 from ._validate import backend as check_backend
 from .errors import InvalidInputError
 
@@ -107,7 +107,7 @@ class UnicycleModel:
         be = check_backend(backend)
         u = float_array("commands", commands, (None, None, 2), COMMAND)
         m, n = u.shape[0], u.shape[1]
-        raw = np.asarray(states)
+        raw = as_array("states", states)
         s = (
             float_array("states", raw, (5,), STATE).reshape(1, 5)
             if raw.ndim == 1

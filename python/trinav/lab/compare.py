@@ -168,9 +168,13 @@ PathArg = Union[str, "PathLike[str]"]
 Record = dict[str, Any]
 
 
+#: Kinds of scenario the tables count apart, by the prefix of the generators' names.
+SCENARIO_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "other")
+
+
 def scenario_kind(name: str) -> str:
-    """``forest``, ``gap`` or ``utrap`` for the generators' names, else ``other``."""
-    for kind in ("forest", "gap", "utrap"):
+    """The kind (one of :data:`SCENARIO_KINDS`) of a generator's scenario name."""
+    for kind in SCENARIO_KINDS[:-1]:
         if name.startswith(kind + "_"):
             return kind
     return "other"
@@ -708,11 +712,7 @@ class Comparison:
 
     def by_kind(self) -> dict[str, dict[str, tuple[int, int]]]:
         """Per architecture and scenario kind: (successes, runs)."""
-        kinds = [
-            k
-            for k in ("forest", "gap", "utrap", "other")
-            if any(r["kind"] == k for r in self.records)
-        ]
+        kinds = [k for k in SCENARIO_KINDS if any(r["kind"] == k for r in self.records)]
         return {
             arch: {
                 k: (
@@ -924,7 +924,7 @@ class Comparison:
         """A few scenarios for the overlay: per kind (forest, gap, utrap, other), the first
         with the most failed architectures, up to `count`."""
         picks: list[str] = []
-        for kind in ("forest", "gap", "utrap", "other"):
+        for kind in SCENARIO_KINDS:
             names = [d["name"] for d in self.scenarios if scenario_kind(d["name"]) == kind]
             if not names:
                 continue

@@ -11,7 +11,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import bool_grid, finite, float_array, non_negative, point, positive, short
+from .._validate import (
+    as_array,
+    bool_grid,
+    finite,
+    float_array,
+    non_negative,
+    point,
+    positive,
+    short,
+)
 from ..errors import InvalidInputError
 
 Bounds = tuple[float, float, float, float]
@@ -216,7 +225,7 @@ class World:
         from that obstacle; for the bounds, how far the vertex furthest out is beyond a
         side). Exactly 0 at touching and continuous in the pose.
         """
-        arr = np.asarray(poses)
+        arr = as_array("poses", poses)
         single = arr.ndim == 1
         if single:
             p = float_array("pose", arr, (3,), ("x", "y", "theta")).reshape(1, 3)
@@ -263,7 +272,7 @@ def _ragged(value: Any) -> bool:
 
 
 def _points(points: ArrayLike) -> tuple[NDArray[np.float64], bool]:
-    arr = np.asarray(points)
+    arr = as_array("points", points)
     if arr.ndim == 1:
         return float_array("point", arr, (2,)).reshape(1, 2), True
     return float_array("points", arr, (None, 2)), False
