@@ -3,8 +3,9 @@
     python .ci/readme_examples.py [README.md]
 
 Each fenced ``python`` block becomes a module in a temporary folder; mypy checks them all
-(with the project's settings), then each runs in that folder as a fresh process. Exits
-non-zero on the first failure, naming the block's first line in the README.
+(with the project's settings), then each runs as a fresh process from the repository's root
+(as the README says to); files it writes there are removed afterwards. Exits non-zero on the
+first failure, naming the block's first line in the README.
 """
 
 from __future__ import annotations
@@ -38,7 +39,11 @@ def main() -> int:
             print("README examples: mypy failed", file=sys.stderr)
             return 1
         for line, f in files:
-            run = subprocess.run([sys.executable, str(f)], cwd=tmp, capture_output=True, text=True)
+            before = set(root.iterdir())
+            run = subprocess.run([sys.executable, str(f)], cwd=root, capture_output=True, text=True)
+            for new in set(root.iterdir()) - before:
+                if new.is_file():
+                    new.unlink()
             if run.returncode:
                 tail = run.stderr[-3000:]
                 print(f"README example at line {line} failed:\n{tail}", file=sys.stderr)
