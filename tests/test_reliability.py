@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pytest
 
-CHILD = r'''
+CHILD = r"""
 import math, sys, traceback, warnings
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -133,7 +133,7 @@ for name, fn in ENTRY.items():
 if bad:
     print("ESCAPED:\n" + "\n".join(sorted(set(bad))[:60]))
     sys.exit(1)
-'''
+"""
 
 
 @pytest.mark.parametrize("examples", [150])

@@ -36,8 +36,9 @@ from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import World, box_polygon
 from .robot import Robot
 from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
-from .sim.navigator import Episode, NavConfig, Navigator, NavResult
+from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
+from .sim.result import NavResult
 from .sim.scenario import Scenario
 
 

@@ -17,6 +17,7 @@ __all__ = [
     "__version__",
     "astar",
     "lookahead_point",
+    "wrap_angle",
     "search_choice",
     "segment_is_free",
     "simplify_cells",
@@ -114,6 +115,7 @@ class DwaPlanner:
     @staticmethod
     def field_names() -> list[str]: ...
 
+def wrap_angle(a: float) -> float: ...
 def lookahead_point(
     path: NDArray[np.float64], point: tuple[float, float], distance: float
 ) -> tuple[tuple[float, float], float | None]: ...

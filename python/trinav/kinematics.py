@@ -7,41 +7,26 @@ States are ``(x, y, theta, v, omega)`` in m, m, rad, m/s, rad/s; commands ``(v, 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._validate import COMMAND, STATE, as_array, finite, float_array, positive
 from ._validate import backend as check_backend
-from .errors import InvalidInputError
-
-PI = math.pi
-TAU = 2.0 * math.pi
 
 
 def wrap_angle(a: float) -> float:
-    """Wrap an angle (rad) to (-pi, pi]; angles already in range are returned unchanged."""
-    if -PI < a <= PI:
-        return a
-    # The modulo may round up to TAU itself, which would give -pi: map that to pi.
-    r = PI - (PI - a) % TAU
-    return r if r > -PI else PI
+    """Wrap an angle (rad) to (-pi, pi]; angles already in range are returned unchanged (the
+    core's ``wrap_angle``)."""
+    return _core.wrap_angle(finite("angle", a))
 
 
 def check_dt(dt: float, tau_v: float, tau_omega: float) -> None:
-    """Raise unless `dt` (s) is finite, > 0 and < 2 * min(tau_v, tau_omega)."""
-    if not math.isfinite(dt):
-        raise InvalidInputError(f"dt must be finite, got {dt}")
-    if dt <= 0.0:
-        raise InvalidInputError(f"dt must be > 0, got {dt}")
-    limit = 2.0 * min(tau_v, tau_omega)
-    if dt >= limit:
-        raise InvalidInputError(
-            f"dt = {dt} s makes the velocity lag unstable: it must be < "
-            f"2 * min(tau_v, tau_omega) = {limit} s"
-        )
+    """Raise unless `dt` (s) is finite, > 0 and < 2 * min(tau_v, tau_omega): the explicit
+    lag update is unstable beyond (the core's check)."""
+    _core.UnicycleModel(positive("tau_v", tau_v), positive("tau_omega", tau_omega)).check_dt(
+        finite("dt", dt)
+    )
 
 
 class UnicycleModel:

@@ -90,7 +90,8 @@ from .._validate import short
 from ..errors import InvalidInputError
 from ..sim import metrics as _metrics
 from ..sim.architecture import Outcome
-from ..sim.navigator import NavConfig, Navigator, NavResult
+from ..sim.navigator import NavConfig, Navigator
+from ..sim.result import NavResult
 from ..sim.scenario import Scenario
 
 __all__ = [

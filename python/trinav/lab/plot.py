@@ -24,7 +24,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
 if TYPE_CHECKING:
     from ..robot import Robot
-    from ..sim.navigator import NavResult
+    from ..sim.result import NavResult
     from ..sim.scenario import Scenario
 
 #: Colours of the map's elements (the robot is never drawn in the start's green).

@@ -5,9 +5,19 @@ from __future__ import annotations
 
 import math
 
-from ..kinematics import wrap_angle
+PI = math.pi
+TAU = 2.0 * math.pi
 
 State = list[float]
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle (rad) to (-pi, pi], as the core does: angles in range are unchanged."""
+    if -PI < a <= PI:
+        return a
+    # The modulo may round up to TAU itself, which would give -pi: map that to pi.
+    r = PI - (PI - a) % TAU
+    return r if r > -PI else PI
 
 
 def step(s: State, u: list[float], dt: float, tau_v: float, tau_omega: float) -> State:

@@ -18,7 +18,7 @@ from ..kinematics import wrap_angle
 from ..robot import Robot
 
 if TYPE_CHECKING:
-    from .navigator import NavResult
+    from .result import NavResult
     from .scenario import Scenario
 
 

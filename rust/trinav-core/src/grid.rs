@@ -8,7 +8,9 @@
 //! segment safe from the cells it crosses. The price is at most half a cell diagonal of extra
 //! inflation.
 
+use crate::cancel::{Cancel, Never};
 use crate::error::{check_finite, check_positive, Error, Result};
+use crate::geometry::raster::rasterize;
 use crate::geometry::World;
 
 /// A grid cell `(row, col)`.
@@ -30,9 +32,7 @@ pub struct OccupancyGrid {
 /// the origin along x or y: beyond it a float no longer tells neighbouring cells apart.
 pub const MAX_POINT_CELLS: f64 = 9_007_199_254_740_992.0;
 
-/// Grids larger than this many cells (16384 x 16384) are refused: A* numbers its open-list
-/// pushes (at most 8 per cell) and padded cells with `u32`.
-pub const MAX_CELLS: usize = 1 << 28;
+pub use crate::limits::MAX_CELLS;
 
 impl OccupancyGrid {
     /// Wraps a row-major boolean array.
@@ -111,7 +111,21 @@ impl OccupancyGrid {
     /// [`Error::InvalidInput`] for a non-positive resolution, a negative or non-finite
     /// inflation, or a grid that would exceed [`MAX_CELLS`].
     pub fn from_world(world: &World, resolution: f64, inflation: f64) -> Result<Self> {
-        crate::geometry::raster::grid_from_world(world, resolution, inflation, &crate::cancel::Never)
+        Self::from_world_with(world, resolution, inflation, &Never)
+    }
+
+    /// [`OccupancyGrid::from_world`], stopped when `cancel` asks.
+    ///
+    /// # Errors
+    /// As [`OccupancyGrid::from_world`], and [`Error::Interrupted`].
+    pub fn from_world_with(
+        world: &World,
+        resolution: f64,
+        inflation: f64,
+        cancel: &dyn Cancel,
+    ) -> Result<Self> {
+        let r = rasterize(world, resolution, inflation, cancel)?;
+        Self::new(r.occupied, r.rows, r.cols, resolution, r.origin)
     }
 
     /// Number of rows (y direction).

@@ -204,7 +204,7 @@ impl UnicycleModel {
         let limit = 2.0 * self.tau_v.min(self.tau_omega);
         if dt >= limit {
             return Err(Error::InvalidInput(format!(
-                "dt = {dt} s makes the velocity lag unstable: it must be < 2 * min(tau_v, tau_omega) = {limit} s"
+                "dt = {dt:?} s makes the velocity lag unstable: it must be < 2 * min(tau_v, tau_omega) = {limit:?} s"
             )));
         }
         Ok(())

@@ -14,6 +14,7 @@ pub mod error;
 pub mod geometry;
 pub mod grid;
 pub mod kinematics;
+pub mod limits;
 pub mod search;
 pub mod simplify;
 #[cfg(test)]

@@ -49,7 +49,7 @@ impl PyOccupancyGrid {
     #[staticmethod]
     fn from_world(py: Python<'_>, world: &PyWorld, resolution: f64, inflation: f64) -> PyResult<Self> {
         let grid = crate::signals::detach(py, |cancel| {
-            trinav_core::geometry::raster::grid_from_world(&world.inner, resolution, inflation, cancel)
+            OccupancyGrid::from_world_with(&world.inner, resolution, inflation, cancel)
         })?;
         Ok(Self {
             planner: Planner::new(grid),

@@ -100,3 +100,9 @@ impl PyUnicycleModel {
         PyArray1::from_vec(py, out.into_flattened()).reshape([m, n + 1, 5])
     }
 }
+
+/// Wraps an angle (rad) to (-pi, pi]; angles in range are returned unchanged.
+#[pyfunction]
+pub fn wrap_angle(a: f64) -> f64 {
+    trinav_core::wrap_angle(a)
+}

@@ -26,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_CELLS", trinav_core::grid::MAX_CELLS)?;
     m.add_function(wrap_pyfunction!(astar::astar, m)?)?;
     m.add_function(wrap_pyfunction!(dwa::lookahead_point, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematics::wrap_angle, m)?)?;
     m.add_function(wrap_pyfunction!(astar::search_choice, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;

@@ -17,7 +17,7 @@ use super::shapes::{point_rect_dist2, rect_segment_distance, Edge, Prim, Rect};
 use super::{Bounds, Obstacles, World};
 use crate::cancel::{Cancel, Every, Never};
 use crate::error::{check_finite, check_positive, Error, Result};
-use crate::grid::{OccupancyGrid, MAX_CELLS};
+use crate::limits::MAX_CELLS;
 
 /// An occupancy raster: `occupied[row * cols + col]`, the outer corner of cell (0, 0) at
 /// `origin` (m).
@@ -283,20 +283,6 @@ pub fn rasterize(world: &World, resolution: f64, inflation: f64, cancel: &dyn Ca
         origin,
         occupied,
     })
-}
-
-/// [`rasterize`] into an [`OccupancyGrid`] (what [`OccupancyGrid::from_world`] does).
-///
-/// # Errors
-/// As [`rasterize`].
-pub fn grid_from_world(
-    world: &World,
-    resolution: f64,
-    inflation: f64,
-    cancel: &dyn Cancel,
-) -> Result<OccupancyGrid> {
-    let r = rasterize(world, resolution, inflation, cancel)?;
-    OccupancyGrid::new(r.occupied, r.rows, r.cols, resolution, r.origin)
 }
 
 /// The occupied cells of a row-major grid as axis-aligned boxes `[xmin, xmax, ymin, ymax]`

@@ -1,0 +1,53 @@
+"""The record of one run: its logs, outcome and metrics (:class:`NavResult`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..robot import Robot
+from .architecture import ARCHITECTURES, Architecture, Outcome
+
+__all__ = ["NavResult"]
+
+
+@dataclass(eq=False)
+class NavResult:
+    """Logs of one run. Per control step: `times`, `states` (the true states),
+    `setpoints` (the command the planners sent), `filtered_setpoints` (after the PID's
+    setpoint smoothing), `motor_signals`; per planning cycle: `plan_times`, `dwa_commands`,
+    `mpc_commands` (empty where the layer did not run)."""
+
+    success: bool
+    collided: bool
+    reason: str
+    """What happened, in words (the navigator's own; :attr:`outcome` is the class)."""
+    outcome: Outcome
+    times: NDArray[np.float64]
+    states: NDArray[np.float64]
+    setpoints: NDArray[np.float64]
+    filtered_setpoints: NDArray[np.float64]
+    motor_signals: NDArray[np.float64]
+    plan_times: NDArray[np.float64]
+    dwa_commands: NDArray[np.float64]
+    mpc_commands: NDArray[np.float64]
+    global_path: NDArray[np.float64]
+    simplified_path: NDArray[np.float64]
+    dwa_trajectories: list[NDArray[np.float64]]
+    mpc_trajectories: list[NDArray[np.float64]]
+    layer_times: dict[str, NDArray[np.float64]]
+    replans: int
+    recoveries: int
+    mpc_fallbacks: int
+    astar_length: float
+    final_path_heading: float | None
+    robot: Robot = field(default_factory=Robot)
+    """The robot that drove."""
+    architecture: Architecture = field(default_factory=lambda: ARCHITECTURES["full"])
+    """The layers that ran."""
+    metrics: dict[str, Any] = field(default_factory=dict)
+    fan: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
+    """A few planning cycles' DWA candidate rollouts ``(time, (n, steps + 1, 5))``."""

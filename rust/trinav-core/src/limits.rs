@@ -1,0 +1,5 @@
+//! Size limits shared by the grid and what builds grids.
+
+/// Grids larger than this many cells (16384 x 16384) are refused: A* numbers its open-list
+/// pushes (at most 8 per cell) and padded cells with `u32`.
+pub const MAX_CELLS: usize = 1 << 28;
