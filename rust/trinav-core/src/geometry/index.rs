@@ -441,6 +441,11 @@ impl Index {
     }
 
     /// Bytes held by the grid, the entries and the tree.
+    /// The rounding tolerance of the bounds (m): `1e-12` times the world's magnitude.
+    pub fn tol(&self) -> f64 {
+        self.tol
+    }
+
     pub fn memory(&self) -> usize {
         self.cells.capacity() * std::mem::size_of::<Header>()
             + self.circle_items.capacity() * std::mem::size_of::<CircleItem>()

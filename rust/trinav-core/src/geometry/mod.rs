@@ -163,6 +163,8 @@ pub struct Footprint {
     vertices: Vec<P2>,
     /// Its edges in the robot frame, turned and moved to each pose.
     edges: Vec<Edge>,
+    /// Largest distance (m) of a vertex from the robot centre.
+    reach: f64,
 }
 
 impl Footprint {
@@ -178,12 +180,31 @@ impl Footprint {
         }
         let vertices = convex_ccw(vertices).map_err(|f| polygon_error("footprint", vertices.len(), f))?;
         let edges = edges_of(&vertices).collect();
-        Ok(Self { vertices, edges })
+        let reach = vertices.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
+        Ok(Self {
+            vertices,
+            edges,
+            reach,
+        })
     }
 
     /// The vertices (m, robot frame), counter-clockwise.
     pub fn vertices(&self) -> &[[f64; 2]] {
         &self.vertices
+    }
+
+    /// Circumscribed radius (m) about the robot centre (the frame's origin): the largest
+    /// distance of a vertex from it, so every point of the footprint lies within it. A
+    /// point at distance `rho` moves at most `|d| + rho |dtheta|` when the pose moves by a
+    /// translation `d` and a turn `dtheta` along a straight line in `(x, y, theta)`.
+    ///
+    /// ```
+    /// use trinav_core::geometry::Footprint;
+    /// let fp = Footprint::new(&[[0.6, 0.22], [-0.2, 0.22], [-0.2, -0.22], [0.6, -0.22]]).unwrap();
+    /// assert_eq!(fp.circumradius(), 0.6f64.hypot(0.22));
+    /// ```
+    pub fn circumradius(&self) -> f64 {
+        self.reach
     }
 }
 
@@ -546,6 +567,44 @@ impl World {
     /// assert!((world.footprint_distance(&fp, [1.8, 0.0, 0.0]) + 0.3).abs() < 1e-12);
     /// ```
     pub fn footprint_distance(&self, footprint: &Footprint, pose: [f64; 3]) -> f64 {
+        self.footprint_below(footprint, pose, f64::INFINITY)
+    }
+
+    /// `min(self.footprint_distance(footprint, pose), cap)`, bit for bit, and faster for a
+    /// small `cap` (m): obstacles that cannot come closer than `cap` are not measured, and
+    /// when the centre's own clearance shows the whole footprint (within
+    /// [`Footprint::circumradius`] of it) to be farther than `cap` by more than a rounding
+    /// slack (`1e-12` of the magnitudes of the world and the pose), the answer is `cap`
+    /// without a footprint query. What the DWA measures. NaN for a non-finite pose.
+    ///
+    /// ```
+    /// use trinav_core::geometry::{Bounds, Footprint, World};
+    /// let world = World::new(&[[3.0, 0.0, 1.0]], Bounds::new(-10.0, 10.0, -10.0, 10.0).unwrap()).unwrap();
+    /// let fp = Footprint::new(&[[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5]]).unwrap();
+    /// assert_eq!(world.footprint_distance_capped(&fp, [0.0, 0.0, 0.0], 0.4), 0.4);
+    /// let near = [1.8, 0.0, 0.3];
+    /// assert_eq!(world.footprint_distance_capped(&fp, near, 0.4), world.footprint_distance(&fp, near));
+    /// ```
+    #[inline]
+    pub fn footprint_distance_capped(&self, footprint: &Footprint, pose: [f64; 3], cap: f64) -> f64 {
+        if !pose.iter().all(|v| v.is_finite()) {
+            return f64::NAN;
+        }
+        // Every point of the footprint lies within `reach` of the centre, so its distance to
+        // anything is at least the centre's minus `reach`; the slack covers the rounding of
+        // both computations, so the shortcut never answers `cap` where the full query
+        // would answer less.
+        let reach = footprint.reach;
+        let slack = self.index.tol() + 1e-12 * (pose[0].abs() + pose[1].abs() + reach);
+        let far = cap + slack + reach;
+        if self.distance_capped(Point2::new(pose[0], pose[1]), far) >= far {
+            return cap;
+        }
+        self.footprint_below(footprint, pose, cap)
+    }
+
+    /// `min(footprint_distance, best)`: the search starts from `best`.
+    fn footprint_below(&self, footprint: &Footprint, pose: [f64; 3], best: f64) -> f64 {
         if !pose.iter().all(|v| v.is_finite()) {
             return f64::NAN;
         }
@@ -588,7 +647,7 @@ impl World {
         }
         let edges = &*edges;
         self.index.min_cost(
-            bounds,
+            bounds.min(best),
             |r| aabb.signed_gap(r),
             |prim| self.shapes.pair_sd(edges, prim),
         )

@@ -574,6 +574,38 @@ fn footprint_distance_matches_brute_force() {
     assert!(w.footprint_distance(&sq, [f64::NAN, 0.0, 0.0]).is_nan());
 }
 
+#[test]
+fn capped_footprint_distance_is_the_capped_full_distance_bit_for_bit() {
+    let mut rng = Lcg::new(21);
+    let fp = Footprint::new(&[[0.6, 0.22], [-0.2, 0.22], [-0.2, -0.22], [0.6, -0.22]]).unwrap();
+    assert_eq!(fp.circumradius(), 0.6f64.hypot(0.22));
+    let (mut short, mut full) = (0usize, 0usize);
+    for trial in 0..6 {
+        let case = Case::random(&mut rng, 10 + 30 * trial, 20.0);
+        let w = case.world();
+        for _ in 0..400 {
+            let pose = [
+                rng.unit() * 24.0 - 3.0,
+                rng.unit() * 22.0 - 5.0,
+                rng.unit() * 6.3 - 3.15,
+            ];
+            let cap = [0.0, 0.05, 0.45, 1.0, 3.0, f64::INFINITY][(rng.unit() * 6.0) as usize % 6];
+            let all = w.footprint_distance(&fp, pose);
+            let got = w.footprint_distance_capped(&fp, pose, cap);
+            assert_eq!(got.to_bits(), all.min(cap).to_bits(), "pose {pose:?} cap {cap}");
+            if all > cap {
+                short += 1;
+            } else {
+                full += 1;
+            }
+        }
+    }
+    // Both branches ran.
+    assert!(short > 100 && full > 100, "{short} {full}");
+    let w = World::new(&[], b(-1.0, 1.0, -1.0, 1.0)).unwrap();
+    assert!(w.footprint_distance_capped(&fp, [0.0, f64::NAN, 0.0], 0.5).is_nan());
+}
+
 /// Whether `cell` and the convex polygon `v` come closer than `infl` (overlap of interiors
 /// for `infl = 0`), through the pair distance and penetration of [`convex_convex_sd`].
 fn hits(v: &[[f64; 2]], cell: &[[f64; 2]; 4], infl: f64) -> bool {
