@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import footprint_brute as fb
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -1030,3 +1031,434 @@ def test_weights_must_be_a_mapping():
     for bad in (None, [1, 2], "goal"):
         with pytest.raises(tn.InvalidInputError, match="weights"):
             tn.DWAConfig(weights=bad)
+
+
+# --- 9. a robot with a polygon footprint -----------------------------------------------------
+#
+# The same properties for a robot whose outline is a convex footprint: clearances are the
+# footprint's signed distance at each pose, by the independent NumPy oracle of
+# tests/footprint_brute.py, in worlds of circles, convex polygons, boxes and walls.
+
+
+#: A rectangle 0.8 m long and 0.44 m wide, the centre 0.2 m from its rear.
+FOOTPRINT = [[0.6, 0.22], [-0.2, 0.22], [-0.2, -0.22], [0.6, -0.22]]
+
+
+def fp_clearance(case, poses) -> np.ndarray:
+    """The footprint's signed distance to the case's world at each pose (n, 3)."""
+    return fb.footprint_clearance(
+        case.footprint, poses, case.circles, case.convex_shapes(), case.bounds
+    )
+
+
+@dataclass
+class FootprintCase(Case):
+    footprint: np.ndarray = None  # type: ignore[assignment]  # (k, 2), counter-clockwise
+    polygons: list = None  # type: ignore[assignment]
+    boxes: np.ndarray = None  # type: ignore[assignment]
+    walls: np.ndarray = None  # type: ignore[assignment]
+
+    @property
+    def world(self) -> tn.World:
+        return tn.World(
+            self.circles, self.bounds, polygons=self.polygons, boxes=self.boxes, walls=self.walls
+        )
+
+    @property
+    def rho(self) -> float:
+        return float(np.hypot(*self.footprint.T).max())
+
+    def convex_shapes(self):
+        out = [np.asarray(p, float) for p in self.polygons]
+        for x0, x1, y0, y1 in self.boxes:
+            out.append(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+        out += [np.asarray(w, float).reshape(2, 2) for w in self.walls]
+        return out
+
+
+def ellipse_points(rng, k, a, b, rot, jitter=0.8):
+    """Points at increasing angles on a rotated ellipse (a convex polygon)."""
+    angles = (np.arange(k) + jitter * rng.random(k)) * 2 * PI / k
+    e = np.column_stack([a * np.cos(angles), b * np.sin(angles)])
+    c, s = math.cos(rot), math.sin(rot)
+    return e @ np.array([[c, -s], [s, c]]).T
+
+
+@st.composite
+def footprints(draw):
+    """A random convex footprint: a few angles on an ellipse about a point near the robot
+    centre, which it must hold inside."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    for _ in range(100):
+        k = int(rng.integers(3, 8))
+        a = rng.uniform(0.15, 0.55)
+        pts = ellipse_points(rng, k, a, a * rng.uniform(0.3, 1.0), rng.uniform(0, 2 * PI))
+        pts = pts + rng.uniform(-0.3, 0.3, 2) * a
+        try:
+            return tn.Robot(footprint=pts).footprint
+        except tn.InvalidInputError:
+            continue
+    raise AssertionError("no footprint drawn")
+
+
+def make_fp_case(cfg, seed, *, touching=0.3, overlap=False) -> FootprintCase:
+    """A random world of circles, polygons, boxes and walls in random bounds and a start
+    pose where the footprint does not collide (often close to something; with `overlap`,
+    closer than the margin or overlapping), a goal and optionally a path."""
+    fp = cfg.robot.footprint
+    rng = np.random.default_rng(seed)
+    hw, hh = rng.uniform(2.5, 6.0, size=2)
+    ox, oy = rng.uniform(-5.0, 5.0, size=2)
+    bounds = (ox - hw, ox + hw, oy - hh, oy + hh)
+
+    def anywhere(n):
+        return np.column_stack(
+            [rng.uniform(bounds[0], bounds[1], n), rng.uniform(bounds[2], bounds[3], n)]
+        )
+
+    nc, npoly, nb, nw = (int(rng.integers(0, m)) for m in (10, 7, 5, 7))
+    circles = np.column_stack([anywhere(nc), rng.uniform(0.05, 0.6, nc)])
+    polygons = [
+        ellipse_points(
+            rng, int(rng.integers(3, 8)), s, s * rng.uniform(0.3, 1.0), rng.uniform(0, 7)
+        )
+        + c
+        for c, s in zip(anywhere(npoly), rng.uniform(0.1, 0.8, npoly))
+    ]
+    corner = anywhere(nb)
+    size = rng.uniform(0.05, 1.0, (nb, 2))
+    boxes = np.column_stack(
+        [corner[:, 0], corner[:, 0] + size[:, 0], corner[:, 1], corner[:, 1] + size[:, 1]]
+    ).reshape(-1, 4)
+    ends = anywhere(nw)
+    ang, length = rng.uniform(0, 2 * PI, nw), rng.uniform(0.0, 1.5, nw)
+    walls = np.column_stack(
+        [ends, ends + length[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])]
+    ).reshape(-1, 4)
+    case = FootprintCase(
+        cfg, np.zeros(5), (0.0, 0.0), circles, bounds, None, fp, polygons, boxes, walls
+    )
+    poses = np.column_stack([anywhere(400), rng.uniform(-PI, PI, 400)])
+    clear = fp_clearance(case, poses)
+    margin = cfg.safety_margin
+    if overlap:
+        ok = np.flatnonzero((clear > -0.05) & (clear < max(margin, 1e-3)))
+    elif rng.random() < touching:
+        ok = np.flatnonzero((clear > 0.0) & (clear < margin + 0.3))
+    else:
+        ok = np.flatnonzero(clear > 0.0)
+    if not len(ok):
+        ok = np.flatnonzero(clear > 0.0) if not overlap else np.argsort(np.abs(clear))[:1]
+    if not len(ok):
+        raise AssertionError("no start found")
+    x, y, th = poses[int(rng.choice(ok))]
+    v = 0.0 if rng.random() < 0.15 else rng.uniform(cfg.v_min, cfg.v_max)
+    w = 0.0 if rng.random() < 0.15 else rng.uniform(-cfg.omega_max, cfg.omega_max)
+    if overlap:
+        v = w = 0.0
+    case.state = np.array([x, y, th, v, w])
+    case.goal = (float(rng.uniform(bounds[0], bounds[1])), float(rng.uniform(bounds[2], bounds[3])))
+    if rng.random() < 0.5:
+        mid = rng.uniform(
+            [bounds[0], bounds[2]], [bounds[1], bounds[3]], size=(int(rng.integers(0, 4)), 2)
+        )
+        case.path = np.vstack([[x, y] + rng.normal(0.0, 0.5, 2), mid, case.goal])
+    return case
+
+
+@st.composite
+def fp_cases(draw, n_max=(11, 21), max_predict=3.0, **kw):
+    cfg = draw(configs(n_max=n_max, max_predict=max_predict))
+    # (robot_radius=None: replace would otherwise pass on the disk's radius, read back)
+    robot = cfg.robot.with_values(footprint=draw(footprints()))
+    cfg = replace(cfg, robot=robot, robot_radius=None)
+    return make_fp_case(cfg, draw(st.integers(0, 2**32 - 1)), **kw)
+
+
+def fp_clearance_cap(case) -> float:
+    """The documented cap with a footprint: the chord test and braking distance add the
+    turn, for the largest speed and turn rate a rollout reaches (the limits, or beyond them
+    where a lag overshoots, dt > tau: up to |2 u - x0| for a command u)."""
+    cfg, rho = case.cfg, case.rho
+    v0, w0 = case.state[3:5]
+
+    def peak(x0, lo, hi, tau):
+        ends = (2 * lo - x0, 2 * hi - x0) if cfg.dt > tau else (lo, hi)
+        return max(abs(x0), *map(abs, ends))
+
+    v = peak(v0, cfg.v_min, cfg.v_max, cfg.tau_v)
+    w = peak(w0, -cfg.omega_max, cfg.omega_max, cfg.tau_omega)
+    return max(
+        cfg.obstacle_range,
+        cfg.safety_margin + 0.5 * (v + rho * w) * cfg.dt,
+        v**2 / (2.0 * cfg.accel_v) + rho * w**2 / (2.0 * cfg.accel_omega),
+    )
+
+
+def fp_brute_force(case, commands) -> Brute:
+    """:func:`brute_force` for a footprint: clearances from the oracle at every pose, the
+    chord rule with each chord's motion bound (its length plus rho times its turn), the
+    braking distance with the turn's term."""
+    cfg, s = case.cfg, case.state
+    margin, rho = cfg.safety_margin, case.rho
+    if case.path is None:
+        lg, path_dir = np.asarray(case.goal, float), None
+    else:
+        d = cfg.lookahead + cfg.lookahead_gain * abs(s[3])
+        lg, path_dir, _, _ = lookahead(case.path, s[:2], d)
+    signed = np.array([SIGNS[n] * cfg.weights[n] for n in tn.CRITICS])
+    model, steps = case.model, case.steps
+    n = len(commands)
+    out = Brute(
+        np.zeros(n, bool),
+        np.zeros(n, bool),
+        np.zeros(n),
+        np.zeros((n, 5)),
+        np.zeros(n),
+        lg,
+        np.zeros((n, steps + 1, 5)),
+    )
+    trajs = np.array([model.rollout(s, np.tile(u, (steps, 1)), cfg.dt) for u in commands])
+    clear_all = fp_clearance(case, trajs[:, :, :3].reshape(-1, 3)).reshape(n, steps + 1)
+    for k, u in enumerate(commands):
+        traj, c = trajs[k], clear_all[k]
+        chord = np.hypot(*np.diff(traj[:, :2], axis=0).T)
+        turn = np.abs([wrap(a) for a in np.diff(traj[:, 2])])
+        need = np.concatenate([[margin], margin + 0.5 * (chord + rho * turn)])
+        have = np.concatenate([[c[0]], np.minimum(c[:-1], c[1:])])
+        bad = np.flatnonzero(have < need)
+        hit = int(bad[0]) if len(bad) else None
+        to_goal = np.hypot(*(traj[:, :2] - np.asarray(case.goal, float)).T)
+        arrived = np.flatnonzero(to_goal[1:] <= cfg.arrival_radius) + 1
+        arrive = int(arrived[0]) if len(arrived) else None
+        if arrive is not None and (hit is None or arrive < hit):
+            hit, last = None, arrive
+        else:
+            last = steps if hit is None else hit
+        gaps = list(np.abs(have[: last + 1] - need[: last + 1]))
+        gaps += list(np.abs(to_goal[1 : last + 1] - cfg.arrival_radius))
+        end = traj[last]
+        feasible = hit is None
+        if feasible:
+            braking = end[3] ** 2 / (2.0 * cfg.accel_v) + rho * end[4] ** 2 / (2 * cfg.accel_omega)
+            gaps.append(abs(c[last] - braking))
+            feasible = braking <= c[last]
+        min_c = c[: last + 1].min()
+        g = lg - end[:2]
+        dist = float(np.hypot(*g))
+        heading = math.cos(end[2] - math.atan2(g[1], g[0])) if dist > 0 else 1.0
+        obstacle = 1.0 - np.clip(min_c, 0.0, cfg.obstacle_range) / cfg.obstacle_range
+        path = 0.0 if path_dir is None else abs(wrap(end[2] - path_dir))
+        critics = np.array([-dist, u[0], heading, obstacle, path])
+        out.trajectories[k] = traj
+        out.feasible[k] = feasible
+        out.knife[k] = min(gaps) < KNIFE
+        out.min_clearance[k] = min(min_c, fp_clearance_cap(case))
+        out.critics[k] = critics
+        out.scores[k] = float(critics @ signed) if feasible else -math.inf
+    return out
+
+
+def swept_poses(traj, per_chord) -> np.ndarray:
+    """Poses at `per_chord` fractions along each chord of `traj` (linear in the pose, the
+    turn taken the short way), both ends included."""
+    s = np.linspace(0.0, 1.0, per_chord + 1)
+    a, b = traj[:-1, :3], traj[1:, :3]
+    d = b - a
+    d[:, 2] = [wrap(t) for t in d[:, 2]]
+    return (a[:, None, :] + s[None, :, None] * d[:, None, :]).reshape(-1, 3)
+
+
+def test_footprint_oracle_matches_the_world():
+    # The NumPy oracle and tn.World.footprint_distance are independent; they agree.
+    for seed in range(20):
+        cfg = tn.DWAConfig(robot=tn.Robot(footprint=FOOTPRINT))
+        case = make_fp_case(cfg, seed)
+        rng = np.random.default_rng(seed)
+        xmin, xmax, ymin, ymax = case.bounds
+        poses = np.column_stack(
+            [
+                rng.uniform(xmin - 1, xmax + 1, 300),
+                rng.uniform(ymin - 1, ymax + 1, 300),
+                rng.uniform(-PI, PI, 300),
+            ]
+        )
+        want = fp_clearance(case, poses)
+        got = case.world.footprint_distance(poses, case.footprint)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+def test_twin_geometry_matches_the_world():
+    # The twin's brute-force distances (plain Python over every obstacle) against the World.
+    from trinav.reference.dwa import Shapes
+
+    for seed in range(12):
+        cfg = tn.DWAConfig(robot=tn.Robot(footprint=FOOTPRINT))
+        case = make_fp_case(cfg, seed)
+        world = case.world
+        shapes = Shapes(
+            world.circles.tolist(),
+            [p.tolist() for p in world.polygons],
+            world.boxes.tolist(),
+            world.walls.tolist(),
+            world.bounds,
+        )
+        rng = np.random.default_rng(seed)
+        xmin, xmax, ymin, ymax = case.bounds
+        pts = rng.uniform([xmin - 1, ymin - 1], [xmax + 1, ymax + 1], (150, 2))
+        poses = np.column_stack([pts, rng.uniform(-PI, PI, len(pts))])
+        got = [shapes.distance(x, y) for x, y in pts]
+        np.testing.assert_allclose(got, world.distance(pts), rtol=0, atol=1e-12)
+        fp = case.footprint.tolist()
+        got = [shapes.footprint_distance(fp, p) for p in poses]
+        np.testing.assert_allclose(got, world.footprint_distance(poses, fp), rtol=0, atol=1e-9)
+        for x, y in pts:
+            want = world.escape_direction((x, y))
+            mine = shapes.escape_direction(x, y)
+            assert (want is None) == (mine is None)
+            if mine is not None:
+                np.testing.assert_allclose(mine, want, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=200, **PROPERTY)
+@given(fp_cases())
+def test_footprint_chosen_trajectory_is_safe_with_exact_geometry(case):
+    cfg = case.cfg
+    out = case.plan()
+    assert out.recovery == (out.n_feasible == 0)
+    start = fp_clearance(case, case.state[None, :3])[0]
+    if case.state[3] == 0.0 and case.state[4] == 0.0 and start >= cfg.safety_margin + 1e-9:
+        # At rest with the margin kept, the stop is always feasible.
+        assert not out.recovery
+    if out.recovery:
+        return
+    traj = out.trajectory
+    c = fp_clearance(case, traj[:, :3])
+    assert c.min() >= cfg.safety_margin - 1e-9, c.min()
+    # Every pose between the samples too (linear in the pose, 12 per chord), which the
+    # chord rule guarantees.
+    along = fp_clearance(case, swept_poses(traj, 12))
+    assert along.min() >= cfg.safety_margin - 1e-9, along.min() - cfg.safety_margin
+    end = traj[-1]
+    braking = end[3] ** 2 / (2 * cfg.accel_v) + case.rho * end[4] ** 2 / (2 * cfg.accel_omega)
+    assert braking <= c[-1] + 1e-9
+
+
+@settings(max_examples=200, **PROPERTY)
+@given(fp_cases(n_max=(3, 5)))
+def test_footprint_candidates_match_brute_force_and_best_is_chosen(case):
+    out = case.plan(return_candidates=True)
+    cands = out.candidates
+    bf = fp_brute_force(case, cands.commands)
+    ok = ~bf.knife
+    np.testing.assert_array_equal(cands.feasible[ok], bf.feasible[ok])
+    np.testing.assert_allclose(cands.min_clearance[ok], bf.min_clearance[ok], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(cands.critics[ok], bf.critics[ok], rtol=0, atol=1e-9)
+    fe = cands.feasible
+    np.testing.assert_allclose(cands.scores[fe & ok], bf.scores[fe & ok], rtol=0, atol=1e-9)
+    if not fe.any():
+        assert out.recovery
+        return
+    j = chosen_index(out)
+    assert (cands.scores[:j] < cands.scores[j]).all()
+    assert (cands.scores[j:] <= cands.scores[j]).all()
+    assert bf.scores[j] >= bf.scores[fe & ok].max(initial=-math.inf) - 1e-9
+
+
+def assert_fp_twins_agree(case):
+    rust = case.plan("rust", return_candidates=True)
+    py = case.plan("python", return_candidates=True)
+    rc, pc = rust.candidates, py.candidates
+    np.testing.assert_array_equal(rc.commands, pc.commands)
+    knife = fp_brute_force(case, rc.commands).knife
+    ok = ~knife
+    np.testing.assert_array_equal(rc.feasible[ok], pc.feasible[ok])
+    np.testing.assert_allclose(rc.min_clearance[ok], pc.min_clearance[ok], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rc.critics[ok], pc.critics[ok], rtol=0, atol=1e-9)
+    both = rc.feasible & pc.feasible
+    np.testing.assert_allclose(rc.scores[both], pc.scores[both], rtol=0, atol=1e-9)
+    assert rust.recovery == py.recovery
+    if rust.recovery:
+        assert (rust.v, rust.omega) == (py.v, py.omega)
+    elif (rust.v, rust.omega) != (py.v, py.omega):
+        j = chosen_index(rust)
+        best = pc.scores[pc.feasible].max()
+        assert pc.feasible[j] and pc.scores[j] >= best - 1e-9, (pc.scores[j], best)
+    return rust
+
+
+@settings(max_examples=120, **PROPERTY)
+@given(fp_cases(n_max=(3, 5), max_predict=1.5))
+def test_footprint_rust_and_python_twins_agree(case):
+    assert_fp_twins_agree(case)
+
+
+def test_footprint_twins_agree_on_recoveries():
+    seen = 0
+    for seed in range(30):
+        rng = np.random.default_rng(seed)
+        fp = tn.Robot(
+            footprint=ellipse_points(
+                rng, int(rng.integers(3, 8)), 0.4, 0.25, rng.uniform(0, 7), jitter=0.3
+            )
+        ).footprint
+        cfg = tn.DWAConfig(n_v=3, n_omega=5, safety_margin=0.05, robot=tn.Robot(footprint=fp))
+        case = make_fp_case(cfg, seed, overlap=True)
+        seen += assert_fp_twins_agree(case).recovery
+    assert seen >= 10, seen
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_footprint_recovery_backs_off_what_it_touches_and_gains_clearance(backend):
+    # The rectangle's nose touches a post ahead (left or right of the centre line): the
+    # recovery reverses, turns the way that gains footprint clearance (the half of the
+    # front face that touches retreats: towards the post's side), and the clearance grows.
+    for side in (-1.0, 1.0):
+        robot = tn.Robot(footprint=FOOTPRINT)
+        cfg = tn.DWAConfig(robot=robot, n_v=5, n_omega=7, safety_margin=0.05)
+        world = tn.World([[0.7, side * 0.15, 0.12]], (-5, 5, -5, 5))
+        state = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+        planner = tn.DWAPlanner(cfg, backend=backend)
+        model = tn.UnicycleModel(robot.tau_v, robot.tau_omega)
+        clear = [world.footprint_distance(state[:3], FOOTPRINT)]
+        assert clear[0] < cfg.safety_margin
+        for _ in range(4):
+            out = planner.plan(state, (4.0, 0.0), world)
+            if not out.recovery:
+                break
+            assert out.v < 0.0 and np.sign(out.omega) == side, (out.v, out.omega)
+            turned = state[:3] + [0.0, 0.0, 0.01 * np.sign(out.omega)]
+            assert world.footprint_distance(turned, FOOTPRINT) > clear[-1]
+            state = model.rollout(state, np.tile([out.v, out.omega], (5, 1)), cfg.dt)[-1]
+            clear.append(world.footprint_distance(state[:3], FOOTPRINT))
+        assert len(clear) >= 2 and (np.diff(clear) > 0).all(), clear
+
+
+def test_footprint_is_passed_to_the_core_and_reported_back():
+    robot = tn.Robot(footprint=FOOTPRINT)
+    planner = tn.DWAPlanner(tn.DWAConfig(robot=robot))
+    assert planner.core_values()["footprint"] == robot.footprint.ravel().tolist()
+    assert tn.DWAPlanner(tn.DWAConfig()).core_values()["footprint"] is None
+    values = tn.DWAConfig().core_values(tn.Robot())
+    for bad, words in (
+        ([0.1, 0.2, 0.3], "even count"),
+        ([0.0, 0.0, 1.0, 0.0], "footprint has 2 vertices"),
+        ([0, 0, 1, 0, 1, 1, 0, 1, 0.5, 0.5], "not convex"),
+        ("square", "footprint"),
+        ([0.0, 0.0, 1.0, math.nan, 1.0, 1.0], "footprint vertex 1 y"),
+    ):
+        expect_invalid(words, tn._core.DwaPlanner, {**values, "footprint": bad})
+
+
+def test_footprint_changes_the_decision_where_the_disk_would_not():
+    # A long robot facing a gap narrower than its circumscribed diameter but wider than its
+    # width: the disk of radius robot.radius cannot move without touching, the footprint can.
+    robot = tn.Robot(footprint=FOOTPRINT)
+    walls = [[0.9, 0.3, 3.0, 0.3], [0.9, -0.3, 3.0, -0.3]]
+    world = tn.World(None, (-5, 5, -5, 5), walls=walls)
+    state = [0.4, 0.0, 0.0, 0.3, 0.0]
+    disk = tn.DWAPlanner(tn.DWAConfig(robot_radius=robot.radius)).plan(state, (4.0, 0.0), world)
+    assert disk.recovery
+    out = tn.DWAPlanner(tn.DWAConfig(robot=robot)).plan(state, (4.0, 0.0), world)
+    assert not out.recovery and out.v > 0.0

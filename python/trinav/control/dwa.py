@@ -9,7 +9,7 @@ goal       \\+    minus the distance (m) from the rollout's end to the local goa
 speed      \\+    the candidate's linear velocity command (m/s)
 heading    \\+    cosine of the angle between the end heading and the end-to-goal ray
 obstacle   \\-    ``1 - min(c, obstacle_range) / obstacle_range`` for the smallest
-                 clearance ``c`` (m) of the robot disk over the rollout
+                 clearance ``c`` (m) of the robot over the rollout
 path       \\-    absolute angle (rad) between the end heading and the global path's
                  direction at the lookahead point (0 without a path)
 =========  ====  ===================================================================
@@ -26,6 +26,20 @@ their braking distance ``v**2 / (2 * accel_v)``, are infeasible. When none is fe
 planner commands a recovery (away from the nearest obstacle: reversing from one in front,
 driving on from one behind, while turning the front away from it) and says so; after
 ``max_recovery_cycles`` consecutive recoveries the result is flagged ``stuck``.
+
+**The robot's outline.** A robot without a footprint is the disk of its radius: the
+clearance of a state is the world's clearance of its centre minus the radius. With a
+:attr:`~trinav.robot.Robot.footprint` the clearance of a state is the footprint's signed
+distance at the state's pose (:meth:`~trinav.planning.world.World.footprint_distance`),
+and everything above uses it: the collision rule, the braking rule, the obstacle critic and
+the reported clearances. Turning sweeps a footprint, so its chord rule and braking distance
+count the turn: every point of the robot lies within ``rho`` (the footprint's circumscribed
+radius, ``robot.radius``) of the centre and moves at most ``|v| dt + rho |omega| dt`` along a
+chord, so both ends of every chord need ``safety_margin + (|v| + rho |omega|) dt / 2`` of
+clearance, and the braking distance is ``v**2 / (2 accel_v) + rho omega**2 / (2
+accel_omega)``. A footprint's recovery follows the slope of its clearance (reversing unless
+driving forward gains clearance, turning the way that gains it). ``trinav-core/src/dwa.rs``
+states the argument.
 """
 
 from __future__ import annotations
@@ -144,7 +158,8 @@ class DWAConfig(RobotView):
 
     def core_values(self, robot: Robot) -> dict[str, Any]:
         """The mapping ``trinav._core.DwaPlanner`` is built from: the tuning, `robot`'s size
-        and limits, the model's lags and the weights."""
+        and limits, the model's lags, the weights and the footprint (None, or its vertices as
+        one flat list ``[x0, y0, x1, y1, ...]``, m, robot frame)."""
         values: dict[str, Any] = {
             name: getattr(self, name)
             for name in _core.DwaPlanner.field_names()
@@ -152,6 +167,7 @@ class DWAConfig(RobotView):
         }
         values.update({core: getattr(robot, mine) for core, mine in _FROM_ROBOT.items()})
         values.update(tau_v=robot.tau_v, tau_omega=robot.tau_omega, weights=self.weight_vector())
+        values["footprint"] = None if robot.footprint is None else robot.footprint.ravel().tolist()
         return values
 
 
@@ -172,9 +188,10 @@ class DWACandidates:
     """``(n, 2)`` commands ``(v, omega)``."""
     feasible: NDArray[np.bool_]
     min_clearance: NDArray[np.float64]
-    """Smallest clearance (m) of the robot disk over each rollout, capped at the largest
-    clearance any decision looks at (``max(obstacle_range, safety_margin + v dt / 2,
-    v**2 / (2 accel_v))`` for the fastest v)."""
+    """Smallest clearance (m) of the robot (its disk, or its footprint) over each rollout,
+    capped at the largest clearance any decision looks at (``max(obstacle_range,
+    safety_margin + v dt / 2, v**2 / (2 accel_v))`` for the fastest v; with a footprint the
+    turn's terms of the module docs are added, for the fastest omega)."""
     critics: NDArray[np.float64]
     """``(n, len(CRITICS))`` raw critic values."""
     scores: NDArray[np.float64]
@@ -300,10 +317,17 @@ class DWAPlanner:
         if self._reference is None:
             out = self._core.plan(s, g, world._inner, p)
         else:
-            path_list = None if p is None else p.tolist()
-            out = self._reference.plan(
-                s.tolist(), g, world.circles.tolist(), world.bounds, path_list
+            from ..reference.dwa import Shapes  # the twin, only when asked for
+
+            shapes = Shapes(
+                world.circles.tolist(),
+                [q.tolist() for q in world.polygons],
+                world.boxes.tolist(),
+                world.walls.tolist(),
+                world.bounds,
             )
+            path_list = None if p is None else p.tolist()
+            out = self._reference.plan(s.tolist(), g, shapes, path_list)
         best = out["best"]
         scores = np.asarray(out["scores"], dtype=np.float64)
         command = np.asarray(out["command"], dtype=np.float64)

@@ -13,7 +13,7 @@
 //! | `speed`    | +    | the candidate's linear velocity command (m/s)                      |
 //! | `heading`  | +    | cosine of the angle between the end heading and the end-to-goal ray |
 //! | `obstacle` | -    | `1 - min(c, range) / range` for the smallest clearance `c` (m) of  |
-//! |            |      | the robot disk over the rollout: 0 far from obstacles, 1 touching   |
+//! |            |      | the robot over the rollout: 0 far from obstacles, 1 touching       |
 //! | `path`     | -    | absolute angle (rad) between the end heading and the global path's |
 //! |            |      | direction at the lookahead point (0 without a path)                |
 //!
@@ -23,10 +23,44 @@
 //! No feasible candidate: a recovery command moves away from the nearest obstacle (reversing
 //! from one in front, driving on from one behind) while turning the front away from it, and
 //! the result says so.
+//!
+//! # The robot's outline: a disk or a footprint
+//!
+//! Without a footprint ([`DwaConfig::footprint`] `None`) the robot is the disk of
+//! `robot_radius`, and the clearance of a state is the World's clearance of its centre minus
+//! the radius. With a convex [`Footprint`] the clearance of a state is the footprint's signed
+//! distance at the state's pose ([`World::footprint_distance_capped`]: the gap to the
+//! nearest obstacle or wall, minus the penetration depth when overlapping); `robot_radius`
+//! is then not read. Everything that looks at clearance (the collision rule, the braking
+//! rule, the obstacle critic, the reported clearance and its cap) uses that one number.
+//!
+//! **The chord rule.** Between two samples the model moves along a straight chord: the pose
+//! goes linearly from `(x_k, y_k, theta_k)` to `(x_k+1, y_k+1, theta_k+1)` (for the disk,
+//! whose outline turning does not change, that is the straight segment of its centre). A
+//! point of the robot at distance `rho` from the centre then moves at most
+//! `l + rho |dtheta|` (`l` the chord's length, `dtheta = omega_k+1 dt` the turn), so every
+//! point of the robot moves at most `m = l + rho_max |dtheta|`, with `rho_max` the
+//! footprint's [`Footprint::circumradius`] (`m = l` for the disk). Signed distance changes
+//! by no more than the largest motion of any point of the robot, so at the fraction `s` of
+//! the chord the clearance is at least `max(c_k - s m, c_k+1 - (1 - s) m) >=
+//! min(c_k, c_k+1) - m / 2`: a chord keeps the safety margin when both its ends have
+//! clearance `>= margin + m / 2`, and that is the test (with `l = |v_k+1| dt`). It is
+//! conservative: a candidate whose chords could touch an obstacle anywhere is rejected.
+//!
+//! **The braking rule.** A feasible rollout ends with at least its braking distance of
+//! clearance: `v^2 / (2 accel_v)` for the disk; for a footprint, where braking the turn
+//! sweeps the outline too, `v^2 / (2 accel_v) + rho_max omega^2 / (2 accel_omega)`, the
+//! farthest any point of it moves while both velocities brake at their limits.
+//!
+//! **Recovery with a footprint** moves along the footprint clearance's own slope: central
+//! differences of [`World::footprint_distance`] in `x`, `y` and `theta` at the pose (steps
+//! of `1e-6` m, scaled with the position's magnitude, and `1e-6` rad). It reverses when
+//! driving forward would not increase the clearance (otherwise drives on), and turns the way
+//! that increases it (by the side of the clearance's ascent when turning changes nothing).
 
 use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
-use crate::geometry::World;
+use crate::geometry::{Footprint, World};
 use crate::kinematics::{
     advance, advance_lanes, check_state, sin_cos, wrap_angle, Gains, State, UnicycleModel,
 };
@@ -80,19 +114,22 @@ impl Default for Weights {
 /// the bindings read them by ([`DwaConfig::FIELDS`], [`DwaConfig::from_named`]).
 macro_rules! dwa_config {
     ($( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*) => {
-        /// DWA parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`,
-        /// `v_min` .. `accel_omega`) come from the one robot record of the caller; the rest
-        /// is tuning.
-        #[derive(Debug, Clone, Copy, PartialEq)]
+        /// DWA parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`
+        /// or `footprint`, `v_min` .. `accel_omega`) come from the one robot record of the
+        /// caller; the rest is tuning.
+        #[derive(Debug, Clone, PartialEq)]
         pub struct DwaConfig {
             $( $(#[doc = $doc])* pub $name: $ty, )*
             /// Critic weights.
             pub weights: Weights,
+            /// The robot's convex outline (robot frame: x forward, y left, m); `None`: the
+            /// disk of `robot_radius`. See the module docs for what changes with it.
+            pub footprint: Option<Footprint>,
         }
 
         impl Default for DwaConfig {
             fn default() -> Self {
-                Self { $( $name: $default, )* weights: Weights::default() }
+                Self { $( $name: $default, )* weights: Weights::default(), footprint: None }
             }
         }
 
@@ -101,8 +138,8 @@ macro_rules! dwa_config {
             pub const FIELDS: &'static [&'static str] = &[$( stringify!($name) ),*];
 
             /// Builds a configuration from a lookup of every numeric field by its name (how
-            /// the bindings read a mapping) and the weights; not validated (see
-            /// [`DwaConfig::validate`]).
+            /// the bindings read a mapping) and the weights, without a footprint (set
+            /// [`DwaConfig::footprint`] after); not validated (see [`DwaConfig::validate`]).
             ///
             /// # Errors
             /// Whatever `get` returns, and [`Error::InvalidInput`] for a count field that is
@@ -121,6 +158,7 @@ macro_rules! dwa_config {
                 Ok(Self {
                     $( $name: <$ty as Field>::from_f64(stringify!($name), get(stringify!($name))?)?, )*
                     weights,
+                    footprint: None,
                 })
             }
 
@@ -166,7 +204,7 @@ impl Field for usize {
 }
 
 dwa_config! {
-    /// Radius (m) of the robot disk checked against obstacles.
+    /// Radius (m) of the robot disk checked against obstacles (not read with a footprint).
     robot_radius: f64 = 0.3,
     /// Slowest linear velocity (m/s); negative allows reversing.
     v_min: f64 = -0.2,
@@ -297,14 +335,53 @@ impl DwaConfig {
 
     /// Clearance (m) beyond which no decision of the planner changes: the obstacle critic's
     /// range, the largest chord test and the largest braking distance. Clearances are
-    /// computed up to it ([`World::distance_capped`]) and reported capped at it.
-    /// The rollouts' speeds move monotonically from the current speed `v0` (m/s) towards
-    /// commands inside the limits, so the fastest of `v0` and the limits bounds them all.
-    pub fn clearance_cap(&self, v0: f64) -> f64 {
+    /// computed up to it ([`World::distance_capped`], [`World::footprint_distance_capped`])
+    /// and reported capped at it.
+    ///
+    /// For the disk: `max(obstacle_range, safety_margin + v dt / 2, v^2 / (2 accel_v))`
+    /// with `v` the fastest of the current speed `v0` (m/s) and the limits (the rollouts'
+    /// speeds move monotonically from `v0` towards commands inside the limits while the lag
+    /// does not overshoot, `dt <= tau_v`; `w0` and `model` are not read).
+    ///
+    /// With a footprint of circumradius `rho` the chord test and the braking distance add
+    /// the turn (module docs): `safety_margin + (v + rho w) dt / 2` and the sum of
+    /// `v^2 / (2 accel_v)` and `rho w^2 / (2 accel_omega)`, with `v` and `w` the largest
+    /// speed and turn rate a rollout from `v0`, `w0` (rad/s) can reach under the `model`'s
+    /// lags: the fastest of the current value and the limits when `dt <= tau`; when a lag
+    /// overshoots (`tau < dt < 2 tau`: each step reflects the gap to the command `u` and
+    /// shrinks it), the largest of `|x0|` and `|2 u - x0|` over the limits `u`.
+    pub fn clearance_cap(&self, model: &UnicycleModel, v0: f64, w0: f64) -> f64 {
         let fastest = self.v_min.abs().max(self.v_max.abs()).max(v0.abs());
+        let Some(fp) = &self.footprint else {
+            return self
+                .obstacle_range
+                .max(self.safety_margin + 0.5 * fastest * self.dt)
+                .max(fastest * fastest / (2.0 * self.accel_v));
+        };
+        let peak = |x0: f64, lo: f64, hi: f64, tau: f64| {
+            let far = if self.dt > tau {
+                (2.0 * lo - x0).abs().max((2.0 * hi - x0).abs())
+            } else {
+                lo.abs().max(hi.abs())
+            };
+            far.max(x0.abs())
+        };
+        let rho = fp.circumradius();
+        let fastest = peak(v0, self.v_min, self.v_max, model.tau_v());
+        let turn = peak(w0, -self.omega_max, self.omega_max, model.tau_omega());
         self.obstacle_range
-            .max(self.safety_margin + 0.5 * fastest * self.dt)
-            .max(fastest * fastest / (2.0 * self.accel_v))
+            .max(self.safety_margin + 0.5 * (fastest + rho * turn) * self.dt)
+            .max(fastest * fastest / (2.0 * self.accel_v) + rho * turn * turn / (2.0 * self.accel_omega))
+    }
+
+    /// Braking distance (m) at velocities `v` (m/s), `w` (rad/s): how far a point of the
+    /// robot can move while both brake at their limits (module docs).
+    fn braking(&self, v: f64, w: f64) -> f64 {
+        let linear = v * v / (2.0 * self.accel_v);
+        match &self.footprint {
+            None => linear,
+            Some(fp) => linear + fp.circumradius() * w * w / (2.0 * self.accel_omega),
+        }
     }
 
     /// Rollout steps: `floor(predict_time / dt + 1/2)` (halves round up), at least 1.
@@ -417,8 +494,8 @@ pub struct Candidate {
     pub command: [f64; 2],
     /// Neither colliding within the horizon nor unable to brake at its end.
     pub feasible: bool,
-    /// Smallest clearance (m) of the robot disk over the rollout (up to the first collision),
-    /// capped at [`DwaConfig::clearance_cap`].
+    /// Smallest clearance (m) of the robot (disk or footprint) over the rollout (up to the
+    /// first collision), capped at [`DwaConfig::clearance_cap`].
     pub min_clearance: f64,
     /// Critic values in the order of [`CRITICS`].
     pub critics: [f64; N_CRITICS],
@@ -455,7 +532,7 @@ impl DwaPlan {
 struct Outcome {
     /// Last state simulated (at the collision, if any).
     end: State,
-    /// Smallest clearance (m) of the robot disk at the samples.
+    /// Smallest clearance (m) of the robot at the samples.
     min_c: f64,
     /// Clearance (m) at `end`.
     end_c: f64,
@@ -478,32 +555,81 @@ impl Arrival {
     }
 }
 
+/// How a rollout measures the robot: its clearance at a pose (capped) and the motion bound
+/// of the chord rule (module docs). The planner is compiled once per outline.
+trait Body: Copy {
+    /// Clearance (m) of the robot at pose `(x, y, theta)`, capped.
+    fn clearance(&self, world: &World, x: f64, y: f64, theta: f64) -> f64;
+    /// Largest speed (m/s) of any point of the robot at velocities `v` (m/s), `w` (rad/s).
+    fn reach(&self, v: f64, w: f64) -> f64;
+}
+
+/// The disk of `radius`; clearances are computed up to `cap` (m, from the centre).
+#[derive(Clone, Copy)]
+struct Disk {
+    radius: f64,
+    cap: f64,
+}
+
+impl Body for Disk {
+    #[inline(always)]
+    fn clearance(&self, world: &World, x: f64, y: f64, _theta: f64) -> f64 {
+        world.distance_capped(Point2::new(x, y), self.cap) - self.radius
+    }
+    #[inline(always)]
+    fn reach(&self, v: f64, _w: f64) -> f64 {
+        // Turning moves no point of the disk's outline off it.
+        v.abs()
+    }
+}
+
+/// A convex footprint of circumradius `rho`; clearances are computed up to `cap` (m).
+#[derive(Clone, Copy)]
+struct Outline<'a> {
+    footprint: &'a Footprint,
+    rho: f64,
+    cap: f64,
+}
+
+impl Body for Outline<'_> {
+    #[inline(always)]
+    fn clearance(&self, world: &World, x: f64, y: f64, theta: f64) -> f64 {
+        world.footprint_distance_capped(self.footprint, [x, y, theta], self.cap)
+    }
+    #[inline(always)]
+    fn reach(&self, v: f64, w: f64) -> f64 {
+        v.abs() + self.rho * w.abs()
+    }
+}
+
 /// What every rollout of one planning step shares.
 #[derive(Clone, Copy)]
-struct Sim<'a> {
+struct Sim<'a, B: Body> {
     world: &'a World,
     cfg: &'a DwaConfig,
+    body: B,
     g: Gains,
     steps: usize,
     arrival: Arrival,
 }
 
-/// Rolls the constant command `u` out from `s`, tracking the clearance of the robot disk;
-/// stops at the first collision, or where the rollout arrives at the goal. The model moves
-/// along straight chords between samples, and clearance is 1-Lipschitz, so a chord of length
-/// `l` keeps the safety margin when both its ends have clearance >= `margin + l / 2`: that
-/// is the test.
+/// Rolls the constant command `u` out from `s`, tracking the clearance of the robot;
+/// stops at the first collision, or where the rollout arrives at the goal. Between samples
+/// every point of the robot moves at most `reach * dt` (`reach`: [`Body::reach`] at the
+/// chord's velocities) and clearance changes no faster, so a chord keeps the safety margin
+/// when both its ends have clearance >= `margin + reach * dt / 2`: that is the test (module
+/// docs).
 #[inline(always)]
-fn simulate(sim: &Sim, s: &State, u: [f64; 2]) -> Outcome {
+fn simulate<B: Body>(sim: &Sim<B>, s: &State, u: [f64; 2]) -> Outcome {
     let Sim {
         world,
         cfg,
+        body,
         g,
         steps,
         arrival,
     } = *sim;
-    let cap = cfg.clearance_cap(s[3]) + cfg.robot_radius;
-    let clearance = |st: &State| world.distance_capped(Point2::new(st[0], st[1]), cap) - cfg.robot_radius;
+    let clearance = |st: &State| body.clearance(world, st[0], st[1], st[2]);
     let mut st = *s;
     let mut prev = clearance(&st);
     let mut min_c = prev;
@@ -519,7 +645,7 @@ fn simulate(sim: &Sim, s: &State, u: [f64; 2]) -> Outcome {
         st = advance(&st, &u, g);
         let c = clearance(&st);
         min_c = min_c.min(c);
-        if prev.min(c) < cfg.safety_margin + 0.5 * st[3].abs() * cfg.dt {
+        if prev.min(c) < cfg.safety_margin + 0.5 * body.reach(st[3], st[4]) * cfg.dt {
             return Outcome {
                 end: st,
                 min_c,
@@ -544,17 +670,16 @@ fn simulate(sim: &Sim, s: &State, u: [f64; 2]) -> Outcome {
 /// all lanes advance together (and vectorise), the clearance queries of different lanes
 /// overlap in the pipeline. A lane that collides keeps its outcome and idles.
 #[inline(always)]
-fn simulate_lanes<const L: usize>(sim: &Sim, s: &State, u: &[[f64; 2]; L]) -> [Outcome; L] {
+fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2]; L]) -> [Outcome; L] {
     let Sim {
         world,
         cfg,
+        body,
         g,
         steps,
         arrival,
     } = *sim;
-    let cap = cfg.clearance_cap(s[3]) + cfg.robot_radius;
-    let clearance = |x: f64, y: f64| world.distance_capped(Point2::new(x, y), cap) - cfg.robot_radius;
-    let c0 = clearance(s[0], s[1]);
+    let c0 = body.clearance(world, s[0], s[1], s[2]);
     let mut out = [Outcome {
         end: *s,
         min_c: c0,
@@ -573,10 +698,10 @@ fn simulate_lanes<const L: usize>(sim: &Sim, s: &State, u: &[[f64; 2]; L]) -> [O
             if done[l] {
                 continue;
             }
-            let c = clearance(st[0][l], st[1][l]);
+            let c = body.clearance(world, st[0][l], st[1][l], st[2][l]);
             o.min_c = o.min_c.min(c);
             let here = [st[0][l], st[1][l], st[2][l], st[3][l], st[4][l]];
-            if o.end_c.min(c) < cfg.safety_margin + 0.5 * here[3].abs() * cfg.dt {
+            if o.end_c.min(c) < cfg.safety_margin + 0.5 * body.reach(here[3], here[4]) * cfg.dt {
                 o.collided = true;
             }
             o.end = here;
@@ -597,8 +722,8 @@ const LANES: usize = 4;
 
 /// Outcomes of all `commands`, groups of [`LANES`] in lockstep and the rest one by one.
 #[inline(always)]
-fn simulate_all_generic(
-    sim: &Sim,
+fn simulate_all_generic<B: Body>(
+    sim: &Sim<B>,
     s: &State,
     commands: &[[f64; 2]],
     cancel: &dyn Cancel,
@@ -620,8 +745,8 @@ fn simulate_all_generic(
 /// [`simulate_all_generic`] compiled for AVX2; same operations, bit-identical results.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn simulate_all_avx2(
-    sim: &Sim,
+fn simulate_all_avx2<B: Body>(
+    sim: &Sim<B>,
     s: &State,
     commands: &[[f64; 2]],
     cancel: &dyn Cancel,
@@ -629,7 +754,12 @@ fn simulate_all_avx2(
     simulate_all_generic(sim, s, commands, cancel)
 }
 
-fn simulate_all(sim: &Sim, s: &State, commands: &[[f64; 2]], cancel: &dyn Cancel) -> Result<Vec<Outcome>> {
+fn simulate_all<B: Body>(
+    sim: &Sim<B>,
+    s: &State,
+    commands: &[[f64; 2]],
+    cancel: &dyn Cancel,
+) -> Result<Vec<Outcome>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
@@ -714,17 +844,44 @@ pub fn plan(
         goal,
         radius2: cfg.arrival_radius * cfg.arrival_radius,
     };
-    let sim = Sim {
-        world,
-        cfg,
-        g: model.gains(cfg.dt),
-        steps,
-        arrival,
+    let g = model.gains(cfg.dt);
+    let cap = cfg.clearance_cap(model, state[3], state[4]);
+    let outcomes = match &cfg.footprint {
+        None => {
+            let body = Disk {
+                radius: cfg.robot_radius,
+                cap: cap + cfg.robot_radius,
+            };
+            let sim = Sim {
+                world,
+                cfg,
+                body,
+                g,
+                steps,
+                arrival,
+            };
+            simulate_all(&sim, state, &commands, cancel)?
+        }
+        Some(footprint) => {
+            let body = Outline {
+                footprint,
+                rho: footprint.circumradius(),
+                cap,
+            };
+            let sim = Sim {
+                world,
+                cfg,
+                body,
+                g,
+                steps,
+                arrival,
+            };
+            simulate_all(&sim, state, &commands, cancel)?
+        }
     };
-    let outcomes = simulate_all(&sim, state, &commands, cancel)?;
     for (k, (&u, o)) in commands.iter().zip(&outcomes).enumerate() {
         let (end, min_c) = (o.end, o.min_c);
-        let braking = end[3] * end[3] / (2.0 * cfg.accel_v);
+        let braking = cfg.braking(end[3], end[4]);
         let feasible = !o.collided && braking <= o.end_c;
         let (gx, gy) = (local_goal.point[0] - end[0], local_goal.point[1] - end[1]);
         let (sin_e, cos_e) = sin_cos(end[2]);
@@ -773,6 +930,10 @@ pub fn plan(
 /// Reverse as fast as the window allows, turning the front away from the nearest obstacle.
 fn recovery_command(cfg: &DwaConfig, state: &State, world: &World) -> [f64; 2] {
     let [v_lo, v_hi, w_lo, w_hi] = window(cfg, state[3], state[4]);
+    if let Some(fp) = &cfg.footprint {
+        let [v, w] = footprint_recovery(cfg, fp, state, world);
+        return [v.clamp(v_lo, v_hi), w.clamp(w_lo, w_hi)];
+    }
     match world.escape_direction(Point2::new(state[0], state[1])) {
         Some(away) => {
             // Bearing of the obstacle seen from the robot (rad, + = on the left).
@@ -795,6 +956,38 @@ fn recovery_command(cfg: &DwaConfig, state: &State, world: &World) -> [f64; 2] {
             cfg.recovery_omega.clamp(w_lo, w_hi),
         ],
     }
+}
+
+/// The recovery command (before clipping to the window) of a footprint: along the slope of
+/// its clearance, by central differences (module docs).
+fn footprint_recovery(cfg: &DwaConfig, fp: &Footprint, state: &State, world: &World) -> [f64; 2] {
+    let (x, y, th) = (state[0], state[1], state[2]);
+    let h = 1e-6 * x.abs().max(y.abs()).max(1.0);
+    let ht = 1e-6;
+    let f = |dx: f64, dy: f64, dt: f64| world.footprint_distance(fp, [x + dx, y + dy, th + dt]);
+    let gx = f(h, 0.0, 0.0) - f(-h, 0.0, 0.0);
+    let gy = f(0.0, h, 0.0) - f(0.0, -h, 0.0);
+    let gt = f(0.0, 0.0, ht) - f(0.0, 0.0, -ht);
+    if gx == 0.0 && gy == 0.0 && gt == 0.0 {
+        return [cfg.recovery_v, cfg.recovery_omega];
+    }
+    let (sin_t, cos_t) = th.sin_cos();
+    let ahead = gx * cos_t + gy * sin_t;
+    let left = -gx * sin_t + gy * cos_t;
+    // Back off when driving forward would not gain clearance, drive on otherwise.
+    let v = if ahead <= 0.0 {
+        cfg.recovery_v
+    } else {
+        -cfg.recovery_v
+    };
+    // Turn the way that gains clearance; if turning changes nothing, away from the side
+    // the obstacle is on (clearance grows to the left: it is on the right).
+    let w = if gt > 0.0 || (gt == 0.0 && left >= 0.0) {
+        cfg.recovery_omega
+    } else {
+        -cfg.recovery_omega
+    };
+    [v, w]
 }
 
 #[cfg(test)]
@@ -860,6 +1053,257 @@ mod tests {
         assert!(
             p.command[1] < 0.0,
             "turns right, away from the obstacle on the left"
+        );
+    }
+
+    fn rectangle() -> Footprint {
+        // 0.8 m long, 0.44 m wide, the centre 0.2 m from the rear.
+        Footprint::new(&[[0.6, 0.22], [-0.2, 0.22], [-0.2, -0.22], [0.6, -0.22]]).unwrap()
+    }
+
+    /// Clearance of the footprint at `k` poses along each chord of `traj` (linear in the
+    /// pose), the chord's ends included.
+    fn swept_clearance(world: &World, fp: &Footprint, traj: &[State], k: usize) -> f64 {
+        let mut low = f64::INFINITY;
+        for w in traj.windows(2) {
+            for j in 0..=k {
+                let s = j as f64 / k as f64;
+                let turn = wrap_angle(w[1][2] - w[0][2]);
+                let pose = [
+                    w[0][0] + s * (w[1][0] - w[0][0]),
+                    w[0][1] + s * (w[1][1] - w[0][1]),
+                    w[0][2] + s * turn,
+                ];
+                low = low.min(world.footprint_distance(fp, pose));
+            }
+        }
+        low
+    }
+
+    #[test]
+    fn footprint_candidates_never_touch_obstacles_between_samples() {
+        use crate::geometry::Obstacles;
+        let mut rng = crate::test_rng::Lcg::new(5);
+        let model = UnicycleModel::default();
+        let (mut checked, mut rejected) = (0usize, 0usize);
+        for trial in 0..60 {
+            let mut u = || rng.unit();
+            // Thin walls and small boxes around the robot, which sits at the origin.
+            let walls: Vec<[f64; 4]> = (0..6)
+                .map(|_| {
+                    let (x, y, a) = (u() * 4.0 - 2.0, u() * 4.0 - 2.0, u() * 6.3);
+                    [x, y, x + 0.6 * a.cos(), y + 0.6 * a.sin()]
+                })
+                .collect();
+            let boxes: Vec<[f64; 4]> = (0..3)
+                .map(|_| {
+                    let (x, y) = (u() * 4.0 - 2.0, u() * 4.0 - 2.0);
+                    [x, x + 0.1 + 0.3 * u(), y, y + 0.1 + 0.3 * u()]
+                })
+                .collect();
+            let world = World::build(
+                Obstacles {
+                    walls: &walls,
+                    boxes: &boxes,
+                    ..Obstacles::default()
+                },
+                Bounds::new(-3.0, 3.0, -3.0, 3.0).unwrap(),
+                &crate::cancel::Never,
+            )
+            .unwrap();
+            let fp = rectangle();
+            let state = [0.0, 0.0, u() * 6.3 - 3.15, u() * 0.8 - 0.1, u() * 2.4 - 1.2];
+            if world.footprint_distance(&fp, [state[0], state[1], state[2]]) < 0.05 {
+                continue;
+            }
+            let cfg = DwaConfig {
+                footprint: Some(fp.clone()),
+                safety_margin: [0.0, 0.02][trial % 2],
+                n_v: 5,
+                n_omega: 9,
+                ..Default::default()
+            };
+            let p = plan(
+                &cfg,
+                &model,
+                &state,
+                [2.5, 2.5],
+                &world,
+                None,
+                &crate::cancel::Never,
+            )
+            .unwrap();
+            for c in &p.candidates {
+                if !c.feasible {
+                    rejected += 1;
+                    continue;
+                }
+                let traj = model
+                    .rollout(&state, &vec![c.command; cfg.steps()], cfg.dt)
+                    .unwrap();
+                let low = swept_clearance(&world, &fp, &traj, 16);
+                assert!(low >= cfg.safety_margin - 1e-9, "{:?}: {low}", c.command);
+                checked += 1;
+            }
+        }
+        assert!(checked > 500 && rejected > 500, "{checked} {rejected}");
+    }
+
+    #[test]
+    fn a_turning_corner_is_checked_between_samples() {
+        // Turning in place at 1.2 rad/s, a corner of the rectangle sweeps 0.12 rad per step.
+        // A wall pokes into the circle it sweeps, midway between two samples: at every sample
+        // the footprint clears it, between them it crosses it.
+        let fp = rectangle();
+        let rho = fp.circumradius();
+        let corner = 0.22f64.atan2(0.6);
+        let a = corner + 0.06;
+        let wall = [[
+            (rho - 0.005) * a.cos(),
+            (rho - 0.005) * a.sin(),
+            (rho + 0.5) * a.cos(),
+            (rho + 0.5) * a.sin(),
+        ]];
+        let world = World::build(
+            crate::geometry::Obstacles {
+                walls: &wall,
+                ..Default::default()
+            },
+            Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap(),
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        let cfg = DwaConfig {
+            footprint: Some(fp.clone()),
+            safety_margin: 0.0,
+            v_min: 0.0,
+            ..Default::default()
+        };
+        let model = UnicycleModel::default();
+        let state = [0.0, 0.0, 0.0, 0.0, 1.2];
+        let traj = model.rollout(&state, &[[0.0, 1.2]; 2], cfg.dt).unwrap();
+        let at = |s: &State| world.footprint_distance(&fp, [s[0], s[1], s[2]]);
+        assert!(at(&traj[0]) > 0.0 && at(&traj[1]) > 0.0);
+        assert!(swept_clearance(&world, &fp, &traj[..2], 64) < 0.0);
+        let p = plan(
+            &cfg,
+            &model,
+            &state,
+            [3.0, 0.0],
+            &world,
+            None,
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        let spin = p.candidates.iter().find(|c| c.command == [0.0, 1.2]).unwrap();
+        assert!(!spin.feasible);
+        // The chord rule without the turn's term would have accepted it.
+        #[derive(Clone, Copy)]
+        struct NoTurn<'a>(Outline<'a>);
+        impl Body for NoTurn<'_> {
+            fn clearance(&self, world: &World, x: f64, y: f64, theta: f64) -> f64 {
+                self.0.clearance(world, x, y, theta)
+            }
+            fn reach(&self, v: f64, _w: f64) -> f64 {
+                v.abs()
+            }
+        }
+        let body = Outline {
+            footprint: &fp,
+            rho,
+            cap: cfg.clearance_cap(&model, 0.0, 1.2),
+        };
+        let arrival = Arrival {
+            goal: [3.0, 0.0],
+            radius2: 0.0,
+        };
+        let sim = |steps| Sim {
+            world: &world,
+            cfg: &cfg,
+            body: NoTurn(body),
+            g: model.gains(cfg.dt),
+            steps,
+            arrival,
+        };
+        assert!(!simulate(&sim(1), &state, [0.0, 1.2]).collided);
+        let with_turn = Sim {
+            world: &world,
+            cfg: &cfg,
+            body,
+            g: model.gains(cfg.dt),
+            steps: 1,
+            arrival,
+        };
+        assert!(simulate(&with_turn, &state, [0.0, 1.2]).collided);
+    }
+
+    #[test]
+    fn footprint_recovery_backs_away_from_what_it_touches() {
+        let fp = rectangle();
+        let model = UnicycleModel::default();
+        // A box right in front of the nose, another (farther) behind: back off.
+        let boxes = [[0.61, 1.0, -1.0, 1.0], [-0.7, -0.5, -1.0, 1.0]];
+        let world = World::build(
+            crate::geometry::Obstacles {
+                boxes: &boxes,
+                ..Default::default()
+            },
+            Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap(),
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        let cfg = DwaConfig {
+            footprint: Some(fp.clone()),
+            ..Default::default()
+        };
+        let p = plan(
+            &cfg,
+            &model,
+            &[0.0, 0.0, 0.0, 0.0, 0.0],
+            [3.0, 0.0],
+            &world,
+            None,
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        assert!(p.recovery && p.command[0] < 0.0, "{:?}", p.command);
+        // Heading pi: the near box is behind the robot now, so it drives on (forward).
+        let world = World::build(
+            crate::geometry::Obstacles {
+                boxes: &[[0.21, 1.0, -1.0, 1.0], [-1.5, -0.61, -1.0, 1.0]],
+                ..Default::default()
+            },
+            Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap(),
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        let p = plan(
+            &cfg,
+            &model,
+            &[0.0, 0.0, std::f64::consts::PI, 0.0, 0.0],
+            [3.0, 0.0],
+            &world,
+            None,
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        assert!(p.recovery && p.command[0] > 0.0, "{:?}", p.command);
+        // A post touching the front-left corner: turning right (clockwise) frees it.
+        let world = World::new(&[[0.7, 0.3, 0.13]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
+        let p = plan(
+            &cfg,
+            &model,
+            &[0.0, 0.0, 0.0, 0.0, 0.0],
+            [3.0, 0.0],
+            &world,
+            None,
+            &crate::cancel::Never,
+        )
+        .unwrap();
+        assert!(
+            p.recovery && p.command[0] < 0.0 && p.command[1] < 0.0,
+            "{:?}",
+            p.command
         );
     }
 

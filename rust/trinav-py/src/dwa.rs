@@ -1,9 +1,11 @@
 //! Bindings of `trinav_core::dwa`.
 //!
 //! The planner is built from a mapping of the core's field names to numbers
-//! (`DwaConfig::FIELDS`, plus `weights`, `tau_v` and `tau_omega`), so that the fields are
-//! declared once on each side of the language boundary: in the core, and in
-//! `trinav.control.dwa.DWAConfig` with the robot record.
+//! (`DwaConfig::FIELDS`, plus `weights`, `tau_v`, `tau_omega` and `footprint`), so that the
+//! fields are declared once on each side of the language boundary: in the core, and in
+//! `trinav.control.dwa.DWAConfig` with the robot record. The footprint, the one value that
+//! is not a number, is `None` (the disk of `robot_radius`) or the outline's vertices as one
+//! flat list `[x0, y0, x1, y1, ...]` (m, robot frame).
 
 use crate::arrays::rows;
 use crate::errors::{invalid, to_py};
@@ -14,7 +16,11 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2}
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use trinav_core::dwa::{self, DwaConfig, Weights, N_CRITICS};
+use trinav_core::geometry::Footprint;
 use trinav_core::UnicycleModel;
+
+/// Most footprint vertices the planner takes (a footprint query costs O(vertices)).
+const MAX_FOOTPRINT_VERTICES: usize = 1024;
 
 /// A DWA configuration and kinematic model, validated once.
 #[pyclass(name = "DwaPlanner", module = "trinav._core", frozen)]
@@ -32,16 +38,39 @@ fn number(values: &Bound<'_, PyDict>, name: &str) -> PyResult<f64> {
         .map_err(|_| invalid(format!("DWA value {name} must be a number, got {item}")))
 }
 
+/// The optional `footprint` entry: None or a flat list of an even number of numbers.
+fn footprint(values: &Bound<'_, PyDict>) -> PyResult<Option<Footprint>> {
+    let Some(item) = values.get_item("footprint")? else {
+        return Ok(None);
+    };
+    if item.is_none() {
+        return Ok(None);
+    }
+    let bad = || invalid("DWA footprint must be None or a flat list of x, y numbers (m)");
+    let len = item.len().map_err(|_| bad())?;
+    if len % 2 != 0 || len > 2 * MAX_FOOTPRINT_VERTICES {
+        return Err(invalid(format!(
+            "DWA footprint must hold an even count of numbers (x, y pairs), at most {} \
+             vertices, got {len} numbers",
+            MAX_FOOTPRINT_VERTICES
+        )));
+    }
+    let flat: Vec<f64> = item.extract().map_err(|_| bad())?;
+    let vertices: Vec<[f64; 2]> = flat.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
+    Footprint::new(&vertices).map(Some).map_err(to_py)
+}
+
 #[pymethods]
 impl PyDwaPlanner {
     /// `values`: every name of `DwaConfig::FIELDS`, `weights` (5 numbers in the order of
-    /// `critic_names()`), `tau_v` and `tau_omega` (s). Unknown names are refused.
+    /// `critic_names()`), `tau_v` and `tau_omega` (s), and optionally `footprint` (None, or
+    /// the vertices as a flat list of numbers, m). Unknown names are refused.
     #[new]
     fn new(values: &Bound<'_, PyDict>) -> PyResult<Self> {
         for key in values.keys() {
             let k: String = key.extract()?;
             let known = DwaConfig::FIELDS.contains(&k.as_str())
-                || matches!(k.as_str(), "weights" | "tau_v" | "tau_omega");
+                || matches!(k.as_str(), "weights" | "tau_v" | "tau_omega" | "footprint");
             if !known {
                 return Err(invalid(format!("unknown DWA value {k:?}")));
             }
@@ -68,6 +97,10 @@ impl PyDwaPlanner {
             weights,
         )
         .map_err(to_py)?;
+        let config = DwaConfig {
+            footprint: footprint(values)?,
+            ..config
+        };
         let model =
             UnicycleModel::new(number(values, "tau_v")?, number(values, "tau_omega")?).map_err(to_py)?;
         config.validate(&model).map_err(to_py)?;
@@ -84,6 +117,12 @@ impl PyDwaPlanner {
         d.set_item("weights", self.config.weights.as_array().to_vec())?;
         d.set_item("tau_v", self.model.tau_v())?;
         d.set_item("tau_omega", self.model.tau_omega())?;
+        let fp: Option<Vec<f64>> = self
+            .config
+            .footprint
+            .as_ref()
+            .map(|f| f.vertices().iter().flatten().copied().collect());
+        d.set_item("footprint", fp)?;
         Ok(d)
     }
 
