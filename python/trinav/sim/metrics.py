@@ -1,10 +1,10 @@
 """Metrics of a navigation run, computed from its logs (never from the navigator's flags).
 
-Units: s, m, m/s, rad. Jerk is the second time derivative of the robot's measured linear
-velocity (m/s^3); angular jerk that of its angular velocity (rad/s^3); both RMS over the run.
-Total variation of a command stream is the sum of the absolute changes between consecutive
-planning cycles, per component.
-"""
+Units: s, m, m/s, rad. Clearance (``min_clearance``) is the robot's at the logged states:
+its disk's, or its footprint's signed distance at each pose. Jerk is the second time
+derivative of the robot's measured linear velocity (m/s^3); angular jerk that of its angular
+velocity (rad/s^3); both RMS over the run. Total variation of a command stream is the sum of
+the absolute changes between consecutive planning cycles, per component."""
 
 from __future__ import annotations
 
@@ -23,9 +23,13 @@ if TYPE_CHECKING:
 
 
 def clearance(states: NDArray[np.float64], scenario: Scenario, robot: Robot):
-    """Clearance (m) of the robot at each logged state, from exact geometry."""
+    """Clearance (m) of the robot at each logged state, from exact geometry: the disk's
+    (the centre's clearance minus the radius), or with a footprint its signed distance at the
+    state's pose ``(x, y, theta)``."""
     if len(states) == 0:
         return np.zeros(0)
+    if robot.footprint is not None:
+        return np.atleast_1d(scenario.world.footprint_distance(states[:, :3], robot.footprint))
     return np.atleast_1d(scenario.world.distance(states[:, :2])) - robot.radius
 
 

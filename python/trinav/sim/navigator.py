@@ -83,7 +83,15 @@ class NavConfig:
     robot: Robot | None = None
     """The robot; None: the scenario's robot, else the default :class:`~trinav.robot.Robot`."""
     inflation_margin: float = 0.05
-    """Extra inflation (m) of the A* grid beyond the robot radius."""
+    """Extra inflation (m) of the A* grid beyond the robot's inscribed radius.
+
+    The grid is inflated by ``robot.inscribed_radius + inflation_margin`` (Nav2's convention:
+    cells closer than the inscribed radius are certain collisions in any heading). For a disk
+    that is its radius, and the path keeps the whole disk clear. For a footprint it is the
+    radius of the largest disk about the centre inside it, so A* plans through gaps the
+    footprint fits in some heading (narrower than its circumscribed diameter) and the local
+    planner (the DWA), which checks the exact footprint, decides what it can drive; the
+    ``astar`` architecture (pure pursuit, no local check) has no such guard."""
     resolution: float = 0.25
     """A* grid cell size (m)."""
     planning_rate: float = 10.0
@@ -288,7 +296,12 @@ class Navigator:
 
 class Episode:
     """One run: the layers (``robot``, ``grid``, ``dwa``, ``mpc``, ``controller``,
-    ``plant``: None where the architecture has no such layer), their logs and the loop."""
+    ``plant``: None where the architecture has no such layer), their logs and the loop.
+
+    The robot's outline counts where it decides: the A* grid is inflated by its inscribed
+    radius plus the margin (:attr:`inflation`), the DWA and the plant check its exact
+    footprint (or disk), the metrics measure it; the MPC's obstacle term keeps the robot's
+    circumscribed disk (``robot.radius``)."""
 
     def __init__(self, cfg: NavConfig, scenario: Scenario, fan_every: float):
         self.cfg, self.scenario, self.fan_every = cfg, scenario, fan_every
@@ -304,8 +317,9 @@ class Episode:
         self.controller = VelocityController(cfg.pid_config(), robot=robot)
         self.dwa = DWAPlanner(cfg.dwa_config(), robot=robot) if arch.uses_dwa else None
         self.mpc = MPCController(cfg.mpc_config(), robot=robot) if arch.uses_mpc else None
-        self.inflation = robot.radius + cfg.inflation_margin
-        """Inflation (m) of the A* grid: the robot radius plus the margin."""
+        self.inflation = robot.inscribed_radius + cfg.inflation_margin
+        """Inflation (m) of the A* grid: the robot's inscribed radius plus the margin (the
+        radius itself for a disk)."""
         self.grid = OccupancyGrid.from_world(scenario.world, cfg.resolution, self.inflation)
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("astar", "dwa", "mpc", "pid", "plant")

@@ -20,11 +20,14 @@ base, ``tau`` motor time constant, ``w_max`` wheel speed at full signal, ``R`` r
 * **Noise** (off by default; seeded): per wheel and per :meth:`DifferentialDrive.step` call,
   the ground speed is ``g = r (1 - s) w + n`` with slip ``s ~ U(0, slip_fraction)`` and
   ``n ~ N(0, velocity_noise_std)`` (m/s), held over the step. Without noise nothing is drawn.
-* **Collision**: with a :class:`~trinav.planning.world.World`, the robot disk collides when the
-  exact clearance of its centre, ``world.distance(p)``, is below ``R`` at the
-  start or the end of any substep. The contact instant inside the first colliding substep is
-  then found by bisection (to 1e-12 s), the robot stops there (``v = omega = 0``, wheels at
-  rest), :attr:`DifferentialDrive.collided` becomes True and
+* **Collision**: with a :class:`~trinav.planning.world.World`, the robot collides when its
+  exact clearance is negative at the start or the end of any substep: for the disk, the
+  clearance of its centre, ``world.distance(p)``, minus ``R``; for a robot with a
+  :attr:`~trinav.robot.Robot.footprint`, the footprint's signed distance at the pose,
+  ``world.footprint_distance((x, y, theta), footprint)`` (the pose of each substep node,
+  its heading from the closed form above). The contact instant inside the first colliding
+  substep is then found by bisection on the same measure (to 1e-12 s), the robot stops there
+  (``v = omega = 0``, wheels at rest), :attr:`DifferentialDrive.collided` becomes True and
   :attr:`DifferentialDrive.collision` records when and where. Later steps only advance the
   clock.
 """
@@ -96,8 +99,9 @@ class Collision:
     state: NDArray[np.float64]
     """``(x, y, theta, v, omega)`` at contact (the velocities just before stopping)."""
     clearance: float
-    """``world.distance(position) - robot_radius`` at contact (m): <= 0, ~0 unless the
-    robot started a step already inside an obstacle."""
+    """The robot's clearance at contact (m): ``world.distance(position) - robot_radius`` for
+    the disk, the footprint's signed distance at the contact pose with a footprint; <= 0, ~0
+    unless the robot started a step already inside an obstacle."""
 
 
 def _clip(u: float) -> float:
@@ -298,7 +302,12 @@ class DifferentialDrive:
 
         if world is not None:
             points = pos.view(np.float64).reshape(-1, 2)
-            hit = np.asarray(world.distance(points)) < rb.radius
+            if rb.footprint is None:
+                hit = np.asarray(world.distance(points)) < rb.radius
+            else:
+                # Substep ends are the even nodes: their headings in closed form.
+                poses = np.column_stack((points, theta[::2]))
+                hit = np.asarray(world.footprint_distance(poses, rb.footprint)) < 0.0
             if hit.any():
                 self._collide(int(np.argmax(hit)), pos, grid, coeffs, world)
                 self._time += dt
@@ -323,8 +332,14 @@ class DifferentialDrive:
     ) -> None:
         """Stop at the contact inside substep `k` (0: the start pose already collides)."""
         av, bv, aw, bw = coeffs
-        tau, radius = self.robot.motor_tau, self.robot.radius
+        tau, radius, footprint = self.robot.motor_tau, self.robot.radius, self.robot.footprint
         th0 = self._theta
+
+        def clearance(p: complex, heading: float) -> float:
+            """The robot's clearance (m) at position `p` and `heading`: < 0 collides."""
+            if footprint is None:
+                return float(world.distance((p.real, p.imag))) - radius
+            return float(world.footprint_distance((p.real, p.imag, heading), footprint))
 
         def heading_speed(t: float) -> tuple[float, float, float]:
             e = math.exp(-t / tau)
@@ -350,17 +365,18 @@ class DifferentialDrive:
             while hi - lo > _BISECTION_TOL:
                 mid = 0.5 * (lo + hi)
                 p_mid = position(mid)
-                if float(world.distance((p_mid.real, p_mid.imag))) < radius:
+                if clearance(p_mid, heading_speed(mid)[0]) < 0.0:
                     hi, p_hit = mid, p_mid
                 else:
                     lo = mid
             t_hit = hi
         th, v, w = heading_speed(t_hit)
         th = wrap_angle(th)
-        clearance = float(world.distance((p_hit.real, p_hit.imag))) - radius
         hit_state = np.array([p_hit.real, p_hit.imag, th, v, w])
         hit_state.setflags(write=False)
-        self._collision = Collision(time=self._time + t_hit, state=hit_state, clearance=clearance)
+        self._collision = Collision(
+            time=self._time + t_hit, state=hit_state, clearance=clearance(p_hit, th)
+        )
         self._x, self._y, self._theta = p_hit.real, p_hit.imag, th
         self._v = self._omega = self._wl = self._wr = 0.0
 
