@@ -130,6 +130,26 @@ fn bench_dwa(c: &mut Criterion) {
                 )
             })
         });
+        // The same forest for a rectangle 0.8 m x 0.44 m, the centre 0.2 m from the rear.
+        let rect = DwaConfig {
+            footprint: Some(
+                Footprint::new(&[[0.6, 0.22], [-0.2, 0.22], [-0.2, -0.22], [0.6, -0.22]]).expect("footprint"),
+            ),
+            ..cfg.clone()
+        };
+        group.bench_function(format!("{n}-circles-footprint"), |b| {
+            b.iter(|| {
+                plan(
+                    &rect,
+                    &model,
+                    black_box(&state),
+                    [7.6, 2.4],
+                    &world,
+                    None,
+                    &trinav_core::cancel::Never,
+                )
+            })
+        });
     }
     group.finish();
 }

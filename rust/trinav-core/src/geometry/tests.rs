@@ -603,7 +603,9 @@ fn capped_footprint_distance_is_the_capped_full_distance_bit_for_bit() {
     // Both branches ran.
     assert!(short > 100 && full > 100, "{short} {full}");
     let w = World::new(&[], b(-1.0, 1.0, -1.0, 1.0)).unwrap();
-    assert!(w.footprint_distance_capped(&fp, [0.0, f64::NAN, 0.0], 0.5).is_nan());
+    assert!(w
+        .footprint_distance_capped(&fp, [0.0, f64::NAN, 0.0], 0.5)
+        .is_nan());
 }
 
 /// Whether `cell` and the convex polygon `v` come closer than `infl` (overlap of interiors
