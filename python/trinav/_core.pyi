@@ -3,6 +3,7 @@
 Units: metres, seconds, radians. Errors are raised as the classes of ``trinav.errors``.
 """
 
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
@@ -44,6 +45,9 @@ class World:
     def distance_disk(self, points: NDArray[np.float64], radius: float) -> NDArray[np.float64]: ...
     def distance_gradient(
         self, points: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+    def nearest_of(
+        self, points: NDArray[np.float64], kinds: Sequence[str], cap: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
     def escape_direction(self, points: NDArray[np.float64]) -> NDArray[np.float64]: ...
     def footprint_distance(

@@ -277,6 +277,70 @@ def test_gradient_matches_finite_differences(seed, n):
     assert smooth.mean() > 0.8
 
 
+KIND_SETS = [
+    ("circle", "polygon", "box", "wall"),
+    ("polygon", "box", "wall"),
+    ("polygon",),
+    ("box",),
+    ("wall",),
+    ("circle", "wall"),
+    (),
+]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.sampled_from(KIND_SETS))
+def test_nearest_of_kinds_matches_brute_force(seed, n, kinds):
+    world, shapes, bounds = gb.random_world(seed, n=n)
+    pts = gb.sample_points(seed, bounds, n=300)
+    kind_of = ["circle"] * len(world.circles) + ["polygon"] * len(world.polygons)
+    kind_of += ["box"] * len(world.boxes) + ["wall"] * len(world.walls)
+    chosen = [s for s, k in zip(shapes, kind_of) if k in kinds]
+    want = np.full(len(pts), np.inf)
+    for shape in chosen:
+        want = np.minimum(want, gb.obstacle_sd(shape, pts))
+    d, g = world.nearest_of(pts, kinds)
+    np.testing.assert_allclose(d, want, rtol=0, atol=1e-12 * (1 + n))
+    cap = float(np.random.default_rng(seed).uniform(-0.5, 3.0))
+    dc, gc = world.nearest_of(pts, kinds, cap)
+    np.testing.assert_array_equal(dc, np.minimum(d, cap))
+    np.testing.assert_array_equal(gc[d <= cap], g[d <= cap])
+    assert not gc[d > cap].any()
+    # Distance and gradient are those of a World of these shapes alone, in bounds so far
+    # out that they never decide (its numbering keeps the order, so ties agree too).
+    sub = tn.World(
+        world.circles if "circle" in kinds else None,
+        (-1e6, 1e6, -1e6, 1e6),
+        polygons=world.polygons if "polygon" in kinds else None,
+        boxes=world.boxes if "box" in kinds else None,
+        walls=world.walls if "wall" in kinds else None,
+    )
+    if len(chosen):
+        ds, gs = sub.distance_gradient(pts)
+        np.testing.assert_array_equal(d, ds)
+        np.testing.assert_array_equal(g, gs)
+    else:
+        assert not g.any()
+
+
+def test_nearest_of_single_point_and_bad_arguments():
+    world = tn.World([[0.0, 0.0, 1.0]], (-2, 10, -10, 10), boxes=[[3.0, 4.0, -1.0, 1.0]])
+    # The circle (0.5 m) and the bounds (1.5 m) are left out: the box's left side.
+    d, g = world.nearest_of([1.5, 0.0], ("box",))
+    assert d == 1.5 and np.array_equal(g, [-1.0, 0.0])
+    assert world.nearest_of([1.5, 0.0], "box", 1.0)[0] == 1.0
+    assert world.nearest_of([1.5, 0.0])[0] == 0.5  # every kind: the circle
+    assert world.nearest_of([1.5, 0.0], ())[0] == math.inf
+    for kinds in (("boxes",), 5, None, [1]):
+        with pytest.raises(tn.InvalidInputError, match="kinds"):
+            world.nearest_of([1.0, 0.0], kinds)
+    for cap in (math.nan, "x", True):
+        with pytest.raises(tn.InvalidInputError, match="cap"):
+            world.nearest_of([1.0, 0.0], "box", cap)
+    with pytest.raises(tn.InvalidInputError, match="point"):
+        world.nearest_of([1.0, math.nan], "box")
+
+
 def test_gradient_and_escape_at_special_points():
     square = gb.box_vertices((4.0, 6.0, -1.0, 1.0))
     world = tn.World(

@@ -16,7 +16,10 @@ from ..errors import InvalidInputError
 
 Bounds = tuple[float, float, float, float]
 
-__all__ = ["World", "box_polygon"]
+#: The kinds of obstacle, in the order a World numbers them.
+KINDS = ("circle", "polygon", "box", "wall")
+
+__all__ = ["KINDS", "World", "box_polygon"]
 
 
 def box_polygon(center: ArrayLike, size: ArrayLike, angle: float = 0.0) -> NDArray[np.float64]:
@@ -193,6 +196,57 @@ class World:
         if single:
             return float(d[0]), g[0]
         return d, g
+
+    def nearest_of(
+        self, points: ArrayLike, kinds: Sequence[str] = KINDS, cap: float = math.inf
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | tuple[float, NDArray[np.float64]]:
+        """Signed distance (m) to the nearest obstacle of `kinds` (names from
+        :data:`KINDS`), the bounds and the other kinds left out, at most `cap` (m), and its
+        gradient, at a point or points: ``(d (n,), g (n, 2))``, or ``(float, (2,))`` for
+        one point.
+
+        The distance is ``min(cap, signed distance to the nearest obstacle of those
+        kinds)`` (`cap` where there is none, ``inf`` without a cap); the gradient is zero
+        where the cap decides, and elsewhere follows the rules of :meth:`distance_gradient`
+        among those obstacles (ties to the smaller number).
+        """
+        names = self._kinds(kinds)
+        if isinstance(cap, (bool, np.bool_)):
+            raise InvalidInputError(f"cap must be a number, got {short(cap)}")
+        try:
+            c = float(cap)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"cap must be a number, got {short(cap)}") from None
+        if math.isnan(c):
+            raise InvalidInputError("cap must not be NaN")
+        pts, single = _points(points)
+        d, g = self._inner.nearest_of(pts, names, c)
+        if single:
+            return float(d[0]), g[0]
+        return d, g
+
+    def _nearest_of(
+        self, points: NDArray[np.float64], kinds: list[str], cap: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`nearest_of` without the checks, for a solver's inner loop: `points` a
+        C-contiguous float64 ``(n, 2)`` array (a non-finite point gives NaN), `kinds` a
+        list of names from :data:`KINDS`, `cap` not NaN."""
+        return self._inner.nearest_of(points, kinds, cap)
+
+    @staticmethod
+    def _kinds(kinds: Any) -> list[str]:
+        if isinstance(kinds, str):
+            kinds = (kinds,)
+        try:
+            names = list(kinds)
+        except TypeError:
+            raise InvalidInputError(
+                f"kinds must be names from {KINDS}, got {short(kinds)}"
+            ) from None
+        for k in names:
+            if not isinstance(k, str) or k not in KINDS:
+                raise InvalidInputError(f"kinds must be names from {KINDS}, got {short(k)}")
+        return names
 
     def escape_direction(self, points: ArrayLike) -> NDArray[np.float64] | None:
         """Unit vector(s) of steepest clearance increase, away from the nearest obstacle

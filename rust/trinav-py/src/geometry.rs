@@ -12,7 +12,7 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use trinav_core::cancel::Every;
-use trinav_core::geometry::{Footprint, Obstacles};
+use trinav_core::geometry::{Footprint, Kinds, Obstacles, ShapeKind};
 use trinav_core::{Bounds, World};
 
 /// Distances `(n,)` and gradients `(n, 2)`.
@@ -162,6 +162,44 @@ impl PyWorld {
         let p = rows("points", &points)?.to_vec();
         let out = map_points(py, p, |q| {
             let (d, g) = self.inner.distance_gradient(q);
+            (d, [g.x, g.y])
+        })?;
+        let d: Vec<f64> = out.iter().map(|o| o.0).collect();
+        let g: Vec<[f64; 2]> = out.iter().map(|o| o.1).collect();
+        Ok((d.into_pyarray(py), to_2d(py, g)?))
+    }
+
+    /// Signed distance `(n,)` to the nearest obstacle of `kinds` (names among "circle",
+    /// "polygon", "box", "wall"; the bounds and other kinds left out), at most `cap` (m),
+    /// and its gradient `(n, 2)` (zero where capped), at each point `(n, 2)`.
+    fn nearest_of<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f64>,
+        kinds: Vec<String>,
+        cap: f64,
+    ) -> PyResult<DistanceGradient<'py>> {
+        let mut chosen = Vec::with_capacity(kinds.len());
+        for name in &kinds {
+            chosen.push(match name.as_str() {
+                "circle" => ShapeKind::Circle,
+                "polygon" => ShapeKind::Polygon,
+                "box" => ShapeKind::Box,
+                "wall" => ShapeKind::Wall,
+                other => {
+                    return Err(invalid(format!(
+                        "kinds must name circle, polygon, box or wall, got {other:?}"
+                    )))
+                }
+            });
+        }
+        if cap.is_nan() {
+            return Err(invalid("cap must not be NaN"));
+        }
+        let kinds = Kinds::of(&chosen);
+        let p = rows("points", &points)?.to_vec();
+        let out = map_points(py, p, |q| {
+            let (d, g, _) = self.inner.nearest_of(q, kinds, cap);
             (d, [g.x, g.y])
         })?;
         let d: Vec<f64> = out.iter().map(|o| o.0).collect();

@@ -570,6 +570,36 @@ impl Index {
         best
     }
 
+    /// [`Index::nearest`] among the obstacles for which `keep` holds, answered by the tree
+    /// alone (a cell's list leaves out obstacles that another kind, or the bounds, hide
+    /// everywhere in it): only the nodes within `best.0` of `p` are visited.
+    pub fn nearest_where(
+        &self,
+        shapes: &Shapes,
+        p: P2,
+        mut best: (f64, P2, u32),
+        keep: impl Fn(&Prim) -> bool,
+    ) -> (f64, P2, u32) {
+        let pt = point_rect(p);
+        let tol = self.tol;
+        self.tree.search::<true>(
+            best.0,
+            |node| node.lowest_over(&pt) - tol,
+            |e, _| {
+                if let Some(en) = self.entries.get(e) {
+                    if keep(&en.prim) {
+                        let (d, g) = shapes.gradient(&en.prim, p);
+                        if d < best.0 || (d == best.0 && en.id < best.2) {
+                            best = (d, g, en.id);
+                        }
+                    }
+                }
+                best.0
+            },
+        );
+        best
+    }
+
     /// `min(best, min over obstacles of cost(obstacle))` where `cost` is bounded below by
     /// `lower(obstacle's bounding box)` (both in metres): a branch and bound over the tree.
     pub fn min_cost(&self, best: f64, lower: impl Fn(&Rect) -> f64, cost: impl Fn(&Prim) -> f64) -> f64 {

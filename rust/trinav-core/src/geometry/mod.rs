@@ -46,7 +46,7 @@ mod shapes;
 mod tree;
 
 pub use index::{max_cells, CELL_CAP, EMBED_LIMIT, ITEM_BUDGET};
-pub use shapes::ShapeKind;
+pub use shapes::{Kinds, ShapeKind};
 
 use crate::cancel::{Cancel, Never};
 use crate::error::{check_finite, Error, Result};
@@ -378,14 +378,8 @@ impl World {
     /// Kind of obstacle `id` and its position among the obstacles of that kind, or `None`
     /// when `id >= self.len()`.
     pub fn kind(&self, id: usize) -> Option<(ShapeKind, usize)> {
-        let kinds = [
-            ShapeKind::Circle,
-            ShapeKind::Polygon,
-            ShapeKind::Box,
-            ShapeKind::Wall,
-        ];
         let mut rest = id;
-        for (kind, &n) in kinds.iter().zip(&self.counts) {
+        for (kind, &n) in ShapeKind::ALL.iter().zip(&self.counts) {
             if rest < n {
                 return Some((*kind, rest));
             }
@@ -520,6 +514,77 @@ impl World {
     pub fn distance_gradient(&self, p: Point2<f64>) -> (f64, Vector2<f64>) {
         let (d, g, _) = self.nearest(p);
         (d, g)
+    }
+
+    /// The nearest obstacle of one of `kinds` to `p`, the bounds and the other kinds left
+    /// out, when its signed distance is at most `cap` (m): `(signed distance, gradient,
+    /// Some(obstacle))`; otherwise `(cap, zero, None)`. So the distance is exactly
+    /// `min(cap, signed distance to the nearest obstacle of those kinds)` (`cap` when there
+    /// is none, `f64::INFINITY` for no cap), and where it is below `cap` the gradient is
+    /// that of [`World::distance_gradient`] among those obstacles (same rules at kinks,
+    /// ties to the smaller number). NaN distance and gradient for a non-finite `p` or a NaN
+    /// `cap`.
+    ///
+    /// First the unrestricted query ([`World::nearest`], the grid's fast path): when the
+    /// nearest obstacle is of one of `kinds` it is the answer (no obstacle of those kinds is
+    /// nearer, none as near has a smaller number), and when it is farther than `cap` so is
+    /// every obstacle of those kinds. Otherwise (another kind or the bounds hide them) a
+    /// branch and bound over the bounding-volume hierarchy that visits only the nodes
+    /// within `cap` of `p`.
+    ///
+    /// ```
+    /// use nalgebra::Point2;
+    /// use trinav_core::cancel::Never;
+    /// use trinav_core::geometry::{Bounds, Kinds, Obstacles, ShapeKind, World};
+    ///
+    /// let world = World::build(
+    ///     Obstacles {
+    ///         circles: &[[0.0, 0.0, 1.0]],
+    ///         boxes: &[[3.0, 4.0, -1.0, 1.0]],
+    ///         ..Obstacles::default()
+    ///     },
+    ///     Bounds::new(-2.0, 10.0, -10.0, 10.0).unwrap(),
+    ///     &Never,
+    /// )
+    /// .unwrap();
+    /// let boxes = Kinds::of(&[ShapeKind::Box]);
+    /// // The circle (0.5 m) and the bounds (1.5 m) are left out: the box, 1.5 m away.
+    /// let (d, g, id) = world.nearest_of(Point2::new(1.5, 0.0), boxes, f64::INFINITY);
+    /// assert_eq!((d, [g.x, g.y], id), (1.5, [-1.0, 0.0], Some(1)));
+    /// // Nothing of those kinds within 1 m: the cap and no gradient.
+    /// let (d, g, id) = world.nearest_of(Point2::new(1.5, 0.0), boxes, 1.0);
+    /// assert_eq!((d, [g.x, g.y], id), (1.0, [0.0, 0.0], None));
+    /// ```
+    pub fn nearest_of(&self, p: Point2<f64>, kinds: Kinds, cap: f64) -> (f64, Vector2<f64>, Option<usize>) {
+        if !(p.x.is_finite() && p.y.is_finite()) || cap.is_nan() {
+            return (f64::NAN, Vector2::new(f64::NAN, f64::NAN), None);
+        }
+        let none = (cap, Vector2::new(0.0, 0.0), None);
+        if !ShapeKind::ALL
+            .iter()
+            .zip(&self.counts)
+            .any(|(&k, &n)| n > 0 && kinds.contains(k))
+        {
+            return none;
+        }
+        let (d, g, id) = self.nearest(p);
+        if d > cap {
+            return none;
+        }
+        if let Some(i) = id {
+            if self.kind(i).is_some_and(|(k, _)| kinds.contains(k)) {
+                return (d, g, id);
+            }
+        }
+        let (d, g, id) =
+            self.index
+                .nearest_where(&self.shapes, [p.x, p.y], (cap, [0.0, 0.0], u32::MAX), |prim| {
+                    kinds.contains(prim.kind())
+                });
+        if id == u32::MAX {
+            return none;
+        }
+        (d, Vector2::new(g[0], g[1]), Some(id as usize))
     }
 
     /// Unit vector of steepest clearance increase at `p`, pointing away from the nearest

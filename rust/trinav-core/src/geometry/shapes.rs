@@ -290,6 +290,58 @@ pub enum ShapeKind {
     Wall,
 }
 
+impl ShapeKind {
+    /// Every kind, in numbering order.
+    pub const ALL: [ShapeKind; 4] = [
+        ShapeKind::Circle,
+        ShapeKind::Polygon,
+        ShapeKind::Box,
+        ShapeKind::Wall,
+    ];
+}
+
+/// A set of obstacle kinds: the obstacles a restricted query looks at
+/// ([`super::World::nearest_of`]).
+///
+/// ```
+/// use trinav_core::geometry::{Kinds, ShapeKind};
+/// let shapes = Kinds::of(&[ShapeKind::Polygon, ShapeKind::Box, ShapeKind::Wall]);
+/// assert!(shapes.contains(ShapeKind::Box) && !shapes.contains(ShapeKind::Circle));
+/// assert_eq!(Kinds::ALL, Kinds::of(&ShapeKind::ALL));
+/// assert!(Kinds::NONE.is_empty());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Kinds(u8);
+
+impl Kinds {
+    /// No kind.
+    pub const NONE: Kinds = Kinds(0);
+    /// Every kind.
+    pub const ALL: Kinds = Kinds(0b1111);
+
+    /// The set of `kinds` (repeats are fine).
+    pub const fn of(kinds: &[ShapeKind]) -> Kinds {
+        let mut bits = 0u8;
+        let mut i = 0;
+        while i < kinds.len() {
+            bits |= 1 << kinds[i] as u8;
+            i += 1;
+        }
+        Kinds(bits)
+    }
+
+    /// True when `kind` is in the set.
+    #[inline(always)]
+    pub const fn contains(self, kind: ShapeKind) -> bool {
+        self.0 & (1 << kind as u8) != 0
+    }
+
+    /// True for the empty set.
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+}
+
 /// One obstacle in the form the queries read.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Prim {
@@ -311,6 +363,19 @@ pub(crate) enum Prim {
 pub(crate) struct Shapes {
     pub prims: Vec<Prim>,
     pub edges: Vec<Edge>,
+}
+
+impl Prim {
+    /// Its kind.
+    #[inline(always)]
+    pub fn kind(&self) -> ShapeKind {
+        match self {
+            Prim::Circle(_) => ShapeKind::Circle,
+            Prim::Polygon { .. } => ShapeKind::Polygon,
+            Prim::Box(_) => ShapeKind::Box,
+            Prim::Wall(_) => ShapeKind::Wall,
+        }
+    }
 }
 
 impl Shapes {

@@ -256,6 +256,94 @@ fn nearest_and_gradient_equal_brute_force() {
 }
 
 #[test]
+fn nearest_of_kinds_equals_brute_force_and_the_world_of_those_kinds() {
+    let mut rng = Lcg::new(9);
+    for (n, span) in [(4, 10.0), (60, 30.0), (400, 50.0)] {
+        let case = Case::random(&mut rng, n, span);
+        let w = case.world();
+        let counts = w.counts();
+        for mask in 0u8..16 {
+            let chosen: Vec<ShapeKind> = (0..4)
+                .filter(|k| mask & (1 << k) != 0)
+                .map(|k| ShapeKind::ALL[k])
+                .collect();
+            let kinds = Kinds::of(&chosen);
+            // The obstacles of those kinds alone, in bounds far beyond every query point:
+            // its nearest obstacle is the restricted query's, numbered from `first` on.
+            let keep = |k: ShapeKind| kinds.contains(k);
+            let sub = World::build(
+                Obstacles {
+                    circles: if keep(ShapeKind::Circle) {
+                        &case.circles
+                    } else {
+                        &[]
+                    },
+                    polygon_vertices: if keep(ShapeKind::Polygon) {
+                        &case.verts
+                    } else {
+                        &[]
+                    },
+                    polygon_sizes: if keep(ShapeKind::Polygon) {
+                        &case.sizes
+                    } else {
+                        &[]
+                    },
+                    boxes: if keep(ShapeKind::Box) { &case.boxes } else { &[] },
+                    walls: if keep(ShapeKind::Wall) { &case.walls } else { &[] },
+                },
+                b(-1e6, 1e6, -1e6, 1e6),
+                &Never,
+            )
+            .unwrap();
+            let ids: Vec<usize> = (0..n).filter(|&i| keep(w.kind(i).unwrap().0)).collect();
+            assert_eq!(ids.len(), sub.len());
+            for _ in 0..(20_000 / (n + 20)).max(20) {
+                let q = [
+                    rng.unit() * 1.6 * span - 0.3 * span,
+                    rng.unit() * 1.6 * span - 0.4 * span,
+                ];
+                let cap = if rng.unit() < 0.3 {
+                    f64::INFINITY
+                } else {
+                    rng.unit() * 4.0 - 1.0
+                };
+                let (d, g, id) = w.nearest_of(p(q[0], q[1]), kinds, cap);
+                let own: Vec<f64> = ids
+                    .iter()
+                    .map(|&i| w.obstacle_distance(i, p(q[0], q[1])))
+                    .collect();
+                let best = own.iter().copied().fold(f64::INFINITY, f64::min);
+                assert_eq!(d, best.min(cap), "mask {mask}, q = {q:?}");
+                if !own.is_empty() && best <= cap {
+                    let first = ids[own.iter().position(|&x| x == best).unwrap()];
+                    assert_eq!(id, Some(first));
+                    let (ds, gs, sid) = sub.nearest(p(q[0], q[1]));
+                    assert_eq!((ds, gs), (d, g));
+                    assert_eq!(sid.map(|s| ids[s]), id);
+                } else {
+                    assert_eq!((id, g), (None, Vector2::new(0.0, 0.0)));
+                }
+                // Far from the brute force only by rounding of the independent formulas.
+                let all = case.all(q);
+                let brute = ids.iter().map(|&i| all[i]).fold(f64::INFINITY, f64::min);
+                let want = brute.min(cap);
+                assert!(d == want || (d - want).abs() <= 1e-12 * span);
+            }
+        }
+        assert_eq!(counts.iter().sum::<usize>(), n);
+    }
+    // Non-finite input.
+    let w = World::new(&[[0.0, 0.0, 1.0]], b(-5.0, 5.0, -5.0, 5.0)).unwrap();
+    assert!(w.nearest_of(p(f64::NAN, 0.0), Kinds::ALL, 1.0).0.is_nan());
+    assert!(w.nearest_of(p(0.0, 0.0), Kinds::ALL, f64::NAN).0.is_nan());
+    assert_eq!(w.nearest_of(p(3.0, 0.0), Kinds::ALL, f64::INFINITY).0, 2.0);
+    assert_eq!(
+        w.nearest_of(p(3.0, 0.0), Kinds::NONE, f64::INFINITY).0,
+        f64::INFINITY
+    );
+}
+
+#[test]
 fn gradient_at_special_points() {
     let w = World::build(
         Obstacles {
