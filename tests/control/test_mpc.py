@@ -9,12 +9,14 @@ optimum), and the warm start, fallback, smoothing and validation rules of the mo
 
 from __future__ import annotations
 
+import functools
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import trinav as tn
@@ -22,6 +24,7 @@ import trinav.control.mpc as mpc_module
 from trinav.control.mpc import MPCProblem
 
 PI = math.pi
+OFFICE = Path(__file__).resolve().parents[2] / "scenarios" / "maps" / "office.yaml"
 PROPERTY = {
     "deadline": None,
     "derandomize": True,
@@ -78,6 +81,92 @@ def clearances(p, circles, bounds, radius):
     return d
 
 
+def segment_distances(p, a, b):
+    """Distances from p to the segments a[i]-b[i], by projection."""
+    d = b - a
+    l2 = np.sum(d * d, axis=1)
+    t = np.clip(np.sum((p - a) * d, axis=1) / np.where(l2 > 0, l2, 1.0), 0.0, 1.0)
+    return np.hypot(*(p - a - t[:, None] * d).T)
+
+
+def box_verts(b):
+    x0, x1, y0, y1 = b
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+
+@functools.lru_cache(maxsize=16)
+def shape_table(world):
+    """The polygons and boxes (as polygons) of `world`, in its numbering order, as one table
+    of edges (ends, outward unit normal, offset; polygon j's edges from ``first[j]``), and
+    its walls."""
+    polys = [np.asarray(v, float) for v in world.polygons]
+    polys += [box_verts(b) for b in world.boxes]
+    a, b, n, c, first = [], [], [], [], []
+    for v in polys:
+        e = np.roll(v, -1, axis=0) - v
+        area = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+        normal = np.column_stack([e[:, 1], -e[:, 0]]) * (1.0 if area > 0 else -1.0)
+        normal /= np.hypot(*normal.T)[:, None]
+        first.append(sum(len(x) for x in a))
+        a.append(v)
+        b.append(np.roll(v, -1, axis=0))
+        n.append(normal)
+        c.append(np.sum(normal * v, axis=1))
+    cat = lambda xs, w: np.concatenate(xs) if xs else np.zeros((0, w))  # noqa: E731
+    walls = np.asarray(world.walls, float).reshape(-1, 4)
+    return {
+        "a": cat(a, 2),
+        "b": cat(b, 2),
+        "n": cat(n, 2),
+        "c": np.concatenate(c) if c else np.zeros(0),
+        "first": np.array(first, dtype=int),
+        "walls": walls,
+    }
+
+
+def polygon_lines(p, tab):
+    """``(edge-line values n . p - c, per-polygon start indices)``."""
+    return tab["n"] @ p - tab["c"], tab["first"]
+
+
+def shape_distances(p, world):
+    """Signed distance of p to every polygon, box and wall, in the World's order (brute
+    force): a polygon's is its largest edge-line value when p is on the inner side of every
+    edge line, else its nearest edge segment; a wall's is its segment distance."""
+    p = np.asarray(p, float)[:2]
+    tab = shape_table(world)
+    out = []
+    if len(tab["first"]):
+        lines, first = polygon_lines(p, tab)
+        inside = np.maximum.reduceat(lines, first)
+        nearest = np.minimum.reduceat(segment_distances(p, tab["a"], tab["b"]), first)
+        out = np.where(inside <= 0, inside, nearest).tolist()
+    w = tab["walls"]
+    return out + segment_distances(p, w[:, :2], w[:, 2:]).tolist()
+
+
+def kink_margin(p, world, delta):
+    """How far p is from the points where the nearest-shape distance has no gradient (a
+    tie between two shapes, a medial axis inside a polygon, a shape's boundary, a wall),
+    or `delta` when farther: the finite differences of a test are valid when it is above
+    their step."""
+    p = np.asarray(p, float)[:2]
+    ds = shape_distances(p, world)
+    order = np.argsort(ds, kind="stable")
+    best = ds[order[0]]
+    margin = min(delta, abs(best))
+    if len(ds) > 1:
+        margin = min(margin, ds[order[1]] - best)
+    tab = shape_table(world)
+    j = int(order[0])
+    if j < len(tab["first"]) and best < 0:  # inside a polygon or box
+        lines, first = polygon_lines(p, tab)
+        stop = first[j + 1] if j + 1 < len(first) else len(lines)
+        top = np.sort(lines[first[j] : stop])[::-1]
+        margin = min(margin, top[0] - top[1])
+    return margin
+
+
 def oracle_cost(cfg, state, traj, v_dwa, omega_dwa, previous, world, commands):
     """The cost of the module docs, written from the formulas."""
     commands = np.asarray(commands, float)
@@ -91,7 +180,11 @@ def oracle_cost(cfg, state, traj, v_dwa, omega_dwa, previous, world, commands):
         total += cfg.w_pos * (math.sqrt(e * e + eps * eps) - eps)
         a = tn.wrap_angle(p[2] - ref[2])
         total += cfg.w_head * (math.sqrt(a * a + eps * eps) - eps)
-        for d in clearances(p, world.circles, world.bounds, cfg.robot_radius):
+        clear = clearances(p, world.circles, world.bounds, cfg.robot_radius)
+        shapes = shape_distances(p, world)
+        if shapes:  # the nearest polygon, box or wall
+            clear.append(min(shapes) - cfg.robot_radius)
+        for d in clear:
             total += cfg.w_obs * max(0.0, 1.0 - d / cfg.obstacle_range) ** 2
     prev = np.asarray(previous, float)
     for k in range(n):
@@ -282,6 +375,271 @@ def test_obstacle_cutoff_does_not_change_the_cost(horizon):
             assert f1 == pytest.approx(f2, rel=1e-13, abs=1e-15)
             np.testing.assert_allclose(g1, g2, rtol=1e-12, atol=1e-15)
     assert kept > 0 and dropped > 10 * kept
+
+
+# --- polygons, boxes and walls: the shape term -------------------------------------------------
+
+SHAPE_KINDS = ["polygon", "box", "wall", "mixed", "map"]
+
+
+def convex_polygon(rng, centre, size):
+    """A random convex polygon: 3 to 7 points at increasing angles on a turned ellipse."""
+    k = int(rng.integers(3, 8))
+    ang = (np.arange(k) + 0.8 * rng.random(k)) * 2 * PI / k
+    if rng.random() < 0.5:
+        ang = ang[::-1]  # clockwise: the World accepts either orientation
+    e = np.column_stack([size * np.cos(ang), size * rng.uniform(0.3, 1.0) * np.sin(ang)])
+    rot = rng.uniform(-PI, PI)
+    c, s_ = math.cos(rot), math.sin(rot)
+    return e @ np.array([[c, -s_], [s_, c]]).T + centre
+
+
+def shape_world(rng, cfg, kind, start=(1.0, 2.0), walls=False):
+    """A World of `kind` shapes whose surface is 0.05 .. 0.3 m beyond the robot disk at
+    `start` (some of them closer along the way); "mixed" adds circles, "map" is the boxes
+    of a random grid map around the start."""
+    sx, sy = start
+    bounds = (0.5, 4.0, 1.6, 5.0) if walls else (-20.0, 20.0, -20.0, 20.0)
+    rr = cfg.robot_radius
+    polygons, boxes, segs, circles = [], [], [], []
+    kinds = ["polygon", "box", "wall"] if kind == "mixed" else [kind] * 3
+    if kind == "map":
+        occ = rng.random((40, 40)) < 0.08
+        occ[17:23, 17:23] = False  # the start's cell and its neighbours
+        return tn.World.from_occupancy(occ, 0.1, (sx - 2.0, sy - 2.0))
+    for k in kinds:
+        a = rng.uniform(-PI, PI)
+        gap = rr + rng.uniform(0.05, 0.3)
+        u = np.array([math.cos(a), math.sin(a)])
+        size = rng.uniform(0.1, 0.5)
+        if k == "polygon":
+            poly = convex_polygon(rng, np.array(start) + (gap + size) * u, size)
+            polygons.append(poly)
+        elif k == "box":
+            cx, cy = np.array(start) + (gap + size) * u
+            boxes.append([cx - size, cx + size, cy - size * 0.6, cy + size * 0.6])
+        else:
+            q = np.array(start) + gap * u
+            t = np.array([-u[1], u[0]]) * rng.uniform(0.1, 1.0)
+            t = t + u * rng.uniform(-0.3, 0.3)
+            segs.append([*(q - t * rng.uniform(0.2, 1.0)), *(q + t * rng.uniform(0.2, 1.0))])
+    if kind == "mixed":
+        ang = rng.uniform(-PI, PI, 2)
+        r = rng.uniform(0.1, 0.4, 2)
+        dist = rr + r + rng.uniform(0.05, 0.3, 2)
+        circles = np.column_stack([sx + dist * np.cos(ang), sy + dist * np.sin(ang), r])
+    return tn.World(circles, bounds, polygons=polygons, boxes=boxes, walls=segs)
+
+
+def shape_case(rng, cfg, kind, walls=False):
+    """random_case with the World of `kind` shapes around the start."""
+    case = random_case(rng, cfg, obstacles=False)
+    return (*case[:5], shape_world(rng, cfg, kind, walls=walls))
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 5, 8, 20])
+@pytest.mark.parametrize("kind", SHAPE_KINDS)
+@pytest.mark.parametrize("variant", CONFIGS)
+def test_shape_term_matches_the_brute_force(horizon, kind, variant):
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(horizon * 13 + len(kind))
+    active = 0
+    for i in range(12):
+        case = shape_case(rng, cfg, kind, walls=i % 3 == 0)
+        p = problem(cfg, case)
+        z = random_z(rng, cfg)
+        want = oracle_cost(cfg, *case[:5], case[5], p.commands(z))
+        for fun in (p.cost_grad, p.cost_grad_vector):
+            assert fun(z)[0] == pytest.approx(want, rel=1e-12, abs=1e-14)
+        assert sum(p.terms(z).values()) == pytest.approx(want, rel=1e-12, abs=1e-14)
+        # The shape term alone: the cost beside the same problem without the shapes.
+        bare = tn.World(case[5].circles, case[5].bounds)
+        alone = oracle_cost(cfg, *case[:5], case[5], p.commands(z)) - oracle_cost(
+            cfg, *case[:5], bare, p.commands(z)
+        )
+        active += alone > 0
+    assert active >= 6, "the shape term should be active in most cases"
+
+
+@settings(max_examples=80, **PROPERTY)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    horizon=st.sampled_from([1, 2, 3, 5, 8, 20]),
+    kind=st.sampled_from(SHAPE_KINDS),
+    variant=st.sampled_from(sorted(CONFIGS)),
+)
+def test_shape_gradient_matches_central_differences(seed, horizon, kind, variant):
+    cfg = mpc_config(horizon=horizon, **CONFIGS[variant])
+    rng = np.random.default_rng(seed)
+    case = shape_case(rng, cfg, kind, walls=seed % 4 == 0)
+    p = problem(cfg, case)
+    z = random_z(rng, cfg)
+    # Away from the points where the nearest-shape distance has no gradient (measure zero,
+    # documented) by more than the differences reach.
+    positions = p.sensitivities(z)[0][:, :2]
+    assume(min(kink_margin(q, case[5], 1e-4) for q in positions) >= 1e-4)
+    for fun in (p.cost_grad, p.cost_grad_vector):
+        f, g = fun(z)
+        fd = central_diff(lambda q, fun=fun: fun(q)[0], z)
+        np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * (1 + np.abs(g).max()))
+    (f1, g1), (f2, g2) = p.cost_grad(z), p.cost_grad_vector(z)
+    assert f1 == pytest.approx(f2, rel=1e-12, abs=1e-15)
+    np.testing.assert_allclose(g1, g2, rtol=1e-10, atol=1e-13)
+
+
+def office_world():
+    m = tn.load_map(OFFICE)
+    return tn.World.from_occupancy(m.occupied, m.resolution, m.origin)
+
+
+def polygon_field(seed, n=40):
+    """Random turned rectangles and convex polygons and a few walls over [0, 12]^2."""
+    rng = np.random.default_rng(seed)
+    polygons = [convex_polygon(rng, rng.uniform(0, 12, 2), rng.uniform(0.2, 0.7)) for _ in range(n)]
+    polygons += [
+        tn.box_polygon(rng.uniform(0, 12, 2), rng.uniform(0.3, 1.2, 2), rng.uniform(-PI, PI))
+        for _ in range(n // 2)
+    ]
+    a = rng.uniform(0, 12, (6, 2))
+    walls = np.column_stack([a, a + rng.uniform(-2, 2, (6, 2))])
+    return tn.World(None, (-3, 15, -3, 15), polygons=polygons, walls=walls)
+
+
+@pytest.mark.parametrize("horizon", [2, 20])
+@pytest.mark.parametrize("world_name", ["office", "polygons"])
+def test_shape_cutoff_changes_nothing(horizon, world_name):
+    """The term dropped by the capped query at the start changes no bit of the cost."""
+    cfg = mpc_config(horizon=horizon)
+    world = office_world() if world_name == "office" else polygon_field(0)
+    xmin, xmax, ymin, ymax = world.bounds
+    rng = np.random.default_rng(3)
+    kept = dropped = 0
+    ctl = tn.MPCController(cfg)
+    for _ in range(60):
+        state = np.array(
+            [rng.uniform(xmin, xmax), rng.uniform(ymin, ymax), rng.uniform(-PI, PI), 0.3, 0]
+        )
+        traj = tn.UnicycleModel().rollout(state, np.tile([0.5, 0.3], (horizon + 1, 1)), cfg.dt)
+        fast = ctl.problem(state, traj, 0.5, 0.3, world)
+        full = ctl.problem(state, traj, 0.5, 0.3, world, cutoff=False)
+        assert full.shapes is world
+        if fast.shapes is None:
+            dropped += 1
+            # Dropped only when no shape is within reach + range of the robot disk.
+            reach = ctl._h.reach_v0 * 0.3 + ctl._h.reach_u
+            clear = min(shape_distances(state, world)) - cfg.robot_radius
+            assert clear >= reach + cfg.obstacle_range
+        else:
+            kept += 1
+        for _ in range(5):
+            z = random_z(rng, cfg)
+            for a, b in (
+                (fast.cost_grad, full.cost_grad),
+                (fast.cost_grad_vector, full.cost_grad_vector),
+            ):
+                (f1, g1), (f2, g2) = a(z), b(z)
+                assert f1 == f2
+                np.testing.assert_array_equal(g1, g2)
+    # The office map has walls within reach nearly everywhere.
+    assert kept >= 5 and (dropped >= 5 or world_name == "office")
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 8, 20])
+def test_circle_only_cost_is_unchanged_bit_for_bit(horizon):
+    """Shapes out of reach leave the cost of a circle world bit for bit as it is, with or
+    without the cutoff (a capped distance adds nothing), in both evaluators."""
+    cfg = mpc_config(horizon=horizon)
+    rng = np.random.default_rng(17)
+    for i in range(20):
+        case = random_case(rng, cfg, walls=i % 2 == 0)
+        world = case[5]
+        far = tn.World(
+            world.circles,
+            world.bounds,
+            polygons=[convex_polygon(rng, np.array([3.9, 4.9]), 0.05)],
+            boxes=[[3.8, 3.95, 1.65, 1.7]],
+            walls=[[0.55, 4.9, 0.6, 4.95]],
+        )
+        assert min(shape_distances(case[0], far)) > 2.0  # beyond the reach of any command
+        plain = problem(cfg, case)
+        for cutoff in (True, False):
+            other = problem(cfg, (*case[:5], far), cutoff=cutoff)
+            assert (other.shapes is None) is cutoff
+            for _ in range(5):
+                z = random_z(rng, cfg)
+                for name in ("cost_grad", "cost_grad_vector"):
+                    (f1, g1), (f2, g2) = getattr(plain, name)(z), getattr(other, name)(z)
+                    assert f1 == f2
+                    np.testing.assert_array_equal(g1, g2)
+
+
+@settings(max_examples=40, **PROPERTY)
+@given(seed=st.integers(0, 2**31 - 1), horizon=st.sampled_from([1, 2, 2, 5]))
+def test_never_worse_than_dwa_on_shape_worlds(seed, horizon):
+    """Behind the DWA through polygons, a grid map's boxes and walls: the returned command
+    never costs more than the DWA command (by the brute-force oracle), within the limits."""
+    rng = np.random.default_rng(seed)
+    if seed % 2:
+        world, goal = polygon_field(seed), (12.0, 12.0)
+        state = np.array([*rng.uniform(0, 9, 2), rng.uniform(-PI, PI), rng.uniform(0, 0.6), 0.0])
+    else:
+        world, goal = office_world(), (16.8, 12.0)
+        state = np.array([2.3, 3.0, PI / 2, rng.uniform(0, 0.6), 0.0])
+    cfg = mpc_config(horizon=horizon)
+    dwa, mpc = tn.DWAPlanner(), tn.MPCController(cfg)
+    model = tn.UnicycleModel()
+    for _ in range(6):
+        out = dwa.plan(state, goal, world)
+        previous = mpc.previous_command or (state[3], state[4])
+        res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+        check_result(cfg, res, previous, out.v, out.omega, state)
+        dwa_cmds = np.tile([out.v, out.omega], (horizon, 1))
+        args = (cfg, state, out.trajectory, out.v, out.omega, previous, world)
+        assert res.cost_before == pytest.approx(oracle_cost(*args, dwa_cmds), rel=1e-9, abs=1e-12)
+        assert res.cost_after == pytest.approx(
+            oracle_cost(*args, res.commands), rel=1e-9, abs=1e-12
+        )
+        state = model.step(state, (res.v, res.omega), 0.1)
+
+
+def test_closed_loop_on_the_office_map_refines():
+    """Along the office map's corridor the MPC converges, rarely falls back, and changes
+    the DWA command where the shape term is active."""
+    world = office_world()
+    dwa, mpc = tn.DWAPlanner(), tn.MPCController(mpc_config())
+    model = tn.UnicycleModel()
+    state = np.array([2.3, 3.0, PI / 2, 0.0, 0.0])
+    near = improved = 0
+    for _ in range(120):
+        out = dwa.plan(state, (16.8, 12.0), world)
+        near += mpc.problem(state, out.trajectory, out.v, out.omega, world).shapes is not None
+        res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+        improved += res.cost_after < res.cost_before - 1e-9
+        state = model.step(state, (res.v, res.omega), 0.1)
+    assert mpc.fallbacks <= 2
+    assert near > 60 and improved > 50
+
+
+def test_shape_term_pushes_away():
+    """With the reference grazing a box's corner, a heavy obstacle weight buys clearance;
+    the same with the box as a polygon and as its four walls."""
+    cfg = mpc_config(horizon=3, w_obs=20.0)
+    state = np.array([0.0, 0.0, 0.0, 0.5, 0.0])
+    traj = tn.UnicycleModel().rollout(state, np.tile([0.5, 0.0], (5, 1)), 0.1)
+    box = (0.15, 0.35, 0.35, 0.55)
+    verts = box_verts(box)
+    sides = np.column_stack([verts, np.roll(verts, -1, axis=0)])
+    for world in (
+        tn.World(None, (-5, 5, -5, 5), boxes=[box]),
+        tn.World(None, (-5, 5, -5, 5), polygons=[verts]),
+        tn.World(None, (-5, 5, -5, 5), walls=sides),
+    ):
+        res = tn.MPCController(cfg).solve(state, traj, 0.5, 0.0, world)
+        assert res.success
+        before = world.distance_disk(traj[1:4, :2], 0.3).min()
+        after = world.distance_disk(res.predicted[1:, :2], 0.3).min()
+        assert after > before + 1e-3
+        assert res.omega < 0  # turning away (the box is on the left)
 
 
 # --- constraints -------------------------------------------------------------------------------

@@ -26,14 +26,33 @@ the exact gradient of the smooth cost:
 * ``alpha(a) = sqrt(wrap(a)**2 + eps**2) - eps`` for ``|wrap(a)|``, ``wrap`` to (-pi, pi]
   (smooth except at ``a = pi`` mod 2 pi, where it is continuous but its slope flips: a
   heading error of 180 degrees has no preferred turning direction);
-* ``J_obs(p) = sum_i h(|p - c_i| - r_i - R) + sum_walls h(distance to wall - R)`` with the
-  hinge-squared ``h(d) = max(0, 1 - d / obstacle_range)**2`` over every circle ``(c_i, r_i)``
-  and each of the four walls of the world bounds, ``R = robot_radius``. ``h`` is 1 when
-  the robot disk touches the obstacle, 0 beyond ``obstacle_range`` of clearance, and C1
-  (its derivative ``-2 max(0, 1 - d / range) / range`` is continuous; the second
-  derivative jumps at ``d = range``, which SLSQP's quasi-Newton model does not need). The
-  gradient of ``|p - c_i|`` is taken as 0 at the circle's centre, the one point where it is
-  undefined.
+* ``J_obs(p) = sum_i h(|p - c_i| - r_i - R) + sum_walls h(distance to wall - R)
+  + h(d_S(p) - R)`` with the hinge-squared ``h(d) = max(0, 1 - d / obstacle_range)**2``
+  over every circle ``(c_i, r_i)`` and each of the four walls of the world bounds,
+  ``R = robot_radius``, and ``d_S(p)`` the signed distance from ``p`` to the nearest
+  polygon, box or wall segment of the World (negative inside a polygon or box; the circles
+  and the bounds, which have their own terms, left out; no such term in a World without
+  those shapes). ``h`` is 1 when the robot disk touches the obstacle, 0 beyond
+  ``obstacle_range`` of clearance, and C1 (its derivative ``-2 max(0, 1 - d / range) /
+  range`` is continuous; the second derivative jumps at ``d = range``, which SLSQP's
+  quasi-Newton model does not need). The gradient of ``|p - c_i|`` is taken as 0 at the
+  circle's centre, the one point where it is undefined.
+* The shape term ``h(d_S(p) - R)``, gradient ``h'(d_S - R) grad d_S``, comes from
+  :meth:`World.nearest_of <trinav.planning.world.World.nearest_of>` over the kinds
+  ``polygon``, ``box`` and ``wall``: the exact signed distance, and the gradient that
+  :meth:`~trinav.planning.world.World.distance_gradient` gives among those shapes. It is
+  the nearest shape's alone, not a sum over shapes: a grid map's boxes, or the pieces of a
+  floor plan's walls, are an arbitrary cut of one obstacle, and the nearest distance does
+  not depend on the cut (a wall drawn as ten boxes costs what one box costs) where a sum
+  would. ``d_S`` is 1-Lipschitz, and differentiable except where two sides are equally
+  near: points equidistant from two shapes, the medial axis inside a polygon or box, a
+  polygon's or box's vertex, and a wall segment itself (distance 0). There the gradient
+  handed to SLSQP is ``h'`` times the World's convention, the gradient of one of the pieces
+  that meet: the nearest shape with the smaller number (polygons, then boxes, then walls,
+  each in input order), inside it on a medial axis or on its boundary the outward normal
+  of the first nearest side, on a wall its left normal. These points have measure zero;
+  everywhere else the term is C1 (outside a convex shape its distance is C1, around the
+  vertices too).
 
 Exactness of the obstacle cutoff: for each solve only the circles and walls that can come
 within ``obstacle_range`` of the robot disk during the horizon are kept. The speed after
@@ -43,7 +62,13 @@ for every command within the bounds, so every predicted position lies within
 ``|p_0 - c| - r - R - reach >= obstacle_range`` has clearance ``>= obstacle_range`` at every
 such position and contributes exactly 0 (value and gradient) to the cost: dropping it does
 not change the cost anywhere in the feasible set (SLSQP's iterates stay in it, up to
-rounding, from a feasible start: the constraints are linear).
+rounding, from a feasible start: the constraints are linear). The shape term is dropped
+the same way, after one capped query at the start: when ``d_S(p_0) - R - reach >=
+obstacle_range`` (with the same rounding slack), every such position has
+``d_S(p) - R >= obstacle_range``, because ``d_S`` is 1-Lipschitz (the signed distance to a
+convex set is, and so is a minimum of such). When it is kept, each evaluation asks for
+``d_S`` capped at ``R + obstacle_range`` at the N predicted positions, in one call; a
+capped distance is a term of exactly 0.
 
 Constraints: box bounds ``v_min <= v_k <= v_max``, ``|omega_k| <= omega_max`` and the rate
 limits ``|v_k - v_{k-1}| <= dv_max``, ``|omega_k - omega_{k-1}| <= dw_max`` (``k = 0`` against
@@ -116,6 +141,8 @@ FEASIBILITY_TOL = 1e-9
 SCALAR_MAX_HORIZON = 16
 
 _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
+#: The obstacle kinds of the shape term (the circles and the bounds have their own terms).
+SHAPE_KINDS = ["polygon", "box", "wall"]
 
 
 @dataclass(frozen=True)
@@ -331,6 +358,7 @@ class MPCProblem:
         *,
         cutoff: bool = True,
         precomputed: _Horizon | None = None,
+        world: World | None = None,
     ):
         h = precomputed if precomputed is not None else _Horizon(config)
         c = config
@@ -362,6 +390,19 @@ class MPCProblem:
         )
         self.circles = np.ascontiguousarray(circles, dtype=np.float64).reshape(-1, 3)
         """Circles kept by the cutoff (all when ``cutoff=False``)."""
+        self.shapes: World | None = None
+        """The World whose polygons, boxes and walls make the shape term, or None: no
+        `world`, none of those shapes in it, or (cutoff) none within reach."""
+        self._shape_cap = rr + c.obstacle_range
+        if world is not None and len(world) > len(world.circles):
+            if cutoff:
+                # One capped query: the signed distance to the nearest shape is 1-Lipschitz.
+                cap0 = limit + rr
+                p0 = np.array([[x0, y0]])
+                if world._nearest_of(p0, SHAPE_KINDS, cap0)[0][0] < cap0:
+                    self.shapes = world
+            else:
+                self.shapes = world
         self.walls = [(ax, sg, off) for ax, sg, off, gap in walls if gap < limit]
         """Walls ``(axis, sign, offset)`` kept: the robot disk's clearance from the wall is
         ``sign * p[axis] - offset`` (axis 0 = x, 1 = y)."""
@@ -514,7 +555,8 @@ class MPCProblem:
         return v, w, th, x, y, c, s, vsd, vcd
 
     def _obstacle_penalty(self, x, y):
-        """``(sum_k J_obs(p_k), dJ/dx (N,), dJ/dy (N,))``, unweighted."""
+        """``(sum_k J_obs(p_k), dJ/dx (N,), dJ/dy (N,))``, unweighted (circles, the bounds'
+        walls, then the shape term)."""
         c = self.config
         inv = 1.0 / c.obstacle_range
         total = 0.0
@@ -534,6 +576,15 @@ class MPCProblem:
             pen = np.maximum(1.0 - (sign * (x if axis == 0 else y) - off) * inv, 0.0)
             total += float(np.sum(pen * pen))
             (gx if axis == 0 else gy)[:] -= 2.0 * inv * sign * pen
+        if self.shapes is not None:
+            cap = self._shape_cap
+            d, g = self.shapes._nearest_of(np.column_stack((x, y)), SHAPE_KINDS, cap)
+            near = d < cap
+            if near.any():
+                pen = np.where(near, np.maximum(1.0 - (d - c.robot_radius) * inv, 0.0), 0.0)
+                total += float(np.sum(pen * pen))
+                gx -= 2.0 * inv * pen * g[:, 0]
+                gy -= 2.0 * inv * pen * g[:, 1]
         return total, gx, gy
 
     def cost_grad_vector(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
@@ -592,10 +643,30 @@ class MPCProblem:
         walls = [(axis == 0, sign, off, 2.0 * wobs * inv * sign) for axis, sign, off in self.walls]
         sqrt, cos, sin, array = math.sqrt, math.cos, math.sin, np.array
         zeros = [0.0] * n
+        shapes, scap, srad = self.shapes, self._shape_cap, c.robot_radius
+        sgain = 2.0 * wobs * inv
+        query = shapes._nearest_of if shapes is not None else None
+
+        def shape_terms(vc: list[float], wc: list[float]) -> tuple[list[float], list]:
+            """Distances to the nearest shape and their gradients at the predicted
+            positions, found by the same float operations as in the main loop."""
+            x, y, th, v, w = x0, y0, th0, v0, w0
+            pts = []
+            for k in rng:
+                v += (vc[k] - v) * a
+                w += (wc[k] - w) * b
+                x += v * cos(th) * dt
+                y += v * sin(th) * dt
+                th += w * dt
+                pts.append((x, y))
+            d, g = query(array(pts), SHAPE_KINDS, scap)  # type: ignore[misc]
+            return d.tolist(), g.tolist()
 
         def cost_grad(z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
             zl = z.tolist()
             vc, wc = zl[:n], zl[n:]
+            if shapes is not None:
+                sd, sg = shape_terms(vc, wc)
             gv, gw = zeros[:], zeros[:]
             dvv, dww, dthw = zeros[:], zeros[:], zeros[:]
             dxv, dxw, dyv, dyw = zeros[:], zeros[:], zeros[:], zeros[:]
@@ -650,6 +721,13 @@ class MPCProblem:
                             gx -= gain * pen
                         else:
                             gy -= gain * pen
+                if shapes is not None and sd[k] < scap:
+                    pen = 1.0 - (sd[k] - srad) * inv
+                    if pen > 0.0:
+                        cost += wobs * pen * pen
+                        sgx, sgy = sg[k]
+                        gx -= sgain * pen * sgx
+                        gy -= sgain * pen * sgy
                 for j in range(k + 1):
                     gv[j] += gx * dxv[j] + gy * dyv[j]
                     gw[j] += gx * dxw[j] + gy * dyw[j] + gth * dthw[j]
@@ -757,7 +835,8 @@ class MPCController:
         """The :class:`MPCProblem` that :meth:`solve` would minimise (inputs validated).
 
         `previous` overrides the remembered previous command; `cutoff=False` keeps every
-        circle and wall in the obstacle term (the same cost within the bounds, only slower).
+        circle and wall, and the shape term, in the obstacle term (the same cost within the
+        bounds, only slower).
         """
         s = _array("state", state, (5,))
         traj = _array("trajectory", trajectory, (None, 5))
@@ -790,6 +869,7 @@ class MPCController:
             world.bounds,
             cutoff=cutoff,
             precomputed=self._h,
+            world=world,
         )
 
     def solve(
