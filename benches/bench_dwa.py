@@ -5,6 +5,11 @@ count), the robot at the centre heading to a goal 8 m away: the cost per simulat
 should stay flat as obstacles are added, which the nearest-circle index of ``tn.World``
 makes so. Rust beside the pure-Python twin.
 
+Maps of other shapes (``cases.MAPS``: a box field of turned rectangles, a floor plan of
+rooms, the office grid map as boxes), each beside the circle world of the same size, from
+the map's start at 0.4 m/s towards its goal: what a step costs per simulated state when the
+obstacles are polygons and boxes.
+
     pytest benches/bench_dwa.py --benchmark-json=bench-dwa.json
 """
 
@@ -12,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from cases import QUICK, dwa_forest
+from cases import MAPS, QUICK, circle_peer, dwa_forest, map_scenario
 
 import trinav as tn
 
@@ -60,3 +65,27 @@ def test_python_twin(benchmark, case):
     benchmark.group = f"dwa-800x40-{n}circles"
     planner = tn.DWAPlanner(CONFIG, backend="python")
     benchmark.pedantic(planner.plan, args=(state, goal, world), rounds=1, iterations=1)
+
+
+@pytest.fixture(
+    scope="module",
+    params=[(m, k) for m in MAPS for k in ("shapes", "circles")],
+    ids=lambda p: f"{p[0]}-{p[1]}",
+)
+def map_case(request):
+    name, kind = request.param
+    sc = map_scenario(name) if kind == "shapes" else circle_peer(name)
+    state = np.array([*sc.start, 0.4, 0.0])
+    return name, kind, sc.world, state, sc.goal
+
+
+def test_rust_map(benchmark, map_case):
+    """One step on a map of shapes or on its circle peer (one group per map)."""
+    name, kind, world, state, goal = map_case
+    benchmark.group = f"dwa-800x40-{name}"
+    planner = tn.DWAPlanner(CONFIG)
+    out = benchmark(planner.plan, state, goal, world)
+    states = simulated_states(planner, state, goal, world)
+    benchmark.extra_info.update(world=kind, states=states, n_feasible=out.n_feasible)
+    if benchmark.stats is not None:
+        benchmark.extra_info["ns_per_state"] = benchmark.stats.stats.median / states * 1e9

@@ -5,6 +5,11 @@ forests of 30 circles with the default configs, so each solve sees what it would
 navigation loop: the previous command, the warm start, obstacles nearby. "cold" forgets the
 warm start before each solve (the DWA command is the SLSQP start).
 
+On maps of other shapes (``cases.MAPS``: box field, rooms, the office grid map), each beside
+the circle world of the same size, the inputs are the DWA plans a full-stack episode logged
+on that map, solved in order (N = 2 and 10) by a controller that keeps its memory as in the
+loop: the cost of the shape term (one core query per evaluation) against circles.
+
     pytest benches/bench_mpc.py --benchmark-json=bench-mpc.json
     python benches/bench_mpc.py            # timeit medians, no pytest-benchmark needed
 """
@@ -17,8 +22,10 @@ import timeit
 
 import numpy as np
 import pytest
+from cases import MAPS, circle_peer, map_nav_config, map_scenario
 
 import trinav as tn
+from trinav.sim.navigator import Navigator
 
 SEEDS = range(4)
 STEPS = 100
@@ -103,6 +110,61 @@ def test_mpc_solve(benchmark, horizon, mode):
         median_iterations=float(np.median(its)), max_iterations=int(its.max())
     )
     assert replay.mpc.fallbacks == 0
+
+
+class MapReplay:
+    """The DWA plans of a full-stack episode on a map (or its circle peer), solved in turn
+    by an N-step MPC that keeps its memory as in the loop (restarting with the episode)."""
+
+    def __init__(self, name: str, kind: str, horizon: int):
+        sc = map_scenario(name) if kind == "shapes" else circle_peer(name)
+        cfg = map_nav_config(name)
+        result = Navigator(cfg).run(sc)
+        assert result.success, result.reason
+        self.world = sc.world
+        self.cases = [
+            (traj[0], traj, float(u[0]), float(u[1]))
+            for traj, u in zip(result.dwa_trajectories, result.dwa_commands)
+        ]
+        self.mpc = tn.MPCController(tn.MPCConfig.from_dwa(cfg.dwa_config(), horizon=horizon))
+        self._i = 0
+        self.iterations: list[int] = []
+        self.evaluations: list[int] = []
+        self.with_shapes = sum(
+            self.mpc.problem(s, t, v, w, self.world).shapes is not None for s, t, v, w in self.cases
+        )
+
+    def __call__(self):
+        if self._i % len(self.cases) == 0:
+            self.mpc.reset()
+        state, traj, v, w = self.cases[self._i % len(self.cases)]
+        self._i += 1
+        res = self.mpc.solve(state, traj, v, w, self.world)
+        self.iterations.append(res.iterations)
+        self.evaluations.append(res.evaluations)
+        return res
+
+
+@pytest.mark.parametrize("horizon", [2, 10])
+@pytest.mark.parametrize("kind", ["shapes", "circles"])
+@pytest.mark.parametrize("name", MAPS)
+def test_mpc_solve_map(benchmark, name, kind, horizon):
+    benchmark.group = f"mpc-solve-N{horizon}-{name}"
+    replay = MapReplay(name, kind, horizon)
+    n = len(replay.cases)
+    benchmark.pedantic(replay, rounds=2 * n, iterations=1, warmup_rounds=n)
+    benchmark.extra_info.update(
+        world=kind,
+        solves=n,
+        with_shape_term=replay.with_shapes,
+        median_iterations=float(np.median(replay.iterations)),
+        mean_evaluations=float(np.mean(replay.evaluations)),
+        fallbacks=replay.mpc.fallbacks,
+    )
+    if benchmark.stats is not None:
+        benchmark.extra_info["us_per_evaluation"] = (
+            benchmark.stats.stats.median / np.median(replay.evaluations) * 1e6
+        )
 
 
 def test_dwa_plus_mpc_cycle(benchmark):

@@ -7,7 +7,9 @@ sizes of :data:`QUICK` (for a quick look, not for the README's tables).
 
 from __future__ import annotations
 
+import math
 import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -53,3 +55,48 @@ def numpy_rollout(model: Any, state: np.ndarray, commands: np.ndarray, dt: float
         th = np.arctan2(np.sin(th + w * dt), np.cos(th + w * dt))
         out[:, k + 1] = np.column_stack((x, y, th, v, w))
     return out
+
+
+# --- maps of shapes beside circle worlds of the same size --------------------------------------
+
+#: The office grid map and its start and goal (``scenarios/maps/make_office.py``).
+OFFICE_YAML = Path(__file__).resolve().parents[1] / "scenarios" / "maps" / "office.yaml"
+OFFICE_START = (2.3, 3.0, math.pi / 2)
+OFFICE_GOAL = (16.8, 12.0)
+#: ``rooms(0, (2, 3))`` finds no floor plan with a path in 100 attempts (its doors close on
+#: the 0.25 m planning grid); seed 1 is the first that does.
+ROOMS_SEED = 1
+#: The maps of the shape benchmarks.
+MAPS = ("boxes", "rooms", "office")
+#: Circles per square metre of the circle worlds beside them (the box field's boxes).
+PEER_DENSITY = 0.06
+
+
+def map_scenario(name: str) -> Any:
+    """``"boxes"``: ``box_field(0.06, seed=0)`` (18 turned rectangles on 20 x 15 m);
+    ``"rooms"``: a 2 x 3 floor plan of 5 x 4 m rooms (14 boxes); ``"office"``: the office
+    map's occupied cells as boxes (400 x 300 cells at 0.05 m)."""
+    if name == "boxes":
+        return tn.scenarios.box_field(0.06, seed=0)
+    if name == "rooms":
+        return tn.scenarios.rooms(ROOMS_SEED, (2, 3))
+    if name == "office":
+        m = tn.load_map(OFFICE_YAML)
+        world = tn.World.from_occupancy(m.occupied, m.resolution, m.origin)
+        return tn.Scenario(world, OFFICE_START, OFFICE_GOAL)
+    raise ValueError(f"no map {name!r}")
+
+
+def circle_peer(name: str) -> Any:
+    """The circle world of the same size as map `name`: ``random_forest(0.06, seed=0)``
+    over its width and height."""
+    xmin, xmax, ymin, ymax = map_scenario(name).world.bounds
+    return tn.scenarios.random_forest(PEER_DENSITY, seed=0, size=(xmax - xmin, ymax - ymin))
+
+
+def map_nav_config(name: str, **kw: Any) -> Any:
+    """The navigation config of a map: the office's 0.9 m doors need a planning grid at the
+    map's own 0.05 m and no margin beyond the robot radius."""
+    if name == "office":
+        kw = {"resolution": 0.05, "inflation_margin": 0.0, **kw}
+    return tn.NavConfig(**kw)
