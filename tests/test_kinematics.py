@@ -1,4 +1,4 @@
-"""tn.UnicycleModel and tn.wrap_angle: the lagged unicycle of DESIGN.md section 1, checked
+"""tn.UnicycleModel and tn.wrap_angle: the lagged unicycle model, checked
 against an independent NumPy integration, closed forms, and between the two backends."""
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def np_wrap(a):
 
 
 def np_rollout_batch(states, commands, dt, tau_v, tau_omega):
-    """DESIGN.md section 1, vectorised over sequences: states (m, 5), commands (m, n, 2)."""
+    """The model, vectorised over sequences: states (m, 5), commands (m, n, 2)."""
     states = np.asarray(states, float)
     commands = np.asarray(commands, float)
     m, n = commands.shape[:2]

@@ -21,7 +21,7 @@ from .errors import InvalidInputError
 
 __all__ = ["Robot", "RobotView", "ROBOT_FIELDS", "DEFAULT_RADIUS"]
 
-#: Radius (m) of the default robot (the reference robot of the originating report).
+#: Radius (m) of the default robot.
 DEFAULT_RADIUS = 0.3
 
 

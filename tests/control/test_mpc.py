@@ -1,4 +1,4 @@
-"""tn.MPCController: the SLSQP refinement of DWA commands (DESIGN.md sections 1 and 4).
+"""tn.MPCController: the SLSQP refinement of DWA commands.
 
 Checked against an independent NumPy oracle of the documented cost (rollouts with
 tn.UnicycleModel, brute-force clearances), central finite differences of the analytic

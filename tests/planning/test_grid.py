@@ -33,7 +33,7 @@ def cells_along(lo, hi, res):
 
 
 def reference_raster(circles, bounds, res, infl):
-    """The rule of DESIGN/grid.rs, vectorised: returns (occupied, ambiguous).
+    """The rule of grid.rs, vectorised: returns (occupied, ambiguous).
 
     A cell is occupied when its closed square comes strictly closer than r + inflation to a
     circle centre, or when it reaches within `inflation` of a wall (or past it). `ambiguous`
@@ -228,7 +228,7 @@ def test_from_world_hand_examples():
     )
     assert g3.shape == (4, 5)
     assert g3.occupied[:, 4].all() and not g3.occupied[:, :4].any()
-    # The DESIGN defaults: resolution 0.25, inflation 0.3.
+    # The documented defaults: resolution 0.25, inflation 0.3.
     g4 = tn.OccupancyGrid.from_world(tn.World([[2.3, 1.7, 0.4]], bounds=(0, 5, 0, 4)))
     assert g4.shape == (16, 20) and g4.resolution == 0.25
     # Huge inflation: everything is occupied.

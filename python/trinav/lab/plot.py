@@ -1,4 +1,4 @@
-"""Figures of a navigation run, like the originating report's (headless, Agg backend).
+"""Figures of a navigation run (headless, Agg backend).
 
 :func:`report` draws the map (obstacles, start as a green dot, goal as a red star, the
 global, simplified, DWA, MPC and actual paths, a few DWA candidate fans, the robot's outline

@@ -91,7 +91,7 @@ __all__ = [
     "MAX_NODES",
 ]
 
-#: The 25 circular obstacles ``(x, y, r)`` (m) of the originating report.
+#: The 25 circular obstacles ``(x, y, r)`` (m) of the reference scenario.
 SEED_CIRCLES = np.array(
     [
         (1.2, 10.8, 0.6),
