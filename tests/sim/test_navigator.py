@@ -247,3 +247,39 @@ def seed_runs_all():
         a: Navigator(NavConfig(architecture=a)).run(sc)
         for a in ("astar", "dwa", "astar_dwa", "full")
     }
+
+
+#: A 2 x 2 floor plan of 5 x 4 m rooms (walls 0.15 m thick, 1.2 m doors) where the robot
+#: starts 0.7 m below a wall, 0.45 m right of the door's centre line.
+BESIDE_A_DOOR = dict(
+    bounds=(0.0, 10.0, 0.0, 8.0),
+    boxes=[
+        [4.925, 5.075, 0.0, 2.32562301],
+        [4.925, 5.075, 3.52562301, 4.0],
+        [4.925, 5.075, 4.0, 4.86704302],
+        [4.925, 5.075, 6.06704302, 8.0],
+        [0.0, 2.26101853, 3.925, 4.075],
+        [3.46101853, 5.0, 3.925, 4.075],
+        [5.0, 7.87136929, 3.925, 4.075],
+        [9.07136929, 10.0, 3.925, 4.075],
+    ],
+    start=(3.299476129533191, 3.1215263253243704, 0.6267844103243797),
+    goal=(8.833456501976674, 7.129241598431658),
+)
+
+
+@pytest.mark.parametrize("architecture", ["full", "astar_dwa"])
+def test_the_robot_turns_to_a_door_beside_it(architecture):
+    """The stacks with a global path drive through the door above the start (with a heavier
+    path-alignment critic the robot stopped facing the wall beside the door: turning
+    towards the door scored worse than staying, until the run timed out)."""
+    c = BESIDE_A_DOOR
+    world = tn.World(None, c["bounds"], boxes=c["boxes"])
+    sc = tn.Scenario(world, c["start"], c["goal"])
+    r = Navigator(NavConfig(architecture=architecture)).run(sc)
+    assert r.success and not r.collided, r.reason
+    assert r.metrics["min_clearance"] > 0.0
+    # It left the first room through the door in the wall at y = 4 (x from 2.26 to 3.46).
+    x, y = r.states[:, 0], r.states[:, 1]
+    k = int(np.argmax(y > 4.0))
+    assert y[k] > 4.0 and 2.26 < x[k] < 3.46

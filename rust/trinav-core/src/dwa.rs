@@ -107,7 +107,10 @@ impl Default for Weights {
             speed: 0.6,
             heading: 0.3,
             obstacle: 1.0,
-            path: 0.3,
+            // Light: off the path, aligning with the path's direction fights the goal critic,
+            // which draws the robot back to it (at 0.3 a robot beside a door, facing the
+            // wall, found staying put cheaper than turning towards the door).
+            path: 0.1,
         }
     }
 }
