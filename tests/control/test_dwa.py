@@ -384,6 +384,14 @@ def brute_force(case, commands) -> Brute:
     return out
 
 
+def checked_part(traj, goal, arrival_radius) -> np.ndarray:
+    """The states of a rollout the DWA checks: up to its arrival within `arrival_radius` of
+    the goal (past it the robot stops), else the whole rollout."""
+    to_goal = np.hypot(*(traj[:, :2] - np.asarray(goal, float)).T)
+    arrived = np.flatnonzero(to_goal[1:] <= arrival_radius) + 1
+    return traj[: int(arrived[0]) + 1] if len(arrived) else traj
+
+
 def chosen_index(out) -> int:
     """Index of the chosen candidate: the first feasible one with the chosen command."""
     cands = out.candidates
@@ -418,7 +426,8 @@ def test_chosen_trajectory_is_safe_with_exact_geometry(case):
         assert out.score == -math.inf
         return
     need = cfg.robot_radius + cfg.safety_margin
-    xy = out.trajectory[:, :2]
+    checked = checked_part(out.trajectory, case.goal, cfg.arrival_radius)
+    xy = checked[:, :2]
     c = world_dist(case.circles, case.bounds, xy)
     assert c.min() >= need - 1e-9, c.min() - need
     chord = np.hypot(*np.diff(xy, axis=0).T)
@@ -428,7 +437,7 @@ def test_chosen_trajectory_is_safe_with_exact_geometry(case):
     along = segment_clearance(case.circles, case.bounds, xy[:-1], xy[1:])
     assert (along >= need - 1e-9).all(), along.min() - need
     # And the robot could brake within the free space left at the end.
-    end_v = out.trajectory[-1, 3]
+    end_v = checked[-1, 3]
     assert end_v**2 / (2.0 * cfg.accel_v) <= c[-1] - cfg.robot_radius + 1e-9
     assert math.isfinite(out.score)
 
@@ -1233,15 +1242,17 @@ def fp_brute_force(case, commands) -> Brute:
         arrived = np.flatnonzero(to_goal[1:] <= cfg.arrival_radius) + 1
         arrive = int(arrived[0]) if len(arrived) else None
         if arrive is not None and (hit is None or arrive < hit):
-            hit, last = None, arrive
+            # Checked up to the arrival; the critics read the horizon's end.
+            hit, last, end = None, arrive, traj[steps]
         else:
             last = steps if hit is None else hit
+            end = traj[last]
         gaps = list(np.abs(have[: last + 1] - need[: last + 1]))
         gaps += list(np.abs(to_goal[1 : last + 1] - cfg.arrival_radius))
-        end = traj[last]
         feasible = hit is None
         if feasible:
-            braking = end[3] ** 2 / (2.0 * cfg.accel_v) + rho * end[4] ** 2 / (2 * cfg.accel_omega)
+            v, w = traj[last][3], traj[last][4]
+            braking = v**2 / (2.0 * cfg.accel_v) + rho * w**2 / (2 * cfg.accel_omega)
             gaps.append(abs(c[last] - braking))
             feasible = braking <= c[last]
         min_c = c[: last + 1].min()
@@ -1333,7 +1344,7 @@ def test_footprint_chosen_trajectory_is_safe_with_exact_geometry(case):
         assert not out.recovery
     if out.recovery:
         return
-    traj = out.trajectory
+    traj = checked_part(out.trajectory, case.goal, cfg.arrival_radius)
     c = fp_clearance(case, traj[:, :3])
     assert c.min() >= cfg.safety_margin - 1e-9, c.min()
     # Every pose between the samples too (linear in the pose, 12 per chord), which the
