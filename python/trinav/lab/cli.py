@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import signal
 import subprocess
@@ -35,6 +34,7 @@ from ..robot import ROBOT_FIELDS, Robot
 from ..sim.architecture import ARCHITECTURES
 from ..sim.scenario import Scenario
 from . import scenarios
+from ._json import json_safe
 
 #: Exit codes, as ``--help`` documents them.
 EXIT_OK, EXIT_BAD_INPUT, EXIT_USAGE, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -117,16 +117,6 @@ def _out_folder(path: str) -> Path:
     except OSError as exc:
         raise OSError(f"--out {out} is not a writable folder: {exc.strerror or exc}") from None
     return out
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 # --- trinav plan -------------------------------------------------------------------------------
@@ -237,7 +227,7 @@ def _run(args: argparse.Namespace) -> int:
         "slip": args.slip,
         **m,
     }
-    written[-1].write_text(json.dumps(_json_safe(record), indent=2))
+    written[-1].write_text(json.dumps(json_safe(record), indent=2))
     print(f"wrote to {out.resolve()}: " + ", ".join(p.name for p in written))
     if not result.success:
         print(f"trinav: run failed: {result.reason}", file=sys.stderr)

@@ -93,6 +93,7 @@ from ..sim.architecture import Outcome
 from ..sim.navigator import NavConfig, Navigator
 from ..sim.result import NavResult
 from ..sim.scenario import Scenario
+from ._json import json_safe
 
 __all__ = [
     "compare",
@@ -607,16 +608,6 @@ class _Progress:
 # --- the result -------------------------------------------------------------------------------
 
 
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
 def _spread(values: Sequence[float]) -> dict[str, float]:
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
     if len(v) == 0:
@@ -820,7 +811,7 @@ class Comparison:
         runs = [
             {k: v for k, v in r.items() if trajectories or k != "trajectory"} for r in self.records
         ]
-        return _json_safe(
+        return json_safe(
             {
                 "architectures": list(self.architectures),
                 "scenarios": [d["name"] for d in self.scenarios],
