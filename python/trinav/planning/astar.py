@@ -13,8 +13,6 @@ from .. import _core
 from .._validate import backend as check_backend
 from .._validate import choice, flag, point, positive
 from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGridError
-from ..reference import astar as reference
-from ..reference import jps as reference_jps
 from .grid import Cell, OccupancyGrid, cell_array
 
 HEURISTICS = ("auto", "euclidean", "octile", "zero", "bfs")
@@ -104,6 +102,9 @@ def astar(
     if be == "rust":
         cells, cost, expanded, h, m = _core.astar(grid._inner, s, g, h, cut, m)
     else:
+        from ..reference import astar as reference  # the twins, only when asked for
+        from ..reference import jps as reference_jps
+
         occupied = grid.occupied.tolist()
         h, m = reference.resolve(occupied, h, m, cut)
         search = reference.astar_cells if m == "astar" else reference_jps.jps_cells

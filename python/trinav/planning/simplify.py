@@ -10,7 +10,6 @@ from .. import _core
 from .._validate import backend as check_backend
 from .._validate import non_negative, short
 from ..errors import InvalidInputError
-from ..reference import simplify as reference
 from .astar import Path, path_cost
 from .grid import OccupancyGrid, cell_array
 
@@ -47,6 +46,8 @@ def simplify_path(
     if be == "rust":
         keep = _core.simplify_cells(grid._inner, cells, eps)
     else:
+        from ..reference import simplify as reference  # the twin, only when asked for
+
         keep = np.asarray(
             reference.simplify_cells(
                 grid.occupied.tolist(), grid.resolution, [(r, c) for r, c in cells.tolist()], eps
