@@ -5,11 +5,11 @@ and the files it says it wrote."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,11 +147,13 @@ def test_bench_without_the_benches_says_so(capsys, monkeypatch):
 
 
 def test_bench_quick_runs_the_benches_and_writes_the_json(tmp_path):
-    """The real thing, in a subprocess with a timeout: every group of the quick run lands in
-    bench.json and in the printed table."""
+    """The real thing, in a subprocess with a timeout, run from the repository as the
+    README says (the package may be installed elsewhere): every group of the quick run
+    lands in bench.json and in the printed table."""
+    repo = Path(__file__).resolve().parents[2]
     done = subprocess.run(
         [sys.executable, "-m", "trinav.lab.cli", "bench", "--quick", "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=900, cwd=os.path.dirname(cli.__file__),
+        capture_output=True, text=True, timeout=900, cwd=repo,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert "Traceback" not in done.stderr
