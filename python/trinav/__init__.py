@@ -33,7 +33,7 @@ from .planning.astar import Path, astar
 from .planning.grid import OccupancyGrid
 from .planning.maps import GridMap, load_map, save_map
 from .planning.simplify import segment_is_free, simplify_path
-from .planning.world import World, box_polygon
+from .planning.world import MovingCircle, World, box_polygon
 from .robot import Robot
 from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
 from .sim.navigator import Episode, NavConfig, Navigator
@@ -60,6 +60,7 @@ __all__ = [
     "Outcome",
     "Episode",
     "World",
+    "MovingCircle",
     "box_polygon",
     "OccupancyGrid",
     "GridMap",

@@ -4,7 +4,8 @@ rectangular bounds (which act as walls too), with exact distance queries."""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,7 @@ Bounds = tuple[float, float, float, float]
 #: The kinds of obstacle, in the order a World numbers them.
 KINDS = ("circle", "polygon", "box", "wall")
 
-__all__ = ["KINDS", "World", "box_polygon"]
+__all__ = ["KINDS", "MovingCircle", "World", "box_polygon", "movers_at"]
 
 
 def box_polygon(center: ArrayLike, size: ArrayLike, angle: float = 0.0) -> NDArray[np.float64]:
@@ -42,6 +43,48 @@ def box_polygon(center: ArrayLike, size: ArrayLike, angle: float = 0.0) -> NDArr
     half = np.array([[w, -h], [w, h], [-w, h], [-w, -h]]) / 2.0
     rot = np.array([[c, -s], [s, c]])
     return np.asarray(half @ rot.T + (cx, cy), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class MovingCircle:
+    """A circular obstacle moving at constant velocity, present in the simulated truth but
+    on no map: its centre at time `t` (s from the episode's start) is ``position + velocity
+    * t``. Movers pass through other obstacles and the bounds.
+
+    ``position`` (m), ``velocity`` (m/s) and ``radius`` (m, > 0) are checked on creation.
+    """
+
+    position: tuple[float, float]
+    velocity: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", point("position", self.position))
+        object.__setattr__(self, "velocity", point("velocity", self.velocity))
+        object.__setattr__(self, "radius", positive("radius", self.radius))
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        """The circle ``(x, y, r)`` (m) at time `t` (s)."""
+        tt = finite("t", t)
+        return np.array(
+            [
+                self.position[0] + self.velocity[0] * tt,
+                self.position[1] + self.velocity[1] * tt,
+                self.radius,
+            ]
+        )
+
+
+def movers_at(movers: Iterable[MovingCircle], t: float) -> NDArray[np.float64]:
+    """The ``(m, 3)`` circles ``(x, y, r)`` (m) of `movers` at time `t` (s)."""
+    rows = []
+    for i, m in enumerate(movers):
+        if not isinstance(m, MovingCircle):
+            raise InvalidInputError(
+                f"movers[{i}] must be a trinav.MovingCircle, got {type(m).__name__}"
+            )
+        rows.append(m.at(t))
+    return np.array(rows, dtype=np.float64).reshape(-1, 3)
 
 
 class World:

@@ -1,0 +1,2 @@
+"""Sensing: what the robot measures of the world (a lidar) and the map it builds from it
+(a layered costmap)."""
