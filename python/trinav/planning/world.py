@@ -176,6 +176,31 @@ class World:
         world._setup(inner, np.zeros((0, 3)), [], boxes, np.zeros((0, 4)), inner.bounds)
         return world
 
+    def with_shapes(
+        self,
+        circles: ArrayLike | None = None,
+        *,
+        polygons: Sequence[ArrayLike] | None = None,
+        boxes: ArrayLike | None = None,
+        walls: ArrayLike | None = None,
+    ) -> World:
+        """A new World with the same bounds holding this world's shapes and the given ones
+        (appended after this world's of each kind, so this world's numbering of each kind is
+        kept)."""
+        c = _rows("circles", circles, 3)
+        polys = _polygons(polygons)
+        bx = _rows("boxes", boxes, 4)
+        w = _rows("walls", walls, 4)
+        if not (len(c) or polys or len(bx) or len(w)):
+            return self
+        return World(
+            np.concatenate([self._circles, c]),
+            self._bounds,
+            polygons=[*self._polygons, *polys],
+            boxes=np.concatenate([self._boxes, bx]),
+            walls=np.concatenate([self._walls, w]),
+        )
+
     @property
     def circles(self) -> NDArray[np.float64]:
         """Read-only ``(n, 3)`` array of circles ``(x, y, r)`` in metres."""

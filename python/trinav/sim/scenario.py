@@ -10,7 +10,7 @@ import math
 import numbers
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import InitVar, dataclass
+from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,7 +21,7 @@ from .._validate import finite, non_negative, point
 from .._validate import short as _short
 from ..errors import InvalidInputError, ScenarioError
 from ..planning.maps import GridMap, load_map
-from ..planning.world import World
+from ..planning.world import MovingCircle, World
 from ..robot import Robot
 
 __all__ = ["Scenario", "validate", "to_dict", "from_dict"]
@@ -40,6 +40,13 @@ class Scenario:
     :class:`~trinav.sim.navigator.NavConfig` names a robot itself; the generators set it.
     ``robot_radius=r`` is short for ``robot=Robot(radius=r)``. Two scenarios are equal when
     all fields are, the world compared by value (bounds and every shape).
+
+    The world the map does not show: ``unknown`` holds static obstacles that exist but are
+    not on `world` (an ``(n, 3)`` array of circles ``(x, y, r)``, or a World whose shapes,
+    not bounds, count), ``movers`` the :class:`~trinav.planning.world.MovingCircle` s. The
+    simulated truth is :attr:`truth` (the map's shapes and the unknown ones) plus the movers;
+    the robot collides with the truth, and its planners see only `world` and what its
+    sensor reports.
     """
 
     world: World
@@ -50,6 +57,11 @@ class Scenario:
     robot_radius: InitVar[float | None] = None
     grid_map: GridMap | None = None
     """The grid map the world was made from, if any."""
+    unknown: World = None  # type: ignore[assignment]  # None becomes the empty World
+    """Static obstacles not on the map, as a World with the map's bounds (maybe empty)."""
+    movers: tuple[MovingCircle, ...] = ()
+    """Moving obstacles (on no map)."""
+    _truth: World = field(init=False, repr=False, compare=False, default=None)  # type: ignore[assignment]
 
     if TYPE_CHECKING:  # the constructor takes a map too; the attribute is always a World
 
@@ -62,6 +74,8 @@ class Scenario:
             robot: Robot | None = None,
             robot_radius: float | None = None,
             grid_map: GridMap | None = None,
+            unknown: Any = None,
+            movers: Any = (),
         ) -> None: ...
 
     def __post_init__(self, robot_radius: float | None) -> None:
@@ -94,6 +108,30 @@ class Scenario:
         if robot_radius is not None:
             base = self.robot if self.robot is not None else Robot()
             object.__setattr__(self, "robot", base.with_values(radius=robot_radius))
+        object.__setattr__(self, "unknown", _unknown(self.unknown, self.world))
+        if isinstance(self.movers, MovingCircle) or not isinstance(self.movers, Sequence):
+            raise InvalidInputError(
+                f"movers must be a list of trinav.MovingCircle, got {_short(self.movers)}"
+            )
+        for i, m in enumerate(self.movers):
+            if not isinstance(m, MovingCircle):
+                raise InvalidInputError(
+                    f"movers[{i}] must be a trinav.MovingCircle, got {_short(m)}"
+                )
+        object.__setattr__(self, "movers", tuple(self.movers))
+        u = self.unknown
+        truth = self.world.with_shapes(u.circles, polygons=u.polygons, boxes=u.boxes, walls=u.walls)
+        object.__setattr__(self, "_truth", truth)
+
+    @property
+    def truth(self) -> World:
+        """The static truth: the map's shapes and the unknown ones (movers aside)."""
+        return self._truth
+
+    @property
+    def has_unknown(self) -> bool:
+        """Whether anything exists that the map does not show (unknown shapes or movers)."""
+        return len(self.unknown) > 0 or len(self.movers) > 0
 
     @property
     def start_xy(self) -> tuple[float, float]:
@@ -109,6 +147,8 @@ class Scenario:
             and self.goal == other.goal
             and self.robot == other.robot
             and same_world(self.world, other.world)
+            and same_world(self.unknown, other.unknown)
+            and self.movers == other.movers
         )
 
     def __hash__(self) -> int:
@@ -124,6 +164,26 @@ class Scenario:
         """Parse and validate the file form; raises :class:`ScenarioError` naming the field.
         A map file is found relative to `base` (a folder; default: the working folder)."""
         return from_dict(data, base)
+
+
+def _unknown(value: Any, world: World) -> World:
+    """`value` (None, circles ``(n, 3)`` or a World) as a World with `world`'s bounds."""
+    if value is None:
+        return World(None, world.bounds)
+    if isinstance(value, World):
+        if value.bounds == world.bounds:
+            return value
+        return World(None, world.bounds).with_shapes(
+            value.circles, polygons=value.polygons, boxes=value.boxes, walls=value.walls
+        )
+    if isinstance(value, (str, bytes, Mapping)):
+        raise InvalidInputError(
+            f"unknown must be circles (n, 3) or a trinav.World, got {_short(value)}"
+        )
+    try:
+        return World(value, world.bounds)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"unknown: {exc}") from None
 
 
 def same_world(a: World, b: World) -> bool:
@@ -162,8 +222,9 @@ def validate(scenario: Scenario, robot_radius: float | None = None, margin: floa
     if not isinstance(scenario, Scenario):
         raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
     clear = _robot_radius(scenario, robot_radius) + non_negative("margin", margin)
-    for field, (x, y) in (("start", scenario.start_xy), ("goal", scenario.goal)):
-        _check_endpoint(field, x, y, scenario.world, clear)
+    for name, (x, y) in (("start", scenario.start_xy), ("goal", scenario.goal)):
+        _check_endpoint(name, x, y, scenario.world, clear)
+        _check_endpoint(name, x, y, scenario.unknown, clear, "unknown")
 
 
 def _robot_radius(scenario: Scenario, robot_radius: float | None) -> float:
@@ -172,7 +233,11 @@ def _robot_radius(scenario: Scenario, robot_radius: float | None) -> float:
     return 0.0 if scenario.robot is None else scenario.robot.radius
 
 
-def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) -> None:
+def _check_endpoint(
+    field: str, x: float, y: float, world: World, clear: float, label: str = "world"
+) -> None:
+    """Raise unless a disk of radius `clear` at ``(x, y)`` fits in `world` (called `label`
+    in the message)."""
     xmin, xmax, ymin, ymax = world.bounds
     # Half-open, as the grid's cells cover the bounds: a point on xmax or ymax has no cell.
     if not (xmin <= x < xmax and ymin <= y < ymax):
@@ -188,7 +253,7 @@ def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) 
         if gap[i] < 0.0:
             cx, cy, r = (float(v) for v in c[i])
             raise ScenarioError(
-                f"field '{field}': {what} at ({x}, {y}) overlaps world.circles[{i}] "
+                f"field '{field}': {what} at ({x}, {y}) overlaps {label}.circles[{i}] "
                 f"({cx}, {cy}, {r})"
             )
     wall = min(x - xmin, xmax - x, y - ymin, ymax - y)
@@ -201,9 +266,11 @@ def _check_endpoint(field: str, x: float, y: float, world: World, clear: float) 
 
 # --- the dict form (what scenario files hold) ---------------------------------------------
 
-_FIELDS = ("name", "start", "goal", "world", "robot", "robot_radius")
+_FIELDS = ("name", "start", "goal", "world", "robot", "robot_radius", "unknown", "movers")
 _REQUIRED = ("name", "start", "goal", "world")
 _SHAPE_FIELDS = ("bounds", "circles", "polygons", "boxes", "walls")
+_UNKNOWN_FIELDS = _SHAPE_FIELDS[1:]
+_MOVER_FIELDS = ("position", "velocity", "radius")
 _MAP_FIELDS = ("map", "resolution", "origin", "occupied_thresh", "free_thresh", "negate")
 #: Map formats read with a resolution and an origin of their own (the others carry theirs).
 _BARE_MAPS = (".png", ".pgm", ".ppm", ".pnm", ".bmp", ".npy")
@@ -232,13 +299,7 @@ def to_dict(scenario: Scenario, base: Any = None) -> dict[str, Any]:
             world["resolution"] = float(gm.resolution)
             world["origin"] = [float(v) for v in gm.origin]
     else:
-        world = {"bounds": [float(v) for v in w.bounds], "circles": w.circles.tolist()}
-        if len(w.polygons):
-            world["polygons"] = [p.tolist() for p in w.polygons]
-        if len(w.boxes):
-            world["boxes"] = w.boxes.tolist()
-        if len(w.walls):
-            world["walls"] = w.walls.tolist()
+        world = {"bounds": [float(v) for v in w.bounds], **_shape_lists(w)}
     out: dict[str, Any] = {
         "name": str(scenario.name),
         "start": [float(v) for v in scenario.start],
@@ -247,6 +308,29 @@ def to_dict(scenario: Scenario, base: Any = None) -> dict[str, Any]:
     }
     if scenario.robot is not None:
         out["robot"] = scenario.robot.to_dict()
+    if len(scenario.unknown):
+        out["unknown"] = _shape_lists(scenario.unknown)
+    if scenario.movers:
+        out["movers"] = [
+            {
+                "position": [float(v) for v in m.position],
+                "velocity": [float(v) for v in m.velocity],
+                "radius": float(m.radius),
+            }
+            for m in scenario.movers
+        ]
+    return out
+
+
+def _shape_lists(w: World) -> dict[str, Any]:
+    """The shapes of `w` as plain lists (``circles`` always, the other kinds when present)."""
+    out: dict[str, Any] = {"circles": w.circles.tolist()}
+    if len(w.polygons):
+        out["polygons"] = [p.tolist() for p in w.polygons]
+    if len(w.boxes):
+        out["boxes"] = w.boxes.tolist()
+    if len(w.walls):
+        out["walls"] = w.walls.tolist()
     return out
 
 
@@ -277,32 +361,76 @@ def from_dict(data: Any, base: Any = None) -> Scenario:
         _check_keys("world.", world_field, _SHAPE_FIELDS, ("bounds",))
         world = _shapes(world_field)
     robot = _robot(data)
-    sc = Scenario(world, (start[0], start[1], start[2]), (goal[0], goal[1]), name=name, robot=robot)
+    bounds = world.world().bounds if isinstance(world, GridMap) else world.bounds
+    unknown = _unknown_field(data.get("unknown"), bounds)
+    movers = _movers(data.get("movers"))
+    sc = Scenario(
+        world,
+        (start[0], start[1], start[2]),
+        (goal[0], goal[1]),
+        name=name,
+        robot=robot,
+        unknown=unknown,
+        movers=movers,
+    )
     validate(sc)
     return sc
 
 
-def _shapes(world: Mapping[str, Any]) -> World:
-    """The World of the file form's ``bounds``, ``circles``, ``polygons``, ``boxes``, ``walls``."""
+def _unknown_field(raw: Any, bounds: tuple[float, float, float, float]) -> World | None:
+    """``unknown``: a mapping of shape lists (as ``world`` has, without bounds), or a bare
+    list of circles."""
+    if raw is None:
+        return None
+    if _is_list(raw):
+        raw = {"circles": raw}
+    _check_keys("unknown.", raw, _UNKNOWN_FIELDS, ())
+    fields = {k: raw[k] for k in _UNKNOWN_FIELDS if k in raw}
+    return _shapes({"bounds": list(bounds), **fields}, prefix="unknown")
+
+
+def _movers(raw: Any) -> list[MovingCircle]:
+    """``movers``: a list of ``{position: [x, y], velocity: [vx, vy], radius: r}``."""
+    if raw is None:
+        return []
+    if not _is_list(raw):
+        raise ScenarioError(
+            f"field 'movers' must be a list of {{position, velocity, radius}}, got {_short(raw)}"
+        )
+    out = []
+    for i, m in enumerate(raw):
+        _check_keys(f"movers[{i}].", m, _MOVER_FIELDS, ("position",))
+        pos = _numbers(f"movers[{i}].position", m["position"], ("x", "y"))
+        vel = _numbers(f"movers[{i}].velocity", m.get("velocity", [0.0, 0.0]), ("vx", "vy"))
+        radius = _number(f"field 'movers[{i}].radius'", m.get("radius", 0.3))
+        if radius <= 0:
+            raise ScenarioError(f"field 'movers[{i}].radius' must be > 0, got {radius}")
+        out.append(MovingCircle((pos[0], pos[1]), (vel[0], vel[1]), radius))
+    return out
+
+
+def _shapes(world: Mapping[str, Any], prefix: str = "world") -> World:
+    """The World of the file form's ``bounds``, ``circles``, ``polygons``, ``boxes``, ``walls``
+    (fields named ``<prefix>.circles`` and so on in errors)."""
     bounds = _numbers("world.bounds", world["bounds"], ("xmin", "xmax", "ymin", "ymax"))
     if not (bounds[0] < bounds[1] and bounds[2] < bounds[3]):
         raise ScenarioError(
             f"field 'world.bounds' must satisfy xmin < xmax and ymin < ymax, got {bounds}"
         )
-    circles = _circles(world.get("circles", []))
-    boxes = _table("world.boxes", world.get("boxes", []), ("xmin", "xmax", "ymin", "ymax"))
-    walls = _table("world.walls", world.get("walls", []), ("x1", "y1", "x2", "y2"))
+    circles = _circles(world.get("circles", []), f"{prefix}.circles")
+    boxes = _table(f"{prefix}.boxes", world.get("boxes", []), ("xmin", "xmax", "ymin", "ymax"))
+    walls = _table(f"{prefix}.walls", world.get("walls", []), ("x1", "y1", "x2", "y2"))
     raw_polys = world.get("polygons", [])
     if not _is_list(raw_polys):
         raise ScenarioError(
-            f"field 'world.polygons' must be a list of polygons, each a list of [x, y], "
+            f"field '{prefix}.polygons' must be a list of polygons, each a list of [x, y], "
             f"got {_short(raw_polys)}"
         )
-    polygons = [_table(f"world.polygons[{i}]", p, ("x", "y")) for i, p in enumerate(raw_polys)]
+    polygons = [_table(f"{prefix}.polygons[{i}]", p, ("x", "y")) for i, p in enumerate(raw_polys)]
     try:
         return World(circles, tuple(bounds), polygons=polygons, boxes=boxes, walls=walls)
     except InvalidInputError as exc:  # e.g. magnitudes beyond what the geometry carries
-        raise ScenarioError(f"field 'world': {exc}") from None
+        raise ScenarioError(f"field '{prefix}': {exc}") from None
 
 
 def _grid_map(world: Mapping[str, Any], base: Any) -> GridMap:
@@ -368,9 +496,9 @@ def _robot(data: Mapping[str, Any]) -> Robot | None:
 _PLAIN = (float, int)  # what JSON and YAML numbers are; bool is neither
 
 
-def _circles(raw: Any) -> NDArray[np.float64]:
+def _circles(raw: Any, field: str = "world.circles") -> NDArray[np.float64]:
     """``world.circles`` as a float64 ``(n, 3)`` array (radii >= 0); see :func:`_table`."""
-    out = _table("world.circles", raw, ("x", "y", "r"), last_non_negative=True)
+    out = _table(field, raw, ("x", "y", "r"), last_non_negative=True)
     return out
 
 
