@@ -830,3 +830,57 @@ def test_examples_load(name):
     if name == "utrap.yaml":
         assert len(segment_hits(sc.world.circles, sc.start_xy, sc.goal)) > 0
         assert Delaunay(sc.world.circles[:, :2]).find_simplex(np.array([sc.start_xy]))[0] >= 0
+
+
+# --- obstacles the map lacks ------------------------------------------------------------
+
+
+def _crosses(a, b, walls):
+    """Whether segment a-b properly crosses any wall (x1, y1, x2, y2): orientation tests."""
+
+    def orient(p, q, r):
+        return np.sign((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
+    for x1, y1, x2, y2 in walls:
+        c, d = (x1, y1), (x2, y2)
+        if orient(a, b, c) != orient(a, b, d) and orient(c, d, a) != orient(c, d, b):
+            return True
+    return False
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("density", [0.05, 0.1])
+def test_an_unmapped_forest_hides_obstacles_on_the_mapped_route(density, seed):
+    sc = S.unmapped_forest(density, seed)
+    again = S.unmapped_forest(density, seed)
+    assert sc == again  # deterministic
+    assert len(sc.unknown.circles) >= 3 and len(sc.truth) == len(sc.world) + len(sc.unknown)
+    # The route a robot that trusts the map takes runs into an unknown circle.
+    grid = tn.OccupancyGrid.from_world(sc.world, 0.25, 0.35)
+    route = tn.simplify_path(tn.astar(grid, sc.start_xy, sc.goal), grid).points
+    s = np.linspace(0.0, 1.0, 400)[:, None]
+    samples = np.concatenate([a + s * (b - a) for a, b in zip(route[:-1], route[1:])])
+    assert (sc.unknown.distance(samples) < 0.0).any()
+    # ... and the truth still has a way through, free start and goal.
+    assert S.has_path(sc, inflation=0.35, truth=True)
+    assert min(sc.truth.distance(np.array([sc.start_xy, sc.goal]))) >= 0.5
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("shape", S.UNMAPPED_WALL_SHAPES)
+def test_unmapped_walls_stand_across_the_way(shape, seed):
+    sc = S.unmapped_walls(seed, shape)
+    assert len(sc.unknown.walls) == (1 if shape == "wall" else 3)
+    assert len(sc.world.walls) == 0  # the map shows none of them
+    assert _crosses(sc.start_xy, sc.goal, sc.unknown.walls)
+    assert S.has_path(sc, inflation=0.35, truth=True)
+
+
+def test_the_unmapped_suite_and_bad_arguments():
+    out = S.suite("unmapped", n=1)
+    assert [s.name.split("_")[1] for s in out] == ["forest", "forest", "wall", "pocket"]
+    assert all(s.has_unknown for s in out)
+    with pytest.raises(tn.InvalidInputError, match="shape"):
+        S.unmapped_walls(0, "maze")
+    with pytest.raises(tn.InvalidInputError, match="hidden"):
+        S.unmapped_forest(hidden=1.5)

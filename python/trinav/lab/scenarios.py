@@ -28,7 +28,10 @@ and guarantee, for the ``robot_radius`` they are given:
 * a path exists: :func:`~trinav.planning.astar` succeeds on
   ``OccupancyGrid.from_world(world, resolution, robot_radius + plan_margin)``, so also on the
   grid inflated by the robot radius alone (more inflation only occupies more cells).
-  ``plan_margin`` defaults to 0.05 m, the navigator's default extra inflation.
+  ``plan_margin`` defaults to 0.05 m, the navigator's default extra inflation. In the
+  scenarios with obstacles the map lacks (:func:`unmapped_forest`, :func:`unmapped_walls`)
+  that holds both on the map and on the truth (``Scenario.truth``), and the start and goal
+  are free in the truth.
 
 An attempt that fails either check is redrawn from the next derived seed; after
 ``max_attempts`` failures the generator raises :class:`~trinav.errors.ScenarioError`.
@@ -57,6 +60,7 @@ from .._validate import short as _short
 from ..errors import InvalidInputError, NoPathError, ScenarioError
 from ..planning.astar import astar
 from ..planning.grid import OccupancyGrid
+from ..planning.simplify import simplify_path
 from ..planning.world import World, box_polygon
 from ..sim.scenario import Scenario, _robot_radius, from_dict, to_dict, validate
 from . import _bounded
@@ -71,6 +75,9 @@ __all__ = [
     "u_trap",
     "box_field",
     "rooms",
+    "unmapped_forest",
+    "unmapped_walls",
+    "UNMAPPED_WALL_SHAPES",
     "suite",
     "validate",
     "has_path",
@@ -145,7 +152,8 @@ SUITE_GAP_WIDTHS = (1.0, 1.5, 2.5)
 SUITE_UTRAP_SHAPES = ((3.0, 3.0), (4.0, 3.0), (5.0, 4.0))  # (depth, width)
 SUITE_BOX_DENSITIES = (0.03, 0.06, 0.1)
 SUITE_ROOM_GRIDS = ((2, 2), (2, 3), (3, 3))  # (rows, cols) of rooms
-SUITE_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "all", "shapes")
+SUITE_UNMAPPED_DENSITIES = (0.05, 0.1)
+SUITE_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "all", "shapes", "unmapped")
 
 #: Seeds are below 2**32: NumPy splits larger integers into 32-bit words, so ``[2**32, t]``
 #: would seed like ``[0, 1, t]``, and two seeds could draw the same scenario.
@@ -178,12 +186,14 @@ def has_path(
     inflation: float | None = None,
     resolution: float = DEFAULT_RESOLUTION,
     snap: bool = False,
+    truth: bool = False,
 ) -> bool:
     """Whether :func:`~trinav.planning.astar` finds a path from start to goal on
     ``OccupancyGrid.from_world(world, resolution, inflation)``; `inflation` defaults to
     `robot_radius`, which defaults to ``scenario.robot_radius`` or 0. A start or goal in an
     occupied cell counts as no path unless `snap` (then A* starts from the nearest free
-    cell, as ``astar(..., snap=True)``); one outside the grid always does."""
+    cell, as ``astar(..., snap=True)``); one outside the grid always does. With `truth`,
+    on the world as it is (:attr:`Scenario.truth`: the map and the obstacles it lacks)."""
     if not isinstance(scenario, Scenario):
         raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
     infl = (
@@ -191,7 +201,8 @@ def has_path(
         if inflation is None
         else non_negative("inflation", inflation)
     )
-    grid = OccupancyGrid.from_world(scenario.world, resolution, infl)
+    world = scenario.truth if truth else scenario.world
+    grid = OccupancyGrid.from_world(world, resolution, infl)
     try:
         astar(grid, scenario.start_xy, scenario.goal, snap=bool(snap))
     except (NoPathError, InvalidInputError):  # incl. OccupiedCellError, OutOfGridError
@@ -517,6 +528,139 @@ def _pair_ints(value: Any) -> tuple[Any, Any]:
     return a, b
 
 
+def unmapped_forest(
+    density: float = 0.08,
+    seed: int = 0,
+    size: Any = (20, 15),
+    radius_range: Any = (0.2, 0.6),
+    robot_radius: float = 0.3,
+    *,
+    hidden: float = 0.3,
+    blockers: int = 3,
+    margin: float = DEFAULT_MARGIN,
+    plan_margin: float = DEFAULT_PLAN_MARGIN,
+    resolution: float = DEFAULT_RESOLUTION,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> Scenario:
+    """A :func:`random_forest` of which the map shows only part: a share `hidden` of its
+    circles (uniformly chosen) is left off the map, and `blockers` more circles, also
+    unmapped, sit on the path A* plans on the map (simplified; at 30 % to 80 % of its
+    length), so a robot that trusts the map drives into them. Radii uniform in
+    `radius_range` (m)."""
+    s = _seed(seed)
+    share = finite("hidden", hidden)
+    _need(0.0 <= share <= 1.0, f"hidden must be in [0, 1], got {share}")
+    nb = 0 if blockers == 0 else _count(blockers, "blockers", 100)
+    lo, hi = _range("radius_range", radius_range)
+    rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
+    infl, res = common[0], common[1]
+    base = random_forest(
+        density,
+        s,
+        size,
+        radius_range,
+        robot_radius,
+        margin=margin,
+        plan_margin=plan_margin,
+        resolution=resolution,
+        max_attempts=max_attempts,
+    )
+    name = base.name.replace("forest_", "unmapped_forest_", 1) + f"_hidden{share:g}_blockers{nb}"
+
+    def build(rng: np.random.Generator) -> Scenario | None:
+        c = base.world.circles
+        off = rng.random(len(c)) < share
+        world = World(c[~off], base.world.bounds)
+        try:  # the route a robot that trusts the map takes
+            grid = OccupancyGrid.from_world(world, res, infl)
+            route = simplify_path(astar(grid, base.start_xy, base.goal), grid).points
+        except NoPathError:
+            return None
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+        at = rng.uniform(0.3, 0.8, nb) * along[-1]
+        pts = np.column_stack(
+            [np.interp(at, along, route[:, 0]), np.interp(at, along, route[:, 1])]
+        )
+        block = np.column_stack([pts, rng.uniform(lo, hi, nb)])
+        unknown = np.concatenate([c[off], block])
+        return Scenario(world, base.start, base.goal, name=name, robot=base.robot, unknown=unknown)
+
+    return _generate(name, s, build, clear, common)
+
+
+#: Shapes of :func:`unmapped_walls`.
+UNMAPPED_WALL_SHAPES = ("wall", "pocket")
+
+
+def unmapped_walls(
+    seed: int = 0,
+    shape: str = "wall",
+    size: Any = (20, 12),
+    robot_radius: float = 0.3,
+    *,
+    density: float = 0.03,
+    margin: float = DEFAULT_MARGIN,
+    plan_margin: float = DEFAULT_PLAN_MARGIN,
+    resolution: float = DEFAULT_RESOLUTION,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> Scenario:
+    """A sparse mapped forest (`density` circles of radius 0.2 to 0.5 m per m^2) with
+    unmapped walls (segments of zero thickness) across the way from start (left) to goal
+    (right) that force a detour the map does not show.
+
+    ``shape="wall"``: one wall at a uniform x in the middle fifth, from the bottom or the
+    top bound (uniformly) to 3 m short of the other, the start and goal at heights it
+    covers. ``shape="pocket"``: a U of three walls (a 4 m back, 2.5 m arms) across the line
+    from start to goal, open towards the start: a robot that trusts the map drives in.
+    """
+    s = _seed(seed)
+    if not isinstance(shape, str) or shape not in UNMAPPED_WALL_SHAPES:
+        raise InvalidInputError(f"shape must be one of {UNMAPPED_WALL_SHAPES}, got {_short(shape)}")
+    w, h = _size(size)
+    dens = non_negative("density", density)
+    rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
+    _grid_cells(w, h, common[1])
+    edge = clear + 0.5
+    _need(w > 2 * edge + 6.0 and h > 2 * edge + 4.5, f"size {(w, h)} too small for the walls")
+    n = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    name = f"unmapped_{shape}_size{w:g}x{h:g}_density{dens:g}_robot{rr:g}_seed{s}"
+
+    def build(rng: np.random.Generator) -> Scenario | None:
+        wx = rng.uniform(0.4 * w, 0.6 * w)
+        if shape == "wall":
+            sy, gy = rng.uniform(edge, h - 3.0 - edge, size=2)
+            walls = np.array([[wx, 0.0, wx, h - 3.0]])
+            if rng.random() < 0.5:  # from the top instead
+                sy, gy = h - sy, h - gy
+                walls = np.array([[wx, h, wx, 3.0]])
+        else:
+            sy = gy = rng.uniform(2.0 + edge, h - 2.0 - edge)
+            y0, y1, arm = sy - 2.0, sy + 2.0, 2.5
+            walls = np.array([[wx, y0, wx, y1], [wx - arm, y0, wx, y0], [wx - arm, y1, wx, y1]])
+        sx, gx = edge, w - edge
+        circles = np.column_stack(
+            (rng.uniform(0, w, n), rng.uniform(0, h, n), rng.uniform(0.2, 0.5, n))
+        )
+        # Keep the mapped circles off the start, the goal and the walls (so the detour
+        # exists).
+        keep = (np.hypot(circles[:, 0] - sx, circles[:, 1] - sy) - circles[:, 2] >= clear) & (
+            np.hypot(circles[:, 0] - gx, circles[:, 1] - gy) - circles[:, 2] >= clear
+        )
+        keep &= np.abs(circles[:, 0] - wx) - circles[:, 2] > 3.0
+        world = World(circles[keep], (0.0, w, 0.0, h))
+        theta = math.atan2(gy - sy, gx - sx)
+        return Scenario(
+            world,
+            (sx, float(sy), theta),
+            (gx, float(gy)),
+            name=name,
+            robot_radius=rr,
+            unknown=World(None, (0.0, w, 0.0, h), walls=walls),
+        )
+
+    return _generate(name, s, build, clear, common)
+
+
 def suite(
     kind: str = "all", n: int = 1, seed: int = 0, robot_radius: float = 0.3
 ) -> list[Scenario]:
@@ -528,7 +672,9 @@ def suite(
     ``(depth, width)`` in ``SUITE_UTRAP_SHAPES``; ``"all"``: the three in that order;
     ``"boxes"``: :func:`box_field` at densities ``SUITE_BOX_DENSITIES`` (0.03, 0.06, 0.1
     boxes per m^2); ``"rooms"``: :func:`rooms` with ``(rows, cols)`` in ``SUITE_ROOM_GRIDS``;
-    ``"shapes"``: boxes and rooms.
+    ``"shapes"``: boxes and rooms; ``"unmapped"``: :func:`unmapped_forest` at densities
+    ``SUITE_UNMAPPED_DENSITIES`` (0.05, 0.1) and :func:`unmapped_walls` of each shape in
+    ``UNMAPPED_WALL_SHAPES`` (a wall, a pocket): obstacles the map lacks.
     """
     if not isinstance(kind, str) or kind not in SUITE_KINDS:
         raise InvalidInputError(f"kind must be one of {SUITE_KINDS}, got {_short(kind)}")
@@ -562,6 +708,17 @@ def suite(
         ]
     if kind in ("rooms", "shapes"):
         out += [rooms(s, g, robot_radius=robot_radius) for g in SUITE_ROOM_GRIDS for s in seeds]
+    if kind == "unmapped":
+        out += [
+            unmapped_forest(dens, s, robot_radius=robot_radius)
+            for dens in SUITE_UNMAPPED_DENSITIES
+            for s in seeds
+        ]
+        out += [
+            unmapped_walls(s, shape, robot_radius=robot_radius)
+            for shape in UNMAPPED_WALL_SHAPES
+            for s in seeds
+        ]
     return out
 
 
@@ -619,13 +776,15 @@ def _generate(
         if sc is None:
             continue
         points = np.array([sc.start_xy, sc.goal])
-        if np.min(sc.world.distance(points)) < clear:
+        if np.min(sc.truth.distance(points)) < clear:
             continue
         try:
             validate(sc, rr, clear - rr)
         except ScenarioError:
             continue
-        if has_path(sc, inflation=infl, resolution=res):
+        if has_path(sc, inflation=infl, resolution=res) and (
+            not sc.has_unknown or has_path(sc, inflation=infl, resolution=res, truth=True)
+        ):
             return sc
     raise ScenarioError(
         f"{name}: no scenario with free start and goal and a path (grid {res} m, inflation "

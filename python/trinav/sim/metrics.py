@@ -1,10 +1,12 @@
 """Metrics of a navigation run, computed from its logs (never from the navigator's flags).
 
 Units: s, m, m/s, rad. Clearance (``min_clearance``) is the robot's at the logged states:
-its disk's, or its footprint's signed distance at each pose. Jerk is the second time
-derivative of the robot's measured linear velocity (m/s^3); angular jerk that of its angular
-velocity (rad/s^3); both RMS over the run. Total variation of a command stream is the sum of
-the absolute changes between consecutive planning cycles, per component."""
+its disk's, or its footprint's signed distance at each pose, to the truth (the map's
+obstacles, those the map lacks, and the movers where they are at each logged time). Jerk
+is the second time derivative of the robot's measured linear velocity (m/s^3); angular jerk
+that of its angular velocity (rad/s^3); both RMS over the run. Total variation of a
+command stream is the sum of the absolute changes between consecutive planning cycles, per
+component."""
 
 from __future__ import annotations
 
@@ -22,15 +24,63 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 
-def clearance(states: NDArray[np.float64], scenario: Scenario, robot: Robot):
+def clearance(
+    states: NDArray[np.float64],
+    scenario: Scenario,
+    robot: Robot,
+    times: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
     """Clearance (m) of the robot at each logged state, from exact geometry: the disk's
     (the centre's clearance minus the radius), or with a footprint its signed distance at the
-    state's pose ``(x, y, theta)``."""
+    state's pose ``(x, y, theta)``, to :attr:`Scenario.truth` and, given the states'
+    `times` (s), to the movers where they are then."""
     if len(states) == 0:
         return np.zeros(0)
+    truth = scenario.truth
     if robot.footprint is not None:
-        return np.atleast_1d(scenario.world.footprint_distance(states[:, :3], robot.footprint))
-    return np.atleast_1d(scenario.world.distance(states[:, :2])) - robot.radius
+        out = np.atleast_1d(truth.footprint_distance(states[:, :3], robot.footprint))
+    else:
+        out = np.atleast_1d(truth.distance(states[:, :2])) - robot.radius
+    if times is not None and scenario.movers:
+        out = np.minimum(out, mover_clearance(states, times, scenario, robot))
+    return out
+
+
+def mover_clearance(
+    states: NDArray[np.float64], times: NDArray[np.float64], scenario: Scenario, robot: Robot
+) -> NDArray[np.float64]:
+    """Clearance (m) of the robot at each state to the nearest mover at the state's time
+    (s); +inf without movers."""
+    out = np.full(len(states), np.inf)
+    t = np.asarray(times, dtype=np.float64)
+    for m in scenario.movers:
+        centre = np.asarray(m.position) + np.outer(t, m.velocity)
+        if robot.footprint is None:
+            d = np.hypot(*(centre - states[:, :2]).T) - robot.radius
+        else:
+            d = footprint_point_distance(states[:, :3], centre, robot.footprint)
+        out = np.minimum(out, d - m.radius)
+    return out
+
+
+def footprint_point_distance(
+    poses: NDArray[np.float64], points: NDArray[np.float64], footprint: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Signed distance (m) from ``points[i]`` to the convex `footprint` (robot frame
+    vertices) placed at ``poses[i] = (x, y, theta)``: negative inside."""
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    dx, dy = points[:, 0] - poses[:, 0], points[:, 1] - poses[:, 1]
+    local = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)  # into the robot frame
+    a = np.asarray(footprint, dtype=np.float64)
+    b = np.roll(a, -1, axis=0)
+    e = b - a
+    rel = local[:, None, :] - a[None, :, :]
+    u = np.clip((rel * e).sum(axis=2) / (e * e).sum(axis=1), 0.0, 1.0)
+    gap = rel - u[:, :, None] * e
+    dist = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1)
+    cross = e[None, :, 0] * rel[..., 1] - e[None, :, 1] * rel[..., 0]
+    inside = (cross >= 0).all(axis=1) | (cross <= 0).all(axis=1)
+    return np.where(inside, -dist, dist)
 
 
 def total_variation(commands: NDArray[np.float64]) -> tuple[float, float]:
@@ -66,7 +116,7 @@ def compute(result: NavResult, scenario: Scenario, robot: Robot) -> dict[str, An
     states, times = result.states, result.times
     steps = np.diff(states[:, :2], axis=0) if len(states) > 1 else np.zeros((0, 2))
     length = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
-    clear = clearance(states, scenario, robot)
+    clear = clearance(states, scenario, robot, times)
     goal = np.asarray(scenario.goal)
     final = states[-1] if len(states) else np.array([*scenario.start, 0.0, 0.0])
     ref_heading = result.final_path_heading

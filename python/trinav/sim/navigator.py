@@ -9,6 +9,9 @@ ones: ``astar``, ``dwa``, ``dwa_mpc``, ``full``, ``astar_dwa``).
 Every layer reads the one :class:`~trinav.robot.Robot`: ``NavConfig.robot`` when given,
 else the scenario's robot, else the default robot.
 
+The robot drives in the truth (:attr:`Scenario.truth` and the movers): the plant and the
+metrics check it; the planners see the map (``scenario.world``) and what the sensor shows.
+
 The run ends when the robot is within ``goal_tolerance`` of the goal and stopped
 (:attr:`Outcome.GOAL`), when it collides (checked by the plant against exact geometry), at
 ``timeout``, or when it makes no progress for ``progress_timeout`` twice in a row (a
@@ -294,6 +297,9 @@ class Episode:
         self.raw_path = np.zeros((0, 2))
         self.path = np.zeros((0, 2))
         self.replans = self.recoveries = 0
+        self.hit_mover = False
+        """Whether the robot touched a mover (checked at the control steps; the plant
+        checks the static truth within each step)."""
         self.plan_times: list[float] = []
         self.dwa_cmds: list[tuple[float, float]] = []
         self.mpc_cmds: list[tuple[float, float]] = []
@@ -374,7 +380,7 @@ class Episode:
             t0 = time.perf_counter()
             u = self.controller.step(setpoint, (state[3], state[4]))
             t1 = time.perf_counter()
-            self.state = self.plant.step(u, self.dt, self.scenario.world)
+            self.state = self.plant.step(u, self.dt, self.scenario.truth)
             self.timings["pid"].append(t1 - t0)
             self.timings["plant"].append(time.perf_counter() - t1)
             step += 1
@@ -389,7 +395,11 @@ class Episode:
                 )
             )
             motors.append(tuple(u))
-            if self.plant.collided:
+            if self.scenario.movers and not self.plant.collided:
+                here = np.array([self.state])
+                gap = metrics.mover_clearance(here, np.array([t]), self.scenario, self.robot)
+                self.hit_mover = bool(gap[0] < 0.0)
+            if self.plant.collided or self.hit_mover:
                 outcome, reason = Outcome.COLLISION, "collision"
                 break
         self.filtered = filtered
@@ -440,7 +450,7 @@ class Episode:
         final_heading = math.atan2(seg[1], seg[0]) if np.hypot(*seg) > 0 else None
         result = NavResult(
             success=outcome is Outcome.GOAL,
-            collided=bool(self.plant.collided),
+            collided=bool(self.plant.collided or self.hit_mover),
             reason=reason,
             outcome=outcome,
             times=np.asarray(times, dtype=np.float64),
