@@ -2,9 +2,11 @@
 
 :func:`report` draws the map (obstacles, start as a green dot, goal as a red star, the
 global, simplified, DWA, MPC and actual paths, a few DWA candidate fans, the robot's outline
-at the end), the heading, the velocities, the motor signals and the commands of the planning
-layers over time. Panels of layers the run's architecture does not have say so instead of
-showing zeros. :func:`animate` writes a GIF of the robot driving, its path drawn as it goes.
+at the end; with a sensor, the obstacles the map lacks outlined in brown, what the lidar
+found of them, the last scan and every replanned path), the heading, the velocities, the
+motor signals and the commands of the planning layers over time. Panels of layers the run's
+architecture does not have say so instead of showing zeros. :func:`animate` writes a GIF of
+the robot driving, its path drawn as it goes, and its scans.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ if TYPE_CHECKING:
 #: Colours of the map's elements (the robot is never drawn in the start's green).
 START, GOAL, ROBOT, ACTUAL = "tab:green", "tab:red", "tab:blue", "k"
 DWA_COLOUR, MPC_COLOUR, PATH_COLOUR = "tab:orange", "tab:purple", "tab:cyan"
+#: What the map lacks (drawn hatched, outlined), what the sensor found of it, the scan.
+UNKNOWN, SENSED, SCAN = "tab:brown", "tab:red", "tab:olive"
 _NA = "n/a"
 
 
@@ -54,15 +58,18 @@ def trajectory(
         ax.imshow(shade, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", zorder=0,
                   extent=(xmin, xmax, ymin, ymax), interpolation="nearest")  # fmt: skip
     else:
-        for x, y, r in world.circles:
-            ax.add_patch(Circle((x, y), r, color="0.55", zorder=1))
-        for poly in world.polygons:
-            ax.add_patch(Polygon(np.asarray(poly), closed=True, color="0.55", zorder=1))
-        for x0, x1, y0, y1 in world.boxes:
-            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.55", zorder=1))
-        if len(world.walls):
-            segments = list(world.walls.reshape(-1, 2, 2))
-            ax.add_collection(LineCollection(segments, colors="0.3", lw=2, zorder=1))
+        _shapes(ax, world, color="0.55")
+    unknown = getattr(scenario, "unknown", None)
+    if unknown is not None and len(unknown):
+        _shapes(ax, unknown, fill=False, ec=UNKNOWN, hatch="////", lw=1.0, label="not on the map")
+    if len(result.sensed):
+        ax.scatter(*result.sensed[:, :2].T, s=2, color=SENSED, zorder=3, label="sensed")
+    if len(result.scans):
+        pts = result.scan_points(len(result.scans) - 1)
+        hit = np.isfinite(result.scans[-1]) & (result.scans[-1] < _range_max(result))
+        ax.scatter(*pts[hit].T, s=1.5, color=SCAN, zorder=3, label="last scan")
+    for k, (_, p) in enumerate(result.paths[1:-1]):
+        ax.plot(*p.T, color=PATH_COLOUR, lw=0.7, alpha=0.45, label="replanned" if k == 0 else None)
     xmin, xmax, ymin, ymax = world.bounds
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.3", lw=1)
     if fans:
@@ -91,6 +98,29 @@ def trajectory(
     ax.set_ylim(ymin, ymax)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
+
+
+def _shapes(ax: Any, world: Any, label: str | None = None, **style: Any) -> None:
+    """Every shape of `world` as patches (walls as lines), `label` on the first."""
+    patches: list[Any] = [Circle((x, y), r) for x, y, r in world.circles]
+    patches += [Polygon(np.asarray(p), closed=True) for p in world.polygons]
+    patches += [Rectangle((x0, y0), x1 - x0, y1 - y0) for x0, x1, y0, y1 in world.boxes]
+    for i, patch in enumerate(patches):
+        patch.set(zorder=1, label=label if i == 0 else None, **style)
+        ax.add_patch(patch)
+    if len(world.walls):
+        colour = style.get("ec", "0.3")
+        segments = list(world.walls.reshape(-1, 2, 2))
+        lines = LineCollection(segments, colors=colour, lw=2, zorder=1)
+        if not patches and label:
+            lines.set_label(label)
+        ax.add_collection(lines)
+
+
+def _range_max(result: NavResult) -> float:
+    """The largest range of the run's scans (what a beam reads when nothing is hit)."""
+    finite = result.scans[np.isfinite(result.scans)]
+    return float(finite.max()) if finite.size else math.inf
 
 
 def robot_patch(robot: Robot, pose: Any, **style: Any) -> Polygon:
@@ -246,7 +276,8 @@ def animate(
     progress: bool = False,
 ) -> int:
     """Write a GIF of the run: the robot's outline moving over the map, its path drawn as it
-    is driven and, at each planning cycle shown, the DWA rollout it chose. `speedup` is
+    is driven and, at each planning cycle shown, the DWA rollout it chose, the lidar's
+    returns and the global path it then followed. `speedup` is
     simulated seconds per second of animation; `progress` shows a progress bar on stderr.
     Returns the number of frames written."""
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -265,8 +296,12 @@ def animate(
     (trail,) = ax.plot([], [], color=ACTUAL, lw=1.6, label="driven so far")
     (heading,) = ax.plot([], [], color="k", lw=2, zorder=6)
     (plan,) = ax.plot([], [], color=DWA_COLOUR, lw=2, zorder=4, label="chosen rollout")
+    (scan,) = ax.plot([], [], ".", color=SCAN, ms=1.5, zorder=3, label="scan")
+    (route,) = ax.plot([], [], color=PATH_COLOUR, lw=1.2, zorder=2, label="global path now")
     ax.legend(loc="upper left", fontsize=7)
     plan_times = result.plan_times
+    far = _range_max(result) if len(result.scans) else math.inf
+    path_times = np.array([p[0] for p in result.paths])
 
     def draw(i: int):
         x, y, th = states[i, :3]
@@ -278,8 +313,16 @@ def animate(
             k = int(np.searchsorted(plan_times, times[i], side="right")) - 1
             k = min(max(k, 0), len(result.dwa_trajectories) - 1)
             plan.set_data(*result.dwa_trajectories[k][:, :2].T)
+        if len(result.scans):
+            k = int(np.searchsorted(result.scan_times, times[i], side="right")) - 1
+            k = min(max(k, 0), len(result.scans) - 1)
+            hit = np.isfinite(result.scans[k]) & (result.scans[k] < far)
+            scan.set_data(*result.scan_points(k)[hit].T)
+        if len(path_times):
+            k = max(int(np.searchsorted(path_times, times[i], side="right")) - 1, 0)
+            route.set_data(*result.paths[k][1].T)
         ax.set_title(f"{scenario.name} ({result.architecture.name}): t = {times[i]:.1f} s")
-        return body, trail, heading, plan
+        return body, trail, heading, plan, scan, route
 
     bar = None
     if progress:

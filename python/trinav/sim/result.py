@@ -51,3 +51,26 @@ class NavResult:
     metrics: dict[str, Any] = field(default_factory=dict)
     fan: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
     """A few planning cycles' DWA candidate rollouts ``(time, (n, steps + 1, 5))``."""
+    scan_times: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """Times (s) of the lidar scans (empty without a sensor)."""
+    scans: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    """``(K, beams)`` ranges (m) of each scan; NaN where a beam gave no return."""
+    scan_poses: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    """``(K, 3)`` sensor poses ``(x, y, theta)`` of the scans."""
+    beam_angles: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """Beam angles (rad) relative to the heading."""
+    sensed: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    """``(k, 3)`` circles over the obstacles the sensor found that the map lacks (at the
+    end of the run)."""
+    replan_log: list[tuple[float, str]] = field(default_factory=list)
+    """``(time, reason)`` of each global replan (``blocked``, ``periodic``, ``stuck``,
+    ``strayed``, ``no progress``; ``: no path`` appended when it failed)."""
+    paths: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
+    """``(time, (n, 2))`` every global path the robot drove along, the first at time 0."""
+
+    def scan_points(self, k: int) -> NDArray[np.float64]:
+        """World points ``(beams, 2)`` (m) of scan `k`'s returns (NaN rows for none)."""
+        x, y, th = self.scan_poses[k]
+        r = self.scans[k]
+        a = th + self.beam_angles
+        return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
