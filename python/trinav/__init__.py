@@ -30,7 +30,7 @@ from .lab import scenarios
 from .lab.compare import compare
 from .planning import movingai
 from .planning.astar import Path, astar
-from .planning.grid import OccupancyGrid
+from .planning.grid import CostGrid, OccupancyGrid
 from .planning.maps import GridMap, load_map, save_map
 from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import MovingCircle, World, box_polygon
@@ -63,6 +63,7 @@ __all__ = [
     "MovingCircle",
     "box_polygon",
     "OccupancyGrid",
+    "CostGrid",
     "GridMap",
     "load_map",
     "save_map",

@@ -10,6 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "CostGrid",
+    "INSCRIBED_COST",
+    "cost_astar",
     "DwaPlanner",
     "MAX_CELLS",
     "OccupancyGrid",
@@ -26,6 +29,7 @@ __all__ = [
 
 __version__: str
 MAX_CELLS: int
+INSCRIBED_COST: int
 
 @final
 class World:
@@ -84,6 +88,24 @@ class OccupancyGrid:
     def cell_center(self, row: int, col: int) -> tuple[float, float]: ...
     def nearest_free(self, x: float, y: float) -> tuple[int, int] | None: ...
     def openness(self) -> tuple[int, int]: ...
+
+@final
+class CostGrid:
+    def __new__(
+        cls, costs: NDArray[np.uint8], resolution: float, origin: tuple[float, float], lethal: int
+    ) -> CostGrid: ...
+    @property
+    def resolution(self) -> float: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def lethal(self) -> int: ...
+    def costs(self) -> NDArray[np.uint8]: ...
+    def blocked(self) -> OccupancyGrid: ...
+
+def cost_astar(
+    grid: CostGrid, start: tuple[int, int], goal: tuple[int, int], cost_weight: float
+) -> tuple[NDArray[np.int64], float, int]: ...
 
 @final
 class UnicycleModel:

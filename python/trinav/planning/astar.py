@@ -11,12 +11,14 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .._validate import backend as check_backend
-from .._validate import choice, flag, point, positive
+from .._validate import choice, flag, non_negative, point, positive
 from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGridError
-from .grid import Cell, OccupancyGrid, cell_array
+from .grid import Cell, CostGrid, OccupancyGrid, cell_array
 
 HEURISTICS = ("auto", "euclidean", "octile", "zero", "bfs")
 METHODS = ("auto", "astar", "jps")
+COST_WEIGHT = 1.0
+"""The weight of the costs of a :class:`CostGrid` when `cost_weight` is not given."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,10 +27,12 @@ class Path:
 
     Attributes:
         points: ``(n, 2)`` float64 world coordinates (m) of the cell centres, start to goal.
-        cost: sum of the step costs (m); for A* the optimal cost.
+        cost: sum of the step costs (m); for A* the optimal cost. On a :class:`CostGrid`
+            the weighted cost; :attr:`length` is then the geometric length.
         cells: ``(n, 2)`` int64 ``(row, col)`` of each point.
         expanded: cells expanded by the search that produced the path.
-        heuristic, method: the search that produced it (what ``"auto"`` chose), or None.
+        heuristic, method: the search that produced it (what ``"auto"`` chose), or None
+            (``"octile"`` and ``"astar"`` on a :class:`CostGrid`).
     """
 
     points: NDArray[np.float64]
@@ -48,7 +52,7 @@ class Path:
 
 
 def astar(
-    grid: OccupancyGrid,
+    grid: OccupancyGrid | CostGrid,
     start: Any,
     goal: Any,
     *,
@@ -57,6 +61,7 @@ def astar(
     snap: bool = False,
     method: str = "auto",
     backend: str = "rust",
+    cost_weight: float | None = None,
 ) -> Path:
     """Shortest 8-connected path between world points `start` and `goal` (m).
 
@@ -89,9 +94,31 @@ def astar(
     :class:`~trinav.errors.NoPathError` when the goal is unreachable and
     :class:`~trinav.errors.InvalidInputError` for bad arguments. The Rust search runs
     without the GIL and stops with KeyboardInterrupt on Ctrl-C.
+
+    **On a** :class:`~trinav.planning.grid.CostGrid` the path is the cheapest for the step
+    cost ``step_length * (1 + cost_weight * (c_a + c_b) / (2 * 252))`` (m), with ``c_a``,
+    ``c_b`` the costs of the two cells and ``step_length`` the resolution or the resolution
+    times ``sqrt(2)``; blocked cells (``cost >= lethal``) are never entered and a diagonal
+    step needs both cells it squeezes between unblocked. `cost_weight` (``>= 0``, default
+    ``1.0``; only for a cost grid) trades length for clearance: 0 is the shortest path on
+    :meth:`CostGrid.blocked`. The search is A* with the octile heuristic (consistent, as no
+    step costs less than its length), so the path is optimal for that cost; ``Path.cost`` is
+    the weighted cost, ``Path.length`` the geometric length. `heuristic`, `method` and
+    `allow_corner_cutting` keep their defaults there (others raise
+    :class:`~trinav.errors.InvalidInputError`); `snap` moves to the nearest unblocked cell.
     """
+    if isinstance(grid, CostGrid):
+        return _cost_astar(
+            grid, start, goal, heuristic, allow_corner_cutting, snap, method, backend, cost_weight
+        )
     if not isinstance(grid, OccupancyGrid):
-        raise InvalidInputError(f"grid must be a trinav.OccupancyGrid, got {type(grid).__name__}")
+        raise InvalidInputError(
+            f"grid must be a trinav.OccupancyGrid or trinav.CostGrid, got {type(grid).__name__}"
+        )
+    if cost_weight is not None:
+        raise InvalidInputError(
+            "cost_weight weighs the costs of a trinav.CostGrid; an OccupancyGrid has none"
+        )
     be = check_backend(backend)
     h = choice("heuristic", heuristic, HEURISTICS)
     m = choice("method", method, METHODS)
@@ -111,6 +138,46 @@ def astar(
         cell_list, cost, expanded = search(occupied, grid.resolution, s, g, h, cut)
         cells = np.asarray(cell_list, dtype=np.int64).reshape(-1, 2)
     return Path(grid.cells_to_points(cells), float(cost), cells, int(expanded), h, m)
+
+
+def _cost_astar(
+    grid: CostGrid,
+    start: Any,
+    goal: Any,
+    heuristic: Any,
+    allow_corner_cutting: Any,
+    snap: Any,
+    method: Any,
+    backend: Any,
+    cost_weight: Any,
+) -> Path:
+    """:func:`astar` on a cost grid."""
+    be = check_backend(backend)
+    for name, value, default in (
+        ("heuristic", heuristic, "auto"),
+        ("method", method, "auto"),
+        ("allow_corner_cutting", allow_corner_cutting, False),
+    ):
+        if not (type(value) is type(default) and value == default):
+            raise InvalidInputError(
+                f"{name} must keep its default ({default!r}) on a CostGrid, got {value!r}: "
+                "a cost grid is searched by octile A* without corner cutting"
+            )
+    weight = non_negative("cost_weight", COST_WEIGHT if cost_weight is None else cost_weight)
+    do_snap = flag("snap", snap)
+    blocked = grid.blocked()
+    s = _endpoint_cell(blocked, "start", start, do_snap)
+    g = _endpoint_cell(blocked, "goal", goal, do_snap)
+    if be == "rust":
+        cells, cost, expanded = _core.cost_astar(grid._inner, s, g, weight)
+    else:
+        from ..reference import astar as reference  # the twin, only when asked for
+
+        cell_list, cost, expanded = reference.cost_astar_cells(
+            grid.costs.tolist(), grid.lethal, grid.resolution, s, g, weight
+        )
+        cells = np.asarray(cell_list, dtype=np.int64).reshape(-1, 2)
+    return Path(grid.cells_to_points(cells), float(cost), cells, int(expanded), "octile", "astar")
 
 
 def _endpoint_cell(grid: OccupancyGrid, name: str, value: Any, snap: bool) -> Cell:

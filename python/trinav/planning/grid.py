@@ -183,6 +183,130 @@ class OccupancyGrid:
             raise OutOfGridError(f"cell ({row}, {col}) is outside the {rows} x {cols} grid")
 
 
+LETHAL: int = _core.INSCRIBED_COST
+"""Default threshold of :class:`CostGrid`: Nav2's "inscribed" cost, so cells of 253
+(inscribed), 254 (lethal) and 255 (unknown) are blocked."""
+
+
+class CostGrid:
+    """A costmap ``costs[row, col]`` of uint8 costs in Nav2's values (0 free up to 252,
+    253 inscribed, 254 lethal, 255 unknown) with a resolution (m) and an origin (m) as
+    :class:`OccupancyGrid`; a cell is blocked when ``cost >= lethal``.
+
+    :func:`trinav.astar` on a cost grid finds the path cheapest for a step cost weighted by
+    the costs (see there). Immutable: the costs are copied once, into the Rust core, and
+    `costs` is a read-only view of them. :meth:`blocked` gives the blocked cells as an
+    :class:`OccupancyGrid` for the tools of binary grids (:func:`trinav.simplify_path`).
+    """
+
+    __slots__ = ("_inner", "_costs", "_resolution", "_origin", "_lethal", "_blocked")
+
+    def __init__(
+        self,
+        costs: ArrayLike,
+        resolution: float = 1.0,
+        origin: Any = (0.0, 0.0),
+        lethal: int = LETHAL,
+    ):
+        arr = cost_grid("costs", costs, max_cells=_core.MAX_CELLS)
+        res = positive("resolution", resolution)
+        org = point("origin", origin)
+        thr = integer("lethal", lethal)
+        if not 0 <= thr <= 255:
+            raise InvalidInputError(f"lethal must be a cost in 0..255, got {thr}")
+        self._inner = _core.CostGrid(arr, res, org, thr)
+        self._costs = self._inner.costs()  # a read-only view of the core's cells
+        self._resolution = float(self._inner.resolution)
+        self._origin = tuple(self._inner.origin)
+        self._lethal = thr
+        self._blocked: OccupancyGrid | None = None
+
+    @property
+    def costs(self) -> NDArray[np.uint8]:
+        """Read-only ``(rows, cols)`` uint8 array."""
+        return self._costs
+
+    @property
+    def resolution(self) -> float:
+        """Cell edge length (m)."""
+        return self._resolution
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """World coordinates (m) of the outer corner of cell (0, 0)."""
+        return self._origin  # type: ignore[return-value]
+
+    @property
+    def lethal(self) -> int:
+        """The cost from which a cell is blocked."""
+        return self._lethal
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)``."""
+        rows, cols = self._costs.shape
+        return rows, cols
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` (m) covered by the grid."""
+        return self.blocked().extent
+
+    def __repr__(self) -> str:
+        rows, cols = self.shape
+        return (
+            f"CostGrid({rows} x {cols}, resolution={self._resolution}, origin={self._origin}, "
+            f"lethal={self._lethal}, {int((self._costs >= self._lethal).sum())} blocked)"
+        )
+
+    def blocked(self) -> OccupancyGrid:
+        """The blocked cells (``cost >= lethal``) as an :class:`OccupancyGrid` of the same
+        resolution and origin (made once)."""
+        if self._blocked is None:
+            grid = OccupancyGrid.__new__(OccupancyGrid)
+            grid._setup(self._inner.blocked())
+            self._blocked = grid
+        return self._blocked
+
+    def world_to_cell(self, x: float, y: float) -> Cell:
+        """As :meth:`OccupancyGrid.world_to_cell`."""
+        return self.blocked().world_to_cell(x, y)
+
+    def cell_center(self, row: int, col: int) -> tuple[float, float]:
+        """As :meth:`OccupancyGrid.cell_center`."""
+        return self.blocked().cell_center(row, col)
+
+    def cells_to_points(self, cells: ArrayLike) -> NDArray[np.float64]:
+        """As :meth:`OccupancyGrid.cells_to_points`."""
+        return self.blocked().cells_to_points(cells)
+
+
+def cost_grid(name: str, value: Any, max_cells: int) -> NDArray[np.uint8]:
+    """A non-empty C-contiguous 2-D uint8 array; integer arrays of values 0..255 are
+    accepted. The shape is checked against `max_cells` before anything is converted."""
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as exc:  # ragged nested lists and the like
+        raise InvalidInputError(f"{name} must be a 2-D array of costs 0..255: {exc}") from None
+    if arr.ndim != 2:
+        raise InvalidInputError(f"{name} must be a 2-D array, got shape {arr.shape}")
+    if arr.size == 0:
+        raise InvalidInputError(f"{name} must have at least one cell, got shape {arr.shape}")
+    if arr.size > max_cells:
+        raise InvalidInputError(
+            f"{name} of shape {arr.shape} has {arr.size} cells, more than {max_cells}"
+        )
+    if arr.dtype != np.uint8:
+        if arr.dtype == np.bool_ or not np.issubdtype(arr.dtype, np.integer):
+            raise InvalidInputError(f"{name} must be integer costs 0..255, got dtype {arr.dtype}")
+        lo, hi = arr.min(), arr.max()
+        if lo < 0 or hi > 255:
+            raise InvalidInputError(
+                f"{name} must be costs in 0..255, got values from {short(lo)} to {short(hi)}"
+            )
+    return np.ascontiguousarray(arr, dtype=np.uint8)
+
+
 def cell_array(name: str, value: Any) -> NDArray[np.int64]:
     """Cells ``(n, 2)`` as (row, col) integers in int64 (an empty sequence is ``(0, 2)``),
     or raise :class:`~trinav.errors.InvalidInputError` naming `name`."""

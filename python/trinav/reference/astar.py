@@ -280,3 +280,86 @@ def astar_cells(
         cells.append(cur)
     cells.reverse()
     return cells, best[t] * resolution, expanded
+
+
+# As Rust's `search::costs::MAX_FREE_COST`: the weight of a cost grid is normalised by it.
+MAX_FREE_COST = 252
+
+
+def cost_astar_cells(
+    costs: list[list[int]],
+    lethal: int,
+    resolution: float,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    cost_weight: float = 1.0,
+) -> tuple[list[tuple[int, int]], float, int]:
+    """Twin of ``trinav-core/src/search/costs.rs``: the cheapest path between cells
+    ``(row, col)`` of a cost grid (blocked from `lethal` up) for the step cost
+    ``length * (1 + cost_weight * (c_a + c_b) / (2 * 252))``, no corner cutting, octile
+    heuristic; ``(cells, cost_m, expanded)``. The same float operations in the same order
+    as Rust, so the same path and cost."""
+    if not (math.isfinite(cost_weight) and cost_weight >= 0.0):
+        raise InvalidInputError(f"cost_weight must be finite and >= 0, got {cost_weight}")
+    rows, cols = len(costs), len(costs[0])
+    flat = [c for row in costs for c in row]
+    blocked = [c >= lethal for c in flat]
+    for what, (r, c) in (("start", start), ("goal", goal)):
+        if not (0 <= r < rows and 0 <= c < cols):
+            raise OutOfGridError(f"{what} cell ({r}, {c}) is outside the {rows} x {cols} grid")
+        if blocked[r * cols + c]:
+            raise OccupiedCellError(f"{what} cell ({r}, {c}) is blocked")
+    factor = [1.0 + cost_weight * s / (2.0 * MAX_FREE_COST) for s in range(511)]
+    gr, gc = goal
+
+    def h(r: int, c: int) -> float:
+        dr, dc = abs(r - gr), abs(c - gc)
+        hi, lo = (dr, dc) if dr > dc else (dc, dr)
+        return (hi - lo) + lo * SQRT_2
+
+    s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
+    best = [math.inf] * (rows * cols)
+    parent = [-1] * (rows * cols)
+    closed = [False] * (rows * cols)
+    best[s] = 0.0
+    # The payload is the cost so far, a float here (an int of steps in the binary search).
+    open_list = OpenList(h(*start), s, 0.0)  # type: ignore[arg-type]
+    expanded = 0
+    while (popped := open_list.pop()) is not None:
+        i, gi = popped
+        if closed[i]:
+            continue
+        closed[i] = True
+        expanded += 1
+        if i == t:
+            break
+        r, c = divmod(i, cols)
+        ci = flat[i]
+        for k, (dr, dc) in enumerate(MOVES):
+            nr, nc = r + dr, c + dc
+            if nr < 0 or nc < 0 or nr >= rows or nc >= cols:
+                continue
+            j = nr * cols + nc
+            if blocked[j] or closed[j]:
+                continue
+            mult = factor[ci + flat[j]]
+            if dr != 0 and dc != 0:
+                if blocked[nr * cols + c] or blocked[r * cols + nc]:
+                    continue
+                ng = gi + SQRT_2 * mult
+            else:
+                ng = gi + mult
+            if ng < best[j]:
+                best[j] = ng
+                parent[j] = k
+                open_list.push(ng + h(nr, nc), j, ng)  # type: ignore[arg-type]
+    if not closed[t]:
+        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
+    cells: list[tuple[int, int]] = [(goal[0], goal[1])]
+    cur = goal
+    while cur != start:
+        dr, dc = MOVES[parent[cur[0] * cols + cur[1]]]
+        cur = (cur[0] - dr, cur[1] - dc)
+        cells.append(cur)
+    cells.reverse()
+    return cells, best[t] * resolution, expanded

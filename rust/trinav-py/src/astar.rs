@@ -1,7 +1,7 @@
 //! Bindings of `trinav_core::search`.
 
 use crate::errors::to_py;
-use crate::grid::PyOccupancyGrid;
+use crate::grid::{PyCostGrid, PyOccupancyGrid};
 use crate::signals::detach;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
@@ -35,14 +35,8 @@ pub fn astar<'py>(
 ) -> PyResult<Found<'py>> {
     let options = options(heuristic, method, allow_corner_cutting)?;
     let path = detach(py, |cancel| grid.planner.astar_with(start, goal, options, cancel))?;
-    let flat: Vec<i64> = path
-        .cells
-        .iter()
-        .flat_map(|&(r, c)| [r as i64, c as i64])
-        .collect();
-    let cells = Array2::from_shape_vec((path.cells.len(), 2), flat).expect("two entries per cell");
     Ok((
-        cells.into_pyarray(py),
+        cell_array(py, &path.cells),
         path.cost,
         path.expanded,
         path.heuristic.name(),
@@ -64,4 +58,29 @@ pub fn search_choice(
     let options = options(heuristic, method, allow_corner_cutting)?;
     let (h, m) = py.detach(|| grid.planner.resolve(options));
     Ok((h.name(), m.name()))
+}
+
+/// Cheapest 8-connected path between cells of a cost grid for the step cost weighted by
+/// `cost_weight` (`trinav_core::search::CostPlanner`), without the GIL and interruptible
+/// by Ctrl-C; returns `(cells (n, 2) int64, cost_m, expanded)`.
+#[pyfunction]
+pub fn cost_astar<'py>(
+    py: Python<'py>,
+    grid: &PyCostGrid,
+    start: (usize, usize),
+    goal: (usize, usize),
+    cost_weight: f64,
+) -> PyResult<(Bound<'py, PyArray2<i64>>, f64, usize)> {
+    let path = detach(py, |cancel| {
+        grid.planner.astar_with(start, goal, cost_weight, cancel)
+    })?;
+    Ok((cell_array(py, &path.cells), path.cost, path.expanded))
+}
+
+/// Cells as an `(n, 2)` int64 array.
+fn cell_array<'py>(py: Python<'py>, cells: &[(usize, usize)]) -> Bound<'py, PyArray2<i64>> {
+    let flat: Vec<i64> = cells.iter().flat_map(|&(r, c)| [r as i64, c as i64]).collect();
+    Array2::from_shape_vec((cells.len(), 2), flat)
+        .expect("two entries per cell")
+        .into_pyarray(py)
 }

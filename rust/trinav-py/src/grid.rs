@@ -6,6 +6,7 @@ use crate::geometry::PyWorld;
 use numpy::ndarray::{Array2, ArrayView2};
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use trinav_core::search::{CostGrid, CostPlanner};
 use trinav_core::{OccupancyGrid, Planner};
 
 /// Row-major boolean occupancy grid (row = y index, col = x index), and the memory its
@@ -116,5 +117,71 @@ impl PyOccupancyGrid {
     fn openness(&self, py: Python<'_>) -> (u64, u64) {
         let o = py.detach(|| self.planner.openness());
         (o.free, o.edge)
+    }
+}
+
+/// Row-major `u8` cost grid (Nav2 values; blocked from `lethal` up), and the memory its
+/// searches reuse.
+#[pyclass(name = "CostGrid", module = "trinav._core", frozen)]
+pub struct PyCostGrid {
+    pub planner: CostPlanner,
+}
+
+#[pymethods]
+impl PyCostGrid {
+    /// Copies `costs` (a C-contiguous uint8 array) into the grid, once its size is checked.
+    #[new]
+    fn new(
+        costs: PyReadonlyArray2<'_, u8>,
+        resolution: f64,
+        origin: (f64, f64),
+        lethal: u8,
+    ) -> PyResult<Self> {
+        let [rows, cols] = [costs.shape()[0], costs.shape()[1]];
+        OccupancyGrid::check_size(rows, cols).map_err(to_py)?;
+        let cells = costs
+            .as_slice()
+            .map_err(|_| invalid("costs must be a C-contiguous array"))?
+            .to_vec();
+        let grid =
+            CostGrid::new(cells, rows, cols, resolution, [origin.0, origin.1], lethal).map_err(to_py)?;
+        Ok(Self {
+            planner: CostPlanner::new(grid),
+        })
+    }
+
+    #[getter]
+    fn resolution(&self) -> f64 {
+        self.planner.grid().blocked().resolution()
+    }
+    #[getter]
+    fn origin(&self) -> (f64, f64) {
+        let [x, y] = self.planner.grid().blocked().origin();
+        (x, y)
+    }
+    #[getter]
+    fn lethal(&self) -> u8 {
+        self.planner.grid().lethal()
+    }
+
+    /// The costs as a read-only `(rows, cols)` uint8 array: a view of the grid's own cells
+    /// (no copy), which keeps the grid alive.
+    fn costs<'py>(slf: &Bound<'py, Self>) -> Bound<'py, PyArray2<u8>> {
+        let grid = slf.get().planner.grid();
+        let (rows, cols) = (grid.blocked().rows(), grid.blocked().cols());
+        let view =
+            ArrayView2::from_shape((rows, cols), grid.costs()).expect("grid data has rows * cols cells");
+        // SAFETY: as `PyOccupancyGrid::occupied`: the cells live in the frozen, immutable
+        // grid, the array's base, and the array is read-only before it is handed out.
+        let array = unsafe { PyArray2::borrow_from_array(&view, slf.clone().into_any()) };
+        array.readwrite().make_nonwriteable();
+        array
+    }
+
+    /// The blocked cells as an occupancy grid (a copy, with search memory of its own).
+    fn blocked(&self) -> PyOccupancyGrid {
+        PyOccupancyGrid {
+            planner: Planner::new(self.planner.grid().blocked().clone()),
+        }
     }
 }

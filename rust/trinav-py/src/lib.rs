@@ -28,6 +28,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dwa::lookahead_point, m)?)?;
     m.add_function(wrap_pyfunction!(kinematics::wrap_angle, m)?)?;
     m.add_function(wrap_pyfunction!(astar::search_choice, m)?)?;
+    m.add_class::<grid::PyCostGrid>()?;
+    m.add("INSCRIBED_COST", trinav_core::search::INSCRIBED_COST)?;
+    m.add_function(wrap_pyfunction!(astar::cost_astar, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;
     Ok(())

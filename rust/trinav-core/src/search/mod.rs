@@ -54,6 +54,7 @@
 
 mod astar;
 mod choice;
+mod costs;
 mod estimate;
 mod jps;
 mod move_counts;
@@ -66,6 +67,7 @@ mod steps;
 mod tests;
 
 pub use choice::{Openness, EDGE_DEN, EDGE_NUM};
+pub use costs::{CostGrid, CostPath, CostPlanner, INSCRIBED_COST, MAX_FREE_COST};
 pub use options::{AStarOptions, GridPath, Heuristic, Method};
 pub use steps::MOVES;
 
