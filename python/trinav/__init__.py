@@ -35,6 +35,7 @@ from .planning.maps import GridMap, load_map, save_map
 from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import MovingCircle, World, box_polygon
 from .robot import Robot
+from .sensing.costmap import Costmap, CostmapConfig
 from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
@@ -61,6 +62,8 @@ __all__ = [
     "Episode",
     "World",
     "MovingCircle",
+    "Costmap",
+    "CostmapConfig",
     "box_polygon",
     "OccupancyGrid",
     "GridMap",

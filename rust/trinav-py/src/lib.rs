@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod astar;
+mod costmap;
 mod dwa;
 mod errors;
 mod geometry;
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<grid::PyOccupancyGrid>()?;
     m.add_class::<kinematics::PyUnicycleModel>()?;
     m.add_class::<dwa::PyDwaPlanner>()?;
+    m.add_class::<costmap::PyCostmap>()?;
     m.add("MAX_CELLS", trinav_core::grid::MAX_CELLS)?;
     m.add_function(wrap_pyfunction!(astar::astar, m)?)?;
     m.add_function(wrap_pyfunction!(dwa::lookahead_point, m)?)?;

@@ -32,7 +32,7 @@ pub struct Raster {
 /// Number of cells of `resolution` from `lo` needed to cover up to `hi`: the smallest `n`
 /// with `lo + n * resolution >= hi` as computed in floating point (so no cell starts at or
 /// beyond `hi`, as a plain `ceil((hi - lo) / resolution)` can give).
-fn cells_along(lo: f64, hi: f64, resolution: f64) -> f64 {
+pub(crate) fn cells_along(lo: f64, hi: f64, resolution: f64) -> f64 {
     let mut n = ((hi - lo) / resolution).ceil().max(1.0);
     if n > MAX_CELLS as f64 || !n.is_finite() {
         return n;
