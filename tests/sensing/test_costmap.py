@@ -1,0 +1,347 @@
+"""The layered costmap: marking and clearing, the inflation cost profile against the formula,
+the static layer against exact distances, narrow gaps kept open, Rust/twin parity on random
+scans, dropped beams, and the validation of every argument."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from circle_scan import circle_scan
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+import trinav as tn
+from trinav.sensing.costmap import INSCRIBED, LETHAL
+
+BACKENDS = ("rust", "python")
+
+
+def formula(d: float, radius: float, inflation_radius: float, cost_scaling: float) -> int:
+    """The cost of a cell centre `d` m from the nearest obstacle, as the issue states it."""
+    if d <= 0:
+        return 254
+    if d < radius:
+        return 253
+    if d <= inflation_radius:
+        return math.floor(252 * math.exp(-cost_scaling * (d - radius)))
+    return 0
+
+
+def near_step(d: float, *args: float) -> bool:
+    """Whether `d` is within rounding of a change of the formula's value."""
+    return formula(d - 1e-9, *args) != formula(d + 1e-9, *args)
+
+
+def centres(cm: tn.Costmap) -> np.ndarray:
+    rows, cols = cm.shape
+    (ox, oy), res = cm.origin, cm.resolution
+    xs, ys = ox + (np.arange(cols) + 0.5) * res, oy + (np.arange(rows) + 0.5) * res
+    return np.stack(np.meshgrid(xs, ys), axis=-1)  # (rows, cols, 2)
+
+
+def marked_at(cm: tn.Costmap, x: float, y: float) -> bool:
+    return bool(cm.obstacles[cm.world_to_cell(x, y)])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_marking_and_clearing_on_hand_made_scans(backend):
+    cm = tn.Costmap(tn.World(bounds=(0, 10, 0, 10)), 0.2, backend=backend)
+    pose = (1.025, 5.025, 0.0)
+    # Three returns straight ahead, the farthest first: marks at x = 5, 4 and 3 m.
+    for r in (4.0, 3.0, 2.0):
+        assert cm.update(pose, [r], [0.0], 8.0)
+    assert all(marked_at(cm, x, 5.025) for x in (3.025, 4.025, 5.025))
+    assert cm.obstacles.sum() == 3
+    # A return at 3.5 m clears the marks it passes (3 and 4 m), marks its endpoint, and
+    # leaves the one behind it.
+    assert cm.update(pose, [3.5], [0.0], 8.0)
+    assert [marked_at(cm, x, 5.025) for x in (3.025, 4.025, 4.525, 5.025)] == [
+        False,
+        False,
+        True,
+        True,
+    ]
+    # The same scan again changes nothing.
+    assert not cm.update(pose, [3.5], [0.0], 8.0)
+    # A miss clears up to range_max (4 m: up to x = 5.025, that cell included).
+    assert cm.update(pose, [4.0], [0.0], 4.0)
+    assert cm.obstacles.sum() == 0
+    assert np.array_equal(cm.costs, cm.static_costs)
+    # A beam sideways: the cell of (1.025, 7.025), 2 m along +y.
+    assert cm.update(pose, [2.0], [math.pi / 2], 8.0)
+    assert np.argwhere(cm.obstacles).tolist() == [list(cm.world_to_cell(1.025, 7.025))]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_clearing_never_lowers_the_static_layer(backend):
+    world = tn.World(np.array([[5.0, 5.0, 0.5]]), bounds=(0, 10, 0, 10))
+    cm = tn.Costmap(world, 0.2, backend=backend)
+    static = cm.static_costs
+    # A (false) miss straight through the known circle.
+    cm.update((2.0, 5.0, 0.0), [8.0], [0.0], 6.0)
+    assert np.array_equal(cm.costs, static)
+    assert cm.costs[cm.world_to_cell(5.0, 5.0)] == LETHAL
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_inflation_profile_of_one_mark_follows_the_formula(backend):
+    radius, config = 0.3, tn.CostmapConfig(inflation_radius=0.9, cost_scaling=3.0)
+    cm = tn.Costmap(tn.World(bounds=(0, 8, 0, 8)), radius, config, backend=backend)
+    assert cm.update((1.025, 4.025, 0.0), [3.0], [0.0], 8.0)
+    (mr, mc) = cm.world_to_cell(4.025, 4.025)
+    assert np.argwhere(cm.obstacles).tolist() == [[mr, mc]]
+    costs = cm.costs
+    seen = set()
+    for row in range(mr - 25, mr + 26):
+        for col in range(mc - 25, mc + 26):
+            d = 0.05 * math.hypot(row - mr, col - mc)  # centre to centre
+            want = formula(d, radius, 0.9, 3.0)
+            assert costs[row, col] == want, (row, col, d)
+            seen.add(want)
+    # The profile covers every regime: lethal, inscribed, the decay, zero.
+    assert {254, 253, 0} <= seen and len(seen) > 50
+
+
+def test_the_static_profile_around_a_circle_follows_the_formula():
+    radius, infl, k = 0.25, 1.0, 4.0
+    world = tn.World(np.array([[3.0, 3.0, 0.6]]), bounds=(0, 6, 0, 6))
+    cm = tn.Costmap(world, radius, tn.CostmapConfig(inflation_radius=infl, cost_scaling=k))
+    p = centres(cm)
+    d_circle = np.hypot(p[..., 0] - 3.0, p[..., 1] - 3.0) - 0.6
+    d_bounds = np.minimum.reduce([p[..., 0], 6 - p[..., 0], p[..., 1], 6 - p[..., 1]])
+    d = np.minimum(d_circle, d_bounds)
+    costs = cm.costs
+    for (row, col), dist in np.ndenumerate(d):
+        args = (float(dist), radius, infl, k)
+        assert costs[row, col] == formula(*args) or near_step(*args), (row, col, dist)
+
+
+def test_the_static_layer_is_the_cost_of_the_exact_distance():
+    world = tn.World(
+        np.array([[2.0, 2.0, 0.5], [6.1, 1.3, 0.3]]),
+        bounds=(0.0, 8.02, 0.0, 5.0),
+        polygons=[tn.box_polygon((4.0, 3.5), (1.2, 0.5), angle=0.4)],
+        boxes=np.array([[6.5, 7.2, 3.0, 4.4]]),
+        walls=np.array([[1.0, 4.2, 3.3, 3.6]]),
+    )
+    radius, config = 0.3, tn.CostmapConfig(resolution=0.05)
+    cm = tn.Costmap(world, radius, config)
+    grid = tn.OccupancyGrid.from_world(world, 0.05, 0.0)
+    assert cm.shape == grid.occupied.shape and cm.origin == grid.origin
+    d = world.distance(centres(cm).reshape(-1, 2)).reshape(cm.shape)
+    want = np.vectorize(lambda v: formula(v, radius, 0.6, 5.0), otypes=[np.uint8])(d)
+    static = cm.static_costs
+    # The wall, of zero thickness, makes the cells it crosses lethal; only cells whose
+    # closed square it meets (crossed, or touched at an edge or corner) differ from the
+    # cost of their centre's distance.
+    x1, y1, x2, y2 = 1.0, 4.2, 3.3, 3.6
+    t = np.linspace(0, 1, 20_001)
+    xs, ys = x1 + t * (x2 - x1), y1 + t * (y2 - y1)
+    crossed = {cm.world_to_cell(x, y) for x, y in zip(xs, ys)}
+    touched = {
+        (math.floor((y + ey) / 0.05), math.floor((x + ex) / 0.05))
+        for x, y in zip(xs, ys)
+        for ex in (-1e-9, 1e-9)
+        for ey in (-1e-9, 1e-9)
+    }
+    differ = {tuple(c) for c in np.argwhere(static != want).tolist()}
+    assert differ <= touched
+    assert all(static[c] == LETHAL for c in crossed)
+    # Cells whose centre is past the bounds are lethal (the last column: centres at 8.025 m).
+    assert (static[:, -1] == LETHAL).all() and d[0, -1] < 0
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.3, math.pi / 4, 1.1, math.pi / 2, 2.5])
+def test_a_gap_of_two_radii_and_a_tenth_keeps_a_passable_band(angle):
+    radius = 0.3
+    cm_ok = gap_costmap(angle, 2 * radius + 0.1, radius)
+    cm_shut = gap_costmap(angle, 2 * radius - 0.05, radius)
+    for cm, want in ((cm_ok, True), (cm_shut, False)):
+        free, s, n = gap_cells(cm, angle)
+        inside = free & (np.abs(n) < 2 * radius) & (np.abs(s) < 2.0)
+        labels, count = ndimage.label(inside)  # 4-connected
+        through = any(
+            ((labels == k) & (s < -1.5)).any() and ((labels == k) & (s > 1.5)).any()
+            for k in range(1, count + 1)
+        )
+        assert through == want, (angle, want)
+
+
+def gap_costmap(angle: float, gap: float, radius: float) -> tn.Costmap:
+    """Two 5 x 1 m boxes along direction `angle` through (5, 5), `gap` m apart."""
+    u = np.array([math.cos(angle), math.sin(angle)])
+    nrm = np.array([-u[1], u[0]])
+    boxes = [
+        tn.box_polygon(
+            tuple(np.array([5.0, 5.0]) + side * (gap / 2 + 0.5) * nrm), (5.0, 1.0), angle
+        )
+        for side in (-1, 1)
+    ]
+    world = tn.World(None, bounds=(0, 10, 0, 10), polygons=boxes)
+    return tn.Costmap(world, radius)
+
+
+def gap_cells(cm: tn.Costmap, angle: float):
+    """Cells below INSCRIBED, and each centre's coordinates along and across the gap."""
+    p = centres(cm) - 5.0
+    s = p[..., 0] * math.cos(angle) + p[..., 1] * math.sin(angle)
+    n = -p[..., 0] * math.sin(angle) + p[..., 1] * math.cos(angle)
+    return cm.costs < INSCRIBED, s, n
+
+
+CIRCLES = st.lists(
+    st.tuples(st.floats(0.5, 5.5), st.floats(0.5, 4.5), st.floats(0.05, 0.6)),
+    min_size=1,
+    max_size=8,
+)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    circles=CIRCLES,
+    known=st.integers(0, 8),
+    poses=st.lists(
+        st.tuples(st.floats(0.0, 6.0), st.floats(0.0, 5.0), st.floats(-4.0, 4.0)),
+        min_size=1,
+        max_size=4,
+    ),
+    beams=st.integers(1, 120),
+    seed=st.integers(0, 2**32 - 1),
+    obstacle_range=st.one_of(st.none(), st.floats(0.5, 4.0)),
+)
+def test_rust_and_the_twin_agree_on_random_scans(
+    circles, known, poses, beams, seed, obstacle_range
+):
+    rng = np.random.default_rng(seed)
+    truth = np.array(circles)
+    bounds = (0.0, 6.0, 0.0, 5.0)
+    world = tn.World(truth[:known], bounds=bounds)
+    config = tn.CostmapConfig(
+        resolution=0.1, inflation_radius=0.5, cost_scaling=4.0, obstacle_range=obstacle_range
+    )
+    maps = [tn.Costmap(world, 0.2, config, backend=b) for b in BACKENDS]
+    assert np.array_equal(maps[0].static_costs, maps[1].static_costs)
+    angles = np.sort(rng.uniform(-math.pi, math.pi, beams))
+    for pose in poses:
+        ranges = circle_scan(truth, bounds, pose, angles, 3.0)
+        ranges[rng.random(beams) < 0.1] = np.nan
+        ranges += rng.normal(0, 0.02, beams)
+        ranges = np.abs(ranges)
+        flags = [m.update(pose, ranges, angles, 3.0) for m in maps]
+        assert flags[0] == flags[1]
+        assert np.array_equal(maps[0].obstacles, maps[1].obstacles)
+        assert np.array_equal(maps[0].costs, maps[1].costs)
+    assert np.array_equal(maps[0].sensed_points(), maps[1].sensed_points())
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_dropped_beams_are_skipped(backend):
+    world = tn.World(np.array([[4.0, 4.0, 0.5]]), bounds=(0, 8, 0, 8))
+    angles = np.arange(90) * 2 * math.pi / 90
+    ranges = circle_scan(
+        np.array([[4.0, 4.0, 0.5], [2.0, 6.0, 0.3]]), world.bounds, (2, 2, 0), angles, 5.0
+    )
+    dropped = ranges.copy()
+    dropped[::3] = np.nan
+    dropped[1::7] = np.inf
+    a = tn.Costmap(world, 0.2, backend=backend)
+    b = tn.Costmap(world, 0.2, backend=backend)
+    a.update((2, 2, 0), dropped, angles, 5.0)
+    keep = np.isfinite(dropped)
+    b.update((2, 2, 0), ranges[keep], angles[keep], 5.0)
+    assert np.array_equal(a.obstacles, b.obstacles) and np.array_equal(a.costs, b.costs)
+    c = tn.Costmap(world, 0.2, backend=backend)
+    assert not c.update((2, 2, 0), np.full(90, np.nan), angles, 5.0)
+    assert c.obstacles.sum() == 0
+
+
+def test_sensed_points_are_what_the_map_lacks():
+    known = np.array([[3.0, 3.0, 0.5]])
+    unknown = np.array([[6.0, 5.0, 0.4]])
+    world = tn.World(known, bounds=(0, 9, 0, 8))
+    cm = tn.Costmap(world, 0.25)
+    angles = np.arange(720) * 2 * math.pi / 720
+    pose = (4.5, 2.0, 0.3)
+    ranges = circle_scan(np.vstack([known, unknown]), world.bounds, pose, angles, 20.0)
+    cm.update(pose, ranges, angles, 20.0)
+    pts = cm.sensed_points()
+    half_diag = cm.resolution * math.sqrt(0.5)
+    # Each one is a cell centre next to some surface, and none is inside the map's obstacles.
+    truth = tn.World(np.vstack([known, unknown]), bounds=world.bounds)
+    assert (np.abs(truth.distance(pts)) <= half_diag + 1e-9).all()
+    assert (world.distance(pts) > 0).all()
+    # The unknown circle's visible side is there, about half its circumference in cells.
+    near_unknown = np.abs(np.hypot(pts[:, 0] - 6.0, pts[:, 1] - 5.0) - 0.4) <= half_diag
+    assert near_unknown.sum() >= 0.4 * math.pi * 0.4 / cm.resolution
+    # lethal(): the cells at or above the threshold, same resolution and origin.
+    grid = cm.lethal()
+    assert grid.resolution == cm.resolution and grid.origin == cm.origin
+    assert np.array_equal(grid.occupied, cm.costs >= INSCRIBED)
+    assert np.array_equal(cm.lethal(LETHAL).occupied, cm.costs == LETHAL)
+
+
+def test_the_costs_are_a_read_only_copy():
+    cm = tn.Costmap(tn.World(bounds=(0, 2, 0, 2)), 0.2)
+    costs = cm.costs
+    assert costs.dtype == np.uint8 and not costs.flags.writeable
+    with pytest.raises(ValueError):
+        costs[0, 0] = 0
+    assert cm.obstacles.dtype == np.bool_
+    assert cm.shape == (40, 40) and cm.world_to_cell(0.07, 1.99) == (39, 1)
+    assert cm.cell_center(39, 1) == pytest.approx((0.075, 1.975))
+    assert (tn.Costmap.LETHAL, tn.Costmap.INSCRIBED) == (LETHAL, INSCRIBED) == (254, 253)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda cm: cm.update((1.0, np.nan, 0.0), [1.0], [0.0], 5.0), "pose y"),
+        (lambda cm: cm.update((1.0, 1.0), [1.0], [0.0], 5.0), "pose"),
+        (lambda cm: cm.update((1.0, 1.0, 0.0), [1.0, 2.0], [0.0], 5.0), "ranges"),
+        (lambda cm: cm.update((1.0, 1.0, 0.0), [-1.0], [0.0], 5.0), "range 0"),
+        (lambda cm: cm.update((1.0, 1.0, 0.0), [1.0], [np.inf], 5.0), "angles"),
+        (lambda cm: cm.update((1.0, 1.0, 0.0), [1.0], [0.0], 0.0), "range_max"),
+        (lambda cm: cm.update((1.0, 1.0, 0.0), [1.0], [0.0], np.nan), "range_max"),
+        (lambda cm: cm.update((2e9, 1.0, 0.0), [1.0], [0.0], 5.0), "pose x"),
+        (lambda cm: cm.update((1.0, 1.0, 0.0), ["a"], [0.0], 5.0), "ranges"),
+        (lambda cm: cm.lethal(0), "threshold"),
+        (lambda cm: cm.lethal(1.5), "threshold"),
+        (lambda cm: cm.world_to_cell(5.0, 1.0), "outside"),
+        (lambda cm: cm.cell_center(0, 400), "outside"),
+    ],
+)
+def test_bad_calls_are_refused_naming_the_value(backend, call, match):
+    cm = tn.Costmap(tn.World(bounds=(0, 4, 0, 4)), 0.2, backend=backend)
+    before = cm.costs
+    with pytest.raises(tn.TrinavError, match=match):
+        call(cm)
+    assert np.array_equal(cm.costs, before)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: tn.CostmapConfig(resolution=0.0), "resolution"),
+        (lambda: tn.CostmapConfig(inflation_radius=-0.1), "inflation_radius"),
+        (lambda: tn.CostmapConfig(cost_scaling=np.nan), "cost_scaling"),
+        (lambda: tn.CostmapConfig(obstacle_range=0.0), "obstacle_range"),
+        (lambda: tn.Costmap(tn.World(), -0.2), "radius"),
+        (lambda: tn.Costmap("map", 0.2), "world"),
+        (lambda: tn.Costmap(tn.World(), 0.2, config={"resolution": 0.1}), "config"),
+        (lambda: tn.Costmap(tn.World(), 0.2, backend="c"), "backend"),
+        (lambda: tn.Costmap(tn.World(), 0.2, tn.CostmapConfig(resolution=1e-4)), "cells"),
+        (
+            lambda: tn.Costmap(
+                tn.World(), 0.2, tn.CostmapConfig(resolution=1e-4), backend="python"
+            ),
+            "cells",
+        ),
+    ],
+)
+def test_bad_construction_is_refused_naming_the_value(make, match):
+    with pytest.raises(tn.InvalidInputError, match=match):
+        make()
