@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     "CostGrid",
+    "Costmap",
     "INSCRIBED_COST",
     "cost_astar",
     "DwaPlanner",
@@ -106,6 +107,40 @@ class CostGrid:
 def cost_astar(
     grid: CostGrid, start: tuple[int, int], goal: tuple[int, int], cost_weight: float
 ) -> tuple[NDArray[np.int64], float, int]: ...
+
+@final
+class Costmap:
+    def __new__(
+        cls,
+        world: World,
+        radius: float,
+        resolution: float,
+        inflation_radius: float,
+        cost_scaling: float,
+        obstacle_range: float | None = None,
+    ) -> Costmap: ...
+    def update(
+        self,
+        pose: tuple[float, float, float],
+        ranges: NDArray[np.float64],
+        angles: NDArray[np.float64],
+        range_max: float,
+    ) -> bool: ...
+    def rebuild(self) -> bool: ...
+    def costs(self) -> NDArray[np.uint8]: ...
+    def static_costs(self) -> NDArray[np.uint8]: ...
+    def obstacle_costs(self) -> NDArray[np.uint8]: ...
+    def obstacles(self) -> NDArray[np.bool_]: ...
+    @property
+    def rows(self) -> int: ...
+    @property
+    def cols(self) -> int: ...
+    @property
+    def resolution(self) -> float: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def radius(self) -> float: ...
 
 @final
 class UnicycleModel:
