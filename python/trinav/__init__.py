@@ -35,6 +35,7 @@ from .planning.maps import GridMap, load_map, save_map
 from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import MovingCircle, World, box_polygon
 from .robot import Robot
+from .sensing.lidar import Lidar
 from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
@@ -52,6 +53,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "Lidar",
     "__version__",
     "Robot",
     "Architecture",

@@ -22,6 +22,9 @@ __all__ = [
     "search_choice",
     "segment_is_free",
     "simplify_cells",
+    "MAX_BEAMS",
+    "lidar_angles",
+    "lidar_scan",
 ]
 
 __version__: str
@@ -141,3 +144,16 @@ def simplify_cells(
     grid: OccupancyGrid, cells: NDArray[np.int64], epsilon: float
 ) -> NDArray[np.int64]: ...
 def segment_is_free(grid: OccupancyGrid, a: tuple[int, int], b: tuple[int, int]) -> bool: ...
+
+# sensing: the lidar
+MAX_BEAMS: int
+
+def lidar_scan(
+    world: World,
+    pose: tuple[float, float, float],
+    beams: int,
+    range_max: float,
+    fov: float,
+    movers: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]: ...
+def lidar_angles(beams: int, range_max: float, fov: float) -> NDArray[np.float64]: ...

@@ -1,2 +1,6 @@
 """Sensing: what the robot measures of the world (a lidar) and the map it builds from it
 (a layered costmap)."""
+
+from .lidar import Lidar
+
+__all__ = ["Lidar"]

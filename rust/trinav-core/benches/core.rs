@@ -357,12 +357,45 @@ fn bench_shapes(c: &mut Criterion) {
     group.finish();
 }
 
+/// A 360-beam, 8 m full-circle lidar scan among n random circles (radius 0.1 to 0.4 m) in a
+/// 20 m square, from 64 free poses in turn; `benches/bench_lidar.py` compares it with
+/// NumPy and IR-SIM.
+fn bench_lidar(c: &mut Criterion) {
+    use trinav_core::sensing::lidar::Lidar;
+    let mut group = c.benchmark_group("lidar-360");
+    let lidar = Lidar::new(360, 8.0, std::f64::consts::TAU).expect("lidar");
+    for n in [100usize, 400] {
+        let mut rnd = lcg(3);
+        let circles: Vec<[f64; 3]> = (0..n)
+            .map(|_| [rnd() * 20.0, rnd() * 20.0, 0.1 + 0.3 * rnd()])
+            .collect();
+        let world = World::new(&circles, Bounds::new(0.0, 20.0, 0.0, 20.0).expect("bounds")).expect("world");
+        let poses: Vec<[f64; 3]> = std::iter::repeat_with(|| [rnd() * 20.0, rnd() * 20.0, rnd() * 6.0])
+            .filter(|p| world.distance(Point2::new(p[0], p[1])) > 0.0)
+            .take(64)
+            .collect();
+        let mut out = vec![0.0; 360];
+        let mut k = 0;
+        group.bench_function(format!("circles-{n}"), |b| {
+            b.iter(|| {
+                k = (k + 1) % poses.len();
+                lidar
+                    .scan(&world, black_box(poses[k]), &[], &mut out, &Never)
+                    .expect("scan");
+                out[0]
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_astar,
     bench_rollout,
     bench_dwa,
     bench_geometry,
-    bench_shapes
+    bench_shapes,
+    bench_lidar
 );
 criterion_main!(benches);

@@ -16,6 +16,7 @@ pub mod grid;
 pub mod kinematics;
 pub mod limits;
 pub mod search;
+pub mod sensing;
 pub mod simplify;
 #[cfg(test)]
 mod test_rng;

@@ -12,6 +12,7 @@ mod errors;
 mod geometry;
 mod grid;
 mod kinematics;
+mod sensing;
 mod signals;
 mod simplify;
 
@@ -30,5 +31,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(astar::search_choice, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::simplify_cells, m)?)?;
     m.add_function(wrap_pyfunction!(simplify::segment_is_free, m)?)?;
+    m.add("MAX_BEAMS", trinav_core::limits::MAX_BEAMS)?;
+    m.add_function(wrap_pyfunction!(sensing::lidar_scan, m)?)?;
+    m.add_function(wrap_pyfunction!(sensing::lidar_angles, m)?)?;
     Ok(())
 }

@@ -40,9 +40,9 @@
 //! assert!((world.distance(Point2::new(0.0, 2.5)) - 0.5).abs() < 1e-12); // the wall
 //! ```
 
-mod index;
+pub(crate) mod index;
 pub mod raster;
-mod shapes;
+pub(crate) mod shapes;
 mod tree;
 
 pub use index::{max_cells, CELL_CAP, EMBED_LIMIT, ITEM_BUDGET};
@@ -374,6 +374,11 @@ impl World {
             counts: [circles.len(), polygon_sizes.len(), boxes.len(), walls.len()],
             index,
         })
+    }
+
+    /// The broad phase and the shapes, for queries that live elsewhere (the lidar).
+    pub(crate) fn parts(&self) -> (&Index, &Shapes) {
+        (&self.index, &self.shapes)
     }
 
     /// The map bounds.
