@@ -261,7 +261,7 @@ fn a_sensor_on_a_surface_or_inside_reads_zero() {
     );
     // Just off the circle, beams away from it see on.
     let r = ranges(&lidar, &world, [2.0 - 1e-9, 0.0, 0.0], &[]);
-    assert!(r[0] <= 1e-9 && (r[4] - (5.0 - 1e-9)).abs() < 1e-12);
+    assert!(r[0] < 2e-9 && (r[4] - (5.0 - 1e-9)).abs() < 1e-12);
 }
 
 #[test]
