@@ -2,5 +2,6 @@
 (a layered costmap)."""
 
 from .costmap import Costmap, CostmapConfig
+from .lidar import Lidar
 
-__all__ = ["Costmap", "CostmapConfig"]
+__all__ = ["Costmap", "CostmapConfig", "Lidar"]

@@ -1,3 +1,5 @@
-//! Sensing: what the robot measures of the world and the map it keeps from it.
+//! Sensing: what the robot measures of the true world (lidar ranges) and the map it keeps
+//! from it (a layered costmap).
 
 pub mod costmap;
+pub mod lidar;
