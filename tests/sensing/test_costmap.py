@@ -345,3 +345,36 @@ def test_bad_calls_are_refused_naming_the_value(backend, call, match):
 def test_bad_construction_is_refused_naming_the_value(make, match):
     with pytest.raises(tn.InvalidInputError, match=match):
         make()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("angle", [0.0, 0.4, math.pi / 4])
+def test_returns_from_what_the_map_shows_mark_nothing(backend, angle):
+    # Scans of known obstacles from both sides of a narrow known gap: the map explains every
+    # return, so no cell is marked and the gap's costs stay the static layer's.
+    world = tn.World(
+        None,
+        bounds=(0, 10, 0, 10),
+        polygons=[
+            tn.box_polygon(
+                tuple(
+                    np.array([5.0, 5.0]) + s * 0.85 * np.array([-math.sin(angle), math.cos(angle)])
+                ),
+                (5.0, 1.0),
+                angle,
+            )
+            for s in (-1, 1)
+        ],
+    )
+    cm = tn.Costmap(world, 0.3, backend=backend)
+    lidar = tn.Lidar(beams=720)
+    static = cm.static_costs
+    u = np.array([math.cos(angle), math.sin(angle)])
+    for side in (-1.0, 1.0):
+        for along in (-3.0, 0.0, 3.0):
+            x, y = 5.0 + along * u - side * 1.5 * np.array([-u[1], u[0]])
+            ranges = lidar.scan(world, (x, y, 0.3))
+            assert (ranges < lidar.range_max).any()
+            cm.update((x, y, 0.3), ranges, lidar.angles(), lidar.range_max)
+    assert not cm.obstacles.any() and len(cm.sensed_points()) == 0
+    assert np.array_equal(cm.costs, static)

@@ -186,9 +186,11 @@ def _run(args: argparse.Namespace) -> int:
     sc = _scenario(args.scenario, args.start, args.goal)
     robot = _robot(args, sc)
     settings: dict[str, Any] = {}
-    for name in ("timeout", "resolution"):
+    for name in ("timeout", "resolution", "replan_period"):
         if getattr(args, name) is not None:
             settings[name] = getattr(args, name)
+    if args.map_only:
+        settings["sensor"] = None
     plant = PlantConfig(velocity_noise_std=args.noise, slip_fraction=args.slip)
     config = NavConfig(
         architecture=args.architecture, robot=robot, seed=args.seed, plant=plant, **settings
@@ -253,6 +255,8 @@ def _compare(args: argparse.Namespace) -> int:
         overrides["timeout"] = args.timeout
     if args.progress_timeout is not None:
         overrides["progress_timeout"] = args.progress_timeout
+    if args.map_only:
+        overrides["sensor"] = None
     archs = tuple(args.architectures)
     print(
         f"trinav {__version__}: {what}: {len(scs)} scenarios x {len(archs)} architectures "
@@ -377,7 +381,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--timeout", type=float, default=None, help="simulated time limit (s; default 120)"
     )
     r.add_argument(
-        "--resolution", type=float, default=None, help="A* grid cell size (m; default 0.25)"
+        "--resolution",
+        type=float,
+        default=None,
+        help="A* grid cell size with --map-only (m; default 0.25)",
+    )
+    r.add_argument(
+        "--map-only",
+        action="store_true",
+        help="no lidar: the planners see the scenario's map alone (obstacles it lacks hit)",
+    )
+    r.add_argument(
+        "--replan-period",
+        type=float,
+        default=None,
+        help="also replan every this many seconds (s; default: only when the path is blocked)",
     )
     r.add_argument("--noise", type=float, default=0.0, help="wheel ground-speed noise std (m/s)")
     r.add_argument("--slip", type=float, default=0.0, help="largest wheel slip fraction (0 .. 1)")
@@ -446,6 +464,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--radius", type=float, default=None, help="robot radius (m; default 0.3)")
     c.add_argument("--timeout", type=float, default=None, help="run timeout (s)")
     c.add_argument("--progress-timeout", type=float, default=None, help="no-progress timeout (s)")
+    c.add_argument(
+        "--map-only", action="store_true", help="no lidar: the planners see the map alone"
+    )
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
     c.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -171,7 +171,7 @@ Record = dict[str, Any]
 
 
 #: Kinds of scenario the tables count apart, by the prefix of the generators' names.
-SCENARIO_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "other")
+SCENARIO_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "unmapped", "other")
 
 
 def scenario_kind(name: str) -> str:

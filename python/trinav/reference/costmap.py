@@ -132,6 +132,8 @@ class Costmap:
         ys = ymin + (np.arange(self.rows) + 0.5) * res
         pts = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
         dist = np.asarray(world.distance(pts)).reshape(self.rows, self.cols)
+        # A return from a cell the map explains marks nothing (see the core's `known`).
+        self._known = dist <= res * math.sqrt(0.5)
         self._static = np.array(
             [[self._cost(float(d)) for d in row] for row in dist], dtype=np.uint8
         ).reshape(self.rows, self.cols)
@@ -160,6 +162,7 @@ class Costmap:
                 xa, xb = ox + float(col) * res, ox + float(col + 1) * res
                 if clip((x1, y1), (x2, y2), (xa, xb, ya, yb)) is not None:
                     self._static[row, col] = LETHAL
+                    self._known[row, col] = True
 
     def _extent(self) -> tuple[float, float, float, float]:
         ox, oy = self.origin
@@ -203,7 +206,7 @@ class Costmap:
                 at_first, at_last = k == 0, k == len(line) - 1
                 if (not at_first or start_clipped) and (not at_last or clear_last):
                     self._marked[cell] = False
-            if hit and r < self._obstacle_range and not end_clipped:
+            if hit and r < self._obstacle_range and not end_clipped and not self._known[last]:
                 endpoints.append(last)
         for cell in endpoints:
             self._marked[cell] = True

@@ -69,9 +69,11 @@ class Costmap:
       Bresenham line of each beam, the marks strictly between the sensor's cell and the
       endpoint's cell (the endpoint's cell too for a miss, ``range >= range_max``), then
       marks the endpoint cell of every beam that hit (``range < range_max``, and closer
-      than ``obstacle_range``). Beams are clipped to the map first (what lies outside is
-      ignored); NaN or infinite ranges (dropped beams) are skipped. Its distances are
-      between cell centres.
+      than ``obstacle_range``), unless the prior map explains that cell (a known obstacle
+      within half a cell diagonal of its centre, or a known wall through it): the map's
+      exact distances decide there, and a mark would narrow a known gap by up to a cell.
+      Beams are clipped to the map first (what lies outside is ignored); NaN or infinite
+      ranges (dropped beams) are skipped. Its distances are between cell centres.
     * Master cost: the larger of the two layers' costs. An update recomputes it only
       within the inflation reach of the cells whose mark changed.
 
@@ -204,7 +206,8 @@ class Costmap:
 
     def sensed_points(self) -> NDArray[np.float64]:
         """``(k, 2)`` centres (m) of the marked obstacle-layer cells that are not
-        :data:`LETHAL` in the static layer: what the prior map lacks (row-major order)."""
+        :data:`LETHAL` in the static layer: what the prior map lacks (row-major order; no
+        cell the map explains is ever marked)."""
         cells = np.argwhere(self._impl.obstacles() & ~self._static_lethal)
         ox, oy = self._origin
         return np.column_stack(

@@ -35,9 +35,12 @@ from ..control.pid import VelocityController, VelocityControllerConfig
 from ..control.tracker import PursuitConfig, pure_pursuit
 from ..errors import InvalidInputError, NoPathError
 from ..planning.astar import astar
-from ..planning.grid import OccupancyGrid
+from ..planning.grid import CostGrid, OccupancyGrid
 from ..planning.simplify import simplify_path
+from ..planning.world import World
 from ..robot import Robot
+from ..sensing.costmap import INSCRIBED, Costmap, CostmapConfig
+from ..sensing.lidar import Lidar
 from . import metrics
 from .architecture import ARCHITECTURES, Architecture, Outcome
 from .plant import DifferentialDrive, PlantConfig
@@ -58,7 +61,7 @@ _POSITIVE = (
     "progress_distance",
     "replan_distance",
 )
-_NON_NEGATIVE = ("inflation_margin",)
+_NON_NEGATIVE = ("inflation_margin", "cost_weight", "replan_period", "obstacle_refresh")
 #: Sub-configurations and their types.
 _PARTS: dict[str, type] = {
     "dwa": DWAConfig,
@@ -66,7 +69,11 @@ _PARTS: dict[str, type] = {
     "pid": VelocityControllerConfig,
     "plant": PlantConfig,
     "pursuit": PursuitConfig,
+    "costmap": CostmapConfig,
 }
+#: Distance (m) from the robot's edge within which a newly sensed obstacle reaches the local
+#: planners at once (farther ones within ``NavConfig.obstacle_refresh``).
+NEAR = 0.5
 #: Longest run (s) and most control steps a configuration may ask for.
 MAX_TIMEOUT = 86_400.0
 MAX_STEPS = 10_000_000
@@ -96,8 +103,29 @@ class NavConfig:
     planner (the DWA), which checks the exact footprint, decides what it can drive; the
     ``astar`` architecture (pure pursuit, no local check) has no such guard."""
     resolution: float = 0.25
-    """A* grid cell size (m) in a World of shapes; a scenario made from a grid map is
-    planned on the map's own cells (its resolution and origin)."""
+    """A* grid cell size (m) without a sensor, in a World of shapes; a scenario made from a
+    grid map is planned on the map's own cells (its resolution and origin). With a sensor
+    A* plans on the costmap (its own resolution, :attr:`costmap`)."""
+    sensor: Lidar | None = field(default_factory=Lidar)
+    """The robot's lidar, scanning the truth at `planning_rate`. Its returns mark and clear
+    a layered costmap that the global planner plans on, that the global path is checked
+    against (replanned when blocked) and whose obstacles the map lacks the DWA and MPC
+    avoid. None: the map only (no scans; the planners see ``scenario.world`` alone, A*
+    plans on the map inflated by `inflation_margin`)."""
+    costmap: CostmapConfig = field(default_factory=CostmapConfig)
+    """Costmap tuning (resolution, inflation radius, cost scaling); with a sensor. Its
+    inscribed radius is the robot's (:attr:`Robot.inscribed_radius`)."""
+    cost_weight: float = 2.0
+    """Weight of the costmap's cost in A*'s step cost (with a sensor): a step costs its
+    length times ``1 + cost_weight * cost / 252``, so paths keep clearance where there is
+    room and still take any gap the robot fits in."""
+    replan_period: float = 0.0
+    """Replan every this many seconds (s) as well as when the costmap blocks the path;
+    0: only when blocked (or stuck, or strayed)."""
+    obstacle_refresh: float = 0.5
+    """Seconds (s) between refreshes of what the local planners avoid and checks of the
+    path against the costmap, while the costmap changes; a cell marked within
+    :data:`NEAR` m of the robot's edge that they lack refreshes them at once."""
     planning_rate: float = 10.0
     """Rate (Hz) of the planning layers (DWA, MPC, replanning checks)."""
     control_rate: float = 50.0
@@ -167,6 +195,10 @@ class NavConfig:
             or self.seed < 0
         ):
             raise InvalidInputError(f"seed must be an integer >= 0, got {short(self.seed)}")
+        if self.sensor is not None and not isinstance(self.sensor, Lidar):
+            raise InvalidInputError(
+                f"sensor must be a trinav.Lidar or None, got {short(self.sensor)}"
+            )
         for name, kind in _PARTS.items():
             value = getattr(self, name)
             if value is None and name in ("mpc", "pid"):
@@ -290,10 +322,31 @@ class Episode:
         gm = scenario.grid_map
         self.resolution = gm.resolution if gm is not None else cfg.resolution
         """A* grid cell size (m) of this run."""
-        self.grid = OccupancyGrid.from_world(scenario.world, self.resolution, self.inflation)
+        self.lidar: Lidar | None = cfg.sensor
+        self.costmap: Costmap | None = None
+        self.grid: OccupancyGrid
+        """What A* plans on without a sensor; with one, the costmap's lethal cells (what
+        the path is simplified and checked on), updated at each replan."""
+        if self.lidar is None:
+            self.grid = OccupancyGrid.from_world(scenario.world, self.resolution, self.inflation)
+        else:
+            self.costmap = Costmap(scenario.world, robot.inscribed_radius, cfg.costmap)
+            self.resolution = self.costmap.resolution
+            self.grid = self.costmap.lethal(INSCRIBED)
+        self.local_world: World = scenario.world
+        """What the DWA and MPC avoid: the map, and the obstacles the sensor found that the
+        map lacks (circles covering their costmap cells)."""
         self.timings: dict[str, list[float]] = {
-            k: [] for k in ("astar", "dwa", "mpc", "pid", "plant")
+            k: [] for k in ("sense", "astar", "dwa", "mpc", "pid", "plant")
         }
+        self.beams = self.lidar.beams if self.lidar is not None else 0
+        self.scan_times: list[float] = []
+        self.scans: list[NDArray[np.float64]] = []
+        self.scan_poses: list[NDArray[np.float64]] = []
+        self.replan_log: list[tuple[float, str]] = []
+        self.paths: list[tuple[float, NDArray[np.float64]]] = []
+        self.last_plan = 0.0
+        self.refreshed, self.pending = 0.0, False
         self.raw_path = np.zeros((0, 2))
         self.path = np.zeros((0, 2))
         self.replans = self.recoveries = 0
@@ -310,26 +363,122 @@ class Episode:
 
     def plan_global(self, start: tuple[float, float]) -> tuple[NDArray, NDArray]:
         """A* from `start` (snapped to a free cell), simplified; the drivable polyline runs
-        from `start` itself to the goal itself, not between cell centres."""
+        from `start` itself to the goal itself, not between cell centres. With a sensor on
+        the costmap's costs (simplified on its lethal cells), else on :attr:`grid`."""
         t0 = time.perf_counter()
-        raw = astar(self.grid, start, self.scenario.goal, snap=True)
+        if self.costmap is None:
+            raw = astar(self.grid, start, self.scenario.goal, snap=True)
+        else:
+            cm = self.costmap
+            costs = CostGrid(cm.costs, cm.resolution, cm.origin)
+            self.grid = costs.blocked()
+            raw = astar(
+                costs, start, self.scenario.goal, cost_weight=self.cfg.cost_weight, snap=True
+            )
         short = simplify_path(raw, self.grid)
         self.timings["astar"].append(time.perf_counter() - t0)
         return raw.points, np.vstack([start, short.points[1:-1], self.scenario.goal])
 
-    def replan(self) -> bool:
-        """Plans again from the current pose; False (keeping the old path) if that fails."""
+    def replan(self, t: float, reason: str) -> bool:
+        """Plans again from the current pose at time `t` (s) for `reason` (logged); False
+        (keeping the old path) if that fails."""
+        self.last_plan = t
         try:
             self.raw_path, self.path = self.plan_global(
                 (float(self.state[0]), float(self.state[1]))
             )
         except NoPathError:
+            self.replan_log.append((t, f"{reason}: no path"))
             return False  # the progress checker decides what happens next
         self.replans += 1
+        self.replan_log.append((t, reason))
+        self.paths.append((t, self.path))
         return True
+
+    def sense(self, t: float) -> bool:
+        """Scan the truth at time `t` (s) and update the costmap. While it changes, the local
+        planners' world follows every ``obstacle_refresh`` seconds, or at once when a cell
+        they lack is marked near the robot. Returns whether that world was refreshed (and
+        the path should be checked against the costmap)."""
+        assert self.lidar is not None and self.costmap is not None
+        t0 = time.perf_counter()
+        pose = self.state[:3].copy()
+        ranges = self.lidar.scan(self.scenario.truth, pose, t, self.scenario.movers)
+        angles = self.lidar.angles()
+        self.pending |= self.costmap.update(pose, ranges, angles, self.lidar.range_max)
+        refresh = self.pending and (
+            t - self.refreshed >= self.cfg.obstacle_refresh or self.new_nearby()
+        )
+        if refresh:
+            self.local_world = self.sensed_world()
+            self.refreshed, self.pending = t, False
+        self.timings["sense"].append(time.perf_counter() - t0)
+        self.scan_times.append(t)
+        self.scans.append(ranges)
+        self.scan_poses.append(pose)
+        return refresh
+
+    def new_nearby(self) -> bool:
+        """Whether the costmap marks a cell within :data:`NEAR` m of the robot's edge that
+        the local planners' world lacks."""
+        assert self.costmap is not None
+        cm, res = self.costmap, self.costmap.resolution
+        reach = self.robot.radius + NEAR
+        (ox, oy), (rows, cols) = cm.origin, cm.shape
+        x, y = float(self.state[0]), float(self.state[1])
+        c0, c1 = (int(np.clip(math.floor((v - ox) / res), 0, cols)) for v in (x - reach, x + reach))
+        r0, r1 = (int(np.clip(math.floor((v - oy) / res), 0, rows)) for v in (y - reach, y + reach))
+        r, c = np.nonzero(cm.obstacles[r0 : r1 + 1, c0 : c1 + 1])
+        if not len(r):
+            return False
+        pts = np.column_stack([ox + (c0 + c + 0.5) * res, oy + (r0 + r + 0.5) * res])
+        cover = res * math.sqrt(0.5)
+        fresh = np.atleast_1d(self.local_world.distance(pts)) > -0.5 * cover
+        return bool(
+            fresh.any() and (np.atleast_1d(self.scenario.world.distance(pts[fresh])) > cover).any()
+        )
+
+    def sensed_world(self) -> World:
+        """The map with a circle over each costmap cell the sensor marked (cells the map
+        explains are never marked)."""
+        assert self.costmap is not None
+        world = self.scenario.world
+        pts = self.costmap.sensed_points()
+        cover = self.costmap.resolution * math.sqrt(0.5)  # the cell's half diagonal
+        if not len(pts):
+            return world
+        return world.with_shapes(np.column_stack([pts, np.full(len(pts), cover)]))
+
+    def path_blocked(self) -> bool:
+        """Whether the rest of the global path (from the robot's nearest point on, past the
+        robot's own cells) crosses a costmap cell the robot cannot enter."""
+        assert self.costmap is not None
+        path = self.path
+        if len(path) < 2:
+            return False
+        rest = _remaining(self.state, path)
+        res = self.costmap.resolution
+        seg = np.diff(rest, axis=0)
+        lengths = np.hypot(seg[:, 0], seg[:, 1])
+        pts = [rest[:1]]
+        for a, d, n in zip(rest[:-1], seg, np.ceil(lengths / (0.5 * res)).astype(int)):
+            if n > 0:
+                pts.append(a + np.outer(np.arange(1, n + 1) / n, d))
+        samples = np.concatenate(pts)
+        near = np.hypot(*(samples - self.state[:2]).T) <= self.robot.radius + res
+        samples = samples[~near]
+        if not len(samples):
+            return False
+        costs = self.costmap.costs
+        ox, oy = self.costmap.origin
+        cols = np.clip(np.floor((samples[:, 0] - ox) / res).astype(np.int64), 0, costs.shape[1] - 1)
+        rows = np.clip(np.floor((samples[:, 1] - oy) / res).astype(np.int64), 0, costs.shape[0] - 1)
+        return bool((costs[rows, cols] >= INSCRIBED).any())
 
     def run(self) -> NavResult:
         cfg, goal = self.cfg, self.scenario.goal
+        if self.lidar is not None:
+            self.sense(0.0)  # look around before planning
         # Every architecture plans once: the A* length is the yardstick of the path length
         # ratio; only those with a global path drive along it.
         try:
@@ -341,6 +490,7 @@ class Episode:
         astar_length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
         if self.uses_path:
             self.raw_path, self.path = raw, pts
+            self.paths.append((0.0, pts))
         per_plan = round(cfg.control_rate / cfg.planning_rate)
         times, states, setpoints, motors = [0.0], [self.state.copy()], [], []
         filtered: list[tuple[float, float]] = []
@@ -350,6 +500,14 @@ class Episode:
         while t < cfg.timeout:
             state = self.state
             if step % per_plan == 0:
+                if self.lidar is not None and step > 0:
+                    changed = self.sense(t)
+                    if self.uses_path and changed and self.path_blocked():
+                        if self.replan(t, "blocked"):
+                            best_dist = math.inf
+                if self.uses_path and cfg.replan_period and t - self.last_plan >= cfg.replan_period:
+                    if self.replan(t, "periodic"):
+                        best_dist = math.inf
                 dist = math.hypot(state[0] - goal[0], state[1] - goal[1])
                 if dist < cfg.goal_tolerance:
                     setpoint = (0.0, 0.0)
@@ -371,10 +529,10 @@ class Episode:
                         self.recoveries += 1
                         if self.dwa is not None:
                             self.dwa.reset()
-                        if self.uses_path and self.replan():
+                        if self.uses_path and self.replan(t, "no progress"):
                             best_dist = math.inf  # remaining lengths change with the path
                     if self.uses_path and _project(state, self.path)[0] > cfg.replan_distance:
-                        if self.replan():
+                        if self.replan(t, "strayed"):
                             best_dist, last_progress = math.inf, t
                     setpoint = self.plan_local(t)
             t0 = time.perf_counter()
@@ -417,14 +575,14 @@ class Episode:
         t0 = time.perf_counter()
         path = self.path if self.uses_path else None
         out: DWAResult = self.dwa.plan(
-            state, goal, self.scenario.world, path, return_candidates=want_fan
+            state, goal, self.local_world, path, return_candidates=want_fan
         )
         self.timings["dwa"].append(time.perf_counter() - t0)
         self.dwa_cmds.append((out.v, out.omega))
         self.dwa_trajs.append(out.trajectory)
         if want_fan and out.candidates is not None:
             self.fan.append((t, out.candidates.trajectories[out.candidates.feasible]))
-        if out.stuck and self.uses_path and self.replan():
+        if out.stuck and self.uses_path and self.replan(t, "stuck"):
             # The DWA keeps failing along this path: take a fresh one from here.
             self.dwa.reset()
         if self.mpc is None:
@@ -434,11 +592,16 @@ class Episode:
             self.mpc_cmds.append((out.v, out.omega))
             return out.v, out.omega
         t0 = time.perf_counter()
-        ref = self.mpc.solve(state, out.trajectory, out.v, out.omega, self.scenario.world)
+        ref = self.mpc.solve(state, out.trajectory, out.v, out.omega, self.local_world)
         self.timings["mpc"].append(time.perf_counter() - t0)
         self.mpc_cmds.append((ref.v, ref.omega))
         self.mpc_trajs.append(ref.predicted)
         return ref.v, ref.omega
+
+    def _sensed_circles(self) -> NDArray[np.float64]:
+        """The ``(k, 3)`` circles the local planners added for what the map lacks."""
+        n = len(self.scenario.world.circles)
+        return np.asarray(self.local_world.circles[n:], dtype=np.float64).reshape(-1, 3)
 
     def result(self, outcome, reason, times, states, setpoints, motors, astar_length) -> NavResult:
         ref = (
@@ -474,9 +637,27 @@ class Episode:
             robot=self.robot,
             architecture=self.architecture,
             fan=self.fan,
+            scan_times=np.asarray(self.scan_times, dtype=np.float64),
+            scans=np.asarray(self.scans, dtype=np.float64).reshape(len(self.scans), self.beams),
+            scan_poses=np.asarray(self.scan_poses, dtype=np.float64).reshape(-1, 3),
+            beam_angles=self.lidar.angles() if self.lidar is not None else np.zeros(0),
+            sensed=self._sensed_circles(),
+            replan_log=self.replan_log,
+            paths=self.paths,
         )
         result.metrics = metrics.compute(result, self.scenario, self.robot)
         return result
+
+
+def _remaining(state: NDArray[np.float64], path: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The part of the polyline `path` from the point nearest to the robot to its end."""
+    a, b = path[:-1], path[1:]
+    d = b - a
+    seg2 = np.maximum((d * d).sum(axis=1), 1e-18)
+    t = np.clip(((state[:2] - a) * d).sum(axis=1) / seg2, 0.0, 1.0)
+    q = a + t[:, None] * d
+    k = int(np.argmin(np.hypot(*(state[:2] - q).T)))
+    return np.vstack([q[k], path[k + 1 :]])
 
 
 def _project(state: NDArray[np.float64], path: NDArray[np.float64]) -> tuple[float, float]:

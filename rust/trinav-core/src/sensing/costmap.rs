@@ -225,6 +225,11 @@ pub struct Costmap {
     config: CostmapConfig,
     kernel: Kernel,
     static_cost: Vec<u8>,
+    /// Cells the prior map explains: a known obstacle comes within half a cell diagonal of
+    /// the centre (or a known wall crosses the cell). A return there marks nothing, so that
+    /// the obstacle layer never narrows, by up to a cell, what the exact static layer keeps
+    /// open between known obstacles.
+    known: Vec<bool>,
     marked: Vec<bool>,
     /// Marks per row, to skip empty rows when collecting the marks of a region.
     row_marks: Vec<u32>,
@@ -279,14 +284,18 @@ impl Costmap {
         let n = rows * cols;
         let mut ticks = Every::new(cancel, CHECK_CELLS);
         let mut static_cost = Vec::with_capacity(n);
-        // Any cap above the extent tells "farther than the extent" apart.
-        let cap = extent + res;
+        let mut known = Vec::with_capacity(n);
+        let half_diagonal = res * std::f64::consts::FRAC_1_SQRT_2;
+        // Any cap above the extent (and the half diagonal) tells "farther than the extent"
+        // apart.
+        let cap = extent.max(half_diagonal) + res;
         for row in 0..rows {
             let y = origin[1] + (row as f64 + 0.5) * res;
             for col in 0..cols {
                 ticks.tick()?;
                 let x = origin[0] + (col as f64 + 0.5) * res;
                 let d = world.distance_capped(Point2::new(x, y), cap);
+                known.push(d <= half_diagonal);
                 static_cost.push(inflation_cost(
                     d,
                     radius,
@@ -319,6 +328,7 @@ impl Costmap {
                     let (xa, xb) = (origin[0] + col as f64 * res, origin[0] + (col + 1) as f64 * res);
                     if clip([x1, y1], [x2, y2], [xa, xb, ya, yb]).is_some() {
                         static_cost[row * cols + col] = LETHAL;
+                        known[row * cols + col] = true;
                     }
                 }
             }
@@ -333,6 +343,7 @@ impl Costmap {
             kernel,
             master: static_cost.clone(),
             static_cost,
+            known,
             marked: vec![false; n],
             row_marks: vec![0; rows],
             obstacle_cost: vec![0; n],
@@ -542,8 +553,9 @@ impl Costmap {
             let last = self.clamped_cell(b_pt);
             let clear_last = end_clipped || !hit;
             self.trace(first, last, start_clipped, clear_last);
-            if hit && r < self.config.obstacle_range && !end_clipped {
-                self.endpoints.push(last.0 as usize * self.cols + last.1 as usize);
+            let i = last.0 as usize * self.cols + last.1 as usize;
+            if hit && r < self.config.obstacle_range && !end_clipped && !self.known[i] {
+                self.endpoints.push(i);
             }
         }
         // Net changes: a cell cleared and marked again by the same scan did not change.
