@@ -120,7 +120,10 @@ impl PyCostmap {
 
     /// Obstacle layer costs, a `(rows, cols)` uint8 copy.
     fn obstacle_costs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u8>> {
-        self.grid(py, |m| m.obstacle_costs())
+        let data = py.detach(|| self.lock().obstacle_costs());
+        Array2::from_shape_vec((self.rows, self.cols), data)
+            .expect("costmap layers have rows * cols cells")
+            .into_pyarray(py)
     }
 
     /// Marked cells of the obstacle layer, a `(rows, cols)` bool copy.

@@ -74,6 +74,9 @@ pub const INSCRIBED: u8 = 253;
 /// Cost at exactly the robot radius from an obstacle, where the decay starts.
 pub const MAX_DECAY: u8 = 252;
 
+/// Kernel rows are padded to a multiple of this many bytes (one SSE register).
+const LANES: usize = 16;
+
 /// Cells between two checks for cancellation while the static layer is built.
 const CHECK_CELLS: u32 = 1 << 12;
 
@@ -203,12 +206,14 @@ impl Region {
     }
 }
 
-/// The costs around one mark: `costs[(di + reach) * side + (dj + reach)]` for the cell
-/// `(di, dj)` cells away, and per row the largest `|dj|` with a nonzero cost.
+/// The costs around one mark: `costs[(di + reach) * width + (dj + reach)]` for the cell
+/// `(di, dj)` cells away (rows padded with zeros to `width`, a multiple of [`LANES`], so
+/// that a stamp is whole vector operations), and per row the largest `|dj|` with a nonzero
+/// cost.
 #[derive(Debug, Clone)]
 struct Kernel {
     reach: usize,
-    side: usize,
+    width: usize,
     costs: Vec<u8>,
     /// Per row: `Some(w)` when the costs of `|dj| <= w` are nonzero, `None` for none.
     half: Vec<Option<usize>>,
@@ -228,7 +233,11 @@ pub struct Costmap {
     marked: Vec<bool>,
     /// Marks per row, to skip empty rows when collecting the marks of a region.
     row_marks: Vec<u32>,
+    /// The obstacle layer's costs, padded by the kernel's reach on every side (and its row
+    /// padding on the right): cell `(row, col)` at `(row + reach) * obstacle_cols + col +
+    /// reach`. Stamps then need no clipping; what they write outside the map is never read.
     obstacle_cost: Vec<u8>,
+    obstacle_cols: usize,
     master: Vec<u8>,
     /// Scratch of [`Costmap::update`]: cells whose mark it removed, endpoints it marks, and
     /// a flag per cell of the first list.
@@ -275,7 +284,19 @@ impl Costmap {
                  cells, more than {MAX_CELLS}"
             )));
         }
-        let kernel = Self::kernel(reach_f as usize, res, radius, &config);
+        let reach = reach_f as usize;
+        let side = 2 * reach + 1;
+        let width = side.div_ceil(LANES) * LANES;
+        let obstacle_cols = cols + width - 1;
+        let padded = (rows + 2 * reach) as f64 * obstacle_cols as f64;
+        if padded > 2.0 * MAX_CELLS as f64 {
+            return Err(Error::InvalidInput(format!(
+                "inflation over {extent} m at resolution {res} pads the {rows} x {cols} costmap to \
+                 {padded} cells, more than {}",
+                2 * MAX_CELLS
+            )));
+        }
+        let kernel = Self::kernel(reach, res, radius, &config);
         let n = rows * cols;
         let mut ticks = Every::new(cancel, CHECK_CELLS);
         let mut static_cost = Vec::with_capacity(n);
@@ -335,7 +356,8 @@ impl Costmap {
             static_cost,
             marked: vec![false; n],
             row_marks: vec![0; rows],
-            obstacle_cost: vec![0; n],
+            obstacle_cost: vec![0; (rows + 2 * reach) * obstacle_cols],
+            obstacle_cols,
             cleared: Vec::new(),
             endpoints: Vec::new(),
             was_cleared: vec![false; n],
@@ -344,7 +366,8 @@ impl Costmap {
 
     fn kernel(reach: usize, res: f64, radius: f64, config: &CostmapConfig) -> Kernel {
         let side = 2 * reach + 1;
-        let mut costs = vec![0u8; side * side];
+        let width = side.div_ceil(LANES) * LANES;
+        let mut costs = vec![0u8; side * width];
         let mut half = vec![None; side];
         let r = reach as i64;
         for di in -r..=r {
@@ -352,7 +375,7 @@ impl Costmap {
             for dj in -r..=r {
                 let d = res * ((di * di + dj * dj) as f64).sqrt();
                 let c = inflation_cost(d, radius, config.inflation_radius, config.cost_scaling);
-                costs[k * side + (dj + r) as usize] = c;
+                costs[k * width + (dj + r) as usize] = c;
                 if c > 0 && dj >= 0 {
                     half[k] = Some(dj as usize);
                 }
@@ -360,7 +383,7 @@ impl Costmap {
         }
         Kernel {
             reach,
-            side,
+            width,
             costs,
             half,
         }
@@ -418,9 +441,15 @@ impl Costmap {
         &self.static_cost
     }
 
-    /// Costs of the obstacle layer alone, row-major.
-    pub fn obstacle_costs(&self) -> &[u8] {
-        &self.obstacle_cost
+    /// Costs of the obstacle layer alone, row-major (a copy).
+    pub fn obstacle_costs(&self) -> Vec<u8> {
+        let (reach, w) = (self.kernel.reach, self.obstacle_cols);
+        (0..self.rows)
+            .flat_map(|row| {
+                let start = (row + reach) * w + reach;
+                self.obstacle_cost[start..start + self.cols].iter().copied()
+            })
+            .collect()
     }
 
     /// The obstacle layer's marked cells, row-major.
@@ -592,35 +621,33 @@ impl Costmap {
     /// end cells only when asked.
     #[inline]
     fn trace(&mut self, first: (i64, i64), last: (i64, i64), clear_first: bool, clear_last: bool) {
-        let (mut r, mut c) = first;
-        let (dr, dc) = ((last.0 - r).abs(), (last.1 - c).abs());
-        let (sr, sc) = ((last.0 - r).signum(), (last.1 - c).signum());
+        let cols = self.cols as i64;
+        let (dr, dc) = ((last.0 - first.0).abs(), (last.1 - first.1).abs());
+        let (sr, sc) = ((last.0 - first.0).signum(), (last.1 - first.1).signum());
+        let (mut i, end) = (first.0 * cols + first.1, last.0 * cols + last.1);
         let mut err = dc - dr;
         let mut at_first = true;
         loop {
-            let at_last = (r, c) == last;
+            let at_last = i == end;
             if (!at_first || clear_first) && (!at_last || clear_last) {
-                let i = r as usize * self.cols + c as usize;
-                if self.marked[i] {
-                    self.marked[i] = false;
-                    self.row_marks[r as usize] -= 1;
-                    self.was_cleared[i] = true;
-                    self.cleared.push(i);
+                let u = i as usize;
+                if self.marked[u] {
+                    self.marked[u] = false;
+                    self.row_marks[u / self.cols] -= 1;
+                    self.was_cleared[u] = true;
+                    self.cleared.push(u);
                 }
             }
             if at_last {
                 break;
             }
             at_first = false;
+            // The classic two-test step, without branches (the tests are unpredictable).
             let e2 = 2 * err;
-            if e2 > -dr {
-                err -= dr;
-                c += sc;
-            }
-            if e2 < dc {
-                err += dc;
-                r += sr;
-            }
+            let step_c = i64::from(e2 > -dr);
+            let step_r = i64::from(e2 < dc);
+            err += step_r * dc - step_c * dr;
+            i += step_c * sc + step_r * sr * cols;
         }
     }
 
@@ -640,7 +667,10 @@ impl Costmap {
         self.refresh_area(all, all, cancel)
     }
 
-    /// Refreshes the cells within the inflation reach of `changed`.
+    /// Refreshes the cells within the inflation reach of `changed`: they are reset and
+    /// stamped from every mark within reach of them. Stamps are not clipped to them: a cell
+    /// outside is farther than the reach from every changed mark, so it already holds the
+    /// largest cost of the (unchanged) marks around it, which includes the stamp's.
     fn refresh(&mut self, changed: Region, cancel: &dyn Cancel) -> Result<bool> {
         let reach = self.kernel.reach;
         let area = changed.grown(reach, self.rows, self.cols);
@@ -651,31 +681,42 @@ impl Costmap {
     /// Resets and re-stamps the obstacle costs of `area` from the marks in `sources` (which
     /// must hold every cell within reach of `area`), then recomputes its master costs.
     fn refresh_area(&mut self, area: Region, sources: Region, cancel: &dyn Cancel) -> Result<bool> {
-        let cols = self.cols;
+        let (cols, reach, w) = (self.cols, self.kernel.reach, self.obstacle_cols);
+        let padded = |row: usize, col: usize| (row + reach) * w + col + reach;
         for row in area.r0..=area.r1 {
-            self.obstacle_cost[row * cols + area.c0..=row * cols + area.c1].fill(0);
+            self.obstacle_cost[padded(row, area.c0)..=padded(row, area.c1)].fill(0);
         }
         let mut ticks = Every::new(cancel, 256);
         for row in sources.r0..=sources.r1 {
             if self.row_marks[row] == 0 {
                 continue;
             }
-            for col in sources.c0..=sources.c1 {
-                if self.marked[row * cols + col] {
-                    ticks.tick()?;
-                    self.stamp(row, col, area);
+            let line = &self.marked[row * cols + sources.c0..=row * cols + sources.c1];
+            for (j, chunk) in line.chunks(LANES).enumerate() {
+                // Whole chunks at a time: most are empty.
+                if !chunk.iter().fold(false, |a, &b| a | b) {
+                    continue;
+                }
+                for (k, &m) in chunk.iter().enumerate() {
+                    if m {
+                        ticks.tick()?;
+                        stamp(
+                            &self.kernel,
+                            &mut self.obstacle_cost,
+                            w,
+                            row,
+                            sources.c0 + j * LANES + k,
+                        );
+                    }
                 }
             }
         }
         let mut changed = false;
         for row in area.r0..=area.r1 {
             let span = row * cols + area.c0..=row * cols + area.c1;
+            let obstacle = &self.obstacle_cost[padded(row, area.c0)..=padded(row, area.c1)];
             let out = &mut self.master[span.clone()];
-            for ((m, &s), &o) in out
-                .iter_mut()
-                .zip(&self.static_cost[span.clone()])
-                .zip(&self.obstacle_cost[span])
-            {
+            for ((m, &s), &o) in out.iter_mut().zip(&self.static_cost[span]).zip(obstacle) {
                 let v = s.max(o);
                 changed |= *m != v;
                 *m = v;
@@ -683,32 +724,25 @@ impl Costmap {
         }
         Ok(changed)
     }
+}
 
-    /// Raises the obstacle costs within `area` to the kernel's around the mark at
-    /// `(row, col)`.
-    #[inline]
-    fn stamp(&mut self, row: usize, col: usize, area: Region) {
-        let k = &self.kernel;
-        let reach = k.reach as i64;
-        let (row, col) = (row as i64, col as i64);
-        let lo = (row - reach).max(area.r0 as i64);
-        let hi = (row + reach).min(area.r1 as i64);
-        for r in lo..=hi {
-            let kr = (r - row + reach) as usize;
-            let Some(w) = k.half[kr] else {
-                continue;
-            };
-            let c_lo = (col - w as i64).max(area.c0 as i64);
-            let c_hi = (col + w as i64).min(area.c1 as i64);
-            if c_lo > c_hi {
-                continue;
-            }
-            let k0 = kr * k.side + (c_lo - col + reach) as usize;
-            let len = (c_hi - c_lo + 1) as usize;
-            let start = r as usize * self.cols + c_lo as usize;
-            let out = &mut self.obstacle_cost[start..start + len];
-            for (o, &v) in out.iter_mut().zip(&k.costs[k0..k0 + len]) {
-                *o = (*o).max(v);
+/// Raises the padded obstacle costs `out` (rows of `w` cells) around the mark at map cell
+/// `(row, col)` to the kernel's (cells outside the refreshed area already hold at least as
+/// much: see [`Costmap::refresh`]).
+#[inline]
+fn stamp(k: &Kernel, out: &mut [u8], w: usize, row: usize, col: usize) {
+    for (kr, half) in k.half.iter().enumerate() {
+        if half.is_none() {
+            continue;
+        }
+        // Padded row `row + kr` holds map row `row + kr - reach`; padded column `col` holds
+        // map column `col - reach`, where the kernel row starts.
+        let start = (row + kr) * w + col;
+        let dst = &mut out[start..start + k.width];
+        let src = &k.costs[kr * k.width..(kr + 1) * k.width];
+        for (o, v) in dst.chunks_exact_mut(LANES).zip(src.chunks_exact(LANES)) {
+            for (a, &b) in o.iter_mut().zip(v) {
+                *a = (*a).max(b);
             }
         }
     }

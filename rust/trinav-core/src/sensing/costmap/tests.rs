@@ -254,7 +254,7 @@ fn incremental_updates_equal_a_full_rebuild() {
             .costs()
             .iter()
             .zip(map.static_costs())
-            .zip(map.obstacle_costs())
+            .zip(map.obstacle_costs().iter())
             .enumerate()
         {
             assert_eq!(m, s.max(o), "cell {i}");
