@@ -3,7 +3,10 @@
 - one planning cycle: DWA (default config, 231 candidates x 20 steps) then the N=2 MPC, from
   states logged along a real run (so the MPC warm start is what it would be);
 - the MPC solve alone, from the same states;
-- a whole episode (about 23 s of simulated driving, 10 Hz planning, 50 Hz control).
+- a whole episode (about 23 s of simulated driving, 10 Hz planning, 50 Hz control);
+- one planning cycle with sensing on a scenario whose map lacks obstacles: the lidar scan,
+  the costmap update, the DWA and the MPC on the sensed world, from states of a real run
+  (with the map-only cycle on the same states beside it).
 
     pytest benches/bench_navigation.py --benchmark-json=bench-nav.json
 """
@@ -75,3 +78,35 @@ def test_reference_episode(benchmark, architecture):
     nav = Navigator(NavConfig(architecture=architecture))
     result = benchmark.pedantic(nav.run, args=(sc,), rounds=5, iterations=1)
     benchmark.extra_info.update(simulated_s=result.metrics["sim_time"], success=result.success)
+
+
+GROUP_SENSING = "sensing-cycle"
+
+
+@pytest.fixture(scope="module")
+def sensed_run():
+    sc = tn.scenarios.unmapped_forest(0.1, 0)
+    result = Navigator(NavConfig()).run(sc)
+    return sc, result.states[:: round(NavConfig().control_rate / NavConfig().planning_rate)]
+
+
+@pytest.mark.parametrize("sensing", [True, False], ids=["sensing", "map_only"])
+def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
+    """scan + costmap update + DWA + MPC per cycle, along a sensed run (the local world is
+    the one the episode keeps: refreshed as the navigator does)."""
+    sc, states = sensed_run
+    benchmark.group = GROUP_SENSING
+    cfg = NavConfig() if sensing else NavConfig(sensor=None)
+    ep = Navigator(cfg).episode(sc)
+    assert ep.dwa is not None and ep.mpc is not None
+    steps = itertools.cycle(enumerate(states))
+
+    def one_cycle():
+        k, s = next(steps)
+        ep.state = s
+        if sensing:
+            ep.sense(0.1 * k)
+        out = ep.dwa.plan(s, sc.goal, ep.local_world)
+        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, ep.local_world)
+
+    benchmark(one_cycle)

@@ -84,7 +84,15 @@ class Costmap:
     LETHAL = LETHAL
     INSCRIBED = INSCRIBED
 
-    __slots__ = ("_impl", "_config", "_static_lethal", "_resolution", "_origin", "_shape")
+    __slots__ = (
+        "_impl",
+        "_config",
+        "_radius",
+        "_static_lethal",
+        "_resolution",
+        "_origin",
+        "_shape",
+    )
 
     def __init__(
         self,
@@ -112,6 +120,7 @@ class Costmap:
             impl = Twin(world, *args)
         self._impl = impl
         self._config = cfg
+        self._radius = r
         self._static_lethal = impl.static_costs() == LETHAL
         self._resolution = float(impl.resolution)
         self._origin = (float(impl.origin[0]), float(impl.origin[1]))
@@ -216,6 +225,20 @@ class Costmap:
                 oy + (cells[:, 0] + 0.5) * self._resolution,
             )
         ).astype(np.float64)
+
+    def cost_at(self, distance: float) -> int:
+        """The cost (0 to 254) of a cell whose centre is `distance` (m) from the nearest
+        obstacle: the layers' formula (module docs), for thresholds such as "closer than the
+        robot radius plus a margin"."""
+        d = finite("distance", distance)
+        cfg = self._config
+        if d <= 0.0:
+            return LETHAL
+        if d < self._radius:
+            return INSCRIBED
+        if d <= cfg.inflation_radius:
+            return math.floor(252.0 * math.exp(-cfg.cost_scaling * (d - self._radius)))
+        return 0
 
     def lethal(self, threshold: int = INSCRIBED) -> OccupancyGrid:
         """The cells whose master cost is at least `threshold` (1 to 254) as an

@@ -93,7 +93,8 @@ class NavConfig:
     robot: Robot | None = None
     """The robot; None: the scenario's robot, else the default :class:`~trinav.robot.Robot`."""
     inflation_margin: float = 0.05
-    """Extra inflation (m) of the A* grid beyond the robot's inscribed radius.
+    """Extra inflation (m) of the A* grid beyond the robot's inscribed radius; with a
+    sensor, the clearance (beyond the inscribed radius) the path's shortcuts keep.
 
     The grid is inflated by ``robot.inscribed_radius + inflation_margin`` (Nav2's convention:
     cells closer than the inscribed radius are certain collisions in any heading). For a disk
@@ -325,8 +326,8 @@ class Episode:
         self.lidar: Lidar | None = cfg.sensor
         self.costmap: Costmap | None = None
         self.grid: OccupancyGrid
-        """What A* plans on without a sensor; with one, the costmap's lethal cells (what
-        the path is simplified and checked on), updated at each replan."""
+        """What A* plans on without a sensor; with one, the costmap's cells closer than the
+        inscribed radius plus the margin (what the path's shortcuts avoid), at each plan."""
         if self.lidar is None:
             self.grid = OccupancyGrid.from_world(scenario.world, self.resolution, self.inflation)
         else:
@@ -371,7 +372,10 @@ class Episode:
         else:
             cm = self.costmap
             costs = CostGrid(cm.costs, cm.resolution, cm.origin)
-            self.grid = costs.blocked()
+            # Shortcuts keep the margin (cells closer than inscribed radius + margin block
+            # them); where the path itself runs closer (a narrow gap), its cells are kept.
+            margin = cm.cost_at(self.robot.inscribed_radius + self.cfg.inflation_margin)
+            self.grid = OccupancyGrid(cm.costs >= max(margin, 1), cm.resolution, cm.origin)
             raw = astar(
                 costs, start, self.scenario.goal, cost_weight=self.cfg.cost_weight, snap=True
             )
@@ -437,6 +441,13 @@ class Episode:
         return bool(
             fresh.any() and (np.atleast_1d(self.scenario.world.distance(pts[fresh])) > cover).any()
         )
+
+    def disk_model_fails(self, state: NDArray[np.float64]) -> bool:
+        """Whether the robot has a footprint and its circumscribed disk (what the MPC
+        models) overlaps an obstacle of the local world at `state`."""
+        if self.robot.footprint is None:
+            return False
+        return bool(self.local_world.distance(state[:2]) < self.robot.radius)
 
     def sensed_world(self) -> World:
         """The map with a circle over each costmap cell the sensor marked (cells the map
@@ -587,8 +598,10 @@ class Episode:
             self.dwa.reset()
         if self.mpc is None:
             return out.v, out.omega
-        if out.recovery:
-            # Recovery commands go straight to the robot: there is nothing to refine.
+        if out.recovery or self.disk_model_fails(state):
+            # Recovery commands go straight to the robot: there is nothing to refine. So do
+            # the DWA's where the MPC's model of the robot, its circumscribed disk, overlaps
+            # an obstacle: there only the DWA's exact footprint check tells what fits.
             self.mpc_cmds.append((out.v, out.omega))
             return out.v, out.omega
         t0 = time.perf_counter()
