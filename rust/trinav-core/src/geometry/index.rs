@@ -605,42 +605,6 @@ impl Index {
         best
     }
 
-    /// The grid for walks along a line (the lidar): `(origin, cell edge, cols, rows)`, or
-    /// `None` when the tree answers everything.
-    pub(crate) fn grid(&self) -> Option<(P2, f64, usize, usize)> {
-        (!self.cells.is_empty()).then_some((self.origin, self.cell, self.cols, self.rows))
-    }
-
-    /// Calls `f` with each candidate of cell `col, row` and its entry number (circles and boxes from their
-    /// inline data); `false` when the cell is overflowing or outside the grid (the tree
-    /// must answer). The list holds every obstacle whose boundary can contain the first
-    /// point of a closed obstacle met in the cell (see `sensing::lidar`).
-    #[inline(always)]
-    pub(crate) fn cell_candidates(&self, col: usize, row: usize, mut f: impl FnMut(u32, &Prim)) -> bool {
-        if col >= self.cols {
-            return false;
-        }
-        let Some(&h) = self.cells.get(row * self.cols + col) else {
-            return false;
-        };
-        if h.counts == OVERFLOW {
-            return false;
-        }
-        let (circles, boxes, others) = self.parts(h);
-        for it in circles {
-            f(it.entry, &Prim::Circle(it.c));
-        }
-        for it in boxes {
-            f(it.entry, &Prim::Box(it.b));
-        }
-        for it in others {
-            if let Some(e) = self.entries.get(it.entry as usize) {
-                f(it.entry, &e.prim);
-            }
-        }
-        true
-    }
-
     /// `min(best, min over obstacles of cost(obstacle, best))` where `cost` is at least
     /// `lower(obstacle's bounding box)`: [`Index::min_cost`] with the running best handed
     /// to `cost`, for costs that can stop early (ray casts bounded by the best so far).

@@ -26,13 +26,13 @@
 
 use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
-use crate::geometry::shapes::{Prim, Rect, Shapes};
+use crate::geometry::shapes::{point_rect_dist2, Prim, Shapes};
 use crate::geometry::{check_coordinate, World};
 use crate::limits::MAX_BEAMS;
 use nalgebra::{Point2, Vector2};
 use parry2d_f64::bounding_volume::Aabb;
 use parry2d_f64::query::{Ray, RayCast};
-use parry2d_f64::shape::{Ball, Segment};
+use parry2d_f64::shape::Segment;
 use std::f64::consts::TAU;
 
 /// A lidar's beams: how many, how far, over which field of view. See the module
@@ -181,194 +181,257 @@ impl Lidar {
         }
         let (s, c) = pose[2].sin_cos();
         let mut ticks = Every::new(cancel, 1024);
+        // Each beam's direction in the world frame, and its range capped by the bounds
+        // (o is strictly inside them): where it leaves the rectangle.
+        let b = world.bounds();
+        let exit = |lo: f64, hi: f64, p: f64, v: f64| {
+            if v > 0.0 {
+                (hi - p) / v
+            } else if v < 0.0 {
+                (lo - p) / v
+            } else {
+                f64::INFINITY
+            }
+        };
+        let mut dirs = Vec::with_capacity(self.beams());
         for (range, u) in out.iter_mut().zip(&self.units) {
             ticks.tick()?;
             let d = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
-            let mut best = cast_world(world, o, d, self.range_max);
-            for &[x, y, r] in movers {
-                let local = Ray::new(Point2::new(o[0] - x, o[1] - y), Vector2::new(d[0], d[1]));
-                if let Some(t) = Ball::new(r).cast_local_ray(&local, best, true) {
-                    best = best.min(t);
-                }
-            }
-            *range = best;
+            *range = self
+                .range_max
+                .min(exit(b.xmin, b.xmax, o[0], d[0]))
+                .min(exit(b.ymin, b.ymax, o[1], d[1]));
+            dirs.push(d);
+        }
+        let (base, step) = if self.fov == TAU {
+            (0.0, TAU / self.beams() as f64)
+        } else {
+            (-0.5 * self.fov, self.fov / (self.beams() - 1) as f64)
+        };
+        let mut sweep = Sweep {
+            o,
+            rot: [c, s],
+            base,
+            step,
+            dirs: &dirs,
+            out,
+            tol: world.parts().0.tol(),
+        };
+        for &m in movers {
+            ticks.tick()?;
+            sweep.circle(m);
+        }
+        if !world.is_empty() {
+            let (index, shapes) = world.parts();
+            // Every obstacle whose bounding box is nearer than the farthest beam's
+            // reading (squared distances), nearer subtrees first; the farthest reading
+            // is refreshed every few obstacles, so that the search ends once every beam
+            // has met something nearer than what is left.
+            let mut reach = sweep.reach2();
+            let mut seen = 0u32;
+            let mut stopped = Ok(());
+            index.min_cost_below(
+                reach,
+                |r| point_rect_dist2(o, r),
+                |prim, _| {
+                    if let Err(e) = ticks.tick() {
+                        stopped = Err(e);
+                        return f64::NEG_INFINITY;
+                    }
+                    sweep.prim(shapes, prim);
+                    seen += 1;
+                    if seen.is_multiple_of(16) {
+                        reach = sweep.reach2();
+                    }
+                    reach
+                },
+            );
+            stopped?;
         }
         Ok(())
     }
 }
 
-/// First hit (m) along the unit direction `d` from `o` (strictly inside the bounds and
-/// outside every obstacle), at most `cap`.
-#[inline]
-fn cast_world(world: &World, o: [f64; 2], d: [f64; 2], cap: f64) -> f64 {
-    let b = world.bounds();
-    // The bounds: where the beam leaves the rectangle (o is inside it).
-    let exit = |lo: f64, hi: f64, p: f64, v: f64| {
-        if v > 0.0 {
-            (hi - p) / v
-        } else if v < 0.0 {
-            (lo - p) / v
-        } else {
-            f64::INFINITY
-        }
-    };
-    let best = cap
-        .min(exit(b.xmin, b.xmax, o[0], d[0]))
-        .min(exit(b.ymin, b.ymax, o[1], d[1]));
-    if world.is_empty() {
-        return best;
+/// Extra angle (rad) on each side of an obstacle's angular extent: far above the rounding
+/// of the angles (about 1e-15 rad), so that every beam the exact test could hit is tried.
+const PAD: f64 = 1e-9;
+/// Extents wider than this (rad), from obstacles very near the sensor, try every beam.
+const WIDE: f64 = 3.0;
+
+/// One scan's angular sweep: each obstacle is intersected with the beams inside the angle
+/// it subtends from the sensor, each beam keeping its nearest hit.
+struct Sweep<'a> {
+    /// The sensor (strictly outside every obstacle and inside the bounds).
+    o: [f64; 2],
+    /// `(cos, sin)` of the heading: beam angles are relative to it.
+    rot: [f64; 2],
+    /// Beam `k` points at `base + k * step` from the heading.
+    base: f64,
+    step: f64,
+    /// Each beam's unit direction in the world frame.
+    dirs: &'a [[f64; 2]],
+    /// Each beam's nearest hit so far (m).
+    out: &'a mut [f64],
+    /// The world's rounding tolerance (m).
+    tol: f64,
+}
+
+impl Sweep<'_> {
+    /// The farthest reading so far, squared (an obstacle farther than it changes nothing).
+    fn reach2(&self) -> f64 {
+        let r = self.out.iter().fold(0.0f64, |a, &b| a.max(b));
+        r * r
     }
-    let (index, shapes) = world.parts();
-    let ray = Ray::new(Point2::new(o[0], o[1]), Vector2::new(d[0], d[1]));
-    let Some((origin, cell, cols, rows)) = index.grid() else {
-        return cast_tree(world, &ray, o, d, best);
-    };
-    let inv = 1.0 / cell;
-    let gx = (o[0] - origin[0]) * inv;
-    let gy = (o[1] - origin[1]) * inv;
-    // `o` is inside the bounds, which the grid covers; the clamps only absorb rounding.
-    let mut col = (gx.max(0.0) as usize).min(cols - 1);
-    let mut row = (gy.max(0.0) as usize).min(rows - 1);
-    // Amanatides-Woo: the beam parameter at which it crosses the next vertical (x) and
-    // horizontal (y) cell side, and the parameter between two such sides.
-    let first = |k: usize, g0: f64, p: f64, v: f64| {
-        if v > 0.0 {
-            (g0 + (k + 1) as f64 * cell - p) / v
-        } else if v < 0.0 {
-            (g0 + k as f64 * cell - p) / v
-        } else {
-            f64::INFINITY
-        }
-    };
-    let mut tx = first(col, origin[0], o[0], d[0]);
-    let mut ty = first(row, origin[1], o[1], d[1]);
-    let dtx = cell / d[0].abs();
-    let dty = cell / d[1].abs();
-    let mut best = best;
-    // The entries cast lately: neighbouring cells list mostly the same obstacles.
-    let mut recent = [u32::MAX; 8];
-    let mut slot = 0usize;
-    loop {
-        let listed = index.cell_candidates(col, row, |entry, prim| {
-            if recent.contains(&entry) {
-                return;
+
+    /// Angle (rad, in `[-pi, pi]`) of the world-frame vector `w` from the heading.
+    #[inline(always)]
+    fn local_angle(&self, w: [f64; 2]) -> f64 {
+        let [c, s] = self.rot;
+        (c * w[1] - s * w[0]).atan2(c * w[0] + s * w[1])
+    }
+
+    /// Calls `f` with each beam whose angle from the heading lies in `[lo, hi]` (rad; `lo`
+    /// in `[-pi - PAD, pi]`, `hi - lo` at most `WIDE + 2 PAD`), whichever turn it is
+    /// written in; every beam when `wide`.
+    #[inline(always)]
+    fn beams_within(&mut self, lo: f64, hi: f64, wide: bool, mut f: impl FnMut(usize, [f64; 2], &mut f64)) {
+        if wide {
+            for (k, (d, r)) in self.dirs.iter().zip(self.out.iter_mut()).enumerate() {
+                f(k, *d, r);
             }
-            recent[slot % recent.len()] = entry;
-            slot += 1;
-            best = cast_prim(shapes, prim, &ray, best);
+            return;
+        }
+        let last = (self.out.len() - 1) as f64;
+        // A full circle's beams run over [0, 2 pi), a partial one's over [-fov/2, fov/2]:
+        // the extent, within (-2 pi, 2 pi), is tried as it is and one turn either way.
+        for turn in [-TAU, 0.0, TAU] {
+            let a = ((lo + turn - self.base) / self.step).ceil();
+            let b = ((hi + turn - self.base) / self.step).floor();
+            if b < 0.0 || a > last || a > b {
+                continue;
+            }
+            let (a, b) = (a.max(0.0) as usize, b.min(last) as usize);
+            let (Some(dirs), Some(out)) = (self.dirs.get(a..=b), self.out.get_mut(a..=b)) else {
+                continue;
+            };
+            for (j, (d, r)) in dirs.iter().zip(out.iter_mut()).enumerate() {
+                f(a + j, *d, r);
+            }
+        }
+    }
+
+    /// A closed circle `[x, y, r]` not holding the sensor: the first point of each beam
+    /// in it, in closed form.
+    fn circle(&mut self, [x, y, r]: [f64; 3]) {
+        let o = self.o;
+        let w = [x - o[0], y - o[1]];
+        let ww = w[0] * w[0] + w[1] * w[1];
+        let rr = r * r;
+        // Half the angle the circle subtends: asin(r / |w|), bounded above by its tangent
+        // r / sqrt(|w|^2 - r^2) (cheaper, and within 0.1 % of it for the far circles).
+        let (half, wide) = if 4.0 * rr < ww {
+            (r / (ww - rr).sqrt(), false)
+        } else if rr < ww {
+            let h = (r / ww.sqrt()).min(1.0).asin();
+            (h, 2.0 * h > WIDE)
+        } else {
+            (0.0, true)
+        };
+        let mid = self.local_angle(w);
+        self.beams_within(mid - half - PAD, mid + half + PAD, wide, |_, d, best| {
+            let along = w[0] * d[0] + w[1] * d[1];
+            let across = w[0] * d[1] - w[1] * d[0];
+            let disc = rr - across * across;
+            if along > 0.0 && disc >= 0.0 {
+                let t = (along - disc.sqrt()).max(0.0);
+                if t < *best {
+                    *best = t;
+                }
+            }
         });
-        if !listed {
-            return cast_tree(world, &ray, o, d, best);
-        }
-        let leave = tx.min(ty);
-        if best <= leave {
-            return best;
-        }
-        if tx < ty {
-            if d[0] > 0.0 {
-                col += 1;
-                if col >= cols {
-                    return best;
-                }
-            } else {
-                if col == 0 {
-                    return best;
-                }
-                col -= 1;
-            }
-            tx += dtx;
-        } else {
-            if d[1] > 0.0 {
-                row += 1;
-                if row >= rows {
-                    return best;
-                }
-            } else {
-                if row == 0 {
-                    return best;
-                }
-                row -= 1;
-            }
-            ty += dty;
-        }
     }
-}
 
-/// The same first hit from the bounding-volume hierarchy alone: nodes whose box the beam
-/// enters before `best`.
-fn cast_tree(world: &World, ray: &Ray, o: [f64; 2], d: [f64; 2], best: f64) -> f64 {
-    let (index, shapes) = world.parts();
-    let inv = [1.0 / d[0], 1.0 / d[1]];
-    index.min_cost_below(
-        best,
-        |r| ray_enters(r, o, d, inv),
-        |prim, best| cast_prim(shapes, prim, ray, best),
-    )
-}
-
-/// Parameter (>= 0) at which the beam enters the box `r`, infinity when it misses it.
-#[inline(always)]
-fn ray_enters(r: &Rect, o: [f64; 2], d: [f64; 2], inv: [f64; 2]) -> f64 {
-    let mut lo = 0.0f64;
-    let mut hi = f64::INFINITY;
-    for (a, b, p, v, iv) in [(r.x0, r.x1, o[0], d[0], inv[0]), (r.y0, r.y1, o[1], d[1], inv[1])] {
-        if v == 0.0 {
-            if p < a || p > b {
-                return f64::INFINITY;
+    /// The angular extent of the convex hull of `pts` (world frame) from the sensor,
+    /// which lies strictly outside it: `(lo, hi, wide)`, `wide` when it is too wide or
+    /// the sensor too near to trust it.
+    fn extent(&self, pts: impl Iterator<Item = [f64; 2]>, sd: f64) -> (f64, f64, bool) {
+        let o = self.o;
+        let mut first = true;
+        let (mut cw, mut ccw) = ([0.0; 2], [0.0; 2]);
+        let mut far2 = 0.0f64;
+        let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+        for p in pts {
+            let w = [p[0] - o[0], p[1] - o[1]];
+            far2 = far2.max(w[0] * w[0] + w[1] * w[1]);
+            if first {
+                (cw, ccw, first) = (w, w, false);
+                continue;
             }
-        } else {
-            let (t0, t1) = ((a - p) * iv, (b - p) * iv);
-            lo = lo.max(t0.min(t1));
-            hi = hi.min(t0.max(t1));
-        }
-    }
-    if lo <= hi {
-        lo
-    } else {
-        f64::INFINITY
-    }
-}
-
-/// `min(best, first hit of the ray on prim)` (the ray's origin is outside the obstacle).
-#[inline(always)]
-fn cast_prim(shapes: &Shapes, prim: &Prim, ray: &Ray, best: f64) -> f64 {
-    let hit = match *prim {
-        Prim::Circle([x, y, r]) => {
-            // Behind the sensor or off the beam's line: no cast.
-            let w = [x - ray.origin.x, y - ray.origin.y];
-            let along = w[0] * ray.dir.x + w[1] * ray.dir.y;
-            let across = w[0] * ray.dir.y - w[1] * ray.dir.x;
-            if along < -r || along - r >= best || across.abs() > r * (1.0 + 1e-9) {
-                return best;
+            if cross(cw, w) < 0.0 {
+                cw = w;
             }
-            let local = Ray::new(Point2::new(ray.origin.x - x, ray.origin.y - y), ray.dir);
-            Ball::new(r).cast_local_ray(&local, best, true)
+            if cross(ccw, w) > 0.0 {
+                ccw = w;
+            }
         }
-        Prim::Box([x0, x1, y0, y1]) => {
-            Aabb::new(Point2::new(x0, y0), Point2::new(x1, y1)).cast_local_ray(ray, best, true)
+        // Seen from at least 1e-6 of its size away, the hull spans less than pi by far
+        // more than rounding, so the one-pass extremes above are its true extremes.
+        if first || sd <= 1e-6 * far2.sqrt() + self.tol {
+            return (0.0, 0.0, true);
         }
-        Prim::Wall([x1, y1, x2, y2]) => {
-            Segment::new(Point2::new(x1, y1), Point2::new(x2, y2)).cast_local_ray(ray, best, true)
-        }
-        Prim::Polygon { start, len } => {
-            let edges = shapes
-                .edges
-                .get(start as usize..start as usize + len as usize)
-                .unwrap_or(&[]);
-            let mut t = best;
-            for (i, e) in edges.iter().enumerate() {
-                let next = edges[(i + 1) % edges.len()].v;
-                let seg = Segment::new(Point2::new(e.v[0], e.v[1]), Point2::new(next[0], next[1]));
-                if let Some(h) = seg.cast_local_ray(ray, t, true) {
-                    t = t.min(h);
+        let width = cross(cw, ccw).atan2(cw[0] * ccw[0] + cw[1] * ccw[1]);
+        let lo = self.local_angle(cw);
+        (lo - PAD, lo + width + PAD, width > WIDE)
+    }
+
+    /// An obstacle of the world (the sensor strictly outside it).
+    fn prim(&mut self, shapes: &Shapes, prim: &Prim) {
+        let o = self.o;
+        let ray = |d: [f64; 2]| Ray::new(Point2::new(o[0], o[1]), Vector2::new(d[0], d[1]));
+        let sd = || shapes.sd(prim, o);
+        match *prim {
+            Prim::Circle(c) => self.circle(c),
+            Prim::Box([x0, x1, y0, y1]) => {
+                let (lo, hi, wide) = self.extent([[x0, y0], [x1, y0], [x1, y1], [x0, y1]].into_iter(), sd());
+                let aabb = Aabb::new(Point2::new(x0, y0), Point2::new(x1, y1));
+                self.beams_within(lo, hi, wide, |_, d, best| {
+                    if let Some(t) = aabb.cast_local_ray(&ray(d), *best, true) {
+                        *best = best.min(t);
+                    }
+                });
+            }
+            Prim::Wall([x1, y1, x2, y2]) => {
+                let (lo, hi, wide) = self.extent([[x1, y1], [x2, y2]].into_iter(), sd());
+                let seg = Segment::new(Point2::new(x1, y1), Point2::new(x2, y2));
+                self.beams_within(lo, hi, wide, |_, d, best| {
+                    if let Some(t) = seg.cast_local_ray(&ray(d), *best, true) {
+                        *best = best.min(t);
+                    }
+                });
+            }
+            Prim::Polygon { start, len } => {
+                let edges = shapes
+                    .edges
+                    .get(start as usize..start as usize + len as usize)
+                    .unwrap_or(&[]);
+                let (lo, hi, wide) = self.extent(edges.iter().map(|e| e.v), sd());
+                let tol = self.tol;
+                for (i, e) in edges.iter().enumerate() {
+                    // Seen from outside, a beam first meets an edge the sensor is in front
+                    // of (or on the line of, for a beam along it).
+                    if e.side(o) < -tol {
+                        continue;
+                    }
+                    let next = edges[(i + 1) % edges.len()].v;
+                    let seg = Segment::new(Point2::new(e.v[0], e.v[1]), Point2::new(next[0], next[1]));
+                    self.beams_within(lo, hi, wide, |_, d, best| {
+                        if let Some(t) = seg.cast_local_ray(&ray(d), *best, true) {
+                            *best = best.min(t);
+                        }
+                    });
                 }
             }
-            Some(t)
         }
-    };
-    match hit {
-        Some(t) if t < best => t,
-        _ => best,
     }
 }
 

@@ -2,6 +2,7 @@ use super::*;
 use crate::cancel::Never;
 use crate::geometry::{Bounds, Obstacles};
 use crate::test_rng::Lcg;
+use std::f64::consts::PI;
 
 /// First `t >= 0` at which `o + t d` meets the segment `a b`, by plain algebra.
 fn ray_segment(o: [f64; 2], d: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -178,34 +179,92 @@ fn scans_match_brute_force_on_random_worlds() {
     assert!(checked > 10_000);
 }
 
+/// Compares a scan with the brute force beam by beam (grazing beams exempted); returns the
+/// number of beams compared.
+fn check_scan(lidar: &Lidar, world: &World, pose: [f64; 3], movers: &[[f64; 3]], what: &str) -> usize {
+    let mut got = vec![0.0; lidar.beams()];
+    lidar.scan(world, pose, movers, &mut got, &Never).unwrap();
+    let mut checked = 0;
+    for (k, (&g, (want, graze))) in got.iter().zip(brute(lidar, world, pose, movers)).enumerate() {
+        assert!(
+            (g - want).abs() <= 1e-9 || graze,
+            "{what} pose {pose:?} beam {k}: {g} vs {want}"
+        );
+        checked += usize::from(!graze);
+    }
+    checked
+}
+
 #[test]
-fn the_tree_gives_what_the_grid_walk_gives() {
-    let mut rng = Lcg::new(11);
-    for (n, size) in [(30, 8.0), (500, 20.0)] {
+fn the_sweep_handles_wrap_around_near_obstacles_and_any_heading() {
+    // Headings at and around +-pi and several turns away (the brute force adds the beam
+    // angle to the heading, so not so far that this rounds by 1e-10 rad) put the obstacles' angular extents across
+    // the wrap of the beam angles; sensors 1e-3 to 1e-8 m off a surface see extents near pi
+    // (every beam tried) and just below the threshold; fields of view just below a full
+    // circle, beyond pi, narrow, and beam counts odd and even cover the beam mapping.
+    let mut rng = Lcg::new(23);
+    let lidars = [
+        Lidar::new(360, 8.0, TAU).unwrap(),
+        Lidar::new(7, 30.0, TAU).unwrap(),
+        Lidar::new(360, 8.0, TAU - 1e-12).unwrap(),
+        Lidar::new(50, 12.0, 3.5).unwrap(),
+        Lidar::new(2, 5.0, 0.01).unwrap(),
+    ];
+    let headings = [0.0, PI, -PI, PI - 1e-12, -PI + 1e-12, 100.0, -1000.3];
+    let mut checked = 0;
+    for (n, size) in [(12, 6.0), (200, 15.0)] {
         let world = random_world(&mut rng, n, size);
-        for _ in 0..2000 {
-            let o = [rng.unit() * size, rng.unit() * size];
-            if world.distance(Point2::new(o[0], o[1])) <= 0.0 {
+        for round in 0..40 {
+            let mut p = Point2::new(rng.unit() * size, rng.unit() * size);
+            let (d, g) = world.distance_gradient(p);
+            if d <= 0.0 {
                 continue;
             }
-            let a = rng.unit() * TAU;
-            let d = [a.cos(), a.sin()];
-            let ray = Ray::new(Point2::new(o[0], o[1]), Vector2::new(d[0], d[1]));
-            let walk = cast_world(&world, o, d, 12.0);
-            let b = world.bounds();
-            let cap = 12.0f64
-                .min(if d[0] > 0.0 {
-                    (b.xmax - o[0]) / d[0]
-                } else {
-                    (b.xmin - o[0]) / d[0]
-                })
-                .min(if d[1] > 0.0 {
-                    (b.ymax - o[1]) / d[1]
-                } else {
-                    (b.ymin - o[1]) / d[1]
-                });
-            assert_eq!(walk, cast_tree(&world, &ray, o, d, cap));
+            // Onto the nearest surface, to 10^-(3 + round % 6) m.
+            let gap = 10f64.powi(-3 - (round % 6) as i32);
+            if round % 2 == 0 && d > gap {
+                p -= g * (d - gap);
+            }
+            if world.distance(p) <= 0.0 {
+                continue;
+            }
+            let movers: Vec<[f64; 3]> = (0..round % 3)
+                .map(|_| [rng.unit() * size, rng.unit() * size, 0.1 + rng.unit() * 0.4])
+                .filter(|m| (p.x - m[0]).hypot(p.y - m[1]) > m[2])
+                .collect();
+            for lidar in &lidars {
+                let theta = headings[round % headings.len()];
+                checked += check_scan(lidar, &world, [p.x, p.y, theta], &movers, &format!("n {n}"));
+            }
         }
+    }
+    assert!(checked > 5_000);
+}
+
+#[test]
+fn obstacles_behind_and_straddling_the_first_beam() {
+    let world = open_world(Obstacles {
+        circles: &[[-3.0, 0.0, 0.5], [2.0, 0.0, 0.5]],
+        walls: &[[0.5, -1.0, 0.5, 1.0]],
+        ..Obstacles::default()
+    });
+    let lidar = Lidar::new(4, 9.0, TAU).unwrap();
+    // Beam 0 ahead meets the wall across it at 0.5, beam 2 (straight behind, angle pi)
+    // the first circle at 2.5; with the heading turned by pi they swap.
+    let r = ranges(&lidar, &world, [0.0, 0.0, 0.0], &[]);
+    assert!((r[0] - 0.5).abs() < 1e-12 && (r[2] - 2.5).abs() < 1e-12, "{r:?}");
+    let r = ranges(&lidar, &world, [0.0, 0.0, -PI], &[]);
+    assert!((r[2] - 0.5).abs() < 1e-12 && (r[0] - 2.5).abs() < 1e-12, "{r:?}");
+    // A long wall 1 mm above the sensor spans nearly pi: each upward beam meets it.
+    let world = open_world(Obstacles {
+        walls: &[[-9.0, 1e-3, 9.0, 1e-3]],
+        ..Obstacles::default()
+    });
+    let lidar = Lidar::new(36, 9.0, TAU).unwrap();
+    let r = ranges(&lidar, &world, [0.0, 0.0, 0.0], &[]);
+    for (k, &got) in r.iter().enumerate().take(18).skip(1) {
+        let want = 1e-3 / lidar.angle(k).sin();
+        assert!((got - want).abs() < 1e-12, "beam {k}: {got} vs {want}");
     }
 }
 
