@@ -12,17 +12,18 @@
 //! outside the bounds reads 0 on every beam (it is in the solid: what
 //! [`World::distance`] `<= 0` means).
 //!
-//! Each beam walks the grid cells of the World's broad phase in the order it crosses them
-//! (Amanatides and Woo) and casts against the candidates each cell lists (parry2d's
-//! [`RayCast`]: balls, axis-aligned boxes and segments; a convex polygon from outside is
-//! hit where one of its edges is), stopping at the first cell whose far side lies beyond
-//! the nearest hit so far: the cost is about the cells the beam crosses, not the number of
-//! obstacles. A cell lists every obstacle that can be nearest to some point of it, which
-//! includes every obstacle whose boundary holds the first solid point of a beam in that
-//! cell (that point is in no obstacle's interior, so nothing covers the whole cell, and
-//! its obstacle is at distance 0 there). Overflowing cells, and worlds without a grid, are
-//! answered by a branch and bound over the bounding-volume hierarchy (ray against box).
-//! Extra circles are cast one by one (a few movers).
+//! A scan is one angular sweep: every beam starts at `range_max` or where it leaves the
+//! bounds (in closed form); then each obstacle whose bounding box lies nearer than the
+//! farthest reading so far (found through the [`World`]'s bounding-volume hierarchy,
+//! nearer subtrees first, so the search ends once every beam has met something nearer than
+//! what is left) is intersected only with the beams inside the angle it subtends from the
+//! sensor, each beam keeping its nearest hit: circles and movers in closed form, boxes,
+//! walls and polygon edges facing the sensor by parry2d's [`RayCast`] (a convex polygon
+//! seen from outside is hit where one of its edges is). The angles are bounded, never
+//! decided: each extent is widened by 1e-6 rad and the exact test decides every beam in it,
+//! so a beam reads what a cast against every obstacle would. Extents wider than 3 rad
+//! (obstacles very near the sensor) try every beam. The cost is about the obstacles in
+//! reach times the few beams each covers, not the beams times the cells they cross.
 
 use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
@@ -252,9 +253,51 @@ impl Lidar {
     }
 }
 
-/// Extra angle (rad) on each side of an obstacle's angular extent: far above the rounding
-/// of the angles (about 1e-15 rad), so that every beam the exact test could hit is tried.
-const PAD: f64 = 1e-9;
+/// Extra angle (rad) on each side of an obstacle's angular extent: far above the error of
+/// [`atan2`] (4e-8 rad) and the rounding of the beam angles (about 1e-15 rad), so that
+/// every beam the exact test could hit is tried.
+const PAD: f64 = 1e-6;
+
+/// The direction `y.atan2(x)` (rad, in `[-pi, pi]`; pi for `y = -0.0`, `x < 0`) to within 4e-8 rad, three times cheaper than the
+/// library's correctly rounded one: it only bounds which beams are tried, and [`PAD`]
+/// covers its error. The polynomial is Abramowitz and Stegun's 4.4.49 for `atan` on
+/// `[0, 1]` (the test `fast_atan2_is_within_its_bound` measures it); 0 at the origin.
+#[inline(always)]
+fn atan2(y: f64, x: f64) -> f64 {
+    const A: [f64; 8] = [
+        0.999_999_332_9,
+        -0.333_298_560_5,
+        0.199_465_359_9,
+        -0.139_085_335_1,
+        0.096_420_044_1,
+        -0.055_909_886_1,
+        0.021_861_228_8,
+        -0.004_054_058_0,
+    ];
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let z = lo / hi;
+    let z2 = z * z;
+    let mut p = A[7];
+    for &c in A[..7].iter().rev() {
+        p = p * z2 + c;
+    }
+    let mut a = p * z;
+    if ay > ax {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = std::f64::consts::PI - a;
+    }
+    if y < 0.0 {
+        -a
+    } else {
+        a
+    }
+}
 /// Extents wider than this (rad), from obstacles very near the sensor, try every beam.
 const WIDE: f64 = 3.0;
 
@@ -287,7 +330,7 @@ impl Sweep<'_> {
     #[inline(always)]
     fn local_angle(&self, w: [f64; 2]) -> f64 {
         let [c, s] = self.rot;
-        (c * w[1] - s * w[0]).atan2(c * w[0] + s * w[1])
+        atan2(c * w[1] - s * w[0], c * w[0] + s * w[1])
     }
 
     /// Calls `f` with each beam whose angle from the heading lies in `[lo, hi]` (rad; `lo`
@@ -301,16 +344,21 @@ impl Sweep<'_> {
             }
             return;
         }
-        let last = (self.out.len() - 1) as f64;
+        let last = self.out.len() as i64 - 1;
         // A full circle's beams run over [0, 2 pi), a partial one's over [-fov/2, fov/2]:
         // the extent, within (-2 pi, 2 pi), is tried as it is and one turn either way.
+        // (Beam numbers stay below 2^22, so the casts are exact; `ceil` and `floor` are
+        // library calls on the baseline x86-64 target.)
         for turn in [-TAU, 0.0, TAU] {
-            let a = ((lo + turn - self.base) / self.step).ceil();
-            let b = ((hi + turn - self.base) / self.step).floor();
-            if b < 0.0 || a > last || a > b {
+            let x = (lo + turn - self.base) / self.step;
+            let y = (hi + turn - self.base) / self.step;
+            let (xi, yi) = (x as i64, y as i64);
+            let a = if (xi as f64) < x { xi + 1 } else { xi }.max(0);
+            let b = if (yi as f64) > y { yi - 1 } else { yi }.min(last);
+            if a > b {
                 continue;
             }
-            let (a, b) = (a.max(0.0) as usize, b.min(last) as usize);
+            let (a, b) = (a as usize, b as usize);
             let (Some(dirs), Some(out)) = (self.dirs.get(a..=b), self.out.get_mut(a..=b)) else {
                 continue;
             };
@@ -379,7 +427,7 @@ impl Sweep<'_> {
         if first || sd <= 1e-6 * far2.sqrt() + self.tol {
             return (0.0, 0.0, true);
         }
-        let width = cross(cw, ccw).atan2(cw[0] * ccw[0] + cw[1] * ccw[1]);
+        let width = atan2(cross(cw, ccw), cw[0] * ccw[0] + cw[1] * ccw[1]);
         let lo = self.local_angle(cw);
         (lo - PAD, lo + width + PAD, width > WIDE)
     }

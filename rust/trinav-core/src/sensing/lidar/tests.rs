@@ -383,3 +383,30 @@ fn bad_input_is_refused() {
         Err(Error::Interrupted)
     );
 }
+
+#[test]
+fn fast_atan2_is_within_its_bound() {
+    let mut rng = Lcg::new(5);
+    // As directions: at y = -0.0 and x < 0 it gives pi where the library gives -pi.
+    let gap = |y: f64, x: f64| {
+        let e = (atan2(y, x) - y.atan2(x)).abs();
+        e.min(TAU - e)
+    };
+    let mut worst = 0.0f64;
+    let special = [0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300, 1e300, -1e300];
+    for &y in &special {
+        for &x in &special {
+            if x != 0.0 || y != 0.0 {
+                worst = worst.max(gap(y, x));
+            }
+        }
+    }
+    for _ in 0..200_000 {
+        let a = (rng.unit() - 0.5) * TAU;
+        let m = 10f64.powf((rng.unit() - 0.5) * 20.0);
+        let (y, x) = (m * a.sin(), m * a.cos());
+        worst = worst.max(gap(y, x));
+    }
+    assert!(worst < 4e-8 && worst < PAD / 10.0, "{worst}");
+    assert_eq!(atan2(0.0, 0.0), 0.0);
+}
