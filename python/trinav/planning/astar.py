@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .._validate import backend as check_backend
-from .._validate import choice, flag, non_negative, point, positive
+from .._validate import choice, flag, non_negative, point, positive, short
 from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGridError
 from .grid import Cell, CostGrid, OccupancyGrid, cell_array
 
@@ -160,7 +160,7 @@ def _cost_astar(
     ):
         if not (type(value) is type(default) and value == default):
             raise InvalidInputError(
-                f"{name} must keep its default ({default!r}) on a CostGrid, got {value!r}: "
+                f"{name} must keep its default ({default!r}) on a CostGrid, got {short(value)}: "
                 "a cost grid is searched by octile A* without corner cutting"
             )
     weight = non_negative("cost_weight", COST_WEIGHT if cost_weight is None else cost_weight)
