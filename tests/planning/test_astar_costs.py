@@ -366,3 +366,58 @@ def test_the_core_refuses_bad_weights_itself(walled):
         _core.cost_astar(walled._inner, (0, 0), (0, 1), -1.0)
     with pytest.raises(tn.OutOfGridError):
         _core.cost_astar(walled._inner, (0, 0), (9, 1), 1.0)
+
+
+INTERRUPT = """
+import time
+import numpy as np
+import trinav as tn
+n = {n}
+costs = np.full((n, n), 100, np.uint8)
+costs[-3:, -3:] = 254
+costs[-1, -1] = 0  # a walled-in goal: the search expands every cell it can reach
+grid = tn.CostGrid(costs)
+print("ready", flush=True)
+try:
+    tn.astar(grid, (0.5, 0.5), (n - 0.5, n - 0.5))
+except KeyboardInterrupt:
+    print("interrupted", time.monotonic(), flush=True)
+except tn.NoPathError:
+    print("finished", time.monotonic(), flush=True)
+"""
+
+
+def test_ctrl_c_stops_a_long_cost_search():
+    """SIGINT half a second into a search over 16 million cells (seconds uninterrupted, the
+    GIL released) raises KeyboardInterrupt out of tn.astar within a second of the signal.
+    In a capped subprocess, as crash-prone cases are."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    def cap():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", INTERRUPT.format(n=4000)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, OPENBLAS_NUM_THREADS="1"),
+        preexec_fn=cap,
+    )
+    try:
+        assert child.stdout.readline().strip() == "ready", child.stderr.read()
+        time.sleep(0.5)  # well into the search
+        sent = time.monotonic()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+    finally:
+        child.kill()
+    word, when = out.split()
+    assert word == "interrupted", (out, err)
+    assert float(when) - sent < 1.0, float(when) - sent
