@@ -81,7 +81,9 @@ def astar(
     `heuristic` can also name one: ``"euclidean"`` (the classic one; the slowest),
     ``"octile"`` (exact in free space), ``"zero"`` (Dijkstra) or ``"bfs"``: a bound from
     the fewest moves to the goal, counted by a breadth-first search over the grid before
-    the search. In clutter and mazes that bound is within a cell or so of the true cost,
+    the search (first only over the cells where a path of 1.1 times the octile distance
+    can run; again over all of them, or with the found cost as the limit, when that does
+    not settle it). In clutter and mazes that bound is within a cell or so of the true cost,
     where the octile one falls short by a tenth of it, so A* expands little more than the
     path; on open maps the breadth-first search costs more than it saves. `method` can name
     ``"astar"`` (cells expanded one by one) or ``"jps"`` (jump point search, no corner

@@ -114,20 +114,69 @@ def resolve(
     return heuristic, method
 
 
+def octile_cells(dr: int, dc: int) -> float:
+    """The octile distance (cells) of a cell `dr` rows and `dc` columns away, as Rust's
+    ``Steps::octile(dr, dc).cells()``."""
+    hi, lo = (dr, dc) if dr > dc else (dc, dr)
+    return (hi - lo) + lo * SQRT_2
+
+
+def region_test(start: tuple[int, int], goal: tuple[int, int], limit: float):
+    """Twin of Rust's ``move_counts::Region``: ``inside(r, c)``, whether cell ``(r, c)``
+    has ``octile(start, n) + octile(n, goal) <= limit``, decided per 8 x 8 tile of the
+    padded grid as Rust decides it (all of a tile when its corners are inside, none when a
+    lower bound over it is outside, else cell by cell)."""
+    sr, sc, gr, gc = start[0] + 1, start[1] + 1, goal[0] + 1, goal[1] + 1
+
+    def total(r: int, c: int) -> float:
+        return octile_cells(abs(r - sr), abs(c - sc)) + octile_cells(abs(r - gr), abs(c - gc))
+
+    def gap(p: int, lo: int, hi: int) -> int:
+        return lo - p if p < lo else max(p - hi, 0)
+
+    tiles: dict[tuple[int, int], int] = {}  # per tile: 1 all inside, 0 none, -1 per cell
+
+    def inside(r: int, c: int) -> bool:
+        pr, pc = r + 1, c + 1
+        r0, c0 = pr - pr % 8, pc - pc % 8
+        kind = tiles.get((r0, c0))
+        if kind is None:
+            r7, c7 = r0 + 7, c0 + 7
+            if all(total(a, b) <= limit for a, b in ((r0, c0), (r0, c7), (r7, c0), (r7, c7))):
+                kind = 1
+            else:
+                low = octile_cells(gap(sr, r0, r7), gap(sc, c0, c7)) + octile_cells(
+                    gap(gr, r0, r7), gap(gc, c0, c7)
+                )
+                kind = 0 if low > limit else -1
+            tiles[r0, c0] = kind
+        return kind == 1 or (kind == -1 and total(pr, pc) <= limit)
+
+    return inside
+
+
 def move_counts(
     occupied: list[list[bool]],
     start: tuple[int, int],
     goal: tuple[int, int],
     allow_corner_cutting: bool,
+    limit: float | None = None,
 ) -> tuple[dict[tuple[int, int], int], int] | None:
     """Twin of ``move_counts.rs``: the fewest moves from each cell to `goal` (a
     breadth-first search under the corner rule), level by level until the level that
-    reaches `start`. Returns the counts of the cells reached and the count of the others
-    (one more than the last level), or None when `start` cannot be reached."""
+    reaches `start`, over the cells of :func:`region_test` when `limit` is given. Returns
+    the counts of the cells reached and the count of the others (one more than the last
+    level), or None when `start` cannot be reached."""
     rows, cols = len(occupied), len(occupied[0])
+    inside = None if limit is None else region_test(start, goal, limit)
 
     def free(r: int, c: int) -> bool:
-        return 0 <= r < rows and 0 <= c < cols and not occupied[r][c]
+        return (
+            0 <= r < rows
+            and 0 <= c < cols
+            and not occupied[r][c]
+            and (inside is None or inside(r, c))
+        )
 
     counts = {goal: 0}
     frontier = [goal]
@@ -196,20 +245,54 @@ def estimate_fn(
     return bfs
 
 
+# As Rust's `search::REGION_SLACK`.
+REGION_SLACK = 1.1
+
+
 def estimate_for(
     heuristic: str,
     occupied: list[list[bool]],
     start: tuple[int, int],
     goal: tuple[int, int],
     allow_corner_cutting: bool,
+    limit: float | None = None,
 ):
-    """The estimate of a search from `start` to `goal`, or None when ``"bfs"``'s move
-    count finds `start` cut off from `goal` (then there is no path)."""
+    """``(estimate, kept)``: the estimate of a search from `start` to `goal` (None when
+    ``"bfs"``'s move count finds `start` cut off from `goal`: then there is no path), and
+    the limit its count kept to, as Rust's ``Estimate::counted_within``: for ``"bfs"`` with
+    a `limit`, a count over the region of that limit first, over all cells when that one
+    does not reach `start` within a bound of at most the limit."""
+    if heuristic != "bfs":
+        return estimate_fn(heuristic, goal), None
+    ends = (start[0], start[1]), (goal[0], goal[1])
+    if limit is not None:
+        limit = limit * (1.0 + 1e-12) + 1e-9
+        moves = move_counts(occupied, *ends, allow_corner_cutting, limit)
+        if moves is not None:
+            dr, dc = abs(start[0] - goal[0]), abs(start[1] - goal[1])
+            k, m = max(moves[1] - 1, dr, dc), dr + dc
+            straight, diagonal = (k, 0) if k >= m else (2 * k - m, m - k)
+            if straight + diagonal * SQRT_2 <= limit:
+                return estimate_fn(heuristic, goal, moves), limit
+    moves = move_counts(occupied, *ends, allow_corner_cutting)
+    return (None if moves is None else estimate_fn(heuristic, goal, moves)), None
+
+
+def with_retry(search, heuristic: str, start, goal, resolution: float):
+    """Twin of the loop of Rust's ``search::plan``: ``search(limit)`` returns ``(cells,
+    cost_m, expanded, kept)``; for ``"bfs"`` the first limit is the octile distance times
+    REGION_SLACK plus two cells, and a path dearer than the kept limit runs again with its
+    cost as the limit."""
+    limit = None
     if heuristic == "bfs":
-        ends = (start[0], start[1]), (goal[0], goal[1])
-        moves = move_counts(occupied, *ends, allow_corner_cutting)
-        return None if moves is None else estimate_fn(heuristic, goal, moves)
-    return estimate_fn(heuristic, goal)
+        limit = octile_cells(abs(start[0] - goal[0]), abs(start[1] - goal[1])) * REGION_SLACK
+        limit += 2.0
+    while True:
+        cells, cost, expanded, kept = search(limit)
+        if kept is not None and cost > kept * resolution:
+            limit = cost / resolution * (1.0 + 1e-12)
+            continue
+        return cells, cost, expanded
 
 
 def astar_cells(
@@ -224,7 +307,29 @@ def astar_cells(
     check_heuristic(heuristic)
     heuristic, _ = resolve(occupied, heuristic, "astar", allow_corner_cutting)
     check_endpoints(occupied, start, goal)
-    f_of = estimate_for(heuristic, occupied, start, goal, allow_corner_cutting)
+    return with_retry(
+        lambda limit: _astar_once(
+            occupied, resolution, start, goal, heuristic, allow_corner_cutting, limit
+        ),
+        heuristic,
+        start,
+        goal,
+        resolution,
+    )
+
+
+def _astar_once(
+    occupied: list[list[bool]],
+    resolution: float,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    heuristic: str,
+    allow_corner_cutting: bool,
+    limit: float | None,
+) -> tuple[list[tuple[int, int]], float, int, float | None]:
+    """One search of :func:`astar_cells` with the count's `limit`: ``(cells, cost_m,
+    expanded, kept)``."""
+    f_of, kept = estimate_for(heuristic, occupied, start, goal, allow_corner_cutting, limit)
     if f_of is None:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
@@ -279,7 +384,7 @@ def astar_cells(
         cur = (cur[0] - dr, cur[1] - dc)
         cells.append(cur)
     cells.reverse()
-    return cells, best[t] * resolution, expanded
+    return cells, best[t] * resolution, expanded, kept
 
 
 # As Rust's `search::costs::MAX_FREE_COST`: the weight of a cost grid is normalised by it.

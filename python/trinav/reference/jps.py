@@ -17,6 +17,7 @@ from .astar import (
     check_heuristic,
     estimate_for,
     resolve,
+    with_retry,
 )
 
 
@@ -36,7 +37,26 @@ def jps_cells(
     check_heuristic(heuristic)
     heuristic, _ = resolve(occupied, heuristic, "jps", False)
     check_endpoints(occupied, start, goal)
-    f_of = estimate_for(heuristic, occupied, start, goal, False)
+    return with_retry(
+        lambda limit: _jps_once(occupied, resolution, start, goal, heuristic, limit),
+        heuristic,
+        start,
+        goal,
+        resolution,
+    )
+
+
+def _jps_once(
+    occupied: list[list[bool]],
+    resolution: float,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    heuristic: str,
+    limit: float | None,
+) -> tuple[list[tuple[int, int]], float, int, float | None]:
+    """One search of :func:`jps_cells` with the count's `limit`: ``(cells, cost_m,
+    expanded, kept)``."""
+    f_of, kept = estimate_for(heuristic, occupied, start, goal, False, limit)
     if f_of is None:
         raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
@@ -150,4 +170,4 @@ def jps_cells(
             cells.append((r, c))
         cur = p
     cells.reverse()
-    return cells, best[t] * resolution, expanded
+    return cells, best[t] * resolution, expanded, kept

@@ -30,6 +30,8 @@ use crate::grid::{Cell, OccupancyGrid};
 /// Shortest path from `start` to `goal` (free cells inside `grid`) by plain A* with
 /// `heuristic` (not `Auto`), corner cutting as `cut` says, in the arrays of `scratch`
 /// (taken from `memory`, which belongs to `grid`): `Ok(None)` when there is none.
+/// The move count of [`Heuristic::Bfs`] keeps to the region of `limit` first
+/// (`Estimate::counted_within`); `kept` says whether it did.
 ///
 /// # Errors
 /// [`crate::Error::Interrupted`] when `ticks` says so (one tick per expansion, and per
@@ -43,6 +45,8 @@ pub(crate) fn search(
     goal: Cell,
     heuristic: Heuristic,
     cut: bool,
+    limit: Option<f64>,
+    kept: &mut Option<f64>,
     ticks: &mut Every,
 ) -> Result<Option<GridPath>> {
     let Scratch {
@@ -86,8 +90,11 @@ pub(crate) fn search(
         Heuristic::Bfs => {
             let tiles = memory.free_tiles(grid);
             // No estimate when the move count finds the start cut off: there is no path.
-            match Estimate::counted(tiles, moves, start, goal, cut, ticks)? {
-                Some(estimate) => run!(|g: Steps, r: isize, c: isize| estimate.f(g, r, c)),
+            match Estimate::counted_within(tiles, moves, start, goal, cut, limit, ticks)? {
+                Some((estimate, within)) => {
+                    *kept = within;
+                    run!(|g: Steps, r: isize, c: isize| estimate.f(g, r, c))
+                }
                 None => Ok(None),
             }
         }

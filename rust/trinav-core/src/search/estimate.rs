@@ -5,7 +5,7 @@
 //! Euclidean one, so equal `f` values are bit-equal and the open list's buckets hold a
 //! single value.
 
-use super::move_counts::{bound, FreeTiles, MoveCounts, MoveScratch};
+use super::move_counts::{bound, FreeTiles, MoveCounts, MoveScratch, Region};
 use super::options::Heuristic;
 use super::steps::Steps;
 use crate::cancel::Every;
@@ -45,24 +45,69 @@ impl<'a> Estimate<'a> {
 
     /// The estimate of [`Heuristic::Bfs`] toward `goal`: counts the moves to it over the
     /// free `tiles` into `scratch` under the corner rule `cut`, up to the level reaching
-    /// `start`. `Ok(None)` when the count finds `start` cut off (there is no path).
+    /// `start`; first, given a `limit` (cells), only over the cells `n` with
+    /// `octile(start, n) + octile(n, goal) <= limit`, which hold every path of cost up to
+    /// `limit`, then over all cells when that count does not reach `start` within a cost
+    /// bound of at most `limit`. Returns the estimate and the limit its count kept to
+    /// (`None`: all cells), or `Ok(None)` when `start` is cut off (there is no path).
+    ///
+    /// Why: the count is most of a search's time on cluttered maps, and covers every cell
+    /// within the start's move count of the goal, often the whole map; the region of a
+    /// limit a little above the octile distance is a fraction of it. A search on that
+    /// count whose path costs at most the limit is optimal: every path of cost at most
+    /// the limit lies in the region, and on the cells of such paths the bound is a lower
+    /// bound that changes by at most one move per move (consistent along them), which is
+    /// all A* and jump point search need to return an optimal path. A path dearer than the
+    /// limit says nothing; the caller searches again with its cost as the limit, which
+    /// then holds the optimum.
     ///
     /// # Errors
-    /// [`crate::Error::Interrupted`] when `ticks` says so during the count.
-    pub(crate) fn counted(
+    /// [`crate::Error::Interrupted`] when `ticks` says so during a count.
+    pub(crate) fn counted_within(
         tiles: &'a FreeTiles,
         scratch: &'a mut MoveScratch,
         start: Cell,
         goal: Cell,
         cut: bool,
+        limit: Option<f64>,
         ticks: &mut Every,
-    ) -> Result<Option<Self>> {
+    ) -> Result<Option<(Self, Option<f64>)>> {
         let padded = |(r, c): Cell| (r + 1, c + 1);
-        let counts = scratch.count(tiles, padded(goal), padded(start), cut, ticks)?;
-        Ok(counts.map(|moves| Self {
-            heuristic: Heuristic::Bfs,
-            goal: (goal.0 as isize, goal.1 as isize),
-            moves: Some(moves),
+        let (ps, pg) = (padded(start), padded(goal));
+        let mut kept = None;
+        let mut level = None;
+        if let Some(limit) = limit {
+            // A little room for the rounding of the octile sums.
+            let limit = limit * (1.0 + 1e-12) + 1e-9;
+            let region = Region {
+                start: ps,
+                goal: pg,
+                limit,
+            };
+            if let Some(k) = scratch.run(tiles, pg, ps, cut, Some(&region), ticks)? {
+                let (dr, dc) = (start.0.abs_diff(goal.0), start.1.abs_diff(goal.1));
+                let (straight, diagonal) = bound(k.max(dr.max(dc) as u32), (dr + dc) as u32);
+                if Steps::new(straight, diagonal).cells() <= limit {
+                    kept = Some(limit);
+                    level = Some(k);
+                }
+            }
+            if level.is_none() {
+                scratch.clear(tiles);
+            }
+        }
+        if level.is_none() {
+            level = scratch.run(tiles, pg, ps, cut, None, ticks)?;
+        }
+        Ok(level.map(|k| {
+            (
+                Self {
+                    heuristic: Heuristic::Bfs,
+                    goal: (goal.0 as isize, goal.1 as isize),
+                    moves: Some(scratch.view(tiles, k)),
+                },
+                kept,
+            )
         }))
     }
 

@@ -149,10 +149,13 @@ fn direction(dr: isize, dc: isize) -> usize {
 /// Shortest path from `start` to `goal` (free cells inside `grid`) by jump point search
 /// (no corner cutting) with `heuristic` (not `Auto`), in the arrays of `scratch` (taken
 /// from `memory`, which belongs to `grid`, with parents): `Ok(None)` when there is none.
+/// The move count of [`Heuristic::Bfs`] keeps to the region of `limit` first
+/// (`Estimate::counted_within`); `kept` says whether it did.
 ///
 /// # Errors
 /// [`crate::Error::Interrupted`] when `ticks` says so (one tick per expansion and per
 /// diagonal step, and per tile of the move count of [`Heuristic::Bfs`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn search(
     grid: &OccupancyGrid,
     memory: &SearchMemory,
@@ -160,6 +163,8 @@ pub(crate) fn search(
     start: Cell,
     goal: Cell,
     heuristic: Heuristic,
+    limit: Option<f64>,
+    kept: &mut Option<f64>,
     ticks: &mut Every,
 ) -> Result<Option<GridPath>> {
     let w = grid.cols() + 2;
@@ -190,8 +195,12 @@ pub(crate) fn search(
     };
     let estimate = if heuristic == Heuristic::Bfs {
         // No estimate when the move count finds the start cut off: there is no path.
-        match Estimate::counted(memory.free_tiles(grid), moves, start, goal, false, ticks)? {
-            Some(estimate) => estimate,
+        let tiles = memory.free_tiles(grid);
+        match Estimate::counted_within(tiles, moves, start, goal, false, limit, ticks)? {
+            Some((estimate, within)) => {
+                *kept = within;
+                estimate
+            }
             None => return Ok(None),
         }
     } else {

@@ -75,12 +75,17 @@ use crate::cancel::{Cancel, Every, Never};
 use crate::error::{Error, Result};
 use crate::grid::{Cell, OccupancyGrid};
 use scratch::SearchMemory;
+use steps::Steps;
 
 /// The searches ask their [`Cancel`] once per this many units of work: an expansion of
 /// plain A* (tens of nanoseconds), a step of a diagonal scan or an expansion of jump point
 /// search, a tile of the move count. So a check comes every fraction of a millisecond to a
 /// few milliseconds, and costs nothing measurable even when it has to wait for the GIL.
 const CHECK_PERIOD: u32 = 1 << 14;
+
+/// The first count of the bfs bound keeps to cells where a path of this many times the
+/// octile distance (plus two cells) can run.
+const REGION_SLACK: f64 = 1.1;
 
 /// A grid and the memory its searches reuse (see the [module docs](self)).
 ///
@@ -221,24 +226,51 @@ fn plan(
     }
     check_endpoints(grid, start, goal)?;
     let mut ticks = Every::new(cancel, CHECK_PERIOD);
-    let mut scratch = memory.take(grid, method == Method::JumpPoint);
-    let found = match method {
-        Method::JumpPoint => jps::search(grid, memory, &mut scratch, start, goal, heuristic, &mut ticks),
-        Method::AStar | Method::Auto => astar::search(
-            grid,
-            memory,
-            &mut scratch,
-            start,
-            goal,
-            heuristic,
-            cut,
-            &mut ticks,
-        ),
+    // The bfs bound counts first only where a path of a little more than the octile
+    // distance can run (see `Estimate::counted_within`); a path dearer than that runs
+    // again with its cost as the limit, which then holds the optimum.
+    let (dr, dc) = (start.0.abs_diff(goal.0), start.1.abs_diff(goal.1));
+    let mut limit = (heuristic == Heuristic::Bfs).then(|| Steps::octile(dr, dc).cells() * REGION_SLACK + 2.0);
+    let path = loop {
+        let mut kept = None;
+        let mut scratch = memory.take(grid, method == Method::JumpPoint);
+        let found = match method {
+            Method::JumpPoint => jps::search(
+                grid,
+                memory,
+                &mut scratch,
+                start,
+                goal,
+                heuristic,
+                limit,
+                &mut kept,
+                &mut ticks,
+            ),
+            Method::AStar | Method::Auto => astar::search(
+                grid,
+                memory,
+                &mut scratch,
+                start,
+                goal,
+                heuristic,
+                cut,
+                limit,
+                &mut kept,
+                &mut ticks,
+            ),
+        };
+        // Also after an interruption: what the search wrote is cleared for the next one.
+        memory.give(grid, scratch);
+        let path = found?.ok_or_else(|| {
+            Error::NoPath(format!("no path from start cell {start:?} to goal cell {goal:?}"))
+        })?;
+        match kept {
+            Some(within) if path.cost > within * grid.resolution() => {
+                limit = Some(path.cost / grid.resolution() * (1.0 + 1e-12));
+            }
+            _ => break path,
+        }
     };
-    // Also after an interruption: what the search wrote is cleared for the next one.
-    memory.give(grid, scratch);
-    let path = found?
-        .ok_or_else(|| Error::NoPath(format!("no path from start cell {start:?} to goal cell {goal:?}")))?;
     if !path.cost.is_finite() {
         // Only a grid rasterised at an absurd resolution gets here (`OccupancyGrid::new`
         // refuses such grids).

@@ -18,6 +18,12 @@
 //! row word per cell, a tile per eight. The search stops at the level that reaches the
 //! start; a cell it did not reach is at least one move further, which is what the table
 //! says of it.
+//!
+//! A count can keep to a [`Region`]: the cells where a path of a given cost can run
+//! (its octile distances to both ends sum to at most that cost). Long queries otherwise
+//! count the whole map; the region of a cost a little above the octile distance is a
+//! fraction of it (see `estimate::Estimate::counted_within` for why the searches stay
+//! exact).
 
 use super::scan_maps::pack8;
 use crate::cancel::Every;
@@ -149,6 +155,54 @@ struct Logged {
 
 const NIL: u32 = u32::MAX;
 
+/// The padded cells `n` with `octile(start, n) + octile(n, goal) <= limit` (cells): every
+/// path of cost up to `limit` between the two lies inside.
+pub(crate) struct Region {
+    pub(crate) start: (usize, usize),
+    pub(crate) goal: (usize, usize),
+    pub(crate) limit: f64,
+}
+
+impl Region {
+    fn octile(dr: usize, dc: usize) -> f64 {
+        let (hi, lo) = (dr.max(dc), dr.min(dc));
+        (hi - lo) as f64 + lo as f64 * std::f64::consts::SQRT_2
+    }
+
+    fn sum(&self, r: usize, c: usize) -> f64 {
+        let (s, g) = (self.start, self.goal);
+        Self::octile(r.abs_diff(s.0), c.abs_diff(s.1)) + Self::octile(r.abs_diff(g.0), c.abs_diff(g.1))
+    }
+
+    /// Bits of the 8 x 8 padded cells from `(r0, c0)` inside (bit `8 * row + col`).
+    fn mask(&self, r0: usize, c0: usize) -> u64 {
+        let (r7, c7) = (r0 + 7, c0 + 7);
+        // The sum is convex: at most its largest corner value over the tile.
+        if [(r0, c0), (r0, c7), (r7, c0), (r7, c7)]
+            .iter()
+            .all(|&(r, c)| self.sum(r, c) <= self.limit)
+        {
+            return u64::MAX;
+        }
+        let gap = |p: usize, lo: usize, hi: usize| if p < lo { lo - p } else { p.saturating_sub(hi) };
+        let (s, g) = (self.start, self.goal);
+        let low = Self::octile(gap(s.0, r0, r7), gap(s.1, c0, c7))
+            + Self::octile(gap(g.0, r0, r7), gap(g.1, c0, c7));
+        if low > self.limit {
+            return 0;
+        }
+        let mut bits = 0u64;
+        for dr in 0..8 {
+            for dc in 0..8 {
+                if self.sum(r0 + dr, c0 + dc) <= self.limit {
+                    bits |= 1 << (8 * dr + dc);
+                }
+            }
+        }
+        bits
+    }
+}
+
 /// The move counts of a finished breadth-first search, read by the searches' estimates.
 pub(crate) struct MoveCounts<'a> {
     tiles: &'a [Tile],
@@ -207,6 +261,7 @@ impl MoveScratch {
     ///
     /// # Errors
     /// [`crate::Error::Interrupted`] when `ticks` says so (one tick per tile computed).
+    #[cfg(test)]
     pub(crate) fn count<'a>(
         &'a mut self,
         free: &'a FreeTiles,
@@ -215,6 +270,35 @@ impl MoveScratch {
         cut: bool,
         ticks: &mut Every,
     ) -> Result<Option<MoveCounts<'a>>> {
+        Ok(self
+            .run(free, goal, start, cut, None, ticks)?
+            .map(|level| self.view(free, level)))
+    }
+
+    /// The counts of the last [`MoveScratch::run`], which ended at `level`.
+    pub(crate) fn view<'a>(&'a mut self, free: &'a FreeTiles, level: u32) -> MoveCounts<'a> {
+        MoveCounts {
+            tiles: &self.tiles,
+            log: &self.log,
+            level_start: &self.level_start,
+            decoded: RefCell::new(&mut self.decoded),
+            free,
+            beyond: (level + 1).min(CAP),
+        }
+    }
+
+    /// As [`MoveScratch::count`], over the free cells inside `region` only (all of them
+    /// when `None`): the levels run (the start's count), or `None` when the start is not
+    /// reached.
+    pub(crate) fn run(
+        &mut self,
+        free: &FreeTiles,
+        goal: (usize, usize),
+        start: (usize, usize),
+        cut: bool,
+        region: Option<&Region>,
+        ticks: &mut Every,
+    ) -> Result<Option<u32>> {
         if self.tiles.len() != free.tiles.len() {
             let tile = |&avail: &u64| Tile {
                 avail,
@@ -230,6 +314,9 @@ impl MoveScratch {
         if self.epoch as usize > (u32::MAX as usize).saturating_sub(2 * self.tiles.len() * 64) {
             self.tiles.iter_mut().for_each(|t| t.queued = 0);
             self.epoch = 0;
+        }
+        if let Some(region) = region {
+            self.restrict(free, region);
         }
         let ((goal_at, goal_bit), (start_at, start_bit)) = (free.at(goal), free.at(start));
         self.tiles[goal_at].front[0] = goal_bit;
@@ -264,17 +351,26 @@ impl MoveScratch {
         // Also after an interruption: the marks of its levels must mean nothing to the next
         // count (the clearing of the scratch leaves them).
         self.epoch += level + 1;
-        if !reached? {
-            return Ok(None);
+        Ok(reached?.then_some(level))
+    }
+
+    /// Clears the cells outside `region` from the tiles' `avail` (noting the tiles changed,
+    /// for [`MoveScratch::clear`]).
+    fn restrict(&mut self, free: &FreeTiles, region: &Region) {
+        for (at, tile) in self.tiles.iter_mut().enumerate() {
+            if tile.avail == 0 {
+                continue;
+            }
+            let (tr, tc) = (at / free.stride, at % free.stride);
+            let (r0, c0) = ((tr - 1) * 8, (tc - 1) * 8);
+            let keep = region.mask(r0, c0);
+            if keep != u64::MAX {
+                tile.avail &= keep;
+                // Nothing is logged yet (a run starts cleared): clear restores each once
+                // or more, which is the same.
+                self.touched.push(at as u32);
+            }
         }
-        Ok(Some(MoveCounts {
-            tiles: &self.tiles,
-            log: &self.log,
-            level_start: &self.level_start,
-            decoded: RefCell::new(&mut self.decoded),
-            free,
-            beyond: (level + 1).min(CAP),
-        }))
     }
 
     /// Level `level` of the search: the cells one move from frontier `NOW` (the last

@@ -310,21 +310,26 @@ impl crate::cancel::Cancel for Asked {
 
 /// Every long loop asks: plain A* (Dijkstra on an open grid: expansions), jump point search
 /// (a blocked diagonal band makes it expand many jump points), and the move count of the
-/// bfs bound (on an open grid A* then expands only the diagonal, fewer cells than one
-/// period, while the count computes tens of thousands of tiles). A cancel that says stop
+/// bfs bound (on an open grid A* then expands only the straight line along the border,
+/// fewer cells than one period, while the count computes tens of thousands of tiles in the
+/// band around it that can hold a path of 1.1 times its length). A cancel that says stop
 /// ends each of them with `Error::Interrupted`, and the planner's next search returns what
 /// a fresh planner returns.
 #[test]
 fn long_loops_ask_to_stop_and_stop() {
     let n = 600;
     let open = OccupancyGrid::new(vec![false; n * n], n, n, 1.0, [0.0, 0.0]).unwrap();
-    let goal = (n - 1, n - 1);
+    let wide = OccupancyGrid::new(vec![false; 400 * 4 * n], 400, 4 * n, 1.0, [0.0, 0.0]).unwrap();
     let cases = [
-        (open.clone(), opts(Heuristic::Zero, Method::AStar)),
-        (random(n, n, 0.3, 9), opts(Heuristic::Zero, Method::JumpPoint)),
-        (open, opts(Heuristic::Bfs, Method::AStar)),
+        (open, opts(Heuristic::Zero, Method::AStar), (n - 1, n - 1)),
+        (
+            random(n, n, 0.3, 9),
+            opts(Heuristic::Zero, Method::JumpPoint),
+            (n - 1, n - 1),
+        ),
+        (wide, opts(Heuristic::Bfs, Method::AStar), (0, 4 * n - 1)),
     ];
-    for (grid, options) in cases {
+    for (grid, options, goal) in cases {
         let planner = Planner::new(grid);
         let fresh = Planner::new(planner.grid().clone()).astar((0, 0), goal, options);
         if options.heuristic == Heuristic::Bfs {
@@ -341,4 +346,39 @@ fn long_loops_ask_to_stop_and_stop() {
         );
         assert_eq!(planner.astar((0, 0), goal, options), fresh, "{options:?}");
     }
+}
+
+/// The bfs bound's first count keeps to the cells where a path of 1.1 times the octile
+/// distance can run, and a search whose path costs more runs again (module `estimate`):
+/// the cost stays the optimum, on grids where the first region holds the optimal path and
+/// where it does not (clutter of 5 % to 45 %, random ends, up to 48 x 48 cells so that
+/// tiles and the region's edges cut across the grid).
+#[test]
+fn bfs_in_a_region_stays_optimal() {
+    let mut rng = Lcg::new(29);
+    let mut next = || rng.index();
+    let mut checked = 0;
+    for round in 0..400 {
+        let (rows, cols) = (2 + next() % 47, 2 + next() % 47);
+        let density = [5, 10, 20, 30, 45][round % 5];
+        let occ: Vec<bool> = (0..rows * cols).map(|_| next() % 100 < density).collect();
+        let g = OccupancyGrid::new(occ, rows, cols, 0.5, [0.0, 0.0]).unwrap();
+        let (s, t) = ((next() % rows, next() % cols), (next() % rows, next() % cols));
+        if !g.is_free(s) || !g.is_free(t) {
+            continue;
+        }
+        let want = bellman_ford(&g, s)[g.index(t)];
+        let planner = Planner::new(g);
+        for method in [Method::AStar, Method::JumpPoint] {
+            match planner.astar(s, t, opts(Heuristic::Bfs, method)) {
+                Ok(p) => {
+                    assert!((p.cost - 0.5 * want).abs() < 1e-9, "round {round}, {method:?}");
+                    checked += 1;
+                }
+                Err(Error::NoPath(_)) => assert!(want.is_infinite(), "round {round}"),
+                Err(e) => panic!("{e}"),
+            }
+        }
+    }
+    assert!(checked > 300, "{checked}");
 }
