@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .._validate import backend as check_backend
-from .._validate import choice, flag, non_negative, point, positive
+from .._validate import choice, flag, non_negative, point, positive, short
 from ..errors import InvalidInputError, NoPathError, OccupiedCellError, OutOfGridError
 from .grid import Cell, CostGrid, OccupancyGrid, cell_array
 
@@ -81,7 +81,9 @@ def astar(
     `heuristic` can also name one: ``"euclidean"`` (the classic one; the slowest),
     ``"octile"`` (exact in free space), ``"zero"`` (Dijkstra) or ``"bfs"``: a bound from
     the fewest moves to the goal, counted by a breadth-first search over the grid before
-    the search. In clutter and mazes that bound is within a cell or so of the true cost,
+    the search (first only over the cells where a path of 1.1 times the octile distance
+    can run; again over all of them, or with the found cost as the limit, when that does
+    not settle it). In clutter and mazes that bound is within a cell or so of the true cost,
     where the octile one falls short by a tenth of it, so A* expands little more than the
     path; on open maps the breadth-first search costs more than it saves. `method` can name
     ``"astar"`` (cells expanded one by one) or ``"jps"`` (jump point search, no corner
@@ -160,7 +162,7 @@ def _cost_astar(
     ):
         if not (type(value) is type(default) and value == default):
             raise InvalidInputError(
-                f"{name} must keep its default ({default!r}) on a CostGrid, got {value!r}: "
+                f"{name} must keep its default ({default!r}) on a CostGrid, got {short(value)}: "
                 "a cost grid is searched by octile A* without corner cutting"
             )
     weight = non_negative("cost_weight", COST_WEIGHT if cost_weight is None else cost_weight)
