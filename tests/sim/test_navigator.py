@@ -189,9 +189,10 @@ def test_animation_has_a_frame_per_step_shown(seed_runs, tmp_path):
     frames = animate(runs["full"], sc, tmp_path / "run.gif", fps=5, speedup=10.0, max_frames=40)
     with Image.open(tmp_path / "run.gif") as gif:
         assert gif.n_frames == frames
-    # 23 s at 10 simulated seconds per animated second and 5 fps: one frame per 2 s, and the
-    # last state.
-    assert frames == 13
+    # 10 simulated seconds per animated second at 5 fps: one frame per 2 s of the run (100
+    # control steps of 0.02 s), and the last state.
+    n = len(runs["full"].states)
+    assert frames == math.ceil(n / 100) + (0 if (n - 1) % 100 == 0 else 1)
 
 
 def test_full_stack_does_not_stall_before_a_goal_near_a_wall():

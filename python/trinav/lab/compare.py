@@ -986,6 +986,9 @@ class _Trace:
         self.dwa_trajectories: list[Any] = []
         self.mpc_trajectories: list[Any] = []
         self.fan: list[Any] = []
+        self.sensed = np.zeros((0, 3))
+        self.scans = np.zeros((0, 0))
+        self.paths: list[Any] = []
 
 
 def _trace(points: Sequence[Sequence[float]]) -> NavResult:
