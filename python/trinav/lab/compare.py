@@ -59,7 +59,8 @@ DWA's for ``dwa`` and ``astar_dwa``, pure pursuit's for ``astar``. ``rms_jerk_cr
 and ``rms_angular_jerk_cruise`` (JSON only) are the RMS jerks without the first and last
 :data:`CRUISE_EDGE` (3) seconds of the run, i.e. without start-up and arrival. Compute per planning
 cycle (``timing.per_cycle``, s) is the time spent in the architecture's planning layers
-(A* including replans, for the architectures that use a global path; DWA; MPC) divided by
+(the lidar scan and costmap update with a sensor; A* including replans, for the
+architectures that use a global path; DWA; MPC) divided by
 the number of planning cycles. The navigator plans A* once for every architecture (its
 length is the yardstick of the path length ratio); that plan is not counted for ``dwa``
 and ``dwa_mpc``, which do not use it. Pure pursuit (``astar``) is not timed by the
@@ -252,7 +253,7 @@ def _record(name: str, architecture: str, result: NavResult, wall: float, points
     metrics["rms_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 3])
     metrics["rms_angular_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 4])
     layers = {k: float(np.sum(v)) for k, v in result.layer_times.items()}
-    counted = ("dwa", "mpc") + (("astar",) if layers_used.global_path else ())
+    counted = ("sense", "dwa", "mpc") + (("astar",) if layers_used.global_path else ())
     cycles = len(result.plan_times)
     planning = sum(layers.get(k, 0.0) for k in counted)
     timing = {
