@@ -184,3 +184,24 @@ def test_a_sensor_must_be_a_lidar():
         NavConfig(cost_weight=-1.0)
     with pytest.raises(tn.InvalidInputError, match="replan_period"):
         NavConfig(replan_period=math.nan)
+
+
+def test_a_mover_is_in_the_scan_and_in_the_collision_check():
+    # An empty room and a mover coming head-on along the robot's route: the lidar sees it
+    # where it is at the scan's time, and a robot that does not look (map only) runs into
+    # it, judged here from the logged state and the mover's position then.
+    world = tn.World(None, (0.0, 12.0, 0.0, 6.0))
+    mover = tn.MovingCircle((11.5, 3.0), (-1.0, 0.0), 0.4)
+    sc = tn.Scenario(world, (1.0, 3.0, 0.0), (11.0, 3.0), robot_radius=0.3, movers=[mover])
+    run = Navigator(NavConfig(architecture="full")).run(sc)
+    k = int(np.argmin(np.abs(run.scan_times - 3.0)))
+    x, y, th = run.scan_poses[k]
+    cx, cy, r = mover.at(run.scan_times[k])
+    bearing = math.atan2(cy - y, cx - x) - th
+    beam = int(round((bearing % (2 * math.pi)) / (2 * math.pi) * 360)) % 360
+    assert run.scans[k][beam] == pytest.approx(math.hypot(cx - x, cy - y) - r, abs=0.02)
+    blind = Navigator(NavConfig(architecture="full", sensor=None)).run(sc)
+    assert blind.collided and blind.outcome is tn.Outcome.COLLISION
+    t, p = blind.times[-1], blind.states[-1, :2]
+    assert math.hypot(*(p - mover.at(t)[:2])) <= 0.3 + 0.4 + 1e-9
+    assert blind.metrics["min_clearance"] <= 1e-9
