@@ -68,8 +68,10 @@ def trajectory(
         pts = result.scan_points(len(result.scans) - 1)
         hit = np.isfinite(result.scans[-1]) & (result.scans[-1] < _range_max(result))
         ax.scatter(*pts[hit].T, s=1.5, color=SCAN, zorder=3, label="last scan")
-    for k, (_, p) in enumerate(result.paths[1:-1]):
-        ax.plot(*p.T, color=PATH_COLOUR, lw=0.7, alpha=0.45, label="replanned" if k == 0 else None)
+    for k, (_, p) in enumerate(result.paths[:-1]):  # the last is the simplified path below
+        ax.plot(
+            *p.T, color=PATH_COLOUR, lw=0.7, alpha=0.45, label="earlier paths" if k == 0 else None
+        )
     xmin, xmax, ymin, ymax = world.bounds
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], color="0.3", lw=1)
     if fans:
