@@ -118,8 +118,8 @@ class NavConfig:
     inscribed radius is the robot's (:attr:`Robot.inscribed_radius`)."""
     cost_weight: float = 2.0
     """Weight of the costmap's cost in A*'s step cost (with a sensor): a step costs its
-    length times ``1 + cost_weight * cost / 252``, so paths keep clearance where there is
-    room and still take any gap the robot fits in."""
+    length times ``1 + cost_weight * c / 252``, ``c`` the mean cost of its two cells, so
+    paths keep clearance where there is room and still take any gap the robot fits in."""
     replan_period: float = 0.0
     """Replan every this many seconds (s) as well as when the costmap blocks the path;
     0: only when blocked (or stuck, or strayed)."""
