@@ -169,6 +169,30 @@ def bool_grid(name: str, value: Any, max_cells: int | None = None) -> NDArray[np
     return np.ascontiguousarray(arr, dtype=np.bool_)
 
 
+def ranges(value: Any, n: int, *, allow_inf: bool = False, like: str = "") -> NDArray[np.float64]:
+    """Lidar ranges (m) as a C-contiguous float64 ``(n,)`` array: values >= 0 or NaN (a
+    dropped beam), and infinities too with `allow_inf`. `like` names what fixes the shape
+    (for the message)."""
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:
+        raise InvalidInputError(f"ranges must be an array of numbers: {short(exc, 120)}") from None
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
+    ):
+        raise InvalidInputError(f"ranges must hold real numbers, got dtype {arr.dtype}")
+    if arr.shape != (n,):
+        hint = f" like {like}" if like else ""
+        raise InvalidInputError(f"ranges must have shape ({n},){hint}, got {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    bad = arr < 0.0 if allow_inf else (arr < 0.0) | np.isinf(arr)
+    if bad.any():
+        k = int(np.argmax(bad))
+        rule = ">= 0" if allow_inf else ">= 0 and finite (or nan)"
+        raise InvalidInputError(f"ranges: range {k} must be {rule}, got {arr[k]}")
+    return arr
+
+
 def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
     """One of `options`, or raise."""
     if not isinstance(value, str) or value not in options:

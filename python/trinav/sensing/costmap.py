@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
 from .._validate import backend as check_backend
-from .._validate import finite, float_array, integer, non_negative, positive, short
+from .._validate import finite, float_array, integer, non_negative, positive
+from .._validate import ranges as check_ranges
 from ..errors import InvalidInputError, OutOfGridError
 from ..planning.grid import OccupancyGrid
 from ..planning.world import World
@@ -144,7 +145,7 @@ class Costmap:
         big = np.flatnonzero(np.abs(a) > _MAX_MAGNITUDE)
         if big.size:
             raise InvalidInputError(f"angle {int(big[0])} must be within +-1e9, got {a[big[0]]}")
-        r = _ranges(ranges, a.shape[0])
+        r = check_ranges(ranges, a.shape[0], allow_inf=True, like="angles")
         pose_t = (float(p[0]), float(p[1]), float(p[2]))
         return bool(self._impl.update(pose_t, r, a, rmax))
 
@@ -256,23 +257,3 @@ class Costmap:
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
     a.setflags(write=False)
     return a
-
-
-def _ranges(value: Any, n: int) -> NDArray[np.float64]:
-    """Ranges (m) as a C-contiguous float64 ``(n,)`` array: NaN and inf allowed (dropped
-    beams), negative values refused."""
-    try:
-        arr = np.asarray(value)
-    except Exception as exc:
-        raise InvalidInputError(f"ranges must be an array of numbers: {short(exc, 120)}") from None
-    if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
-    ):
-        raise InvalidInputError(f"ranges must hold real numbers, got dtype {arr.dtype}")
-    if arr.shape != (n,):
-        raise InvalidInputError(f"ranges must have shape ({n},) like angles, got {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
-    neg = np.flatnonzero(arr < 0)
-    if neg.size:
-        raise InvalidInputError(f"range {int(neg[0])} must be >= 0, got {arr[neg[0]]}")
-    return arr

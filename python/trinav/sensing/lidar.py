@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _core
 from .._validate import backend as check_backend
 from .._validate import finite, float_array, integer, non_negative, positive, short
+from .._validate import ranges as check_ranges
 from ..errors import InvalidInputError
 from ..planning.world import MovingCircle, World, movers_at
 
@@ -145,26 +145,6 @@ class Lidar:
         nothing gives its point at ``range_max``: keep ``ranges < range_max`` for the
         returns of surfaces."""
         p = float_array("pose", pose, (3,), POSE)
-        r = _ranges(ranges, self.beams)
+        r = check_ranges(ranges, self.beams)
         a = p[2] + self.angles()
         return np.column_stack((p[0] + r * np.cos(a), p[1] + r * np.sin(a)))
-
-
-def _ranges(value: Any, beams: int) -> NDArray[np.float64]:
-    """`value` as ``(beams,)`` float64 ranges: finite and >= 0, or nan."""
-    try:
-        arr = np.asarray(value)
-    except Exception as exc:
-        raise InvalidInputError(f"ranges must be an array of numbers: {short(exc, 120)}") from None
-    if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
-    ):
-        raise InvalidInputError(f"ranges must hold real numbers, got dtype {arr.dtype}")
-    if arr.shape != (beams,):
-        raise InvalidInputError(f"ranges must have shape ({beams},), got {arr.shape}")
-    arr = arr.astype(np.float64)
-    bad = np.isinf(arr) | (arr < 0.0)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise InvalidInputError(f"ranges must be >= 0 and finite (or nan), got {arr[k]} at {k}")
-    return arr
