@@ -341,6 +341,8 @@ class Episode:
             k: [] for k in ("sense", "astar", "dwa", "mpc", "pid", "plant")
         }
         self.beams = self.lidar.beams if self.lidar is not None else 0
+        self.angles = self.lidar.angles() if self.lidar is not None else np.zeros(0)
+        """Beam angles (rad) relative to the heading, computed once."""
         self.scan_times: list[float] = []
         self.scans: list[NDArray[np.float64]] = []
         self.scan_poses: list[NDArray[np.float64]] = []
@@ -408,8 +410,7 @@ class Episode:
         t0 = time.perf_counter()
         pose = self.state[:3].copy()
         ranges = self.lidar.scan(self.scenario.truth, pose, t, self.scenario.movers)
-        angles = self.lidar.angles()
-        self.pending |= self.costmap.update(pose, ranges, angles, self.lidar.range_max)
+        self.pending |= self.costmap.update(pose, ranges, self.angles, self.lidar.range_max)
         refresh = self.pending and (
             t - self.refreshed >= self.cfg.obstacle_refresh or self.new_nearby()
         )
@@ -653,7 +654,7 @@ class Episode:
             scan_times=np.asarray(self.scan_times, dtype=np.float64),
             scans=np.asarray(self.scans, dtype=np.float64).reshape(len(self.scans), self.beams),
             scan_poses=np.asarray(self.scan_poses, dtype=np.float64).reshape(-1, 3),
-            beam_angles=self.lidar.angles() if self.lidar is not None else np.zeros(0),
+            beam_angles=self.angles,
             sensed=self._sensed_circles(),
             replan_log=self.replan_log,
             paths=self.paths,
