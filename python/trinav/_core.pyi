@@ -171,6 +171,7 @@ class DwaPlanner:
         goal: tuple[float, float],
         world: World,
         path: NDArray[np.float64] | None = None,
+        disks: NDArray[np.float64] | None = None,
     ) -> dict[str, Any]: ...
     @staticmethod
     def critic_names() -> list[str]: ...

@@ -193,6 +193,32 @@ def ranges(value: Any, n: int, *, allow_inf: bool = False, like: str = "") -> ND
     return arr
 
 
+#: Names of a disk row's entries (see :func:`disks`).
+DISK = ("x", "y", "r", "vx", "vy")
+#: Most disks a local planner takes (the core's ``dwa::MAX_DISKS``).
+MAX_DISKS = 1 << 16
+
+
+def disks(value: Any) -> NDArray[np.float64]:
+    """Circles a local planner avoids besides its world, as a C-contiguous ``(m, 5)``
+    float64 array of rows ``(x, y, r, vx, vy)`` (m, m/s; ``r >= 0``): `value` is None (no
+    disks), ``(m, 3)`` rows ``(x, y, r)`` (at rest) or ``(m, 5)`` rows; else raise."""
+    if value is None:
+        return np.zeros((0, 5))
+    arr = as_array("disks", value)
+    if arr.ndim == 2 and arr.shape[1] == 3:
+        arr = float_array("disks", arr, (None, 3), DISK[:3])
+        arr = np.hstack([arr, np.zeros((len(arr), 2))])
+    else:
+        arr = float_array("disks", arr, (None, 5), DISK)
+    if len(arr) > MAX_DISKS:
+        raise InvalidInputError(f"disks must hold at most {MAX_DISKS} rows, got {len(arr)}")
+    if (arr[:, 2] < 0).any():
+        k = int(np.argmax(arr[:, 2] < 0))
+        raise InvalidInputError(f"disks radius must be >= 0, got {arr[k, 2]} at row {k}")
+    return arr
+
+
 def choice(name: str, value: Any, options: tuple[str, ...]) -> str:
     """One of `options`, or raise."""
     if not isinstance(value, str) or value not in options:

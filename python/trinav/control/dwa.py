@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _core
 from .._validate import STATE, float_array, point, short
 from .._validate import backend as check_backend
+from .._validate import disks as check_disks
 from ..errors import InvalidInputError
 from ..kinematics import UnicycleModel
 from ..planning.world import World
@@ -300,12 +301,20 @@ class DWAPlanner:
         world: World,
         path: ArrayLike | None = None,
         *,
+        disks: ArrayLike | None = None,
         return_candidates: bool = False,
     ) -> DWAResult:
         """One planning step from `state` ``(x, y, theta, v, omega)`` toward `goal` (m).
 
         `path` is the global path ``(m, 2)`` to follow (its lookahead point becomes the local
         goal); without it the DWA steers to `goal` itself.
+
+        `disks` are circles avoided besides `world`: ``(m, 3)`` rows ``(x, y, r)`` at rest
+        (sensed obstacles the world lacks) or ``(m, 5)`` rows ``(x, y, r, vx, vy)`` (m, m/s)
+        moving at constant velocity from the plan's time (tracked movers). The rollout
+        state ``k`` steps ahead is checked against each disk where it is at ``k * dt``, a
+        disk of speed ``s`` counting ``s * dt / 2`` larger so that the chord rule holds
+        relative to it (``trinav-core/src/dwa.rs``).
         """
         s = float_array("state", state, (5,), STATE)
         g = point("goal", goal)
@@ -314,8 +323,9 @@ class DWAPlanner:
         p = None if path is None else float_array("path", path, (None, 2))
         if p is not None and len(p) == 0:
             raise InvalidInputError("path must hold at least one point")
+        d = check_disks(disks)
         if self._reference is None:
-            out = self._core.plan(s, g, world._inner, p)
+            out = self._core.plan(s, g, world._inner, p, d if len(d) else None)
         else:
             from ..reference.dwa import Shapes  # the twin, only when asked for
 
@@ -327,7 +337,7 @@ class DWAPlanner:
                 world.bounds,
             )
             path_list = None if p is None else p.tolist()
-            out = self._reference.plan(s.tolist(), g, shapes, path_list)
+            out = self._reference.plan(s.tolist(), g, shapes, path_list, d.tolist())
         best = out["best"]
         scores = np.asarray(out["scores"], dtype=np.float64)
         command = np.asarray(out["command"], dtype=np.float64)

@@ -123,6 +123,7 @@ except ImportError:  # pragma: no cover - exercised only without SciPy
     minimize = None
 
 from .._validate import STATE, finite, float_array, non_negative, positive, short
+from .._validate import disks as check_disks
 from ..errors import InvalidInputError
 from ..kinematics import UnicycleModel
 from ..planning.world import World
@@ -359,6 +360,7 @@ class MPCProblem:
         cutoff: bool = True,
         precomputed: _Horizon | None = None,
         world: World | None = None,
+        disks: NDArray[np.float64] | None = None,
     ):
         h = precomputed if precomputed is not None else _Horizon(config)
         c = config
@@ -379,6 +381,11 @@ class MPCProblem:
             if len(circles):
                 gap = np.hypot(circles[:, 0] - x0, circles[:, 1] - y0) - circles[:, 2]
                 circles = circles[gap < limit + rr]
+            if disks is not None and len(disks):
+                # A disk moves at most speed * N dt over the horizon.
+                gap = np.hypot(disks[:, 0] - x0, disks[:, 1] - y0) - disks[:, 2]
+                gap -= np.hypot(disks[:, 3], disks[:, 4]) * (n * c.dt)
+                disks = disks[gap < limit + rr]
         else:
             limit = math.inf
         xmin, xmax, ymin, ymax = bounds
@@ -390,6 +397,12 @@ class MPCProblem:
         )
         self.circles = np.ascontiguousarray(circles, dtype=np.float64).reshape(-1, 3)
         """Circles kept by the cutoff (all when ``cutoff=False``)."""
+        d = np.zeros((0, 5)) if disks is None else np.asarray(disks, dtype=np.float64)
+        times = c.dt * np.arange(1, n + 1)
+        self.disk_centres = d[None, :, :2] + times[:, None, None] * d[None, :, 3:5]
+        """``(N, m, 2)`` centres of the disks kept by the cutoff at the times of the
+        predicted states (``(k + 1) dt``); their radii are :attr:`disk_radii`."""
+        self.disk_radii = np.ascontiguousarray(d[:, 2])
         self.shapes: World | None = None
         """The World whose polygons, boxes and walls make the shape term, or None: no
         `world`, none of those shapes in it, or (cutoff) none within reach."""
@@ -572,6 +585,16 @@ class MPCProblem:
             g = np.divide(-2.0 * inv * pen, dist, out=np.zeros_like(dist), where=dist > 0)
             gx += np.sum(g * dx, axis=1)
             gy += np.sum(g * dy, axis=1)
+        if len(self.disk_radii):
+            rr = self.disk_radii + c.robot_radius
+            dx = x[:, None] - self.disk_centres[:, :, 0]
+            dy = y[:, None] - self.disk_centres[:, :, 1]
+            dist = np.sqrt(dx * dx + dy * dy)
+            pen = np.maximum(1.0 - (dist - rr) * inv, 0.0)
+            total += float(np.sum(pen * pen))
+            g = np.divide(-2.0 * inv * pen, dist, out=np.zeros_like(dist), where=dist > 0)
+            gx += np.sum(g * dx, axis=1)
+            gy += np.sum(g * dy, axis=1)
         for axis, sign, off in self.walls:
             pen = np.maximum(1.0 - (sign * (x if axis == 0 else y) - off) * inv, 0.0)
             total += float(np.sum(pen * pen))
@@ -640,6 +663,11 @@ class MPCProblem:
         vd, wd = self.v_dwa, self.omega_dwa
         inv = 1.0 / c.obstacle_range
         circ = [(cx, cy, r + c.robot_radius) for cx, cy, r in self.circles.tolist()]
+        # The disks where they are at each predicted state's time, as circles per step.
+        steps_circ = [
+            [(cx, cy, r + c.robot_radius) for (cx, cy), r in zip(at, self.disk_radii.tolist())]
+            for at in self.disk_centres.tolist()
+        ]
         walls = [(axis == 0, sign, off, 2.0 * wobs * inv * sign) for axis, sign, off in self.walls]
         sqrt, cos, sin, array = math.sqrt, math.cos, math.sin, np.array
         zeros = [0.0] * n
@@ -703,7 +731,7 @@ class MPCProblem:
                 hn = sqrt(eth * eth + e2)
                 cost += whead * (hn - eps)
                 gth = whead * eth / hn
-                for cx, cy, rr in circ:
+                for cx, cy, rr in circ + steps_circ[k] if steps_circ[k] else circ:
                     dx, dy = x - cx, y - cy
                     dist = sqrt(dx * dx + dy * dy)
                     pen = 1.0 - (dist - rr) * inv
@@ -831,12 +859,13 @@ class MPCController:
         *,
         previous: tuple[float, float] | None = None,
         cutoff: bool = True,
+        disks: ArrayLike | None = None,
     ) -> MPCProblem:
         """The :class:`MPCProblem` that :meth:`solve` would minimise (inputs validated).
 
         `previous` overrides the remembered previous command; `cutoff=False` keeps every
         circle and wall, and the shape term, in the obstacle term (the same cost within the
-        bounds, only slower).
+        bounds, only slower). `disks` as in :meth:`solve`.
         """
         s = _array("state", state, (5,))
         traj = _array("trajectory", trajectory, (None, 5))
@@ -870,6 +899,7 @@ class MPCController:
             cutoff=cutoff,
             precomputed=self._h,
             world=world,
+            disks=check_disks(disks),
         )
 
     def solve(
@@ -879,12 +909,19 @@ class MPCController:
         v_dwa: float,
         omega_dwa: float,
         world: World,
+        *,
+        disks: ArrayLike | None = None,
     ) -> MPCResult:
         """Refine the DWA command ``(v_dwa, omega_dwa)`` from `state` ``(5,)``, tracking the
         DWA rollout `trajectory` ``(>= N + 1, 5)`` (row 0 = the state, step ``dt``).
 
+        `disks` are circles the obstacle term counts besides `world`'s, as for
+        :meth:`trinav.DWAPlanner.plan`: ``(m, 3)`` rows ``(x, y, r)`` at rest or ``(m, 5)``
+        rows ``(x, y, r, vx, vy)`` (m, m/s), each taken where it is at the time of the
+        predicted state it is measured against.
+
         The returned command is remembered as the previous command of the next call."""
-        p = self.problem(state, trajectory, v_dwa, omega_dwa, world)
+        p = self.problem(state, trajectory, v_dwa, omega_dwa, world, disks=disks)
         self.solves += 1
         fun = p.cost_grad
         A, bvec = p.A, p.bvec

@@ -255,6 +255,17 @@ class Shapes:
         return d
 
 
+def _footprint_circles(footprint: list[Point], pose: Sequence[float], circles) -> float:
+    """Smallest signed distance (m) between the footprint at `pose` and the `circles`
+    ``(x, y, r)``; +inf without circles."""
+    if not circles:
+        return math.inf
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    edges = _edges([(x + c * vx - s * vy, y + s * vx + c * vy) for vx, vy in footprint])
+    return min(polygon_sd(edges, (cx, cy)) - r for cx, cy, r in circles)
+
+
 def _polygon_gradient(edges: list[Edge], p: Point):
     hmax, inside_n, d2, off = -math.inf, (0.0, 0.0), math.inf, (0.0, 0.0)
     for e in edges:
@@ -398,21 +409,34 @@ class ReferenceDWA:
             return linear
         return linear + self.rho * w * w / (2.0 * self.accel_omega)
 
-    def plan(self, state, goal, shapes: Shapes, path):
+    def disks_at(self, disks, t: float) -> list[tuple[float, float, float]]:
+        """The disks ``(x, y, r, vx, vy)`` as circles at time `t` (s), each radius grown by
+        the chord term ``speed * dt / 2``."""
+        out = []
+        for x, y, r, vx, vy in disks:
+            speed = math.sqrt(vx * vx + vy * vy)
+            out.append((x + vx * t, y + vy * t, r + 0.5 * speed * self.dt))
+        return out
+
+    def plan(self, state, goal, shapes: Shapes, path, disks=()):
         kv, kw = self.dt / self.tau_v, self.dt / self.tau_omega
         footprint = self.footprint
         if footprint is None:
             r = self.robot_radius
             cap = self.clearance_cap(state[3], state[4]) + r
 
-            def clearance(s):
-                return min(shapes.distance(s[0], s[1]), cap) - r
+            def clearance(s, t):
+                d = min(shapes.distance(s[0], s[1]), cap)
+                for cx, cy, cr in self.disks_at(disks, t):
+                    d = min(d, math.hypot(s[0] - cx, s[1] - cy) - cr)
+                return d - r
 
         else:
             cap = self.clearance_cap(state[3], state[4])
 
-            def clearance(s):
-                return min(shapes.footprint_distance(footprint, s[:3]), cap)
+            def clearance(s, t):
+                d = min(shapes.footprint_distance(footprint, s[:3]), cap)
+                return min(d, _footprint_circles(footprint, s[:3], self.disks_at(disks, t)))
 
         if path is not None:
             dist = self.lookahead + self.lookahead_gain * abs(state[3])
@@ -428,17 +452,17 @@ class ReferenceDWA:
         best = None
         for k, u in enumerate(commands):
             st = list(state)
-            prev = clearance(st)
+            prev = clearance(st, 0.0)
             min_c = prev
             collided = min_c < self.safety_margin
             check_c, check_v, check_w = prev, st[3], st[4]
             if not collided:
                 arrived = False
-                for _ in range(steps):
+                for step in range(1, steps + 1):
                     st = advance(st, u, self.dt, kv, kw)
                     if arrived:
                         continue  # past the goal: the end moves on, nothing is checked
-                    c = clearance(st)
+                    c = clearance(st, step * self.dt)
                     min_c = min(min_c, c)
                     # Both ends of each chord need the margin plus half the most any point
                     # of the robot moves along it.
@@ -473,7 +497,7 @@ class ReferenceDWA:
         if best is not None:
             command, recovery = commands[best[0]], False
         else:
-            command, recovery = self.recovery_command(state, shapes), True
+            command, recovery = self.recovery_command(state, shapes, disks), True
         traj = [list(state)]
         for _ in range(steps):
             traj.append(advance(traj[-1], command, self.dt, kv, kw))
@@ -487,12 +511,21 @@ class ReferenceDWA:
         )
         return out
 
-    def recovery_command(self, state, shapes: Shapes):
+    def recovery_command(self, state, shapes: Shapes, disks=()):
         v_lo, v_hi, w_lo, w_hi = self.window(state[3], state[4])
         if self.footprint is not None:
-            v, turn = self.footprint_recovery(state, shapes)
+            v, turn = self.footprint_recovery(state, shapes, disks)
             return [_clamp(v, v_lo, v_hi), _clamp(turn, w_lo, w_hi)]
         away = shapes.escape_direction(state[0], state[1])
+        # Away from the nearest disk instead when it is nearer than every obstacle.
+        nearest = None
+        for cx, cy, cr in self.disks_at(disks, 0.0):
+            dx, dy = state[0] - cx, state[1] - cy
+            n = math.hypot(dx, dy)
+            if n > 0.0 and (nearest is None or n - cr < nearest[0]):
+                nearest = (n - cr, (dx / n, dy / n))
+        if nearest is not None and nearest[0] < shapes.distance(state[0], state[1]):
+            away = nearest[1]
         if away is None:
             return [_clamp(self.recovery_v, v_lo, v_hi), _clamp(self.recovery_omega, w_lo, w_hi)]
         bearing = wrap_angle(math.atan2(-away[1], -away[0]) - state[2])
@@ -501,15 +534,17 @@ class ReferenceDWA:
         turn = -self.recovery_omega if bearing > 0.0 else self.recovery_omega
         return [_clamp(v, v_lo, v_hi), _clamp(turn, w_lo, w_hi)]
 
-    def footprint_recovery(self, state, shapes: Shapes):
+    def footprint_recovery(self, state, shapes: Shapes, disks=()):
         """Along the slope of the footprint's clearance, by central differences."""
         x, y, th = state[0], state[1], state[2]
         h = 1e-6 * max(max(abs(x), abs(y)), 1.0)
         ht = 1e-6
         fp = self.footprint
+        now = self.disks_at(disks, 0.0)
 
         def f(dx, dy, dt):
-            return shapes.footprint_distance(fp, (x + dx, y + dy, th + dt))
+            pose = (x + dx, y + dy, th + dt)
+            return min(shapes.footprint_distance(fp, pose), _footprint_circles(fp, pose, now))
 
         gx = f(h, 0.0, 0.0) - f(-h, 0.0, 0.0)
         gy = f(0.0, h, 0.0) - f(0.0, -h, 0.0)

@@ -15,6 +15,7 @@
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use nalgebra::Point2;
+use trinav_core::cancel::Never;
 use trinav_core::dwa::{plan, DwaConfig};
 use trinav_core::{Bounds, Error, OccupancyGrid, UnicycleModel, Weights, World};
 
@@ -137,7 +138,7 @@ fuzz_target!(|input: Input| {
         },
     };
     let path = input.path.as_ref().map(|p| &p[..p.len().min(64)]);
-    match plan(&cfg, &model, &input.state, input.goal, &world, path) {
+    match plan(&cfg, &model, &input.state, input.goal, &world, &[], path, &Never) {
         Ok(out) => {
             let [v, w] = out.command;
             assert!(v.is_finite() && w.is_finite(), "command {:?}", out.command);

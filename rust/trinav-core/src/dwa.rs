@@ -54,6 +54,15 @@
 //! sweeps the outline too, `v^2 / (2 accel_v) + rho_max omega^2 / (2 accel_omega)`, the
 //! farthest any point of it moves while both velocities brake at their limits.
 //!
+//! **Disks.** Besides the World the planner avoids a list of [`MovingDisk`]s: circles given
+//! at the plan's time, each moving at its constant velocity over the rollouts (sensed
+//! obstacles the World lacks, with zero velocity; tracked movers, with their estimated
+//! one). The clearance of the state `k` steps ahead counts each disk where it is at
+//! `k dt`. Relative to a disk moving at speed `s` the robot's points move at most
+//! `(reach + s) dt` along a chord, so for the chord rule a disk counts as `s dt / 2`
+//! larger: its radius plus that is what every clearance reads. Disks that no rollout can
+//! come within the clearance cap of are dropped before the rollouts.
+//!
 //! **Recovery with a footprint** moves along the footprint clearance's own slope: central
 //! differences of [`World::footprint_distance`] in `x`, `y` and `theta` at the pose (steps
 //! of `1e-6` m, scaled with the position's magnitude, and `1e-6` rad). It reverses when
@@ -77,6 +86,141 @@ pub const CRITICS: [&str; N_CRITICS] = ["goal", "speed", "heading", "obstacle", 
 /// [`plan`] refuses coordinates (m) and rollout reaches beyond this: every position of a
 /// rollout then stays below it, and squared distances stay finite numbers.
 pub const MAX_COORDINATE: f64 = 1e150;
+
+/// Most [`MovingDisk`]s one [`plan`] takes.
+pub const MAX_DISKS: usize = 1 << 16;
+
+/// A circle the planner avoids besides the World (module docs): centre `(x, y)` (m) at the
+/// plan's time, radius `r` (m, >= 0), moving at the constant velocity `(vx, vy)` (m/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MovingDisk {
+    pub x: f64,
+    pub y: f64,
+    pub r: f64,
+    pub vx: f64,
+    pub vy: f64,
+}
+
+impl MovingDisk {
+    /// A disk that does not move.
+    pub fn fixed(x: f64, y: f64, r: f64) -> Self {
+        Self {
+            x,
+            y,
+            r,
+            vx: 0.0,
+            vy: 0.0,
+        }
+    }
+
+    /// Its circle `(x, y, r)` at time `t` (s after the plan's time).
+    pub fn at(&self, t: f64) -> [f64; 3] {
+        [self.x + self.vx * t, self.y + self.vy * t, self.r]
+    }
+}
+
+/// The disks one plan measures: those a rollout can come near, at each step's time, with
+/// the chord term added to their radii (module docs). Kept as columns for the hot loop.
+#[derive(Debug, Default)]
+struct Disks {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    /// Radius plus the chord term `s dt / 2`.
+    r: Vec<f64>,
+}
+
+impl Disks {
+    fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Circles `(x, y, r + chord term)` at time `t` (s).
+    #[inline(always)]
+    fn at(&self, t: f64) -> impl Iterator<Item = [f64; 3]> + '_ {
+        (0..self.x.len()).map(move |i| [self.x[i] + self.vx[i] * t, self.y[i] + self.vy[i] * t, self.r[i]])
+    }
+
+    /// `min(cap, distance from (x, y) to the nearest disk's centre minus its radius)` at
+    /// time `t`.
+    #[inline(always)]
+    fn centre_distance(&self, x: f64, y: f64, t: f64, cap: f64) -> f64 {
+        let mut best = cap;
+        for i in 0..self.x.len() {
+            let dx = x - (self.x[i] + self.vx[i] * t);
+            let dy = y - (self.y[i] + self.vy[i] * t);
+            let reach = best + self.r[i];
+            let d2 = dx * dx + dy * dy;
+            if d2 < reach * reach {
+                best = best.min(d2.sqrt() - self.r[i]);
+            }
+        }
+        best
+    }
+
+    /// The nearest disk's outward direction at `(x, y)` at time 0 and its distance, or None
+    /// without disks (or on a centre).
+    fn nearest(&self, x: f64, y: f64) -> Option<(f64, [f64; 2])> {
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for c in self.at(0.0) {
+            let (dx, dy) = (x - c[0], y - c[1]);
+            let n = dx.hypot(dy);
+            let d = n - c[2];
+            if n > 0.0 && best.is_none_or(|(b, _)| d < b) {
+                best = Some((d, [dx / n, dy / n]));
+            }
+        }
+        best
+    }
+}
+
+/// Checks `disks` and keeps those that a rollout from `state` within `horizon` (s), at
+/// speeds up to `fastest` (m/s), with points up to `extent` (m) from the centre, can come
+/// within `cap` (m) of.
+fn relevant_disks(
+    disks: &[MovingDisk],
+    state: &State,
+    horizon: f64,
+    fastest: f64,
+    extent: f64,
+    cap: f64,
+    dt: f64,
+) -> Result<Disks> {
+    if disks.len() > MAX_DISKS {
+        return Err(Error::InvalidInput(format!(
+            "at most {MAX_DISKS} disks, got {}",
+            disks.len()
+        )));
+    }
+    let mut out = Disks::default();
+    for (i, d) in disks.iter().enumerate() {
+        let ok = [d.x, d.y, d.vx, d.vy]
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE)
+            && d.r.is_finite()
+            && d.r >= 0.0
+            && d.r <= MAX_COORDINATE;
+        if !ok {
+            return Err(Error::InvalidInput(format!(
+                "disk {i} must have finite x, y, vx, vy and a radius >= 0, all within \
+                 {MAX_COORDINATE:e}, got {d:?}"
+            )));
+        }
+        let speed = d.vx.hypot(d.vy);
+        let r = d.r + 0.5 * speed * dt;
+        let gap = (d.x - state[0]).hypot(d.y - state[1]) - r - speed * horizon;
+        // 1e-9 relative slack: the rollouts' own rounding never reaches a disk dropped here.
+        if gap <= (fastest * horizon + extent + cap) * (1.0 + 1e-9) + 1e-9 {
+            out.x.push(d.x);
+            out.y.push(d.y);
+            out.vx.push(d.vx);
+            out.vy.push(d.vy);
+            out.r.push(r);
+        }
+    }
+    Ok(out)
+}
 
 /// Weights of the critics (all >= 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -565,8 +709,8 @@ impl Arrival {
 /// How a rollout measures the robot: its clearance at a pose (capped) and the motion bound
 /// of the chord rule (module docs). The planner is compiled once per outline.
 trait Body: Copy {
-    /// Clearance (m) of the robot at pose `(x, y, theta)`, capped.
-    fn clearance(&self, world: &World, x: f64, y: f64, theta: f64) -> f64;
+    /// Clearance (m) of the robot at pose `(x, y, theta)` at time `t` (s), capped.
+    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, t: f64) -> f64;
     /// Largest speed (m/s) of any point of the robot at velocities `v` (m/s), `w` (rad/s).
     fn reach(&self, v: f64, w: f64) -> f64;
 }
@@ -580,8 +724,12 @@ struct Disk {
 
 impl Body for Disk {
     #[inline(always)]
-    fn clearance(&self, world: &World, x: f64, y: f64, _theta: f64) -> f64 {
-        world.distance_capped(Point2::new(x, y), self.cap) - self.radius
+    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, _theta: f64, t: f64) -> f64 {
+        let d = world.distance_capped(Point2::new(x, y), self.cap);
+        if disks.is_empty() {
+            return d - self.radius;
+        }
+        disks.centre_distance(x, y, t, d) - self.radius
     }
     #[inline(always)]
     fn reach(&self, v: f64, _w: f64) -> f64 {
@@ -600,8 +748,13 @@ struct Outline<'a> {
 
 impl Body for Outline<'_> {
     #[inline(always)]
-    fn clearance(&self, world: &World, x: f64, y: f64, theta: f64) -> f64 {
-        world.footprint_distance_capped(self.footprint, [x, y, theta], self.cap)
+    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, t: f64) -> f64 {
+        let d = world.footprint_distance_capped(self.footprint, [x, y, theta], self.cap);
+        if disks.is_empty() {
+            return d;
+        }
+        self.footprint
+            .circles_distance_capped([x, y, theta], disks.at(t), d)
     }
     #[inline(always)]
     fn reach(&self, v: f64, w: f64) -> f64 {
@@ -613,6 +766,7 @@ impl Body for Outline<'_> {
 #[derive(Clone, Copy)]
 struct Sim<'a, B: Body> {
     world: &'a World,
+    disks: &'a Disks,
     cfg: &'a DwaConfig,
     body: B,
     g: Gains,
@@ -630,15 +784,16 @@ struct Sim<'a, B: Body> {
 fn simulate<B: Body>(sim: &Sim<B>, s: &State, u: [f64; 2]) -> Outcome {
     let Sim {
         world,
+        disks,
         cfg,
         body,
         g,
         steps,
         arrival,
     } = *sim;
-    let clearance = |st: &State| body.clearance(world, st[0], st[1], st[2]);
+    let clearance = |st: &State, t: f64| body.clearance(world, disks, st[0], st[1], st[2], t);
     let mut st = *s;
-    let mut prev = clearance(&st);
+    let mut prev = clearance(&st, 0.0);
     let mut min_c = prev;
     if prev < cfg.safety_margin {
         return Outcome {
@@ -651,12 +806,12 @@ fn simulate<B: Body>(sim: &Sim<B>, s: &State, u: [f64; 2]) -> Outcome {
     }
     let mut arrived = false;
     let mut end_vw = [st[3], st[4]];
-    for _ in 0..steps {
+    for k in 1..=steps {
         st = advance(&st, &u, g);
         if arrived {
             continue;
         }
-        let c = clearance(&st);
+        let c = clearance(&st, k as f64 * cfg.dt);
         min_c = min_c.min(c);
         if prev.min(c) < cfg.safety_margin + 0.5 * body.reach(st[3], st[4]) * cfg.dt {
             return Outcome {
@@ -690,13 +845,14 @@ fn simulate<B: Body>(sim: &Sim<B>, s: &State, u: [f64; 2]) -> Outcome {
 fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2]; L]) -> [Outcome; L] {
     let Sim {
         world,
+        disks,
         cfg,
         body,
         g,
         steps,
         arrival,
     } = *sim;
-    let c0 = body.clearance(world, s[0], s[1], s[2]);
+    let c0 = body.clearance(world, disks, s[0], s[1], s[2], 0.0);
     let mut out = [Outcome {
         end: *s,
         min_c: c0,
@@ -711,7 +867,8 @@ fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2
     // A lane that arrived keeps its end moving (for the critics) but is checked no more.
     let mut arrived = [false; L];
     let mut alive = L;
-    for _ in 0..steps {
+    for k in 1..=steps {
+        let t = k as f64 * cfg.dt;
         advance_lanes(&mut st, u, g);
         for (l, o) in out.iter_mut().enumerate() {
             if o.collided {
@@ -722,7 +879,7 @@ fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2
             if arrived[l] {
                 continue;
             }
-            let c = body.clearance(world, st[0][l], st[1][l], st[2][l]);
+            let c = body.clearance(world, disks, st[0][l], st[1][l], st[2][l], t);
             o.min_c = o.min_c.min(c);
             if o.end_c.min(c) < cfg.safety_margin + 0.5 * body.reach(here[3], here[4]) * cfg.dt {
                 o.collided = true;
@@ -790,24 +947,31 @@ fn simulate_all<B: Body>(
 }
 
 /// One DWA planning step from `state` towards `goal` (m), following `path` (m, polyline
-/// from start to goal) when given.
+/// from start to goal) when given, avoiding the `world` and the `disks` (module docs).
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a bad configuration, a non-finite state, goal or path point,
-/// an empty path, or coordinates beyond [`MAX_COORDINATE`]; [`Error::Interrupted`] when
+/// an empty path, coordinates beyond [`MAX_COORDINATE`], a disk with a non-finite value or
+/// a negative radius, or more than [`MAX_DISKS`] disks; [`Error::Interrupted`] when
 /// `cancel` asks to stop.
 ///
 /// ```
 /// use trinav_core::cancel::Never;
-/// use trinav_core::dwa::{plan, DwaConfig};
+/// use trinav_core::dwa::{plan, DwaConfig, MovingDisk};
 /// use trinav_core::{Bounds, UnicycleModel, World};
 ///
 /// let world = World::new(&[[2.0, 0.0, 0.5]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
 /// let cfg = DwaConfig::default();
-/// let out = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], &world, None, &Never)
+/// let out = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], &world, &[], None, &Never)
 ///     .unwrap();
 /// assert!(!out.recovery && out.command[0] >= 0.0);
 /// assert_eq!(out.trajectory.len(), cfg.steps() + 1);
+///
+/// // A disk crossing ahead, as a tracked mover: no candidate's clearance counts it as far.
+/// let mover = MovingDisk { x: 1.5, y: -1.0, r: 0.3, vx: 0.0, vy: 0.5 };
+/// let out2 = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], &world, &[mover], None, &Never)
+///     .unwrap();
+/// assert!(out2.candidates.iter().zip(&out.candidates).all(|(a, b)| a.min_clearance <= b.min_clearance));
 /// ```
 pub fn plan(
     cfg: &DwaConfig,
@@ -815,6 +979,7 @@ pub fn plan(
     state: &State,
     goal: [f64; 2],
     world: &World,
+    disks: &[MovingDisk],
     path: Option<&[[f64; 2]]>,
     cancel: &dyn Cancel,
 ) -> Result<DwaPlan> {
@@ -867,6 +1032,12 @@ pub fn plan(
     };
     let g = model.gains(cfg.dt);
     let cap = cfg.clearance_cap(model, state[3], state[4]);
+    let extent = cfg
+        .footprint
+        .as_ref()
+        .map_or(cfg.robot_radius, Footprint::circumradius);
+    let horizon = steps as f64 * cfg.dt;
+    let disks = relevant_disks(disks, state, horizon, fastest, extent, cap, cfg.dt)?;
     let outcomes = match &cfg.footprint {
         None => {
             let body = Disk {
@@ -875,6 +1046,7 @@ pub fn plan(
             };
             let sim = Sim {
                 world,
+                disks: &disks,
                 cfg,
                 body,
                 g,
@@ -891,6 +1063,7 @@ pub fn plan(
             };
             let sim = Sim {
                 world,
+                disks: &disks,
                 cfg,
                 body,
                 g,
@@ -935,7 +1108,7 @@ pub fn plan(
     }
     let (command, recovery) = match best {
         Some((k, _)) => (commands[k], false),
-        None => (recovery_command(cfg, state, world), true),
+        None => (recovery_command(cfg, state, world, &disks), true),
     };
     let trajectory = model.rollout(state, &vec![command; steps], cfg.dt)?;
     Ok(DwaPlan {
@@ -949,16 +1122,22 @@ pub fn plan(
 }
 
 /// Reverse as fast as the window allows, turning the front away from the nearest obstacle.
-fn recovery_command(cfg: &DwaConfig, state: &State, world: &World) -> [f64; 2] {
+fn recovery_command(cfg: &DwaConfig, state: &State, world: &World, disks: &Disks) -> [f64; 2] {
     let [v_lo, v_hi, w_lo, w_hi] = window(cfg, state[3], state[4]);
     if let Some(fp) = &cfg.footprint {
-        let [v, w] = footprint_recovery(cfg, fp, state, world);
+        let [v, w] = footprint_recovery(cfg, fp, state, world, disks);
         return [v.clamp(v_lo, v_hi), w.clamp(w_lo, w_hi)];
     }
-    match world.escape_direction(Point2::new(state[0], state[1])) {
+    let p = Point2::new(state[0], state[1]);
+    // Away from the nearest of the World's obstacles and the disks (where they are now).
+    let away = match disks.nearest(state[0], state[1]) {
+        Some((d, dir)) if d < world.distance(p) => Some(dir),
+        _ => world.escape_direction(p).map(|a| [a.x, a.y]),
+    };
+    match away {
         Some(away) => {
             // Bearing of the obstacle seen from the robot (rad, + = on the left).
-            let bearing = wrap_angle((-away.y).atan2(-away.x) - state[2]);
+            let bearing = wrap_angle((-away[1]).atan2(-away[0]) - state[2]);
             // Back off an obstacle in front, drive off one behind; turn the front away.
             let v = if bearing.abs() <= FRAC_PI_2 {
                 cfg.recovery_v
@@ -981,11 +1160,20 @@ fn recovery_command(cfg: &DwaConfig, state: &State, world: &World) -> [f64; 2] {
 
 /// The recovery command (before clipping to the window) of a footprint: along the slope of
 /// its clearance, by central differences (module docs).
-fn footprint_recovery(cfg: &DwaConfig, fp: &Footprint, state: &State, world: &World) -> [f64; 2] {
+fn footprint_recovery(
+    cfg: &DwaConfig,
+    fp: &Footprint,
+    state: &State,
+    world: &World,
+    disks: &Disks,
+) -> [f64; 2] {
     let (x, y, th) = (state[0], state[1], state[2]);
     let h = 1e-6 * x.abs().max(y.abs()).max(1.0);
     let ht = 1e-6;
-    let f = |dx: f64, dy: f64, dt: f64| world.footprint_distance(fp, [x + dx, y + dy, th + dt]);
+    let f = |dx: f64, dy: f64, dt: f64| {
+        let pose = [x + dx, y + dy, th + dt];
+        fp.circles_distance_capped(pose, disks.at(0.0), world.footprint_distance(fp, pose))
+    };
     let gx = f(h, 0.0, 0.0) - f(-h, 0.0, 0.0);
     let gy = f(0.0, h, 0.0) - f(0.0, -h, 0.0);
     let gt = f(0.0, 0.0, ht) - f(0.0, 0.0, -ht);
@@ -1043,6 +1231,7 @@ mod tests {
             &[0.0, 0.0, 0.0, 0.5, 0.0],
             [5.0, 0.0],
             &open_world(),
+            &[],
             None,
             &crate::cancel::Never,
         )
@@ -1065,6 +1254,7 @@ mod tests {
             &[0.0, 0.0, 0.0, 0.0, 0.0],
             [3.0, 0.0],
             &world,
+            &[],
             None,
             &crate::cancel::Never,
         )
@@ -1150,6 +1340,7 @@ mod tests {
                 &state,
                 [2.5, 2.5],
                 &world,
+                &[],
                 None,
                 &crate::cancel::Never,
             )
@@ -1168,6 +1359,196 @@ mod tests {
             }
         }
         assert!(checked > 500 && rejected > 500, "{checked} {rejected}");
+    }
+
+    /// A robot outline for the disk tests: the disk of `r`, or the rectangle.
+    fn outlines() -> [Option<Footprint>; 2] {
+        [None, Some(rectangle())]
+    }
+
+    #[test]
+    fn fixed_disks_plan_as_the_same_circles_in_the_world() {
+        let mut rng = crate::test_rng::Lcg::new(11);
+        let model = UnicycleModel::default();
+        let bounds = Bounds::new(-4.0, 4.0, -4.0, 4.0).unwrap();
+        let empty = World::new(&[], bounds).unwrap();
+        let mut compared = 0;
+        for trial in 0..40 {
+            let mut u = || rng.unit();
+            let circles: Vec<[f64; 3]> = (0..12)
+                .map(|_| [u() * 6.0 - 3.0, u() * 6.0 - 3.0, 0.03 + 0.3 * u()])
+                .collect();
+            let world = World::new(&circles, bounds).unwrap();
+            let disks: Vec<MovingDisk> = circles
+                .iter()
+                .map(|c| MovingDisk::fixed(c[0], c[1], c[2]))
+                .collect();
+            let state = [0.0, 0.0, u() * 6.3 - 3.15, u() * 0.8, u() * 1.0 - 0.5];
+            let cfg = DwaConfig {
+                footprint: outlines()[trial % 2].clone(),
+                n_v: 5,
+                n_omega: 9,
+                ..Default::default()
+            };
+            let a = plan(
+                &cfg,
+                &model,
+                &state,
+                [3.5, 3.0],
+                &world,
+                &[],
+                None,
+                &crate::cancel::Never,
+            )
+            .unwrap();
+            let b = plan(
+                &cfg,
+                &model,
+                &state,
+                [3.5, 3.0],
+                &empty,
+                &disks,
+                None,
+                &crate::cancel::Never,
+            )
+            .unwrap();
+            assert_eq!(a.recovery, b.recovery);
+            assert_eq!(a.best, b.best, "trial {trial}");
+            for (ca, cb) in a.candidates.iter().zip(&b.candidates) {
+                assert_eq!(ca.feasible, cb.feasible, "trial {trial} {:?}", ca.command);
+                assert!(
+                    (ca.min_clearance - cb.min_clearance).abs() <= 1e-12,
+                    "trial {trial}"
+                );
+                compared += 1;
+            }
+        }
+        assert!(compared > 1000);
+    }
+
+    #[test]
+    fn moving_disks_are_cleared_between_samples() {
+        // Every feasible rollout keeps the safety margin from every disk at every moment:
+        // dense poses along each chord, with the disks where they are at that moment.
+        let mut rng = crate::test_rng::Lcg::new(12);
+        let model = UnicycleModel::default();
+        let world = World::new(&[], Bounds::new(-20.0, 20.0, -20.0, 20.0).unwrap()).unwrap();
+        let (mut checked, mut rejected) = (0usize, 0usize);
+        for trial in 0..60 {
+            let mut u = || rng.unit();
+            let disks: Vec<MovingDisk> = (0..5)
+                .map(|_| {
+                    let (a, d, h, s) = (u() * 6.3, 0.8 + 2.0 * u(), u() * 6.3, 1.5 * u());
+                    MovingDisk {
+                        x: d * a.cos(),
+                        y: d * a.sin(),
+                        r: 0.1 + 0.3 * u(),
+                        vx: s * h.cos(),
+                        vy: s * h.sin(),
+                    }
+                })
+                .collect();
+            let state = [0.0, 0.0, u() * 6.3 - 3.15, u() * 0.8, u() * 1.0 - 0.5];
+            let fp = outlines()[trial % 2].clone();
+            let cfg = DwaConfig {
+                footprint: fp.clone(),
+                safety_margin: [0.0, 0.05][(trial / 2) % 2],
+                n_v: 5,
+                n_omega: 9,
+                ..Default::default()
+            };
+            let p = plan(
+                &cfg,
+                &model,
+                &state,
+                [15.0, 0.0],
+                &world,
+                &disks,
+                None,
+                &crate::cancel::Never,
+            )
+            .unwrap();
+            for c in &p.candidates {
+                if !c.feasible {
+                    rejected += 1;
+                    continue;
+                }
+                let traj = model
+                    .rollout(&state, &vec![c.command; cfg.steps()], cfg.dt)
+                    .unwrap();
+                let k = 16;
+                let mut low = f64::INFINITY;
+                for (i, w) in traj.windows(2).enumerate() {
+                    for j in 0..=k {
+                        let s = j as f64 / k as f64;
+                        let t = (i as f64 + s) * cfg.dt;
+                        let turn = wrap_angle(w[1][2] - w[0][2]);
+                        let pose = [
+                            w[0][0] + s * (w[1][0] - w[0][0]),
+                            w[0][1] + s * (w[1][1] - w[0][1]),
+                            w[0][2] + s * turn,
+                        ];
+                        for d in &disks {
+                            let [cx, cy, r] = d.at(t);
+                            let gap = match &fp {
+                                None => (pose[0] - cx).hypot(pose[1] - cy) - r - cfg.robot_radius,
+                                Some(f) => f.circles_distance_capped(pose, [[cx, cy, r]], f64::INFINITY),
+                            };
+                            low = low.min(gap);
+                        }
+                    }
+                }
+                assert!(
+                    low >= cfg.safety_margin - 1e-9,
+                    "trial {trial} {:?}: {low}",
+                    c.command
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 500 && rejected > 300, "{checked} {rejected}");
+    }
+
+    #[test]
+    fn bad_disks_are_refused() {
+        let cfg = DwaConfig::default();
+        let model = UnicycleModel::default();
+        let s = [0.0, 0.0, 0.0, 0.0, 0.0];
+        for d in [
+            MovingDisk {
+                x: f64::NAN,
+                ..MovingDisk::fixed(1.0, 0.0, 0.2)
+            },
+            MovingDisk {
+                vy: f64::INFINITY,
+                ..MovingDisk::fixed(1.0, 0.0, 0.2)
+            },
+            MovingDisk::fixed(1.0, 0.0, -0.1),
+        ] {
+            let err = plan(
+                &cfg,
+                &model,
+                &s,
+                [3.0, 0.0],
+                &open_world(),
+                &[d],
+                None,
+                &crate::cancel::Never,
+            );
+            assert!(matches!(err, Err(Error::InvalidInput(m)) if m.contains("disk 0")));
+        }
+        let many = vec![MovingDisk::fixed(9.0, 9.0, 0.1); MAX_DISKS + 1];
+        assert!(plan(
+            &cfg,
+            &model,
+            &s,
+            [3.0, 0.0],
+            &open_world(),
+            &many,
+            None,
+            &crate::cancel::Never
+        )
+        .is_err());
     }
 
     #[test]
@@ -1212,6 +1593,7 @@ mod tests {
             &state,
             [3.0, 0.0],
             &world,
+            &[],
             None,
             &crate::cancel::Never,
         )
@@ -1222,8 +1604,8 @@ mod tests {
         #[derive(Clone, Copy)]
         struct NoTurn<'a>(Outline<'a>);
         impl Body for NoTurn<'_> {
-            fn clearance(&self, world: &World, x: f64, y: f64, theta: f64) -> f64 {
-                self.0.clearance(world, x, y, theta)
+            fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, t: f64) -> f64 {
+                self.0.clearance(world, disks, x, y, theta, t)
             }
             fn reach(&self, v: f64, _w: f64) -> f64 {
                 v.abs()
@@ -1238,8 +1620,10 @@ mod tests {
             goal: [3.0, 0.0],
             radius2: 0.0,
         };
+        let none = Disks::default();
         let sim = |steps| Sim {
             world: &world,
+            disks: &none,
             cfg: &cfg,
             body: NoTurn(body),
             g: model.gains(cfg.dt),
@@ -1249,6 +1633,7 @@ mod tests {
         assert!(!simulate(&sim(1), &state, [0.0, 1.2]).collided);
         let with_turn = Sim {
             world: &world,
+            disks: &none,
             cfg: &cfg,
             body,
             g: model.gains(cfg.dt),
@@ -1283,6 +1668,7 @@ mod tests {
             &[0.0, 0.0, 0.0, 0.0, 0.0],
             [3.0, 0.0],
             &world,
+            &[],
             None,
             &crate::cancel::Never,
         )
@@ -1304,6 +1690,7 @@ mod tests {
             &[0.0, 0.0, std::f64::consts::PI, 0.0, 0.0],
             [3.0, 0.0],
             &world,
+            &[],
             None,
             &crate::cancel::Never,
         )
@@ -1317,6 +1704,7 @@ mod tests {
             &[0.0, 0.0, 0.0, 0.0, 0.0],
             [3.0, 0.0],
             &world,
+            &[],
             None,
             &crate::cancel::Never,
         )
@@ -1381,6 +1769,7 @@ mod tests {
             &[f64::NAN, 0.0, 0.0, 0.0, 0.0],
             [1.0, 1.0],
             &open_world(),
+            &[],
             None,
             &crate::cancel::Never,
         );

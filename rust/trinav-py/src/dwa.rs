@@ -15,7 +15,7 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use trinav_core::dwa::{self, DwaConfig, Weights, N_CRITICS};
+use trinav_core::dwa::{self, DwaConfig, MovingDisk, Weights, N_CRITICS};
 use trinav_core::geometry::Footprint;
 use trinav_core::UnicycleModel;
 
@@ -131,8 +131,9 @@ impl PyDwaPlanner {
         self.config.steps()
     }
 
-    /// One planning step; returns a dict of arrays (see `trinav.control.dwa`).
-    #[pyo3(signature = (state, goal, world, path = None))]
+    /// One planning step; returns a dict of arrays (see `trinav.control.dwa`). `disks`:
+    /// `(m, 5)` rows `(x, y, r, vx, vy)` (m, m/s) avoided besides the world.
+    #[pyo3(signature = (state, goal, world, path = None, disks = None))]
     fn plan<'py>(
         &self,
         py: Python<'py>,
@@ -140,6 +141,7 @@ impl PyDwaPlanner {
         goal: (f64, f64),
         world: &PyWorld,
         path: Option<PyReadonlyArray2<'py, f64>>,
+        disks: Option<PyReadonlyArray2<'py, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         // Copied while the GIL is held: another thread may rewrite the caller's arrays.
         let s: [f64; 5] = *rows::<f64, 5, _>("state", &state)?
@@ -149,6 +151,22 @@ impl PyDwaPlanner {
             .as_ref()
             .map(|p| rows("path", p).map(<[[f64; 2]]>::to_vec))
             .transpose()?;
+        let disks: Vec<MovingDisk> = match &disks {
+            None => Vec::new(),
+            Some(d) => {
+                let r = rows::<f64, 5, _>("disks", d)?;
+                if r.len() > dwa::MAX_DISKS {
+                    return Err(invalid(format!(
+                        "at most {} disks, got {}",
+                        dwa::MAX_DISKS,
+                        r.len()
+                    )));
+                }
+                r.iter()
+                    .map(|&[x, y, r, vx, vy]| MovingDisk { x, y, r, vx, vy })
+                    .collect()
+            }
+        };
         let out = signals::detach(py, |cancel| {
             dwa::plan(
                 &self.config,
@@ -156,6 +174,7 @@ impl PyDwaPlanner {
                 &s,
                 [goal.0, goal.1],
                 &world.inner,
+                &disks,
                 path.as_deref(),
                 cancel,
             )

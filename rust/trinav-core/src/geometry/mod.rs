@@ -150,6 +150,9 @@ pub struct Obstacles<'a> {
     pub walls: &'a [[f64; 4]],
 }
 
+/// Footprints of up to this many vertices are placed at a pose without allocating.
+const POSED_ON_STACK: usize = 16;
+
 /// A convex robot footprint (robot frame, metres), validated and stored counter-clockwise.
 ///
 /// ```
@@ -205,6 +208,76 @@ impl Footprint {
     /// ```
     pub fn circumradius(&self) -> f64 {
         self.reach
+    }
+
+    /// Smallest signed distance (m) between the footprint placed at `pose` `[x, y, theta]`
+    /// and the `circles` `(x, y, r)` (m), capped at `cap`: for each circle its distance from
+    /// the outline minus `r` (negative when they overlap, by the penetration depth). Circles
+    /// whose centre is farther from the pose than `cap + r + circumradius` are not measured.
+    /// NaN for a non-finite pose.
+    ///
+    /// ```
+    /// use trinav_core::geometry::Footprint;
+    /// let fp = Footprint::new(&[[0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [0.5, -0.5]]).unwrap();
+    /// let d = fp.circles_distance_capped([0.0, 0.0, 0.0], [[2.0, 0.0, 0.5], [0.0, 9.0, 0.1]], 5.0);
+    /// assert!((d - 1.0).abs() < 1e-12);
+    /// assert_eq!(fp.circles_distance_capped([0.0, 0.0, 0.0], [[9.0, 0.0, 0.5]], 1.0), 1.0);
+    /// ```
+    pub fn circles_distance_capped<I>(&self, pose: [f64; 3], circles: I, cap: f64) -> f64
+    where
+        I: IntoIterator<Item = [f64; 3]>,
+    {
+        if !pose.iter().all(|v| v.is_finite()) {
+            return f64::NAN;
+        }
+        let mut stack = [Edge::new([0.0, 0.0], [1.0, 0.0]); POSED_ON_STACK];
+        let mut heap = Vec::new();
+        let edges = self.buffer(&mut stack, &mut heap);
+        let mut posed = false;
+        let mut best = cap;
+        // Every point of the outline lies within `reach` of the centre, so a circle's
+        // distance is at least the centre's minus `reach`; the slack covers rounding.
+        let slack = 1e-12 * (pose[0].abs() + pose[1].abs() + self.reach + 1.0);
+        for [cx, cy, r] in circles {
+            let low = (cx - pose[0]).hypot(cy - pose[1]) - r - self.reach;
+            if low >= best + slack {
+                continue;
+            }
+            if !posed {
+                self.pose_into(pose, edges);
+                posed = true;
+            }
+            best = best.min(shapes::polygon_sd(edges, [cx, cy]) - r);
+        }
+        best
+    }
+
+    /// Room for the posed edges: in `stack` when they fit, else in `heap`.
+    fn buffer<'s>(&self, stack: &'s mut [Edge; POSED_ON_STACK], heap: &'s mut Vec<Edge>) -> &'s mut [Edge] {
+        match self.edges.len() {
+            k if k <= POSED_ON_STACK => &mut stack[..k],
+            k => {
+                heap.resize(k, stack[0]);
+                &mut heap[..]
+            }
+        }
+    }
+
+    /// Writes the edges moved to `pose` into `out` (of the edges' length).
+    fn pose_into(&self, pose: [f64; 3], out: &mut [Edge]) {
+        let (s, c) = pose[2].sin_cos();
+        let turn = |v: P2| [c * v[0] - s * v[1], s * v[0] + c * v[1]];
+        for (o, e) in out.iter_mut().zip(&self.edges) {
+            let [x, y] = turn(e.v);
+            let (v, n) = ([x + pose[0], y + pose[1]], turn(e.n));
+            *o = Edge {
+                v,
+                e: turn(e.e),
+                n,
+                c: n[0] * v[0] + n[1] * v[1],
+                inv_len2: e.inv_len2,
+            };
+        }
     }
 }
 
@@ -678,18 +751,11 @@ impl World {
         if !pose.iter().all(|v| v.is_finite()) {
             return f64::NAN;
         }
-        let (s, c) = pose[2].sin_cos();
-        let turn = |v: P2| [c * v[0] - s * v[1], s * v[0] + c * v[1]];
-        // Up to 16 vertices on the stack: no allocation per pose.
-        let mut stack = [Edge::new([0.0, 0.0], [1.0, 0.0]); 16];
+        let mut stack = [Edge::new([0.0, 0.0], [1.0, 0.0]); POSED_ON_STACK];
         let mut heap = Vec::new();
-        let edges: &mut [Edge] = match footprint.edges.len() {
-            k if k <= stack.len() => &mut stack[..k],
-            k => {
-                heap.resize(k, stack[0]);
-                &mut heap
-            }
-        };
+        let edges = footprint.buffer(&mut stack, &mut heap);
+        footprint.pose_into(pose, edges);
+        let edges = &*edges;
         let mut bounds = f64::INFINITY;
         let mut aabb = Rect {
             x0: f64::INFINITY,
@@ -697,16 +763,8 @@ impl World {
             y0: f64::INFINITY,
             y1: f64::NEG_INFINITY,
         };
-        for (out, e) in edges.iter_mut().zip(&footprint.edges) {
-            let [x, y] = turn(e.v);
-            let (v, n) = ([x + pose[0], y + pose[1]], turn(e.n));
-            *out = Edge {
-                v,
-                e: turn(e.e),
-                n,
-                c: n[0] * v[0] + n[1] * v[1],
-                inv_len2: e.inv_len2,
-            };
+        for e in edges.iter() {
+            let v = e.v;
             bounds = bounds.min(self.bounds.wall_distance(Point2::new(v[0], v[1])));
             aabb = aabb.union(&Rect {
                 x0: v[0],
@@ -715,7 +773,6 @@ impl World {
                 y1: v[1],
             });
         }
-        let edges = &*edges;
         self.index.min_cost(
             bounds.min(best),
             |r| aabb.signed_gap(r),
