@@ -92,8 +92,8 @@ def sensed_run():
 
 @pytest.mark.parametrize("sensing", [True, False], ids=["sensing", "map_only"])
 def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
-    """scan + costmap update + DWA + MPC per cycle, along a sensed run (the local world is
-    the one the episode keeps: refreshed as the navigator does)."""
+    """scan + costmap update + DWA + MPC per cycle, along a sensed run (the map plus the
+    sensed cells near the robot as disks, as the navigator takes them)."""
     sc, states = sensed_run
     benchmark.group = GROUP_SENSING
     cfg = NavConfig() if sensing else NavConfig(sensor=None)
@@ -106,7 +106,8 @@ def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
         ep.state = s
         if sensing:
             ep.sense(0.1 * k)
-        out = ep.dwa.plan(s, sc.goal, ep.local_world)
-        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, ep.local_world)
+        disks = ep.disks if len(ep.disks) else None
+        out = ep.dwa.plan(s, sc.goal, sc.world, disks=disks)
+        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, sc.world, disks=disks)
 
     benchmark(one_cycle)

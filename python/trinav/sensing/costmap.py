@@ -214,18 +214,27 @@ class Costmap:
         ox, oy = self._origin
         return (ox + (c + 0.5) * self._resolution, oy + (r + 0.5) * self._resolution)
 
-    def sensed_points(self) -> NDArray[np.float64]:
+    def sensed_points(self, near: ArrayLike | None = None) -> NDArray[np.float64]:
         """``(k, 2)`` centres (m) of the marked obstacle-layer cells that are not
         :data:`LETHAL` in the static layer: what the prior map lacks (row-major order; no
-        cell the map explains is ever marked)."""
-        cells = np.argwhere(self._impl.obstacles() & ~self._static_lethal)
-        ox, oy = self._origin
-        return np.column_stack(
-            (
-                ox + (cells[:, 1] + 0.5) * self._resolution,
-                oy + (cells[:, 0] + 0.5) * self._resolution,
-            )
+        cell the map explains is ever marked). With `near` ``(x, y, radius)`` (m) only the
+        cells whose centre lies within `radius` of ``(x, y)``."""
+        mask = self._impl.obstacles() & ~self._static_lethal
+        (ox, oy), res = self._origin, self._resolution
+        r0 = c0 = 0
+        if near is not None:
+            x, y, radius = float_array("near", near, (3,), ("x", "y", "radius")).tolist()
+            rows, cols = mask.shape
+            c0, c1 = (_clip_cell(v, ox, res, cols) for v in (x - radius, x + radius))
+            r0, r1 = (_clip_cell(v, oy, res, rows) for v in (y - radius, y + radius))
+            mask = mask[r0 : r1 + 1, c0 : c1 + 1]
+        cells = np.argwhere(mask)
+        pts = np.column_stack(
+            (ox + (c0 + cells[:, 1] + 0.5) * res, oy + (r0 + cells[:, 0] + 0.5) * res)
         ).astype(np.float64)
+        if near is not None:
+            pts = pts[np.hypot(pts[:, 0] - x, pts[:, 1] - y) <= radius]
+        return pts
 
     def cost_at(self, distance: float) -> int:
         """The cost (0 to 254) of a cell whose centre is `distance` (m) from the nearest
@@ -257,3 +266,9 @@ class Costmap:
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
     a.setflags(write=False)
     return a
+
+
+def _clip_cell(v: float, origin: float, resolution: float, n: int) -> int:
+    """The index of the cell holding coordinate `v` (m) along an axis of `n` cells, clipped
+    to ``0 .. n``."""
+    return int(np.clip(math.floor((v - origin) / resolution), 0, n))

@@ -37,7 +37,6 @@ from ..errors import InvalidInputError, NoPathError
 from ..planning.astar import astar
 from ..planning.grid import CostGrid, OccupancyGrid
 from ..planning.simplify import simplify_path
-from ..planning.world import World
 from ..robot import Robot
 from ..sensing.costmap import INSCRIBED, Costmap, CostmapConfig
 from ..sensing.lidar import Lidar
@@ -61,7 +60,7 @@ _POSITIVE = (
     "progress_distance",
     "replan_distance",
 )
-_NON_NEGATIVE = ("inflation_margin", "cost_weight", "replan_period", "obstacle_refresh")
+_NON_NEGATIVE = ("inflation_margin", "cost_weight", "replan_period")
 #: Sub-configurations and their types.
 _PARTS: dict[str, type] = {
     "dwa": DWAConfig,
@@ -71,9 +70,10 @@ _PARTS: dict[str, type] = {
     "pursuit": PursuitConfig,
     "costmap": CostmapConfig,
 }
-#: Distance (m) from the robot's edge within which a newly sensed obstacle reaches the local
-#: planners at once (farther ones within ``NavConfig.obstacle_refresh``).
-NEAR = 0.5
+#: Margin (m) beyond the local planners' reach (fastest speed times the DWA's horizon, plus
+#: the robot's radius and the clearance that changes a decision) within which sensed cells
+#: are handed to them as disks.
+LOCAL_MARGIN = 0.5
 #: Longest run (s) and most control steps a configuration may ask for.
 MAX_TIMEOUT = 86_400.0
 MAX_STEPS = 10_000_000
@@ -123,10 +123,6 @@ class NavConfig:
     replan_period: float = 0.0
     """Replan every this many seconds (s) as well as when the costmap blocks the path;
     0: only when blocked (or stuck, or strayed)."""
-    obstacle_refresh: float = 0.5
-    """Seconds (s) between refreshes of what the local planners avoid and checks of the
-    path against the costmap, while the costmap changes; a cell marked within
-    :data:`NEAR` m of the robot's edge that they lack refreshes them at once."""
     planning_rate: float = 10.0
     """Rate (Hz) of the planning layers (DWA, MPC, replanning checks)."""
     control_rate: float = 50.0
@@ -334,9 +330,10 @@ class Episode:
             self.costmap = Costmap(scenario.world, robot.inscribed_radius, cfg.costmap)
             self.resolution = self.costmap.resolution
             self.grid = self.costmap.lethal(INSCRIBED)
-        self.local_world: World = scenario.world
-        """What the DWA and MPC avoid: the map, and the obstacles the sensor found that the
-        map lacks (circles covering their costmap cells)."""
+        self.disks = np.zeros((0, 5))
+        """What the DWA and MPC avoid besides the map: ``(m, 5)`` disks ``(x, y, r, vx,
+        vy)``, one over each costmap cell near the robot that the sensor marked (the cell's
+        half diagonal as radius, at rest), taken afresh at every scan."""
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("sense", "astar", "dwa", "mpc", "pid", "plant")
         }
@@ -349,7 +346,6 @@ class Episode:
         self.replan_log: list[tuple[float, str]] = []
         self.paths: list[tuple[float, NDArray[np.float64]]] = []
         self.last_plan = 0.0
-        self.refreshed, self.pending = 0.0, False
         self.raw_path = np.zeros((0, 2))
         self.path = np.zeros((0, 2))
         self.replans = self.recoveries = 0
@@ -402,64 +398,51 @@ class Episode:
         return True
 
     def sense(self, t: float) -> bool:
-        """Scan the truth at time `t` (s) and update the costmap. While it changes, the local
-        planners' world follows every ``obstacle_refresh`` seconds, or at once when a cell
-        they lack is marked near the robot. Returns whether that world was refreshed (and
-        the path should be checked against the costmap)."""
+        """Scan the truth at time `t` (s), update the costmap and take the local planners'
+        disks from it. Returns whether the costmap changed (and the path should be checked
+        against it)."""
         assert self.lidar is not None and self.costmap is not None
         t0 = time.perf_counter()
         pose = self.state[:3].copy()
         ranges = self.lidar.scan(self.scenario.truth, pose, t, self.scenario.movers)
-        self.pending |= self.costmap.update(pose, ranges, self.angles, self.lidar.range_max)
-        refresh = self.pending and (
-            t - self.refreshed >= self.cfg.obstacle_refresh or self.new_nearby()
-        )
-        if refresh:
-            self.local_world = self.sensed_world()
-            self.refreshed, self.pending = t, False
+        changed = self.costmap.update(pose, ranges, self.angles, self.lidar.range_max)
+        self.disks = self.sensed_disks()
         self.timings["sense"].append(time.perf_counter() - t0)
         self.scan_times.append(t)
         self.scans.append(ranges)
         self.scan_poses.append(pose)
-        return refresh
+        return changed
 
-    def new_nearby(self) -> bool:
-        """Whether the costmap marks a cell within :data:`NEAR` m of the robot's edge that
-        the local planners' world lacks."""
+    def local_reach(self) -> float:
+        """Distance (m) from the robot's centre beyond which nothing changes what the local
+        planners decide this cycle (their rollouts' reach, the robot's extent, the clearance
+        that still counts, and :data:`LOCAL_MARGIN`)."""
+        d = self.dwa.config if self.dwa is not None else self.cfg.dwa_config()
+        fastest = max(abs(self.robot.v_min), abs(self.robot.v_max), abs(float(self.state[3])))
+        cap = max(d.obstacle_range, fastest**2 / (2.0 * self.robot.accel_v), d.safety_margin)
+        return fastest * d.predict_time + self.robot.radius + cap + LOCAL_MARGIN
+
+    def sensed_disks(self) -> NDArray[np.float64]:
+        """``(m, 5)`` disks at rest over the costmap cells the sensor marked within
+        :meth:`local_reach` of the robot (cells the map explains are never marked)."""
         assert self.costmap is not None
-        cm, res = self.costmap, self.costmap.resolution
-        reach = self.robot.radius + NEAR
-        (ox, oy), (rows, cols) = cm.origin, cm.shape
         x, y = float(self.state[0]), float(self.state[1])
-        c0, c1 = (int(np.clip(math.floor((v - ox) / res), 0, cols)) for v in (x - reach, x + reach))
-        r0, r1 = (int(np.clip(math.floor((v - oy) / res), 0, rows)) for v in (y - reach, y + reach))
-        r, c = np.nonzero(cm.obstacles[r0 : r1 + 1, c0 : c1 + 1])
-        if not len(r):
-            return False
-        pts = np.column_stack([ox + (c0 + c + 0.5) * res, oy + (r0 + r + 0.5) * res])
-        cover = res * math.sqrt(0.5)
-        fresh = np.atleast_1d(self.local_world.distance(pts)) > -0.5 * cover
-        return bool(
-            fresh.any() and (np.atleast_1d(self.scenario.world.distance(pts[fresh])) > cover).any()
-        )
+        pts = self.costmap.sensed_points(near=(x, y, self.local_reach()))
+        cover = self.costmap.resolution * math.sqrt(0.5)  # the cell's half diagonal
+        out = np.zeros((len(pts), 5))
+        out[:, :2], out[:, 2] = pts, cover
+        return out
 
     def disk_model_fails(self, state: NDArray[np.float64]) -> bool:
         """Whether the robot has a footprint and its circumscribed disk (what the MPC
-        models) overlaps an obstacle of the local world at `state`."""
+        models) overlaps the map or a sensed disk at `state`."""
         if self.robot.footprint is None:
             return False
-        return bool(self.local_world.distance(state[:2]) < self.robot.radius)
-
-    def sensed_world(self) -> World:
-        """The map with a circle over each costmap cell the sensor marked (cells the map
-        explains are never marked)."""
-        assert self.costmap is not None
-        world = self.scenario.world
-        pts = self.costmap.sensed_points()
-        cover = self.costmap.resolution * math.sqrt(0.5)  # the cell's half diagonal
-        if not len(pts):
-            return world
-        return world.with_shapes(np.column_stack([pts, np.full(len(pts), cover)]))
+        r = self.robot.radius
+        if self.scenario.world.distance(state[:2]) < r:
+            return True
+        d = self.disks
+        return bool(len(d) and (np.hypot(*(d[:, :2] - state[:2]).T) - d[:, 2] < r).any())
 
     def path_blocked(self) -> bool:
         """Whether the rest of the global path (from the robot's nearest point on, past the
@@ -586,8 +569,9 @@ class Episode:
         want_fan = not self.fan or t - self.fan[-1][0] >= self.fan_every
         t0 = time.perf_counter()
         path = self.path if self.uses_path else None
+        world, disks = self.scenario.world, self.disks if len(self.disks) else None
         out: DWAResult = self.dwa.plan(
-            state, goal, self.local_world, path, return_candidates=want_fan
+            state, goal, world, path, disks=disks, return_candidates=want_fan
         )
         self.timings["dwa"].append(time.perf_counter() - t0)
         self.dwa_cmds.append((out.v, out.omega))
@@ -606,16 +590,20 @@ class Episode:
             self.mpc_cmds.append((out.v, out.omega))
             return out.v, out.omega
         t0 = time.perf_counter()
-        ref = self.mpc.solve(state, out.trajectory, out.v, out.omega, self.local_world)
+        ref = self.mpc.solve(state, out.trajectory, out.v, out.omega, world, disks=disks)
         self.timings["mpc"].append(time.perf_counter() - t0)
         self.mpc_cmds.append((ref.v, ref.omega))
         self.mpc_trajs.append(ref.predicted)
         return ref.v, ref.omega
 
     def _sensed_circles(self) -> NDArray[np.float64]:
-        """The ``(k, 3)`` circles the local planners added for what the map lacks."""
-        n = len(self.scenario.world.circles)
-        return np.asarray(self.local_world.circles[n:], dtype=np.float64).reshape(-1, 3)
+        """The ``(k, 3)`` circles over every costmap cell the sensor marked (what the map
+        lacks, as the local planners take it), at the end of the run."""
+        if self.costmap is None:
+            return np.zeros((0, 3))
+        pts = self.costmap.sensed_points()
+        cover = self.costmap.resolution * math.sqrt(0.5)
+        return np.column_stack([pts, np.full(len(pts), cover)]).reshape(-1, 3)
 
     def result(self, outcome, reason, times, states, setpoints, motors, astar_length) -> NavResult:
         ref = (
