@@ -138,7 +138,7 @@ fuzz_target!(|input: Input| {
         },
     };
     let path = input.path.as_ref().map(|p| &p[..p.len().min(64)]);
-    match plan(&cfg, &model, &input.state, input.goal, &world, &[], path, &Never) {
+    match plan(&cfg, &model, &input.state, input.goal, (&world).into(), path, &Never) {
         Ok(out) => {
             let [v, w] = out.command;
             assert!(v.is_finite() && w.is_finite(), "command {:?}", out.command);

@@ -7,7 +7,7 @@ use parry2d_f64::query::{self as pq, PointQuery};
 use parry2d_f64::shape::{Ball, ConvexPolygon, Cuboid, Segment};
 use std::hint::black_box;
 use trinav_core::cancel::Never;
-use trinav_core::dwa::{plan, DwaConfig};
+use trinav_core::dwa::{plan, DwaConfig, MovingDisk, Scene};
 use trinav_core::geometry::{Footprint, Obstacles};
 use trinav_core::{
     astar, AStarOptions, Bounds, Heuristic, Method, OccupancyGrid, Planner, UnicycleModel, World,
@@ -124,7 +124,7 @@ fn bench_dwa(c: &mut Criterion) {
                     &model,
                     black_box(&state),
                     [7.6, 2.4],
-                    &world,
+                    (&world).into(),
                     None,
                     &trinav_core::cancel::Never,
                 )
@@ -144,12 +144,40 @@ fn bench_dwa(c: &mut Criterion) {
                     &model,
                     black_box(&state),
                     [7.6, 2.4],
-                    &world,
+                    (&world).into(),
                     None,
                     &trinav_core::cancel::Never,
                 )
             })
         });
+        // The same circles as disks beside a World of the bounds alone (brute force over
+        // those a rollout can reach), as the navigator hands over sensed cells; and with
+        // ten of them moving at 0.5 m/s, as tracked movers.
+        let bare = World::new(&[], bounds).expect("world");
+        let still: Vec<MovingDisk> = circles
+            .iter()
+            .map(|c| MovingDisk::fixed(c[0], c[1], c[2]))
+            .collect();
+        let mut moving = still.clone();
+        for (k, d) in moving.iter_mut().take(10).enumerate() {
+            let a = k as f64;
+            (d.vx, d.vy) = (0.5 * a.cos(), 0.5 * a.sin());
+        }
+        for (name, disks) in [("disks", &still), ("disks-10-moving", &moving)] {
+            group.bench_function(format!("{n}-{name}"), |b| {
+                b.iter(|| {
+                    plan(
+                        &cfg,
+                        &model,
+                        black_box(&state),
+                        [7.6, 2.4],
+                        Scene { world: &bare, disks },
+                        None,
+                        &trinav_core::cancel::Never,
+                    )
+                })
+            });
+        }
     }
     group.finish();
 }

@@ -119,6 +119,20 @@ impl MovingDisk {
     }
 }
 
+/// What a plan avoids: the World and the disks besides it (module docs).
+#[derive(Debug, Clone, Copy)]
+pub struct Scene<'a> {
+    pub world: &'a World,
+    pub disks: &'a [MovingDisk],
+}
+
+impl<'a> From<&'a World> for Scene<'a> {
+    /// The World alone.
+    fn from(world: &'a World) -> Self {
+        Self { world, disks: &[] }
+    }
+}
+
 /// The disks one plan measures: those a rollout can come near, at each step's time, with
 /// the chord term added to their radii (module docs). Kept as columns for the hot loop.
 #[derive(Debug, Default)]
@@ -947,7 +961,8 @@ fn simulate_all<B: Body>(
 }
 
 /// One DWA planning step from `state` towards `goal` (m), following `path` (m, polyline
-/// from start to goal) when given, avoiding the `world` and the `disks` (module docs).
+/// from start to goal) when given, avoiding the `scene`: its World and its disks (module
+/// docs).
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a bad configuration, a non-finite state, goal or path point,
@@ -957,19 +972,19 @@ fn simulate_all<B: Body>(
 ///
 /// ```
 /// use trinav_core::cancel::Never;
-/// use trinav_core::dwa::{plan, DwaConfig, MovingDisk};
+/// use trinav_core::dwa::{plan, DwaConfig, MovingDisk, Scene};
 /// use trinav_core::{Bounds, UnicycleModel, World};
 ///
 /// let world = World::new(&[[2.0, 0.0, 0.5]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
 /// let cfg = DwaConfig::default();
-/// let out = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], &world, &[], None, &Never)
+/// let out = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], (&world).into(), None, &Never)
 ///     .unwrap();
 /// assert!(!out.recovery && out.command[0] >= 0.0);
 /// assert_eq!(out.trajectory.len(), cfg.steps() + 1);
 ///
 /// // A disk crossing ahead, as a tracked mover: no candidate's clearance counts it as far.
 /// let mover = MovingDisk { x: 1.5, y: -1.0, r: 0.3, vx: 0.0, vy: 0.5 };
-/// let out2 = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], &world, &[mover], None, &Never)
+/// let out2 = plan(&cfg, &UnicycleModel::default(), &[0.0, 0.0, 0.0, 0.0, 0.0], [4.0, 0.0], Scene { world: &world, disks: &[mover] }, None, &Never)
 ///     .unwrap();
 /// assert!(out2.candidates.iter().zip(&out.candidates).all(|(a, b)| a.min_clearance <= b.min_clearance));
 /// ```
@@ -978,11 +993,11 @@ pub fn plan(
     model: &UnicycleModel,
     state: &State,
     goal: [f64; 2],
-    world: &World,
-    disks: &[MovingDisk],
+    scene: Scene<'_>,
     path: Option<&[[f64; 2]]>,
     cancel: &dyn Cancel,
 ) -> Result<DwaPlan> {
+    let Scene { world, disks } = scene;
     cfg.validate(model)?;
     check_state(state)?;
     check_finite("goal x", goal[0])?;
@@ -1230,8 +1245,7 @@ mod tests {
             &model,
             &[0.0, 0.0, 0.0, 0.5, 0.0],
             [5.0, 0.0],
-            &open_world(),
-            &[],
+            (&open_world()).into(),
             None,
             &crate::cancel::Never,
         )
@@ -1253,8 +1267,7 @@ mod tests {
             &model,
             &[0.0, 0.0, 0.0, 0.0, 0.0],
             [3.0, 0.0],
-            &world,
-            &[],
+            (&world).into(),
             None,
             &crate::cancel::Never,
         )
@@ -1339,8 +1352,7 @@ mod tests {
                 &model,
                 &state,
                 [2.5, 2.5],
-                &world,
-                &[],
+                (&world).into(),
                 None,
                 &crate::cancel::Never,
             )
@@ -1395,8 +1407,7 @@ mod tests {
                 &model,
                 &state,
                 [3.5, 3.0],
-                &world,
-                &[],
+                (&world).into(),
                 None,
                 &crate::cancel::Never,
             )
@@ -1406,8 +1417,10 @@ mod tests {
                 &model,
                 &state,
                 [3.5, 3.0],
-                &empty,
-                &disks,
+                Scene {
+                    world: &empty,
+                    disks: &disks,
+                },
                 None,
                 &crate::cancel::Never,
             )
@@ -1462,8 +1475,10 @@ mod tests {
                 &model,
                 &state,
                 [15.0, 0.0],
-                &world,
-                &disks,
+                Scene {
+                    world: &world,
+                    disks: &disks,
+                },
                 None,
                 &crate::cancel::Never,
             )
@@ -1530,8 +1545,10 @@ mod tests {
                 &model,
                 &s,
                 [3.0, 0.0],
-                &open_world(),
-                &[d],
+                Scene {
+                    world: &open_world(),
+                    disks: &[d],
+                },
                 None,
                 &crate::cancel::Never,
             );
@@ -1543,8 +1560,10 @@ mod tests {
             &model,
             &s,
             [3.0, 0.0],
-            &open_world(),
-            &many,
+            Scene {
+                world: &open_world(),
+                disks: &many
+            },
             None,
             &crate::cancel::Never
         )
@@ -1592,8 +1611,7 @@ mod tests {
             &model,
             &state,
             [3.0, 0.0],
-            &world,
-            &[],
+            (&world).into(),
             None,
             &crate::cancel::Never,
         )
@@ -1667,8 +1685,7 @@ mod tests {
             &model,
             &[0.0, 0.0, 0.0, 0.0, 0.0],
             [3.0, 0.0],
-            &world,
-            &[],
+            (&world).into(),
             None,
             &crate::cancel::Never,
         )
@@ -1689,8 +1706,7 @@ mod tests {
             &model,
             &[0.0, 0.0, std::f64::consts::PI, 0.0, 0.0],
             [3.0, 0.0],
-            &world,
-            &[],
+            (&world).into(),
             None,
             &crate::cancel::Never,
         )
@@ -1703,8 +1719,7 @@ mod tests {
             &model,
             &[0.0, 0.0, 0.0, 0.0, 0.0],
             [3.0, 0.0],
-            &world,
-            &[],
+            (&world).into(),
             None,
             &crate::cancel::Never,
         )
@@ -1768,8 +1783,7 @@ mod tests {
             &model,
             &[f64::NAN, 0.0, 0.0, 0.0, 0.0],
             [1.0, 1.0],
-            &open_world(),
-            &[],
+            (&open_world()).into(),
             None,
             &crate::cancel::Never,
         );

@@ -173,8 +173,10 @@ impl PyDwaPlanner {
                 &self.model,
                 &s,
                 [goal.0, goal.1],
-                &world.inner,
-                &disks,
+                dwa::Scene {
+                    world: &world.inner,
+                    disks: &disks,
+                },
                 path.as_deref(),
                 cancel,
             )
