@@ -33,7 +33,7 @@ from .planning.astar import Path, astar
 from .planning.grid import CostGrid, OccupancyGrid
 from .planning.maps import GridMap, load_map, save_map
 from .planning.simplify import segment_is_free, simplify_path
-from .planning.world import MovingCircle, World, box_polygon
+from .planning.world import Mover, MovingCircle, WaypointMover, World, box_polygon
 from .robot import Robot
 from .sensing.costmap import Costmap, CostmapConfig
 from .sensing.lidar import Lidar
@@ -64,6 +64,8 @@ __all__ = [
     "Episode",
     "World",
     "MovingCircle",
+    "Mover",
+    "WaypointMover",
     "Costmap",
     "CostmapConfig",
     "box_polygon",

@@ -159,6 +159,22 @@ def test_movers_are_seen_where_they_are_at_time_t():
     assert lidar.scan(world, (0.0, 0.0, 0.0), t=0.0, movers=[mover])[0] == 9.0
 
 
+def test_waypoint_movers_are_seen_where_they_are_at_time_t():
+    # A patrol across the beam straight ahead and a loop behind the sensor, with a
+    # constant-velocity mover beside them.
+    world = WORLDS["circles"]
+    patrol = tn.WaypointMover([(1.5, -2.0), (1.5, 2.0)], speed=1.0, radius=0.4, loop=True)
+    ring = tn.WaypointMover([(-1, -1), (-1, 1), (-3, 1), (-3, -1)], 0.8, 0.3, loop=True)
+    line = tn.MovingCircle((0.0, 5.0), (0.2, -0.5), 0.5)
+    lidar = tn.Lidar(beams=90, range_max=9.0)
+    for t in (0.0, 1.0, 2.0, 3.3, 6.0, 11.7):
+        check_against_oracle(world, (0.0, 0.5, 0.0), lidar, t=t, movers=[patrol, ring, line])
+    # At t = 2.5 the patrol is at (1.5, 0.5), on its way up: its rim 1.1 m ahead.
+    assert lidar.scan(world, (0.0, 0.5, 0.0), t=2.5, movers=[patrol])[0] == pytest.approx(
+        1.1, abs=1e-12
+    )
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_a_tangent_beam_reads_the_tangent_point(backend):
     lidar = tn.Lidar(beams=4, range_max=9.0)
@@ -376,6 +392,7 @@ def test_bad_settings_are_refused(kw):
         (lambda s, w: s.scan(w, (0, 0, 0), t=math.nan), "t"),
         (lambda s, w: s.scan(w, (0, 0, 0), movers=[(1, 1, 1)]), "movers"),
         (lambda s, w: s.scan(w, (0, 0, 0), movers=tn.MovingCircle((1, 1))), "movers"),
+        (lambda s, w: s.scan(w, (0, 0, 0), movers=tn.WaypointMover([(1, 1), (2, 2)])), "movers"),
         (lambda s, w: s.scan(w, (0, 0, 0), movers=3), "movers"),
         (lambda s, w: s.scan(w, (0, 0, 0), backend="c"), "backend"),
         (lambda s, w: s.endpoints((0, 0, 0), np.zeros(3)), "ranges"),

@@ -4,9 +4,10 @@ rectangular bounds (which act as walls too), with exact distance queries."""
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,6 +17,7 @@ from .._validate import (
     as_array,
     bool_grid,
     finite,
+    flag,
     float_array,
     non_negative,
     point,
@@ -29,7 +31,15 @@ Bounds = tuple[float, float, float, float]
 #: The kinds of obstacle, in the order a World numbers them.
 KINDS = ("circle", "polygon", "box", "wall")
 
-__all__ = ["KINDS", "MovingCircle", "World", "box_polygon", "movers_at"]
+__all__ = [
+    "KINDS",
+    "Mover",
+    "MovingCircle",
+    "WaypointMover",
+    "World",
+    "box_polygon",
+    "movers_at",
+]
 
 
 def box_polygon(center: ArrayLike, size: ArrayLike, angle: float = 0.0) -> NDArray[np.float64]:
@@ -45,11 +55,52 @@ def box_polygon(center: ArrayLike, size: ArrayLike, angle: float = 0.0) -> NDArr
     return np.asarray(half @ rot.T + (cx, cy), dtype=np.float64)
 
 
+class Mover(ABC):
+    """A circular obstacle moving on a known schedule, present in the simulated truth but on
+    no map; time `t` is in seconds from the episode's start. Movers pass through other
+    obstacles and the bounds.
+
+    Every mover has a ``radius`` (m) and answers :meth:`at` (its circle at a time),
+    :meth:`velocity_at`, the vectorised :meth:`positions` and :meth:`velocities`, and
+    :attr:`resting_point` (where it stays for ever, if it comes to rest). Everything that
+    takes movers (:func:`movers_at`, the lidar, the collision check, the metrics, the
+    figures, scenario files) accepts any subclass: :class:`MovingCircle` (constant
+    velocity) and :class:`WaypointMover` (a polyline at a constant speed).
+    """
+
+    __slots__ = ()
+    radius: float
+
+    @abstractmethod
+    def positions(self, times: ArrayLike) -> NDArray[np.float64]:
+        """The ``(n, 2)`` centres (m) at the ``(n,)`` `times` (s; finite, unchecked)."""
+
+    @abstractmethod
+    def velocities(self, times: ArrayLike) -> NDArray[np.float64]:
+        """The ``(n, 2)`` velocities (m/s) at the ``(n,)`` `times` (s; finite, unchecked)."""
+
+    @property
+    @abstractmethod
+    def resting_point(self) -> tuple[float, float] | None:
+        """The centre (m) where the mover stays from some time on, or None if it never
+        stops."""
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        """The circle ``(x, y, r)`` (m) at time `t` (s)."""
+        tt = finite("t", t)
+        x, y = self.positions(np.array([tt]))[0]
+        return np.array([x, y, self.radius])
+
+    def velocity_at(self, t: float) -> NDArray[np.float64]:
+        """The velocity ``(vx, vy)`` (m/s) at time `t` (s)."""
+        tt = finite("t", t)
+        return np.asarray(self.velocities(np.array([tt]))[0], dtype=np.float64)
+
+
 @dataclass(frozen=True)
-class MovingCircle:
-    """A circular obstacle moving at constant velocity, present in the simulated truth but
-    on no map: its centre at time `t` (s from the episode's start) is ``position + velocity
-    * t``. Movers pass through other obstacles and the bounds.
+class MovingCircle(Mover):
+    """A :class:`Mover` at constant velocity: its centre at time `t` (s from the episode's
+    start) is ``position + velocity * t``.
 
     ``position`` (m), ``velocity`` (m/s) and ``radius`` (m, > 0) are checked on creation.
     """
@@ -63,25 +114,137 @@ class MovingCircle:
         object.__setattr__(self, "velocity", point("velocity", self.velocity))
         object.__setattr__(self, "radius", positive("radius", self.radius))
 
-    def at(self, t: float) -> NDArray[np.float64]:
-        """The circle ``(x, y, r)`` (m) at time `t` (s)."""
-        tt = finite("t", t)
-        return np.array(
-            [
-                self.position[0] + self.velocity[0] * tt,
-                self.position[1] + self.velocity[1] * tt,
-                self.radius,
-            ]
-        )
+    def positions(self, times: ArrayLike) -> NDArray[np.float64]:
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        return np.asarray(self.position) + np.outer(t, self.velocity)
+
+    def velocities(self, times: ArrayLike) -> NDArray[np.float64]:
+        n = np.asarray(times).reshape(-1).shape[0]
+        return np.tile(np.asarray(self.velocity, dtype=np.float64), (n, 1))
+
+    @property
+    def resting_point(self) -> tuple[float, float] | None:
+        return self.position if self.velocity == (0.0, 0.0) else None
 
 
-def movers_at(movers: Iterable[MovingCircle], t: float) -> NDArray[np.float64]:
-    """The ``(m, 3)`` circles ``(x, y, r)`` (m) of `movers` at time `t` (s)."""
+@dataclass(frozen=True)
+class WaypointMover(Mover):
+    """A :class:`Mover` walking the polyline `waypoints` (``(k, 2)``, m, ``k >= 2``) at a
+    constant `speed` (m/s, > 0).
+
+    It waits at the first waypoint until `start_time` (s; may be negative: it set out
+    before the episode began), then walks the polyline: the distance walked at time `t` is
+    ``s = speed * max(0, t - start_time)`` and its centre the point at arc length `s` along
+    the polyline. With ``loop=False`` it stops at the last waypoint and stays there; with
+    ``loop=True`` the path is closed (last waypoint back to the first) and walked again and
+    again, at arc length ``s mod L`` (``L`` the closed length). Two waypoints with
+    ``loop=True`` make a patrol back and forth.
+
+    Repeated consecutive waypoints (segments of zero length) are skipped; at least two must
+    differ. The velocity is ``speed`` along the current segment, right-continuous in time:
+    at a vertex it is the next segment's, at the start time already moving, at the arrival
+    (``loop=False``) zero.
+    """
+
+    waypoints: tuple[tuple[float, float], ...]
+    speed: float = 1.0
+    radius: float = 0.3
+    loop: bool = False
+    start_time: float = 0.0
+    _nodes: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _arc: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+
+    if TYPE_CHECKING:  # the constructor takes any (k, 2) array; the field is always tuples
+
+        def __init__(
+            self,
+            waypoints: ArrayLike,
+            speed: float = 1.0,
+            radius: float = 0.3,
+            loop: bool = False,
+            start_time: float = 0.0,
+        ) -> None: ...
+
+    def __post_init__(self) -> None:
+        pts = float_array("waypoints", self.waypoints, (None, 2), ("x", "y"))
+        if len(pts) < 2:
+            raise InvalidInputError(f"waypoints must have at least 2 points, got {len(pts)}")
+        if np.abs(pts).max() > 1e9:
+            raise InvalidInputError("waypoints must lie within +-1e9 m")
+        object.__setattr__(self, "waypoints", tuple((float(x), float(y)) for x, y in pts.tolist()))
+        object.__setattr__(self, "speed", positive("speed", self.speed))
+        object.__setattr__(self, "radius", positive("radius", self.radius))
+        object.__setattr__(self, "loop", flag("loop", self.loop))
+        object.__setattr__(self, "start_time", finite("start_time", self.start_time))
+        nodes = np.vstack([pts, pts[:1]]) if self.loop else pts
+        step = np.diff(nodes, axis=0)
+        keep = np.concatenate([[True], (step != 0.0).any(axis=1)])
+        nodes = nodes[keep]  # repeated consecutive points dropped
+        if len(nodes) < 2:
+            raise InvalidInputError("waypoints must hold at least two different points")
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(nodes, axis=0).T))])
+        nodes.setflags(write=False)
+        arc.setflags(write=False)
+        object.__setattr__(self, "_nodes", nodes)
+        object.__setattr__(self, "_arc", arc)
+
+    @property
+    def length(self) -> float:
+        """The length (m) of the path walked once (closed with ``loop=True``)."""
+        return float(self._arc[-1])
+
+    @property
+    def period(self) -> float:
+        """Seconds to walk the path once: ``length / speed``."""
+        return self.length / self.speed
+
+    def _where(self, times: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.intp], bool]:
+        """Arc length along the path at `times`, the segment it lies on, and where the
+        mover has arrived (``loop=False``, walked the whole length)."""
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        s = self.speed * np.maximum(t - self.start_time, 0.0)
+        total = self._arc[-1]
+        if self.loop:
+            s = np.mod(s, total)
+            done = np.zeros(len(s), dtype=bool)
+        else:
+            done = s >= total
+            s = np.minimum(s, total)
+        seg = np.searchsorted(self._arc, s, side="right") - 1
+        seg = np.clip(seg, 0, len(self._arc) - 2)
+        return s, seg, done  # type: ignore[return-value]
+
+    def positions(self, times: ArrayLike) -> NDArray[np.float64]:
+        s, seg, done = self._where(times)
+        a, b = self._nodes[seg], self._nodes[seg + 1]
+        s0, s1 = self._arc[seg], self._arc[seg + 1]
+        u = ((s - s0) / (s1 - s0))[:, None]
+        out = a + u * (b - a)
+        out[done] = self._nodes[-1]  # exactly the last waypoint once arrived
+        return out
+
+    def velocities(self, times: ArrayLike) -> NDArray[np.float64]:
+        s, seg, done = self._where(times)
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        d = self._nodes[seg + 1] - self._nodes[seg]
+        v = d / np.hypot(d[:, 0], d[:, 1])[:, None] * self.speed
+        v[done | (t < self.start_time)] = 0.0
+        return v
+
+    @property
+    def resting_point(self) -> tuple[float, float] | None:
+        return None if self.loop else self.waypoints[-1]
+
+
+def movers_at(movers: Iterable[Mover], t: float) -> NDArray[np.float64]:
+    """The ``(m, 3)`` circles ``(x, y, r)`` (m) of `movers` (any :class:`Mover`) at time `t`
+    (s)."""
     rows = []
     for i, m in enumerate(movers):
-        if not isinstance(m, MovingCircle):
+        if not isinstance(m, Mover):
             raise InvalidInputError(
-                f"movers[{i}] must be a trinav.MovingCircle, got {type(m).__name__}"
+                f"movers[{i}] must be a trinav.Mover (MovingCircle, WaypointMover), "
+                f"got {type(m).__name__}"
             )
         rows.append(m.at(t))
     return np.array(rows, dtype=np.float64).reshape(-1, 3)

@@ -35,7 +35,7 @@ from .._validate import backend as check_backend
 from .._validate import finite, float_array, integer, non_negative, positive, short
 from .._validate import ranges as check_ranges
 from ..errors import InvalidInputError
-from ..planning.world import MovingCircle, World, movers_at
+from ..planning.world import Mover, World, movers_at
 
 TAU = 2.0 * math.pi
 POSE = ("x", "y", "theta")
@@ -93,12 +93,12 @@ class Lidar:
         world: World,
         pose: ArrayLike,
         t: float = 0.0,
-        movers: Iterable[MovingCircle] = (),
+        movers: Iterable[Mover] = (),
         *,
         backend: str = "rust",
     ) -> NDArray[np.float64]:
         """The ``(beams,)`` ranges (m) seen from `pose` ``(x, y, theta)`` (m, m, rad) in
-        `world` with the `movers` (:class:`trinav.MovingCircle`) where they are at time `t`
+        `world` with the `movers` (any :class:`trinav.Mover`) where they are at time `t`
         (s), noise and dropouts included (``nan`` = no return). ``backend="python"`` runs
         the NumPy reference twin."""
         be = check_backend(backend)
@@ -106,9 +106,9 @@ class Lidar:
             raise InvalidInputError(f"world must be a trinav.World, got {type(world).__name__}")
         p = float_array("pose", pose, (3,), POSE)
         tt = finite("t", t)
-        if isinstance(movers, MovingCircle) or not isinstance(movers, Iterable):
+        if isinstance(movers, Mover) or not isinstance(movers, Iterable):
             raise InvalidInputError(
-                f"movers must be a sequence of trinav.MovingCircle, got {short(movers)}"
+                f"movers must be a sequence of trinav.Mover, got {short(movers)}"
             )
         placed = movers_at(movers, tt)
         if be == "rust":
