@@ -6,7 +6,14 @@ obstacles, those the map lacks, and the movers where they are at each logged tim
 is the second time derivative of the robot's measured linear velocity (m/s^3); angular jerk
 that of its angular velocity (rad/s^3); both RMS over the run. Total variation of a
 command stream is the sum of the absolute changes between consecutive planning cycles, per
-component."""
+component.
+
+With movers: ``min_mover_clearance`` is the closest approach, the least clearance (m)
+between the robot (disk or footprint) and any mover's disk over the logged states
+(:func:`mover_clearance`; NaN without movers); ``time_yielding`` (s) is the time the robot
+spends nearly stopped while a mover is near (:func:`time_yielding`: ``|v| <``
+:data:`YIELD_SPEED` = 0.05 m/s while the clearance to some mover is at most
+:data:`YIELD_DISTANCE` = 1.5 m; NaN without movers)."""
 
 from __future__ import annotations
 
@@ -46,21 +53,54 @@ def clearance(
     return out
 
 
+#: A robot slower than this (m/s, ``|v|``) counts as stopped for :func:`time_yielding`.
+YIELD_SPEED = 0.05
+#: A mover at most this far (m, clearance between robot and mover) counts as near.
+YIELD_DISTANCE = 1.5
+
+
 def mover_clearance(
     states: NDArray[np.float64], times: NDArray[np.float64], scenario: Scenario, robot: Robot
 ) -> NDArray[np.float64]:
     """Clearance (m) of the robot at each state to the nearest mover at the state's time
-    (s); +inf without movers."""
+    (s); +inf without movers. Exact at those times: the distance between the robot's disk
+    (centre distance minus both radii) or its footprint (the signed distance of the mover's
+    centre to the placed polygon, negative inside, minus the mover's radius) and each
+    mover's disk; negative when they overlap."""
     out = np.full(len(states), np.inf)
     t = np.asarray(times, dtype=np.float64)
     for m in scenario.movers:
-        centre = np.asarray(m.position) + np.outer(t, m.velocity)
+        centre = m.positions(t)
         if robot.footprint is None:
             d = np.hypot(*(centre - states[:, :2]).T) - robot.radius
         else:
             d = footprint_point_distance(states[:, :3], centre, robot.footprint)
         out = np.minimum(out, d - m.radius)
     return out
+
+
+def time_yielding(
+    states: NDArray[np.float64],
+    times: NDArray[np.float64],
+    scenario: Scenario,
+    robot: Robot,
+    *,
+    speed: float = YIELD_SPEED,
+    distance: float = YIELD_DISTANCE,
+) -> float:
+    """Time (s) the robot spends yielding to movers: the sum of the logged steps
+    ``times[i + 1] - times[i]`` whose first state ``i`` has ``|v| < speed`` (m/s; the
+    linear speed, turning in place counts as stopped) while the robot's clearance to some
+    mover (:func:`mover_clearance`) is at most `distance` (m). 0 with fewer than two
+    states; NaN without movers (nothing to yield to)."""
+    if not scenario.movers:
+        return math.nan
+    if len(states) < 2:
+        return 0.0
+    t = np.asarray(times, dtype=np.float64)
+    near = mover_clearance(states[:-1], t[:-1], scenario, robot) <= distance
+    slow = np.abs(states[:-1, 3]) < speed
+    return float(np.diff(t)[near & slow].sum())
 
 
 def footprint_point_distance(
@@ -117,6 +157,7 @@ def compute(result: NavResult, scenario: Scenario, robot: Robot) -> dict[str, An
     steps = np.diff(states[:, :2], axis=0) if len(states) > 1 else np.zeros((0, 2))
     length = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
     clear = clearance(states, scenario, robot, times)
+    movers = mover_clearance(states, times, scenario, robot) if scenario.movers else None
     goal = np.asarray(scenario.goal)
     final = states[-1] if len(states) else np.array([*scenario.start, 0.0, 0.0])
     ref_heading = result.final_path_heading
@@ -135,6 +176,10 @@ def compute(result: NavResult, scenario: Scenario, robot: Robot) -> dict[str, An
         "astar_length": astar_length,
         "path_length_ratio": length / astar_length if astar_length else math.nan,
         "min_clearance": float(clear.min()) if len(clear) else math.nan,
+        "min_mover_clearance": float(movers.min())
+        if movers is not None and len(movers)
+        else math.nan,
+        "time_yielding": time_yielding(states, times, scenario, robot),
         "mean_speed": float(np.mean(np.abs(states[:, 3]))) if len(states) else 0.0,
         "max_speed": float(np.max(np.abs(states[:, 3]))) if len(states) else 0.0,
         "rms_jerk": rms_jerk(times, states[:, 3]) if len(states) else 0.0,
