@@ -21,7 +21,7 @@ from .._validate import finite, non_negative, point
 from .._validate import short as _short
 from ..errors import InvalidInputError, ScenarioError
 from ..planning.maps import GridMap, load_map
-from ..planning.world import MovingCircle, World
+from ..planning.world import Mover, MovingCircle, WaypointMover, World
 from ..robot import Robot
 
 __all__ = ["Scenario", "validate", "to_dict", "from_dict"]
@@ -43,7 +43,9 @@ class Scenario:
 
     The world the map does not show: ``unknown`` holds static obstacles that exist but are
     not on `world` (an ``(n, 3)`` array of circles ``(x, y, r)``, or a World whose shapes,
-    not bounds, count), ``movers`` the :class:`~trinav.planning.world.MovingCircle` s. The
+    not bounds, count), ``movers`` the moving ones (any :class:`~trinav.planning.world.Mover`:
+    a :class:`~trinav.planning.world.MovingCircle` or a
+    :class:`~trinav.planning.world.WaypointMover`). The
     simulated truth is :attr:`truth` (the map's shapes and the unknown ones) plus the movers;
     the robot collides with the truth, and its planners see only `world` and what its
     sensor reports.
@@ -59,7 +61,7 @@ class Scenario:
     """The grid map the world was made from, if any."""
     unknown: World = None  # type: ignore[assignment]  # None becomes the empty World
     """Static obstacles not on the map, as a World with the map's bounds (maybe empty)."""
-    movers: tuple[MovingCircle, ...] = ()
+    movers: tuple[Mover, ...] = ()
     """Moving obstacles (on no map)."""
     _truth: World = field(init=False, repr=False, compare=False, default=None)  # type: ignore[assignment]
 
@@ -109,14 +111,16 @@ class Scenario:
             base = self.robot if self.robot is not None else Robot()
             object.__setattr__(self, "robot", base.with_values(radius=robot_radius))
         object.__setattr__(self, "unknown", _unknown(self.unknown, self.world))
-        if isinstance(self.movers, MovingCircle) or not isinstance(self.movers, Sequence):
+        if isinstance(self.movers, Mover) or not isinstance(self.movers, Sequence):
             raise InvalidInputError(
-                f"movers must be a list of trinav.MovingCircle, got {_short(self.movers)}"
+                f"movers must be a list of trinav.Mover (MovingCircle, WaypointMover), "
+                f"got {_short(self.movers)}"
             )
         for i, m in enumerate(self.movers):
-            if not isinstance(m, MovingCircle):
+            if not isinstance(m, Mover):
                 raise InvalidInputError(
-                    f"movers[{i}] must be a trinav.MovingCircle, got {_short(m)}"
+                    f"movers[{i}] must be a trinav.Mover (MovingCircle, WaypointMover), "
+                    f"got {_short(m)}"
                 )
         object.__setattr__(self, "movers", tuple(self.movers))
         u = self.unknown
@@ -216,8 +220,11 @@ def validate(scenario: Scenario, robot_radius: float | None = None, margin: floa
     """Check that the start and goal lie inside the bounds and that a disk of radius
     ``robot_radius + margin`` there overlaps no circle and crosses no wall (touching is
     allowed). `robot_radius` defaults to the scenario robot's radius, or 0 (a point robot).
+    The same disk must not overlap a mover at the start at time 0, nor at the goal where a
+    mover comes to rest (:attr:`~trinav.planning.world.Mover.resting_point`): a goal a mover
+    passes over is allowed, one it covers for ever is not.
 
-    Raises :class:`ScenarioError` naming ``start`` or ``goal`` and the circle.
+    Raises :class:`ScenarioError` naming ``start`` or ``goal`` and the circle or mover.
     """
     if not isinstance(scenario, Scenario):
         raise InvalidInputError(f"scenario must be a trinav.Scenario, got {type(scenario)}")
@@ -225,6 +232,21 @@ def validate(scenario: Scenario, robot_radius: float | None = None, margin: floa
     for name, (x, y) in (("start", scenario.start_xy), ("goal", scenario.goal)):
         _check_endpoint(name, x, y, scenario.world, clear)
         _check_endpoint(name, x, y, scenario.unknown, clear, "unknown")
+    what = "the point" if clear == 0.0 else f"the robot disk of radius {clear}"
+    (sx, sy), (gx, gy) = scenario.start_xy, scenario.goal
+    for i, m in enumerate(scenario.movers):
+        mx, my = (float(v) for v in m.positions(np.zeros(1))[0])
+        if math.hypot(mx - sx, my - sy) < m.radius + clear:
+            raise ScenarioError(
+                f"field 'start': {what} at ({sx}, {sy}) overlaps movers[{i}] at time 0 "
+                f"(centre ({mx}, {my}), radius {m.radius})"
+            )
+        rest = m.resting_point
+        if rest is not None and math.hypot(rest[0] - gx, rest[1] - gy) < m.radius + clear:
+            raise ScenarioError(
+                f"field 'goal': {what} at ({gx}, {gy}) overlaps movers[{i}] for ever "
+                f"(it comes to rest at ({rest[0]}, {rest[1]}), radius {m.radius})"
+            )
 
 
 def _robot_radius(scenario: Scenario, robot_radius: float | None) -> float:
@@ -271,6 +293,7 @@ _REQUIRED = ("name", "start", "goal", "world")
 _SHAPE_FIELDS = ("bounds", "circles", "polygons", "boxes", "walls")
 _UNKNOWN_FIELDS = _SHAPE_FIELDS[1:]
 _MOVER_FIELDS = ("position", "velocity", "radius")
+_WAYPOINT_FIELDS = ("waypoints", "speed", "radius", "loop", "start_time")
 _MAP_FIELDS = ("map", "resolution", "origin", "occupied_thresh", "free_thresh", "negate")
 #: Map formats read with a resolution and an origin of their own (the others carry theirs).
 _BARE_MAPS = (".png", ".pgm", ".ppm", ".pnm", ".bmp", ".npy")
@@ -311,15 +334,30 @@ def to_dict(scenario: Scenario, base: Any = None) -> dict[str, Any]:
     if len(scenario.unknown):
         out["unknown"] = _shape_lists(scenario.unknown)
     if scenario.movers:
-        out["movers"] = [
-            {
-                "position": [float(v) for v in m.position],
-                "velocity": [float(v) for v in m.velocity],
-                "radius": float(m.radius),
-            }
-            for m in scenario.movers
-        ]
+        out["movers"] = [_mover_dict(m) for m in scenario.movers]
     return out
+
+
+def _mover_dict(m: Mover) -> dict[str, Any]:
+    """The file form of a mover: ``{position, velocity, radius}`` or ``{waypoints, speed,
+    radius, loop}`` (and ``start_time`` when not 0)."""
+    if isinstance(m, MovingCircle):
+        return {
+            "position": [float(v) for v in m.position],
+            "velocity": [float(v) for v in m.velocity],
+            "radius": float(m.radius),
+        }
+    if isinstance(m, WaypointMover):
+        out: dict[str, Any] = {
+            "waypoints": [[float(x), float(y)] for x, y in m.waypoints],
+            "speed": float(m.speed),
+            "radius": float(m.radius),
+            "loop": bool(m.loop),
+        }
+        if m.start_time != 0.0:
+            out["start_time"] = float(m.start_time)
+        return out
+    raise ScenarioError(f"a mover of type {type(m).__name__} has no file form")
 
 
 def _shape_lists(w: World) -> dict[str, Any]:
@@ -389,24 +427,60 @@ def _unknown_field(raw: Any, bounds: tuple[float, float, float, float]) -> World
     return _shapes({"bounds": list(bounds), **fields}, prefix="unknown")
 
 
-def _movers(raw: Any) -> list[MovingCircle]:
-    """``movers``: a list of ``{position: [x, y], velocity: [vx, vy], radius: r}``."""
+def _movers(raw: Any) -> list[Mover]:
+    """``movers``: a list of ``{position: [x, y], velocity: [vx, vy], radius: r}`` (constant
+    velocity) and ``{waypoints: [[x, y], ...], speed: s, radius: r, loop: false,
+    start_time: t0}`` (a polyline; ``speed`` required, ``loop`` false and ``start_time`` 0
+    by default)."""
     if raw is None:
         return []
     if not _is_list(raw):
         raise ScenarioError(
-            f"field 'movers' must be a list of {{position, velocity, radius}}, got {_short(raw)}"
+            "field 'movers' must be a list of {position, velocity, radius} or "
+            f"{{waypoints, speed, radius, loop}}, got {_short(raw)}"
         )
-    out = []
+    out: list[Mover] = []
     for i, m in enumerate(raw):
-        _check_keys(f"movers[{i}].", m, _MOVER_FIELDS, ("position",))
-        pos = _numbers(f"movers[{i}].position", m["position"], ("x", "y"))
-        vel = _numbers(f"movers[{i}].velocity", m.get("velocity", [0.0, 0.0]), ("vx", "vy"))
-        radius = _number(f"field 'movers[{i}].radius'", m.get("radius", 0.3))
-        if radius <= 0:
-            raise ScenarioError(f"field 'movers[{i}].radius' must be > 0, got {radius}")
+        where = f"movers[{i}]"
+        if isinstance(m, Mapping) and "waypoints" in m:
+            out.append(_waypoint_mover(where, m))
+            continue
+        _check_keys(f"{where}.", m, _MOVER_FIELDS, ("position",))
+        pos = _numbers(f"{where}.position", m["position"], ("x", "y"))
+        vel = _numbers(f"{where}.velocity", m.get("velocity", [0.0, 0.0]), ("vx", "vy"))
+        radius = _mover_radius(where, m)
         out.append(MovingCircle((pos[0], pos[1]), (vel[0], vel[1]), radius))
     return out
+
+
+def _mover_radius(where: str, m: Mapping[str, Any]) -> float:
+    radius = _number(f"field '{where}.radius'", m.get("radius", 0.3))
+    if radius <= 0:
+        raise ScenarioError(f"field '{where}.radius' must be > 0, got {radius}")
+    return radius
+
+
+def _waypoint_mover(where: str, m: Mapping[str, Any]) -> WaypointMover:
+    """A ``{waypoints, speed, radius, loop, start_time}`` entry of ``movers``."""
+    _check_keys(f"{where}.", m, _WAYPOINT_FIELDS, ("waypoints", "speed"))
+    raw = m["waypoints"]
+    if not _is_list(raw) or len(raw) < 2:
+        raise ScenarioError(
+            f"field '{where}.waypoints' must be a list of at least 2 [x, y], got {_short(raw)}"
+        )
+    pts = _table(f"{where}.waypoints", raw, ("x", "y"))
+    speed = _number(f"field '{where}.speed'", m["speed"])
+    if speed <= 0:
+        raise ScenarioError(f"field '{where}.speed' must be > 0, got {speed}")
+    radius = _mover_radius(where, m)
+    loop = m.get("loop", False)
+    if not isinstance(loop, bool):
+        raise ScenarioError(f"field '{where}.loop' must be true or false, got {_short(loop)}")
+    start_time = _number(f"field '{where}.start_time'", m.get("start_time", 0.0))
+    try:
+        return WaypointMover(pts, speed, radius, loop=loop, start_time=start_time)
+    except InvalidInputError as exc:  # e.g. all waypoints the same point
+        raise ScenarioError(f"field '{where}.waypoints': {exc}") from None
 
 
 def _shapes(world: Mapping[str, Any], prefix: str = "world") -> World:
