@@ -45,7 +45,9 @@ Table conventions (:meth:`Comparison.table`): each cell is the **median [p10, p9
 scenarios**. Time to goal, path length ratio, RMS jerks and command total variation are
 taken over the architecture's *successful* runs (a failed run has no time to goal, and a
 trapped robot's path or commands say little about smoothness); success, collisions, the
-smallest clearance and the compute time over *all* its runs. A second table restricts the
+smallest clearance and the compute time over *all* its runs, and so, in sweeps with movers
+(the columns are left out without), the closest approach to a mover and the time spent
+yielding to one (``min_mover_clearance``, ``time_yielding``). A second table restricts the
 same columns to the scenarios that *every* compared architecture reached, so that
 architectures are compared on the same scenarios.
 
@@ -119,6 +121,8 @@ RECORD_METRICS = (
     "astar_length",
     "path_length_ratio",
     "min_clearance",
+    "min_mover_clearance",
+    "time_yielding",
     "mean_speed",
     "max_speed",
     "rms_jerk",
@@ -144,7 +148,11 @@ TABLE_METRICS: tuple[tuple[str, str, float, str, bool], ...] = (
     ("rms_angular_jerk", "RMS angular jerk (rad/s³)", 1.0, "{:.1f}", True),
     ("cmd_tv_omega", "angular command TV (rad/s)", 1.0, "{:.2f}", True),
     ("per_cycle", "compute / cycle (ms)", 1e3, "{:.3f}", False),
+    ("min_mover_clearance", "closest mover (m)", 1.0, "{:.3f}", False),
+    ("time_yielding", "yielding (s)", 1.0, "{:.1f}", False),
 )
+#: Columns about movers, left out of the tables and figures of sweeps without any.
+MOVER_METRICS = ("min_mover_clearance", "time_yielding")
 
 TRAJECTORY_POINTS = 150
 #: Seconds left out at each end of a run by the ``*_cruise`` jerk metrics.
@@ -172,7 +180,7 @@ Record = dict[str, Any]
 
 
 #: Kinds of scenario the tables count apart, by the prefix of the generators' names.
-SCENARIO_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "unmapped", "other")
+SCENARIO_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "unmapped", "movers", "other")
 
 
 def scenario_kind(name: str) -> str:
@@ -778,14 +786,15 @@ class Comparison:
         heads = ["architecture"]
         if with_counts:
             heads += ["success", "collisions"]
-        heads += [h for _, h, _, _, _ in TABLE_METRICS]
+        columns = self._columns()
+        heads += [h for _, h, _, _, _ in columns]
         out = ["| " + " | ".join(heads) + " |", "|---|" + "---:|" * (len(heads) - 1)]
         for arch, s in summary.items():
             cells = [arch]
             if with_counts:
                 rate = 100 * s["success_rate"] if s["runs"] else math.nan
                 cells += [f"{s['successes']}/{s['runs']} ({rate:.0f} %)", str(s["collisions"])]
-            for key, _, scale, fmt, _ in TABLE_METRICS:
+            for key, _, scale, fmt, _ in columns:
                 st = s[key]
                 if st["n"] == 0:
                     cells.append("n/a")
@@ -794,6 +803,11 @@ class Comparison:
                 cells.append(f"{f[0]} [{f[1]}, {f[2]}]")
             out.append("| " + " | ".join(cells) + " |")
         return out
+
+    def _columns(self) -> tuple[tuple[str, str, float, str, bool], ...]:
+        """:data:`TABLE_METRICS`, without the :data:`MOVER_METRICS` when no run had movers."""
+        movers = any(math.isfinite(_value(r, MOVER_METRICS[0])) for r in self.records)
+        return tuple(c for c in TABLE_METRICS if movers or c[0] not in MOVER_METRICS)
 
     def _outcome_table(self) -> list[str]:
         counts = self.outcomes()
@@ -876,7 +890,8 @@ class Comparison:
         summary = self.summary()
         archs = list(self.architectures)
         x = np.arange(len(archs))
-        panels = 1 + len(TABLE_METRICS)
+        columns = self._columns()
+        panels = 1 + len(columns)
         ncol = 4
         nrow = math.ceil(panels / ncol)
         fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.9 * nrow), squeeze=False)
@@ -890,7 +905,7 @@ class Comparison:
                 bottom += h
         ax.set_title("outcomes (runs)", fontsize=9)
         ax.legend(fontsize=6, loc="lower left")
-        for k, (key, head, scale, _, success_only) in enumerate(TABLE_METRICS, start=1):
+        for k, (key, head, scale, _, success_only) in enumerate(columns, start=1):
             ax = axes[k // ncol][k % ncol]
             med = np.array([summary[a][key]["median"] for a in archs]) * scale
             lo = np.array([summary[a][key]["p10"] for a in archs]) * scale

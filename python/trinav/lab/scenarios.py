@@ -1,6 +1,6 @@
 """Navigation scenarios: a world, a start pose and a goal; the reference scenario; seeded
-generators (random forest, corridor wall with one gap, U-shaped trap) and suites of them;
-and scenario files.
+generators (random forest, corridor wall with one gap, U-shaped trap, obstacles the map
+lacks, moving obstacles) and suites of them; and scenario files.
 
 Scenario files are YAML (``.yaml``, ``.yml``) or JSON (``.json``), chosen by extension::
 
@@ -61,7 +61,7 @@ from ..errors import InvalidInputError, NoPathError, ScenarioError
 from ..planning.astar import astar
 from ..planning.grid import OccupancyGrid
 from ..planning.simplify import simplify_path
-from ..planning.world import World, box_polygon
+from ..planning.world import Mover, MovingCircle, WaypointMover, World, box_polygon
 from ..sim.scenario import Scenario, _robot_radius, from_dict, to_dict, validate
 from . import _bounded
 from ._bounded import _yaml
@@ -78,6 +78,11 @@ __all__ = [
     "unmapped_forest",
     "unmapped_walls",
     "UNMAPPED_WALL_SHAPES",
+    "crossing",
+    "head_on",
+    "overtaking",
+    "crowd",
+    "MOVER_KINDS",
     "suite",
     "validate",
     "has_path",
@@ -153,7 +158,9 @@ SUITE_UTRAP_SHAPES = ((3.0, 3.0), (4.0, 3.0), (5.0, 4.0))  # (depth, width)
 SUITE_BOX_DENSITIES = (0.03, 0.06, 0.1)
 SUITE_ROOM_GRIDS = ((2, 2), (2, 3), (3, 3))  # (rows, cols) of rooms
 SUITE_UNMAPPED_DENSITIES = (0.05, 0.1)
-SUITE_KINDS = ("forest", "gap", "utrap", "boxes", "rooms", "all", "shapes", "unmapped")
+SUITE_KINDS = (
+    "forest", "gap", "utrap", "boxes", "rooms", "all", "shapes", "unmapped", "movers"
+)  # fmt: skip
 
 #: Seeds are below 2**32: NumPy splits larger integers into 32-bit words, so ``[2**32, t]``
 #: would seed like ``[0, 1, t]``, and two seeds could draw the same scenario.
@@ -661,6 +668,251 @@ def unmapped_walls(
     return _generate(name, s, build, clear, common)
 
 
+# --- moving obstacles -------------------------------------------------------------------------
+
+#: Defaults of the mover generators: the speed (m/s) a robot is assumed to drive at when a
+#: mover is timed to meet it (about the default stack's mean speed over 10 m of open
+#: floor, start-up included), the movers' speeds (m/s) and radii (m), the map.
+MOVER_NOMINAL_SPEED = 0.6
+MOVER_SPEED_RANGE = (0.2, 0.6)
+MOVER_RADIUS_RANGE = (0.25, 0.45)
+MOVER_SIZE = (12, 12)
+#: No mover comes within ``robot_radius + margin`` of the start during the first this many
+#: seconds (a robot at rest there could not get out of the way).
+MOVER_START_FREE_TIME = 3.0
+#: Largest angle (rad) between a crossing mover's heading and the normal of the robot's line.
+CROSSING_MAX_ANGLE = math.radians(20.0)
+
+
+def crossing(
+    seed: int = 0, size: Any = MOVER_SIZE, robot_radius: float = 0.3, **options: Any
+) -> Scenario:
+    """A mover crossing the robot's way from the side: the robot starts at the left and its
+    goal is at the right (heights within 1 m of the middle); a :class:`MovingCircle` moves
+    across the straight start-goal line (its heading within :data:`CROSSING_MAX_ANGLE` of
+    the line's normal, from either side) and is there, at a uniform 40 % to 60 % of the line,
+    when a robot driving the line at `nominal_speed` (m/s) from time 0 would be. Its speed is
+    uniform in `speed_range` (m/s) as far as its start lies inside the bounds and at least
+    2 m from the meeting point; its radius uniform in `radius_range` (m).
+
+    Options (keywords) of every mover generator: `nominal_speed`, `speed_range`,
+    `radius_range`, `density` (mapped circles per m^2 of radius 0.2 to 0.5 m, kept 0.5 m
+    beyond ``robot_radius + margin`` off the straight line; default 0), `margin`,
+    `plan_margin`, `resolution`, `max_attempts`. Every mover scenario has its start and goal
+    free in the truth, a path, no mover within ``robot_radius + margin`` of the start for
+    the first :data:`MOVER_START_FREE_TIME` seconds, and no mover resting on the goal.
+    """
+    return _mover_scenario("crossing", seed, size, robot_radius, options)
+
+
+def head_on(
+    seed: int = 0, size: Any = MOVER_SIZE, robot_radius: float = 0.3, **options: Any
+) -> Scenario:
+    """A mover coming down the robot's way towards it: a :class:`MovingCircle` from a
+    uniform 70 % to 95 % of the straight start-goal line (within 0.3 m of it) towards a
+    point within 0.3 m of the start, at a speed uniform in `speed_range` (m/s). Options as
+    :func:`crossing`."""
+    return _mover_scenario("head_on", seed, size, robot_radius, options)
+
+
+def overtaking(
+    seed: int = 0, size: Any = MOVER_SIZE, robot_radius: float = 0.3, **options: Any
+) -> Scenario:
+    """A slower mover ahead going the same way: a :class:`MovingCircle` starting on the
+    straight start-goal line (within 0.2 m of it), its disk 1.5 m to 3 m plus the margin
+    ahead of the robot's disk at the start, and moving along it at 30 % to 60 % of
+    `nominal_speed` (m/s), so a robot at that speed must pass it. Options as
+    :func:`crossing` (`speed_range` unused)."""
+    return _mover_scenario("overtaking", seed, size, robot_radius, options)
+
+
+def crowd(
+    seed: int = 0,
+    size: Any = MOVER_SIZE,
+    robot_radius: float = 0.3,
+    n: int = 6,
+    **options: Any,
+) -> Scenario:
+    """`n` movers (at most 100) about the middle of the map between start and goal, half of
+    them (rounded up) :class:`MovingCircle` s crossing a uniform point of the middle half of
+    the map in a uniform direction at a uniform time before a robot at `nominal_speed`
+    would be through, the others :class:`WaypointMover` loops (``loop=True``, 2 to 4
+    waypoints in the middle 60 % of the map; two make a patrol back and forth) at a uniform
+    phase. Speeds uniform in `speed_range` (m/s). Options as :func:`crossing`."""
+    count = _count(n, "n", 100)
+    return _mover_scenario("crowd", seed, size, robot_radius, options, count)
+
+
+#: The generators of the ``"movers"`` suite, by kind.
+MOVER_KINDS = ("crossing", "head_on", "overtaking", "crowd")
+
+
+def _mover_scenario(
+    kind: str, seed: Any, size: Any, robot_radius: Any, options: dict[str, Any], n: int = 1
+) -> Scenario:
+    known = ("nominal_speed", "speed_range", "radius_range", "density", "margin",
+             "plan_margin", "resolution", "max_attempts")  # fmt: skip
+    for key in options:
+        if key not in known:
+            raise InvalidInputError(f"unknown option {_short(key)} (expected one of {known})")
+    s = _seed(seed)
+    w, h = _size(size)
+    nominal = positive("nominal_speed", options.get("nominal_speed", MOVER_NOMINAL_SPEED))
+    v_lo, v_hi = _range("speed_range", options.get("speed_range", MOVER_SPEED_RANGE))
+    r_lo, r_hi = _range("radius_range", options.get("radius_range", MOVER_RADIUS_RANGE))
+    dens = non_negative("density", options.get("density", 0.0))
+    rr, clear, common = _common(
+        robot_radius,
+        options.get("margin", DEFAULT_MARGIN),
+        options.get("plan_margin", DEFAULT_PLAN_MARGIN),
+        options.get("resolution", DEFAULT_RESOLUTION),
+        options.get("max_attempts", DEFAULT_MAX_ATTEMPTS),
+    )
+    _grid_cells(w, h, common[1])
+    edge = clear + 0.5
+    _need(w > 2 * edge + 4.0 and h > 2 * r_hi + 4.0, f"size {(w, h)} too small for movers")
+    n_static = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    label = f"crowd{n}" if kind == "crowd" else kind
+    name = f"movers_{label}_size{w:g}x{h:g}_robot{rr:g}_seed{s}"
+    if dens:
+        name += f"_density{dens:g}"
+    box = (0.0, w, 0.0, h)
+
+    def build(rng: np.random.Generator) -> Scenario | None:
+        dy = min(1.0, h / 2 - edge)
+        sy, gy = h / 2 + rng.uniform(-dy, dy, size=2)
+        start, goal = np.array([edge, sy]), np.array([w - edge, gy])
+        length = float(np.hypot(*(goal - start)))
+        u = (goal - start) / length
+        movers: list[Mover] = []
+        for i in range(n):
+            for _ in range(50):  # redraw a mover that comes too near the start too soon
+                m = _draw_mover(kind, i, rng, start, u, length, box, nominal,
+                                (v_lo, v_hi), rng.uniform(r_lo, r_hi), clear)  # fmt: skip
+                if m is not None and _keeps_off(m, start, clear, MOVER_START_FREE_TIME):
+                    break
+            else:
+                return None
+            movers.append(m)
+        circles = _off_line(rng, n_static, w, h, start, goal, clear)
+        theta = math.atan2(goal[1] - start[1], goal[0] - start[0])
+        return Scenario(  # _generate validates it, the movers at start and goal included
+            World(circles, box),
+            (float(start[0]), float(start[1]), theta),
+            (float(goal[0]), float(goal[1])),
+            name=name,
+            robot_radius=rr,
+            movers=movers,
+        )
+
+    return _generate(name, s, build, clear, common)
+
+
+def _draw_mover(
+    kind: str,
+    index: int,
+    rng: np.random.Generator,
+    start: NDArray[np.float64],
+    u: NDArray[np.float64],
+    length: float,
+    box: tuple[float, float, float, float],
+    nominal: float,
+    speeds: tuple[float, float],
+    radius: float,
+    clear: float,
+) -> Mover | None:
+    """Mover `index` of `kind` for the line from `start` along the unit `u` (`length` m),
+    or None where the draw does not fit the bounds (`clear`: the robot's radius and
+    margin)."""
+    normal = np.array([-u[1], u[0]])
+    if kind == "crossing":
+        f = rng.uniform(0.4, 0.6)
+        meet = start + f * length * u
+        t_meet = f * length / nominal
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        a = rng.uniform(-CROSSING_MAX_ANGLE, CROSSING_MAX_ANGLE)
+        c, s = math.cos(a), math.sin(a)
+        heading = -side * np.array([c * normal[0] - s * normal[1], s * normal[0] + c * normal[1]])
+        room = _ray_to_bounds(meet, -heading, box) - radius - 0.1
+        lo, hi = max(speeds[0], 2.0 / t_meet), min(speeds[1], room / t_meet)
+        if not lo <= hi:
+            return None
+        speed = rng.uniform(lo, hi)
+        p0 = meet - heading * speed * t_meet
+        return MovingCircle((float(p0[0]), float(p0[1])), tuple(heading * speed), radius)
+    if kind == "head_on":
+        p0 = start + rng.uniform(0.7, 0.95) * length * u + rng.uniform(-0.3, 0.3) * normal
+        p1 = start + rng.uniform(-0.3, 0.3) * normal
+        d = (p1 - p0) / np.hypot(*(p1 - p0))
+        v = d * rng.uniform(*speeds)
+        return MovingCircle((float(p0[0]), float(p0[1])), (float(v[0]), float(v[1])), radius)
+    if kind == "overtaking":
+        ahead = rng.uniform(1.5, 3.0) + radius + clear
+        p0 = start + ahead * u + rng.uniform(-0.2, 0.2) * normal
+        v = u * nominal * rng.uniform(0.3, 0.6)
+        return MovingCircle((float(p0[0]), float(p0[1])), (float(v[0]), float(v[1])), radius)
+    # crowd: constant-velocity crossers and waypoint loops, alternately
+    xmin, xmax, ymin, ymax = box
+    w, h = xmax - xmin, ymax - ymin
+    speed = rng.uniform(*speeds)
+    if index % 2 == 0:
+        q = np.array([rng.uniform(xmin + 0.25 * w, xmax - 0.25 * w),
+                      rng.uniform(ymin + 0.25 * h, ymax - 0.25 * h)])  # fmt: skip
+        a = rng.uniform(-math.pi, math.pi)
+        heading = np.array([math.cos(a), math.sin(a)])
+        reach = max(_ray_to_bounds(q, -heading, box) - radius - 0.1, 0.0)
+        t_q = rng.uniform(0.0, min(reach / speed, length / nominal))
+        p0 = q - heading * speed * t_q
+        return MovingCircle((float(p0[0]), float(p0[1])), tuple(heading * speed), radius)
+    k = int(rng.integers(2, 5))
+    pts = np.column_stack([rng.uniform(xmin + 0.2 * w, xmax - 0.2 * w, k),
+                           rng.uniform(ymin + 0.2 * h, ymax - 0.2 * h, k)])  # fmt: skip
+    period = WaypointMover(pts, speed, radius, loop=True).period
+    return WaypointMover(pts, speed, radius, loop=True, start_time=-rng.uniform(0, period))
+
+
+def _ray_to_bounds(p: NDArray[np.float64], d: NDArray[np.float64], box: Any) -> float:
+    """How far (m) from `p` (inside `box`) along the unit `d` the bounds are."""
+    xmin, xmax, ymin, ymax = box
+    out = math.inf
+    for lo, hi, pc, dc in ((xmin, xmax, p[0], d[0]), (ymin, ymax, p[1], d[1])):
+        if dc > 0:
+            out = min(out, (hi - pc) / dc)
+        elif dc < 0:
+            out = min(out, (lo - pc) / dc)
+    return max(out, 0.0)
+
+
+def _keeps_off(m: Mover, point: NDArray[np.float64], gap: float, until: float) -> bool:
+    """Whether mover `m`'s disk stays at least `gap` (m) from `point` over ``[0, until]`` (s):
+    sampled every 0.02 s, each sample asked for half a step's travel more (a mover moves at
+    most its speed), so the answer holds between the samples too."""
+    t = np.linspace(0.0, until, int(math.ceil(until / 0.02)) + 1)
+    speed = m.speed if isinstance(m, WaypointMover) else float(np.hypot(*m.velocity_at(0.0)))
+    d = np.hypot(*(m.positions(t) - point).T) - m.radius
+    return bool(d.min() >= gap + speed * (t[1] - t[0]) / 2.0)
+
+
+def _off_line(
+    rng: np.random.Generator,
+    n: int,
+    w: float,
+    h: float,
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    clear: float,
+) -> NDArray[np.float64]:
+    """`n` circles (radius 0.2 to 0.5 m) uniform over the map, those that would come within
+    ``clear + 0.5`` m of the segment start-goal left out."""
+    if n == 0:
+        return np.zeros((0, 3))
+    c = np.column_stack((rng.uniform(0, w, n), rng.uniform(0, h, n), rng.uniform(0.2, 0.5, n)))
+    d = goal - start
+    s = np.clip(((c[:, :2] - start) @ d) / (d @ d), 0.0, 1.0)
+    gap = np.hypot(*(c[:, :2] - (start + s[:, None] * d)).T) - c[:, 2]
+    return c[gap >= clear + 0.5]
+
+
 def suite(
     kind: str = "all", n: int = 1, seed: int = 0, robot_radius: float = 0.3
 ) -> list[Scenario]:
@@ -674,7 +926,9 @@ def suite(
     boxes per m^2); ``"rooms"``: :func:`rooms` with ``(rows, cols)`` in ``SUITE_ROOM_GRIDS``;
     ``"shapes"``: boxes and rooms; ``"unmapped"``: :func:`unmapped_forest` at densities
     ``SUITE_UNMAPPED_DENSITIES`` (0.05, 0.1) and :func:`unmapped_walls` of each shape in
-    ``UNMAPPED_WALL_SHAPES`` (a wall, a pocket): obstacles the map lacks.
+    ``UNMAPPED_WALL_SHAPES`` (a wall, a pocket): obstacles the map lacks; ``"movers"``:
+    moving obstacles, :func:`crossing`, :func:`head_on`, :func:`overtaking` and
+    :func:`crowd` (:data:`MOVER_KINDS`).
     """
     if not isinstance(kind, str) or kind not in SUITE_KINDS:
         raise InvalidInputError(f"kind must be one of {SUITE_KINDS}, got {_short(kind)}")
@@ -719,6 +973,10 @@ def suite(
             for shape in UNMAPPED_WALL_SHAPES
             for s in seeds
         ]
+    if kind == "movers":
+        makers = {"crossing": crossing, "head_on": head_on, "overtaking": overtaking,
+                  "crowd": crowd}  # fmt: skip
+        out += [makers[k](s, robot_radius=robot_radius) for k in MOVER_KINDS for s in seeds]
     return out
 
 
