@@ -3,10 +3,11 @@
 :func:`report` draws the map (obstacles, start as a green dot, goal as a red star, the
 global, simplified, DWA, MPC and actual paths, a few DWA candidate fans, the robot's outline
 at the end; with a sensor, the obstacles the map lacks outlined in brown, what the lidar
-found of them, the last scan and every replanned path), the heading, the velocities, the
+found of them, the last scan and every replanned path; the movers' tracks over the run,
+dotted, with their disks where the run ended), the heading, the velocities, the
 motor signals and the commands of the planning layers over time. Panels of layers the run's
 architecture does not have say so instead of showing zeros. :func:`animate` writes a GIF of
-the robot driving, its path drawn as it goes, and its scans.
+the robot driving, its path drawn as it goes, its scans and the movers where they are.
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ START, GOAL, ROBOT, ACTUAL = "tab:green", "tab:red", "tab:blue", "k"
 DWA_COLOUR, MPC_COLOUR, PATH_COLOUR = "tab:orange", "tab:purple", "tab:cyan"
 #: What the map lacks (drawn hatched, outlined), what the sensor found of it, the scan.
 UNKNOWN, SENSED, SCAN = "tab:brown", "tab:red", "tab:olive"
+#: The movers (tracks dotted, disks outlined).
+MOVER = "tab:gray"
 _NA = "n/a"
 
 
@@ -62,6 +65,7 @@ def trajectory(
     unknown = getattr(scenario, "unknown", None)
     if unknown is not None and len(unknown):
         _shapes(ax, unknown, fill=False, ec=UNKNOWN, hatch="////", lw=1.0, label="not on the map")
+    _movers(ax, scenario, getattr(result, "times", ()))
     if len(result.sensed):
         ax.scatter(*result.sensed[:, :2].T, s=2, color=SENSED, zorder=3, label="sensed")
     if len(result.scans):
@@ -117,6 +121,19 @@ def _shapes(ax: Any, world: Any, label: str | None = None, **style: Any) -> None
         if not patches and label:
             lines.set_label(label)
         ax.add_collection(lines)
+
+
+def _movers(ax: Any, scenario: Scenario, times: Any) -> None:
+    """Each mover's track over `times` (dotted) and its disk at the last time (gid
+    ``mover<i>``, for an animation to move)."""
+    t = np.asarray(times, dtype=np.float64) if len(times) else np.zeros(1)
+    for i, m in enumerate(getattr(scenario, "movers", ())):
+        xy = m.positions(t)
+        first = i == 0
+        ax.plot(*xy.T, ":", color=MOVER, lw=1, zorder=2, label="mover tracks" if first else None)
+        disk = Circle(tuple(xy[-1]), m.radius, fill=False, ec=MOVER, lw=1.5, zorder=4,
+                      label="movers" if first else None, gid=f"mover{i}")  # fmt: skip
+        ax.add_patch(disk)
 
 
 def _range_max(result: NavResult) -> float:
@@ -287,6 +304,11 @@ def animate(
     fig, ax = plt.subplots(figsize=(7, 5.5), constrained_layout=True)
     trajectory(ax, result, scenario, fans=False, actual=False)
     times, states = result.times, result.states
+    movers = list(getattr(scenario, "movers", ()))
+    # The movers' disks trajectory() drew (in mover order), moved frame by frame.
+    disks = [
+        p for p in ax.patches if isinstance(p, Circle) and str(p.get_gid()).startswith("mover")
+    ]
     dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
     step = max(1, round(speedup / fps / max(dt, 1e-9)))
     frames = list(range(0, len(states), step))[:max_frames]
@@ -323,8 +345,10 @@ def animate(
         if len(path_times):
             k = max(int(np.searchsorted(path_times, times[i], side="right")) - 1, 0)
             route.set_data(*result.paths[k][1].T)
+        for m, disk in zip(movers, disks):
+            disk.set_center(tuple(m.positions(times[i : i + 1])[0]))
         ax.set_title(f"{scenario.name} ({result.architecture.name}): t = {times[i]:.1f} s")
-        return body, trail, heading, plan, scan, route
+        return body, trail, heading, plan, scan, route, *disks
 
     bar = None
     if progress:
