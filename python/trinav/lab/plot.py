@@ -268,6 +268,8 @@ def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | No
         ("dwa_tv_omega", "rad/s"),
         ("mpc_tv_omega", "rad/s"),
     ]
+    if getattr(scenario, "movers", ()):
+        rows += [("min_mover_clearance", "m"), ("time_yielding", "s")]
     lines = []
     for key, unit in rows:
         value = m.get(key, math.nan)
