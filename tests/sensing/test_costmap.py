@@ -281,6 +281,13 @@ def test_sensed_points_are_what_the_map_lacks():
     assert grid.resolution == cm.resolution and grid.origin == cm.origin
     assert np.array_equal(grid.occupied, cm.costs >= INSCRIBED)
     assert np.array_equal(cm.lethal(LETHAL).occupied, cm.costs == LETHAL)
+    # near=(x, y, radius): exactly the points within radius of (x, y), in the same order,
+    # wherever the window falls (inside, across an edge, off the map).
+    for x, y, radius in [(6.0, 5.0, 0.7), (4.5, 2.0, 3.0), (0.2, 7.9, 2.5), (30.0, 30.0, 5.0)]:
+        want = pts[np.hypot(pts[:, 0] - x, pts[:, 1] - y) <= radius]
+        assert np.array_equal(cm.sensed_points(near=(x, y, radius)), want)
+    with pytest.raises(tn.InvalidInputError, match="near"):
+        cm.sensed_points(near=(1.0, math.nan, 2.0))
 
 
 def test_the_costs_are_a_read_only_copy():

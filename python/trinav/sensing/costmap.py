@@ -219,16 +219,17 @@ class Costmap:
         :data:`LETHAL` in the static layer: what the prior map lacks (row-major order; no
         cell the map explains is ever marked). With `near` ``(x, y, radius)`` (m) only the
         cells whose centre lies within `radius` of ``(x, y)``."""
-        mask = self._impl.obstacles() & ~self._static_lethal
+        marked, lethal = self._impl.obstacles(), self._static_lethal
         (ox, oy), res = self._origin, self._resolution
         r0 = c0 = 0
         if near is not None:
             x, y, radius = float_array("near", near, (3,), ("x", "y", "radius")).tolist()
-            rows, cols = mask.shape
+            rows, cols = marked.shape
             c0, c1 = (_clip_cell(v, ox, res, cols) for v in (x - radius, x + radius))
             r0, r1 = (_clip_cell(v, oy, res, rows) for v in (y - radius, y + radius))
-            mask = mask[r0 : r1 + 1, c0 : c1 + 1]
-        cells = np.argwhere(mask)
+            window = (slice(r0, r1 + 1), slice(c0, c1 + 1))
+            marked, lethal = marked[window], lethal[window]
+        cells = np.argwhere(marked & ~lethal)
         pts = np.column_stack(
             (ox + (c0 + cells[:, 1] + 0.5) * res, oy + (r0 + cells[:, 0] + 0.5) * res)
         ).astype(np.float64)
