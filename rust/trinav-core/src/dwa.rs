@@ -133,8 +133,9 @@ impl<'a> From<&'a World> for Scene<'a> {
     }
 }
 
-/// The disks one plan measures: those a rollout can come near, at each step's time, with
-/// the chord term added to their radii (module docs). Kept as columns for the hot loop.
+/// The disks one plan measures: those a rollout can come near, with the chord term added to
+/// their radii (module docs), in the order of the first rollout step at which they can
+/// matter. Kept as columns for the hot loop.
 #[derive(Debug, Default)]
 struct Disks {
     x: Vec<f64>,
@@ -143,6 +144,10 @@ struct Disks {
     vy: Vec<f64>,
     /// Radius plus the chord term `s dt / 2`.
     r: Vec<f64>,
+    /// First rollout step at which each can come within the clearance cap (ascending).
+    first: Vec<usize>,
+    /// Rollout time step (s).
+    dt: f64,
 }
 
 impl Disks {
@@ -150,18 +155,26 @@ impl Disks {
         self.x.is_empty()
     }
 
-    /// Circles `(x, y, r + chord term)` at time `t` (s).
+    /// How many (from the start) can matter at rollout step `k`.
     #[inline(always)]
-    fn at(&self, t: f64) -> impl Iterator<Item = [f64; 3]> + '_ {
-        (0..self.x.len()).map(move |i| [self.x[i] + self.vx[i] * t, self.y[i] + self.vy[i] * t, self.r[i]])
+    fn active(&self, k: usize) -> usize {
+        self.first.partition_point(|&f| f <= k)
+    }
+
+    /// Circles `(x, y, r + chord term)` at rollout step `k` (those that can matter then).
+    #[inline(always)]
+    fn at_step(&self, k: usize) -> impl Iterator<Item = [f64; 3]> + '_ {
+        let t = k as f64 * self.dt;
+        (0..self.active(k)).map(move |i| [self.x[i] + self.vx[i] * t, self.y[i] + self.vy[i] * t, self.r[i]])
     }
 
     /// `min(cap, distance from (x, y) to the nearest disk's centre minus its radius)` at
-    /// time `t`.
+    /// rollout step `k`.
     #[inline(always)]
-    fn centre_distance(&self, x: f64, y: f64, t: f64, cap: f64) -> f64 {
+    fn centre_distance(&self, x: f64, y: f64, k: usize, cap: f64) -> f64 {
+        let t = k as f64 * self.dt;
         let mut best = cap;
-        for i in 0..self.x.len() {
+        for i in 0..self.active(k) {
             let dx = x - (self.x[i] + self.vx[i] * t);
             let dy = y - (self.y[i] + self.vy[i] * t);
             let reach = best + self.r[i];
@@ -173,11 +186,16 @@ impl Disks {
         best
     }
 
+    /// Every disk at time 0 (for the recovery).
+    fn now(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        (0..self.x.len()).map(|i| [self.x[i], self.y[i], self.r[i]])
+    }
+
     /// The nearest disk's outward direction at `(x, y)` at time 0 and its distance, or None
     /// without disks (or on a centre).
     fn nearest(&self, x: f64, y: f64) -> Option<(f64, [f64; 2])> {
         let mut best: Option<(f64, [f64; 2])> = None;
-        for c in self.at(0.0) {
+        for c in self.now() {
             let (dx, dy) = (x - c[0], y - c[1]);
             let n = dx.hypot(dy);
             let d = n - c[2];
@@ -189,13 +207,16 @@ impl Disks {
     }
 }
 
-/// Checks `disks` and keeps those that a rollout from `state` within `horizon` (s), at
-/// speeds up to `fastest` (m/s), with points up to `extent` (m) from the centre, can come
-/// within `cap` (m) of.
+/// Checks `disks` and keeps those that a rollout of `steps` steps of `dt` (s) from `state`,
+/// at speeds up to `fastest` (m/s), with points up to `extent` (m) from the centre, can
+/// come within `cap` (m) of, ordered by the first step at which they can: at step `k` the
+/// robot's centre lies within `fastest k dt` of the state's and a disk of speed `s` within
+/// `s k dt` of where it started, so a disk whose gap exceeds `(fastest + s) k dt + extent +
+/// cap` cannot matter before step `k`.
 fn relevant_disks(
     disks: &[MovingDisk],
     state: &State,
-    horizon: f64,
+    steps: usize,
     fastest: f64,
     extent: f64,
     cap: f64,
@@ -207,7 +228,8 @@ fn relevant_disks(
             disks.len()
         )));
     }
-    let mut out = Disks::default();
+    let horizon = steps as f64 * dt;
+    let mut kept: Vec<(usize, MovingDisk, f64)> = Vec::new();
     for (i, d) in disks.iter().enumerate() {
         let ok = [d.x, d.y, d.vx, d.vy]
             .iter()
@@ -223,15 +245,36 @@ fn relevant_disks(
         }
         let speed = d.vx.hypot(d.vy);
         let r = d.r + 0.5 * speed * dt;
-        let gap = (d.x - state[0]).hypot(d.y - state[1]) - r - speed * horizon;
         // 1e-9 relative slack: the rollouts' own rounding never reaches a disk dropped here.
-        if gap <= (fastest * horizon + extent + cap) * (1.0 + 1e-9) + 1e-9 {
-            out.x.push(d.x);
-            out.y.push(d.y);
-            out.vx.push(d.vx);
-            out.vy.push(d.vy);
-            out.r.push(r);
+        let gap = (d.x - state[0]).hypot(d.y - state[1]) - r;
+        let room = extent + cap;
+        let slack = |v: f64| v * (1.0 + 1e-9) + 1e-9;
+        if gap > slack((fastest + speed) * horizon + room) {
+            continue;
         }
+        let closing = (fastest + speed) * dt;
+        let first = if gap <= slack(room) || closing <= 0.0 {
+            0
+        } else {
+            // The last step before which it cannot matter, one step early against rounding.
+            (((gap - room) / slack(closing)).floor() as usize)
+                .saturating_sub(1)
+                .min(steps)
+        };
+        kept.push((first, *d, r));
+    }
+    kept.sort_by_key(|&(first, _, _)| first);
+    let mut out = Disks {
+        dt,
+        ..Disks::default()
+    };
+    for (first, d, r) in kept {
+        out.x.push(d.x);
+        out.y.push(d.y);
+        out.vx.push(d.vx);
+        out.vy.push(d.vy);
+        out.r.push(r);
+        out.first.push(first);
     }
     Ok(out)
 }
@@ -723,8 +766,8 @@ impl Arrival {
 /// How a rollout measures the robot: its clearance at a pose (capped) and the motion bound
 /// of the chord rule (module docs). The planner is compiled once per outline.
 trait Body: Copy {
-    /// Clearance (m) of the robot at pose `(x, y, theta)` at time `t` (s), capped.
-    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, t: f64) -> f64;
+    /// Clearance (m) of the robot at pose `(x, y, theta)` at rollout step `k`, capped.
+    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, k: usize) -> f64;
     /// Largest speed (m/s) of any point of the robot at velocities `v` (m/s), `w` (rad/s).
     fn reach(&self, v: f64, w: f64) -> f64;
 }
@@ -738,12 +781,12 @@ struct Disk {
 
 impl Body for Disk {
     #[inline(always)]
-    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, _theta: f64, t: f64) -> f64 {
+    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, _theta: f64, k: usize) -> f64 {
         let d = world.distance_capped(Point2::new(x, y), self.cap);
         if disks.is_empty() {
             return d - self.radius;
         }
-        disks.centre_distance(x, y, t, d) - self.radius
+        disks.centre_distance(x, y, k, d) - self.radius
     }
     #[inline(always)]
     fn reach(&self, v: f64, _w: f64) -> f64 {
@@ -762,13 +805,13 @@ struct Outline<'a> {
 
 impl Body for Outline<'_> {
     #[inline(always)]
-    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, t: f64) -> f64 {
+    fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, k: usize) -> f64 {
         let d = world.footprint_distance_capped(self.footprint, [x, y, theta], self.cap);
         if disks.is_empty() {
             return d;
         }
         self.footprint
-            .circles_distance_capped([x, y, theta], disks.at(t), d)
+            .circles_distance_capped([x, y, theta], disks.at_step(k), d)
     }
     #[inline(always)]
     fn reach(&self, v: f64, w: f64) -> f64 {
@@ -805,9 +848,9 @@ fn simulate<B: Body>(sim: &Sim<B>, s: &State, u: [f64; 2]) -> Outcome {
         steps,
         arrival,
     } = *sim;
-    let clearance = |st: &State, t: f64| body.clearance(world, disks, st[0], st[1], st[2], t);
+    let clearance = |st: &State, k: usize| body.clearance(world, disks, st[0], st[1], st[2], k);
     let mut st = *s;
-    let mut prev = clearance(&st, 0.0);
+    let mut prev = clearance(&st, 0);
     let mut min_c = prev;
     if prev < cfg.safety_margin {
         return Outcome {
@@ -825,7 +868,7 @@ fn simulate<B: Body>(sim: &Sim<B>, s: &State, u: [f64; 2]) -> Outcome {
         if arrived {
             continue;
         }
-        let c = clearance(&st, k as f64 * cfg.dt);
+        let c = clearance(&st, k);
         min_c = min_c.min(c);
         if prev.min(c) < cfg.safety_margin + 0.5 * body.reach(st[3], st[4]) * cfg.dt {
             return Outcome {
@@ -866,7 +909,7 @@ fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2
         steps,
         arrival,
     } = *sim;
-    let c0 = body.clearance(world, disks, s[0], s[1], s[2], 0.0);
+    let c0 = body.clearance(world, disks, s[0], s[1], s[2], 0);
     let mut out = [Outcome {
         end: *s,
         min_c: c0,
@@ -882,7 +925,6 @@ fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2
     let mut arrived = [false; L];
     let mut alive = L;
     for k in 1..=steps {
-        let t = k as f64 * cfg.dt;
         advance_lanes(&mut st, u, g);
         for (l, o) in out.iter_mut().enumerate() {
             if o.collided {
@@ -893,7 +935,7 @@ fn simulate_lanes<B: Body, const L: usize>(sim: &Sim<B>, s: &State, u: &[[f64; 2
             if arrived[l] {
                 continue;
             }
-            let c = body.clearance(world, disks, st[0][l], st[1][l], st[2][l], t);
+            let c = body.clearance(world, disks, st[0][l], st[1][l], st[2][l], k);
             o.min_c = o.min_c.min(c);
             if o.end_c.min(c) < cfg.safety_margin + 0.5 * body.reach(here[3], here[4]) * cfg.dt {
                 o.collided = true;
@@ -1051,8 +1093,7 @@ pub fn plan(
         .footprint
         .as_ref()
         .map_or(cfg.robot_radius, Footprint::circumradius);
-    let horizon = steps as f64 * cfg.dt;
-    let disks = relevant_disks(disks, state, horizon, fastest, extent, cap, cfg.dt)?;
+    let disks = relevant_disks(disks, state, steps, fastest, extent, cap, cfg.dt)?;
     let outcomes = match &cfg.footprint {
         None => {
             let body = Disk {
@@ -1187,7 +1228,7 @@ fn footprint_recovery(
     let ht = 1e-6;
     let f = |dx: f64, dy: f64, dt: f64| {
         let pose = [x + dx, y + dy, th + dt];
-        fp.circles_distance_capped(pose, disks.at(0.0), world.footprint_distance(fp, pose))
+        fp.circles_distance_capped(pose, disks.now(), world.footprint_distance(fp, pose))
     };
     let gx = f(h, 0.0, 0.0) - f(-h, 0.0, 0.0);
     let gy = f(0.0, h, 0.0) - f(0.0, -h, 0.0);
@@ -1622,8 +1663,8 @@ mod tests {
         #[derive(Clone, Copy)]
         struct NoTurn<'a>(Outline<'a>);
         impl Body for NoTurn<'_> {
-            fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, t: f64) -> f64 {
-                self.0.clearance(world, disks, x, y, theta, t)
+            fn clearance(&self, world: &World, disks: &Disks, x: f64, y: f64, theta: f64, k: usize) -> f64 {
+                self.0.clearance(world, disks, x, y, theta, k)
             }
             fn reach(&self, v: f64, _w: f64) -> f64 {
                 v.abs()
