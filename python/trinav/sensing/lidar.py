@@ -144,7 +144,29 @@ class Lidar:
         ``(x, y, theta)``; ``nan`` rows for dropped beams (``nan`` ranges). A beam that met
         nothing gives its point at ``range_max``: keep ``ranges < range_max`` for the
         returns of surfaces."""
-        p = float_array("pose", pose, (3,), POSE)
-        r = check_ranges(ranges, self.beams)
-        a = p[2] + self.angles()
-        return np.column_stack((p[0] + r * np.cos(a), p[1] + r * np.sin(a)))
+        return scan_points(ranges, pose, self.angles())
+
+
+def scan_points(
+    ranges: ArrayLike,
+    pose: ArrayLike,
+    beam_angles: ArrayLike,
+    range_max: float | None = None,
+) -> NDArray[np.float64]:
+    """World points (m) of a scan: `ranges` ``(B,)`` (m, ``nan`` = no return) measured
+    from `pose` ``(x, y, theta)`` (m, m, rad) along `beam_angles` ``(B,)`` (rad, relative
+    to the heading, as :meth:`Lidar.angles`).
+
+    Without `range_max`: ``(B, 2)``, one row per beam, ``nan`` rows for dropped beams.
+    With `range_max` (m): only the returns of surfaces, ``(k, 2)`` in beam order: the rows
+    of the beams whose range is finite and below `range_max` (what
+    :meth:`trinav.Tracker.update` takes).
+    """
+    p = float_array("pose", pose, (3,), POSE)
+    a = float_array("beam_angles", beam_angles, (None,))
+    r = check_ranges(ranges, a.shape[0], like="beam_angles")
+    if range_max is not None:
+        keep = r < positive("range_max", range_max)  # False for nan
+        r, a = r[keep], a[keep]
+    a = p[2] + a
+    return np.column_stack((p[0] + r * np.cos(a), p[1] + r * np.sin(a)))
