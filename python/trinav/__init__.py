@@ -36,7 +36,8 @@ from .planning.simplify import segment_is_free, simplify_path
 from .planning.world import MovingCircle, World, box_polygon
 from .robot import Robot
 from .sensing.costmap import Costmap, CostmapConfig
-from .sensing.lidar import Lidar
+from .sensing.lidar import Lidar, scan_points
+from .sensing.tracking import Track, Tracker, TrackerConfig
 from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
@@ -55,6 +56,10 @@ def __getattr__(name: str):
 
 __all__ = [
     "Lidar",
+    "scan_points",
+    "Track",
+    "Tracker",
+    "TrackerConfig",
     "__version__",
     "Robot",
     "Architecture",
