@@ -367,6 +367,25 @@ def test_mover_leaving_the_field_of_view_is_deleted_after_coast_time(coast):
     assert gone_at - last_seen <= coast + 1.0 / RATE + 1e-9
 
 
+@pytest.mark.parametrize("limit", [1, 4, 10])
+def test_max_tracks_keeps_the_nearest(limit):
+    """Ten still circles at 1.5 to 6 m: at most `limit` tracks, those of the nearest."""
+    circles = [
+        (r * math.cos(a), r * math.sin(a), 0.25)
+        for r, a in zip(np.linspace(1.5, 6.0, 10), np.linspace(0.0, 5.5, 10))
+    ]
+    cfg = tn.TrackerConfig(max_tracks=limit)
+    for backend in ("rust", "python"):
+        tracker = tn.Tracker(cfg, backend=backend)
+        for k, pts in enumerate(scans_of([circles] * 5)):
+            tracks = tracker.update(k / RATE, pts, (0.0, 0.0))
+            assert len(tracks) == limit
+            want = np.array(circles[:limit])[:, :2]
+            got = np.array(sorted((tr.position for tr in tracks), key=np.linalg.norm))
+            assert np.allclose(got, want, atol=0.05)
+            assert all(tr.hits == k + 1 for tr in tracks)
+
+
 def test_reset_forgets():
     mover = tn.MovingCircle((2.0, 1.0), (0.3, 0.1), 0.3)
     tracker = tn.Tracker()
@@ -434,6 +453,7 @@ def test_invariants(scans, seed):
         new_ids = {tr.id for tr in tracks} - {tr.id for tr in prev}
         assert not new_ids & ids_ever
         assert len(tracks) <= len(prev) + len(pts) // tracker.config.min_points
+        assert len(tracks) <= tracker.config.max_tracks
         assert len({tr.id for tr in tracks}) == len(tracks)
         for tr in tracks:
             P = tr.covariance
@@ -491,6 +511,7 @@ def test_scan_points_matches_the_beams():
         ("confirm_window", 0, "confirm_window"),
         ("coast_time", -1.0, "coast_time"),
         ("radius_smoothing", 1.5, "radius_smoothing"),
+        ("max_tracks", 0, "max_tracks"),
         ("radius_smoothing", 0.0, "radius_smoothing"),
     ],
 )
@@ -508,7 +529,11 @@ def test_bad_config(field, value, fragment):
         ({"points": np.zeros(4)}, "points must have shape"),
         ({"points": [["a", "b"]]}, "points must hold real numbers"),
         ({"sensor": (0.0,)}, "sensor"),
-        ({"sensor": (0.0, math.nan)}, "sensor must be finite"),
+        ({"sensor": (0.0, math.nan)}, "sensor y must be finite"),
+        ({"sensor": np.array([0.0, math.nan])}, "sensor must be finite"),
+        ({"sensor": (0.0, 0.0, math.inf)}, "sensor theta must be finite"),
+        ({"sensor": (0.0, "a")}, "sensor y must be a number"),
+        ({"sensor": np.zeros(4)}, "sensor must be (x, y) or (x, y, theta)"),
         ({"t": math.nan}, "t must be finite"),
         ({"t": 0.5}, "t must not be before"),
         ({"known": "map"}, "known must be"),

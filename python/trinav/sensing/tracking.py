@@ -40,6 +40,7 @@ few clusters and tracks, and :func:`scipy.optimize.linear_sum_assignment`. A
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Union
@@ -104,6 +105,10 @@ class TrackerConfig:
     or be deleted."""
     coast_time: float = 1.0
     """A confirmed track unseen for longer than this (s) is deleted."""
+    max_tracks: int = 64
+    """At most this many tracks at once (>= 1): of a scan's clusters only the `max_tracks`
+    nearest the sensor take part, and births stop at the limit (nearest first). It bounds
+    the work and memory of a scan whatever the points."""
     radius_smoothing: float = 0.1
     """Weight of a new radius measurement in the track's radius (in ``(0, 1]``; 1 = no
     smoothing)."""
@@ -124,7 +129,12 @@ class TrackerConfig:
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         for name in ("cluster_gap_per_range", "known_tolerance"):
             object.__setattr__(self, name, non_negative(name, getattr(self, name)))
-        for name, low in (("min_points", 2), ("confirm_hits", 1), ("confirm_window", 1)):
+        for name, low in (
+            ("min_points", 2),
+            ("confirm_hits", 1),
+            ("confirm_window", 1),
+            ("max_tracks", 1),
+        ):
             v = integer(name, getattr(self, name))
             if v < low:
                 raise InvalidInputError(f"{name} must be >= {low}, got {v}")
@@ -149,12 +159,26 @@ def _explainer(known: Any) -> Callable[[NDArray[np.float64]], Any]:
     if isinstance(known, GridMap):
         known = known.world()
     if isinstance(known, World):
-        return known.distance
+        # The points are checked already (finite float64 (k, 2), C-contiguous): the core's
+        # query directly, as World.distance makes it after the same checks.
+        return known._inner.distance
     if callable(known):
         return known
     raise InvalidInputError(
         f"known must be a trinav.World, a trinav.GridMap or a callable, got {short(known)}"
     )
+
+
+def _sensor(sensor: Any) -> NDArray[np.float64]:
+    """The ``(2,)`` position of `sensor`, an ``(x, y)`` or ``(x, y, theta)``, or raise."""
+    if isinstance(sensor, (tuple, list)) and len(sensor) in (2, 3):
+        names = ("x", "y", "theta")[: len(sensor)]
+        vals = [finite(f"sensor {n}", v) for n, v in zip(names, sensor)]
+        return np.array(vals[:2])
+    s = float_array("sensor", sensor, (None,))
+    if s.shape[0] not in (2, 3):
+        raise InvalidInputError(f"sensor must be (x, y) or (x, y, theta), got shape {s.shape}")
+    return s[:2]
 
 
 def _points(points: Any) -> NDArray[np.float64]:
@@ -258,7 +282,6 @@ class Tracker:
         """Forget every track (ids start again at 0)."""
         self._time: float | None = None
         self._next_id = 0
-        self._ids = np.zeros(0, dtype=np.int64)
         cfg = self._config
         args = (cfg.accel_psd, cfg.measurement_std, cfg.initial_speed_std)
         if self._backend == "rust":
@@ -267,12 +290,14 @@ class Tracker:
             from ..reference import tracking as twin
 
             self._kf = twin.CvFilters(*args)
-        self._radius = np.zeros(0)
-        self._born = np.zeros(0)
-        self._seen = np.zeros(0)
-        self._hits = np.zeros(0, dtype=np.int64)
-        self._misses = np.zeros(0, dtype=np.int64)
-        self._confirmed = np.zeros(0, dtype=bool)
+        # Per track, in the filters' order:
+        self._ids: list[int] = []
+        self._radius: list[float] = []  # m, the running mean
+        self._born: list[float] = []  # s
+        self._seen: list[float] = []  # s, the last hit
+        self._hits: list[int] = []
+        self._misses: list[int] = []
+        self._confirmed: list[bool] = []
         self._tracks: list[Track] = []
 
     @property
@@ -310,19 +335,20 @@ class Tracker:
                 f"t must not be before the previous update's time {self._time}, got {tt}"
             )
         pts = _points(points)
-        s = float_array("sensor", sensor, (None,))
-        if s.shape[0] not in (2, 3):
-            raise InvalidInputError(f"sensor must be (x, y) or (x, y, theta), got shape {s.shape}")
-        origin = s[:2]
+        origin = _sensor(sensor)
         if known is not None:
             explain = _explainer(known)
             if len(pts):
                 pts = pts[~self._explained(pts, explain)]
         circles, refit = self._clusters(pts, origin)
+        near = np.arange(len(circles))
+        if len(circles) > self._config.max_tracks:  # the nearest take part
+            dist = np.hypot(circles[:, 0] - origin[0], circles[:, 1] - origin[1])
+            near = np.sort(np.argsort(dist, kind="stable")[: self._config.max_tracks])
         dt = 0.0 if self._time is None else tt - self._time
         self._kf.predict(dt)
         self._time = tt
-        self._associate_and_update(tt, circles, refit)
+        self._associate_and_update(tt, origin, circles, near, refit)
         self._tracks = self._snapshot(tt)
         return list(self._tracks)
 
@@ -372,78 +398,84 @@ class Tracker:
     def _associate_and_update(
         self,
         t: float,
-        circles: NDArray[np.float64],
+        origin: NDArray[np.float64],
+        found: NDArray[np.float64],
+        near: NDArray[np.int64],
         refit: Callable[[NDArray[np.float64]], NDArray[np.float64]],
     ) -> None:
+        """Match the clusters `found[near]` (the ones that take part) to the tracks, update,
+        delete and start tracks. The bookkeeping is plain Python over the few tracks (NumPy
+        calls on arrays of ten cost more than the work)."""
         cfg = self._config
-        centres, radii_in = circles[:, :2], circles[:, 2]
+        circles = found[near]
         n, m = len(self._ids), len(circles)
-        rows = cols = np.zeros(0, dtype=np.int64)
+        rows: list[int] = []
+        cols: list[int] = []
         if n and m:
-            d2 = self._kf.costs(np.ascontiguousarray(centres))
+            d2 = self._kf.costs(np.ascontiguousarray(circles[:, :2]))
             cost = np.where(d2 <= cfg.gate, d2, 1e12)
-            rows, cols = linear_sum_assignment(cost)
-            ok = cost[rows, cols] <= cfg.gate
-            rows, cols = rows[ok], cols[ok]
-        if len(rows):
+            r, c = linear_sum_assignment(cost)
+            ok = cost[r, c] <= cfg.gate
+            rows, cols = r[ok].tolist(), c[ok].tolist()
+        circ = circles.tolist()
+        if rows:
             # The radius of a rigid object does not change: average its measurements (the
             # newest weighing at least radius_smoothing), then refit the matched centres with
             # it. A one-scan radius moves by a beam's width as the count of beams on the
             # object changes, and the centre with it, along the line of sight.
-            a = np.maximum(1.0 / (self._hits[rows] + 1.0), cfg.radius_smoothing)
-            self._radius[rows] += a * (radii_in[cols] - self._radius[rows])
-            radii = radii_in.copy()
-            radii[cols] = self._radius[rows]
-            self._kf.correct(rows.astype(np.int64), np.ascontiguousarray(refit(radii)[cols]))
-            self._seen[rows] = t
-        hit = np.zeros(n, dtype=bool)
-        hit[rows] = True
-        self._hits += hit
-        self._misses += ~hit
-        self._confirmed |= self._hits >= cfg.confirm_hits
-        # Tentative: deleted once confirm_hits is out of reach within confirm_window scans.
-        # Confirmed: deleted once unseen for longer than coast_time.
-        dead = np.where(
-            self._confirmed,
-            t - self._seen > cfg.coast_time,
-            self._misses > cfg.confirm_window - cfg.confirm_hits,
-        )
-        born = np.ones(m, dtype=bool)
-        born[cols] = False
-        self._drop(dead)
-        self._birth(t, centres[born], radii_in[born])
+            radii = found[:, 2].copy()
+            which = near[cols]
+            for i, j, k in zip(rows, cols, which.tolist()):
+                a = max(1.0 / (self._hits[i] + 1.0), cfg.radius_smoothing)
+                self._radius[i] += a * (circ[j][2] - self._radius[i])
+                radii[k] = self._radius[i]
+                self._seen[i] = t
+            z = np.ascontiguousarray(refit(radii)[which])
+            self._kf.correct(np.asarray(rows, dtype=np.int64), z)
+        hit = set(rows)
+        keep = []
+        for i in range(n):
+            if i in hit:
+                self._hits[i] += 1
+            else:
+                self._misses[i] += 1
+            if self._hits[i] >= cfg.confirm_hits:
+                self._confirmed[i] = True
+            # Tentative: deleted once confirm_hits is out of reach within confirm_window
+            # scans. Confirmed: deleted once unseen for longer than coast_time.
+            if self._confirmed[i]:
+                keep.append(t - self._seen[i] <= cfg.coast_time)
+            else:
+                keep.append(self._misses[i] <= cfg.confirm_window - cfg.confirm_hits)
+        if not all(keep):
+            self._drop(keep)
+        matched = set(cols)
+        new = [j for j in range(m) if j not in matched]
+        room = max(cfg.max_tracks - len(self._ids), 0)
+        if len(new) > room:  # the nearest first
+            ox, oy = float(origin[0]), float(origin[1])
+            by_range = sorted(new, key=lambda j: math.hypot(circ[j][0] - ox, circ[j][1] - oy))
+            new = sorted(by_range[:room])
+        self._birth(t, [circ[j] for j in new])
 
-    def _drop(self, dead: NDArray[np.bool_]) -> None:
-        if not dead.any():
-            return
-        live = ~dead
-        self._kf.retain(live)
-        for name in (
-            "_ids",
-            "_radius",
-            "_born",
-            "_seen",
-            "_hits",
-            "_misses",
-            "_confirmed",
-        ):
-            setattr(self, name, getattr(self, name)[live])
+    def _drop(self, keep: list[bool]) -> None:
+        self._kf.retain(np.asarray(keep, dtype=bool))
+        for name in ("_ids", "_radius", "_born", "_seen", "_hits", "_misses", "_confirmed"):
+            setattr(self, name, [v for v, k in zip(getattr(self, name), keep) if k])
 
-    def _birth(self, t: float, centres: NDArray[np.float64], radii: NDArray[np.float64]) -> None:
-        k = len(centres)
+    def _birth(self, t: float, circles: list[list[float]]) -> None:
+        k = len(circles)
         if not k:
             return
-        cfg = self._config
-        self._kf.birth(np.ascontiguousarray(centres))
-        self._ids = np.concatenate((self._ids, self._next_id + np.arange(k)))
+        self._kf.birth(np.array([c[:2] for c in circles], dtype=np.float64))
+        self._ids.extend(range(self._next_id, self._next_id + k))
         self._next_id += k
-        self._radius = np.concatenate((self._radius, radii))
-        self._born = np.concatenate((self._born, np.full(k, t)))
-        self._seen = np.concatenate((self._seen, np.full(k, t)))
-        one = np.ones(k, dtype=np.int64)
-        self._hits = np.concatenate((self._hits, one))
-        self._misses = np.concatenate((self._misses, 0 * one))
-        self._confirmed = np.concatenate((self._confirmed, one >= cfg.confirm_hits))
+        self._radius.extend(c[2] for c in circles)
+        self._born.extend([t] * k)
+        self._seen.extend([t] * k)
+        self._hits.extend([1] * k)
+        self._misses.extend([0] * k)
+        self._confirmed.extend([1 >= self._config.confirm_hits] * k)
 
     def _snapshot(self, t: float) -> list[Track]:
         """The tracks as records (built without re-checking: the filter made them)."""
@@ -452,14 +484,7 @@ class Tracker:
         x.flags.writeable = False
         P.flags.writeable = False
         rows = zip(
-            self._ids.tolist(),
-            x,
-            P,
-            self._radius.tolist(),
-            self._confirmed.tolist(),
-            self._born.tolist(),
-            self._seen.tolist(),
-            self._hits.tolist(),
+            self._ids, x, P, self._radius, self._confirmed, self._born, self._seen, self._hits
         )
         out = []
         for ident, xi, Pi, radius, confirmed, born, seen, hits in rows:
