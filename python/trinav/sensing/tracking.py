@@ -30,12 +30,14 @@ One :meth:`Tracker.update` per scan (design notes and numbers: ``docs/tracking.m
    deviation ``initial_speed_std`` per axis). A tentative track is confirmed at its
    ``confirm_hits``-th hit within its first ``confirm_window`` scans and deleted as soon as
    that can no longer happen; a confirmed track is deleted once it has gone unseen for
-   longer than ``coast_time``.
+   longer than ``coast_time``. At most ``max_tracks`` tracks: only the ``max_tracks``
+   clusters nearest the sensor take part, and births stop at the limit.
 
-Steps 2 and 3 (the per-point work) run in the Rust core (``trinav-core``'s
-``sensing::tracking``; ``backend="python"``: its NumPy twin); the rest is NumPy over the
-few clusters and tracks, and :func:`scipy.optimize.linear_sum_assignment`. A
-:class:`Tracker` holds its tracks and nothing else; nothing is random.
+Steps 2 and 3 (the per-point work) and the Kalman filters run in the Rust core
+(``trinav-core``'s ``sensing::tracking``; ``backend="python"``: their NumPy twins in
+``trinav.reference.tracking``); the association is
+:func:`scipy.optimize.linear_sum_assignment`, the bookkeeping plain Python over the few
+tracks. A :class:`Tracker` holds its tracks and nothing else; nothing is random.
 """
 
 from __future__ import annotations
