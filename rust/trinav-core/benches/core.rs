@@ -389,6 +389,75 @@ fn bench_lidar(c: &mut Criterion) {
     group.finish();
 }
 
+/// One costmap update from a 360-beam 8 m scan, the case of `benches/bench_costmap.py`: a
+/// 20 x 20 m costmap at 0.05 m (400 x 400 cells), 60 circles (r 0.2 to 0.5 m) of which
+/// every other one is on the prior map, the robot driving a loop of radius 5 m at 0.05 m per
+/// scan after one lap; "stationary" takes the same scan again (nothing changes).
+fn bench_costmap(c: &mut Criterion) {
+    use trinav_core::sensing::costmap::{Costmap, CostmapConfig};
+    use trinav_core::sensing::lidar::Lidar;
+    let (size, beams, range_max) = (20.0, 360usize, 8.0);
+    let mut rnd = lcg(5);
+    let mut truth = Vec::new();
+    while truth.len() < 60 {
+        let (x, y) = (0.5 + rnd() * (size - 1.0), 0.5 + rnd() * (size - 1.0));
+        let ring = ((x - size / 2.0).hypot(y - size / 2.0) - size / 4.0).abs();
+        let r = 0.2 + 0.3 * rnd();
+        if ring > 1.0 {
+            truth.push([x, y, r]);
+        }
+    }
+    let bounds = Bounds::new(0.0, size, 0.0, size).expect("bounds");
+    let prior: Vec<[f64; 3]> = truth.iter().step_by(2).copied().collect();
+    let truth_world = World::new(&truth, bounds).expect("truth");
+    let world = World::new(&prior, bounds).expect("prior");
+    let lidar = Lidar::new(beams, range_max, std::f64::consts::TAU).expect("lidar");
+    let angles: Vec<f64> = (0..beams)
+        .map(|k| k as f64 * std::f64::consts::TAU / beams as f64)
+        .collect();
+    let steps = (std::f64::consts::TAU * size / 4.0 / 0.05) as usize;
+    let scans: Vec<([f64; 3], Vec<f64>)> = (0..steps)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / steps as f64;
+            let pose = [
+                size / 2.0 + size / 4.0 * a.cos(),
+                size / 2.0 + size / 4.0 * a.sin(),
+                a + std::f64::consts::FRAC_PI_2,
+            ];
+            let mut out = vec![0.0; beams];
+            lidar
+                .scan(&truth_world, pose, &[], &mut out, &Never)
+                .expect("scan");
+            (pose, out)
+        })
+        .collect();
+    let mut map = Costmap::new(&world, 0.3, CostmapConfig::default(), &Never).expect("costmap");
+    for (pose, ranges) in &scans {
+        map.update(*pose, ranges, &angles, range_max, &Never)
+            .expect("update");
+    }
+    let mut group = c.benchmark_group("costmap-update-400x400-360beams");
+    let mut k = 0;
+    group.bench_function("driving", |b| {
+        b.iter(|| {
+            let (pose, ranges) = &scans[k];
+            k = (k + 1) % scans.len();
+            map.update(black_box(*pose), ranges, &angles, range_max, &Never)
+                .expect("update")
+        })
+    });
+    let (pose, ranges) = &scans[k];
+    map.update(*pose, ranges, &angles, range_max, &Never)
+        .expect("update");
+    group.bench_function("stationary", |b| {
+        b.iter(|| {
+            map.update(black_box(*pose), ranges, &angles, range_max, &Never)
+                .expect("update")
+        })
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_astar,
@@ -396,6 +465,7 @@ criterion_group!(
     bench_dwa,
     bench_geometry,
     bench_shapes,
-    bench_lidar
+    bench_lidar,
+    bench_costmap
 );
 criterion_main!(benches);
