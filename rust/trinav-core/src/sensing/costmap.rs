@@ -36,11 +36,15 @@
 //! nothing). Non-finite ranges (dropped beams) are skipped. Clearing only ever removes
 //! marks: it never lowers a static cost. Here `d` is the distance between cell centres.
 //!
-//! **Cost of an update.** Inflation is recomputed only in the bounding box of the cells whose
-//! mark changed, grown by the inflation reach: every cell there is reset and re-stamped with
-//! a precomputed kernel of costs from each mark within reach (a `max` over contiguous row
-//! slices, which vectorises), so the result equals a full recomputation ([`Costmap::rebuild`])
-//! bit for bit. `docs/sensing.md` has the numbers.
+//! **Cost of an update.** Clearing visits the marked cells near the scan rather than
+//! every cell of every line: each is tested against the few lines whose direction comes
+//! close to it, by the closed form of the Bresenham line (the same cells as stepping along
+//! it). Inflation is recomputed only in tiles of 8 x 8 cells within the inflation reach of
+//! a changed mark: around a removed mark the tiles are reset and re-stamped with a
+//! precomputed kernel of costs from each mark within reach (a `max` over contiguous row
+//! slices, which vectorises); an added mark is only stamped. The result equals a full
+//! recomputation ([`Costmap::rebuild`]) bit for bit. `docs/costmap-speed.md` has the
+//! numbers.
 //!
 //! ```
 //! use trinav_core::cancel::Never;
@@ -63,7 +67,7 @@
 use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::raster::cells_along;
-use crate::geometry::{check_coordinate, World};
+use crate::geometry::{check_coordinate, World, MAX_COORDINATE};
 use crate::limits::MAX_CELLS;
 use nalgebra::Point2;
 
@@ -186,25 +190,73 @@ fn clip(p: [f64; 2], q: [f64; 2], rect: [f64; 4]) -> Option<(f64, f64)> {
     (t0 <= t1).then_some((t0, t1))
 }
 
-/// Inclusive cell rectangle `rows r0..=r1`, `cols c0..=c1`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct Region {
-    r0: usize,
-    r1: usize,
-    c0: usize,
-    c1: usize,
+/// One beam's Bresenham line from the sensor's cell, for [`Costmap::update`]'s clearing:
+/// `major` cells along the axis of the larger offset (`col_major` when the column offset is
+/// at least the row offset) and `minor` across it, each stepped by its sign.
+#[derive(Debug, Clone, Copy)]
+struct Ray {
+    major: i64,
+    minor: i64,
+    step_major: i64,
+    step_minor: i64,
+    col_major: bool,
+    /// Whether the end cell is cleared too (a miss, or an end clipped off the map).
+    clear_last: bool,
 }
 
-impl Region {
-    fn grown(self, by: usize, rows: usize, cols: usize) -> Self {
+impl Ray {
+    /// The ray from the sensor's cell to the cell `(dr, dc)` rows and columns away.
+    fn new(dr: i64, dc: i64, clear_last: bool) -> Self {
+        let col_major = dc.abs() >= dr.abs();
+        let (a, b) = if col_major { (dc, dr) } else { (dr, dc) };
         Self {
-            r0: self.r0.saturating_sub(by),
-            r1: (self.r1 + by).min(rows - 1),
-            c0: self.c0.saturating_sub(by),
-            c1: (self.c1 + by).min(cols - 1),
+            major: a.abs(),
+            minor: b.abs(),
+            step_major: a.signum(),
+            step_minor: b.signum(),
+            col_major,
+            clear_last,
         }
     }
+
+    /// Whether the line clears the cell `(dr, dc)` rows and columns from the sensor's (never
+    /// the sensor's own cell). The line's cell `k` steps along the major axis is
+    /// `ceil((2 k minor - major) / (2 major))` steps along the minor one: what
+    /// [`Costmap::trace`]'s stepping visits (the test `the_closed_form_line_is_the_traced_line`
+    /// checks every offset up to 60 cells), tested here without a division.
+    #[inline]
+    fn clears(&self, dr: i64, dc: i64) -> bool {
+        let (a, b) = if self.col_major { (dc, dr) } else { (dr, dc) };
+        let k = a * self.step_major;
+        if k < 1 || k > self.major || (k == self.major && !self.clear_last) {
+            return false;
+        }
+        let j = b * self.step_minor;
+        if j < 0 || j * self.step_minor != b {
+            return false;
+        }
+        let e = 2 * (k * self.minor - j * self.major) - self.major;
+        e > -2 * self.major && e <= 0
+    }
 }
+
+/// A pseudo-angle in `[0, 4)` of the direction `(dx, dy)` (not zero), increasing with the
+/// angle and changing by at most as much as it.
+#[inline]
+fn pseudo_angle(dx: f64, dy: f64) -> f64 {
+    let p = dy / (dx.abs() + dy.abs());
+    if dx < 0.0 {
+        2.0 - p
+    } else if dy < 0.0 {
+        4.0 + p
+    } else {
+        p
+    }
+}
+
+/// Edge (cells) of the square tiles in which [`Costmap::update`] tracks what to refresh: a
+/// tile's columns are one byte of a row's mark bits.
+const TILE: usize = 8;
 
 /// The costs around one mark: `costs[(di + reach) * width + (dj + reach)]` for the cell
 /// `(di, dj)` cells away (rows padded with zeros to `width`, a multiple of [`LANES`], so
@@ -236,19 +288,37 @@ pub struct Costmap {
     /// open between known obstacles.
     known: Vec<bool>,
     marked: Vec<bool>,
-    /// Marks per row, to skip empty rows when collecting the marks of a region.
-    row_marks: Vec<u32>,
+    /// The marks again as bits, `words` `u64` per row (bit `col % 64` of word `col / 64`),
+    /// to visit only marked cells.
+    mark_bits: Vec<u64>,
+    words: usize,
+    /// Marks per tile of [`TILE`] x [`TILE`] cells (`tile_cols` per row of tiles).
+    tile_marks: Vec<u32>,
+    tile_cols: usize,
     /// The obstacle layer's costs, padded by the kernel's reach on every side (and its row
     /// padding on the right): cell `(row, col)` at `(row + reach) * obstacle_cols + col +
     /// reach`. Stamps then need no clipping; what they write outside the map is never read.
     obstacle_cost: Vec<u8>,
     obstacle_cols: usize,
     master: Vec<u8>,
-    /// Scratch of [`Costmap::update`]: cells whose mark it removed, endpoints it marks, and
-    /// a flag per cell of the first list.
+    /// Set while an update or rebuild runs: one that was interrupted leaves the costs
+    /// behind the marks, and the next update then rebuilds them all.
+    stale: bool,
+    /// Scratch of [`Costmap::update`] (kept to spare allocations): cells whose mark it
+    /// removed, endpoints it marks, a flag per cell of the first list, the net changes, the
+    /// beams' lines binned by direction, and the tiles to reset, to take marks from and to
+    /// recompute.
     cleared: Vec<usize>,
     endpoints: Vec<usize>,
     was_cleared: Vec<bool>,
+    removed: Vec<usize>,
+    added: Vec<usize>,
+    rays: Vec<Ray>,
+    bin_start: Vec<u32>,
+    bin_rays: Vec<u32>,
+    reset_tiles: Vec<bool>,
+    source_tiles: Vec<bool>,
+    master_tiles: Vec<bool>,
 }
 
 impl Costmap {
@@ -354,6 +424,9 @@ impl Costmap {
                 }
             }
         }
+        let words = cols.div_ceil(64);
+        let tile_cols = cols.div_ceil(TILE);
+        let tiles = rows.div_ceil(TILE) * tile_cols;
         Ok(Self {
             rows,
             cols,
@@ -366,12 +439,24 @@ impl Costmap {
             static_cost,
             known,
             marked: vec![false; n],
-            row_marks: vec![0; rows],
+            mark_bits: vec![0; rows * words],
+            words,
+            tile_marks: vec![0; tiles],
+            tile_cols,
             obstacle_cost: vec![0; (rows + 2 * reach) * obstacle_cols],
             obstacle_cols,
+            stale: false,
             cleared: Vec::new(),
             endpoints: Vec::new(),
             was_cleared: vec![false; n],
+            removed: Vec::new(),
+            added: Vec::new(),
+            rays: Vec::new(),
+            bin_start: Vec::new(),
+            bin_rays: Vec::new(),
+            reset_tiles: vec![false; tiles],
+            source_tiles: vec![false; tiles],
+            master_tiles: vec![false; tiles],
         })
     }
 
@@ -543,7 +628,10 @@ impl Costmap {
             )));
         }
         for (k, (&r, &a)) in ranges.iter().zip(angles).enumerate() {
-            check_coordinate(&format!("angle {k}"), a)?;
+            // The message is formatted only for a bad angle (NaN too).
+            if !a.is_finite() || a.abs() > MAX_COORDINATE {
+                check_coordinate(&format!("angle {k}"), a)?;
+            }
             if r < 0.0 {
                 return Err(Error::InvalidInput(format!("range {k} must be >= 0, got {r}")));
             }
@@ -551,8 +639,14 @@ impl Costmap {
         let mut ticks = Every::new(cancel, 64);
         let extent = self.extent();
         let (x, y) = (pose[0], pose[1]);
+        let was_stale = self.stale;
+        self.stale = true;
         self.cleared.clear();
         self.endpoints.clear();
+        self.rays.clear();
+        // The sensor's cell, where every line starts whose start is not clipped (the
+        // sensor is then in the closed extent).
+        let sensor = self.clamped_cell([x, y]);
         for (&r, &a) in ranges.iter().zip(angles) {
             if !r.is_finite() {
                 continue;
@@ -568,51 +662,37 @@ impl Costmap {
             let (dx, dy) = (end[0] - x, end[1] - y);
             let start_clipped = t0 > 0.0;
             let end_clipped = t1 < 1.0;
-            let a_pt = if start_clipped {
-                [x + t0 * dx, y + t0 * dy]
-            } else {
-                [x, y]
-            };
             let b_pt = if end_clipped {
                 [x + t1 * dx, y + t1 * dy]
             } else {
                 end
             };
-            let first = self.clamped_cell(a_pt);
             let last = self.clamped_cell(b_pt);
             let clear_last = end_clipped || !hit;
-            self.trace(first, last, start_clipped, clear_last);
+            if start_clipped {
+                // Rare (a sensor off the map): stepped along.
+                let first = self.clamped_cell([x + t0 * dx, y + t0 * dy]);
+                self.trace(first, last, true, clear_last);
+            } else if last != sensor {
+                // A line of one cell clears nothing: its only cell is the sensor's.
+                self.rays
+                    .push(Ray::new(last.0 - sensor.0, last.1 - sensor.1, clear_last));
+            }
             let i = last.0 as usize * self.cols + last.1 as usize;
             if hit && r < self.config.obstacle_range && !end_clipped && !self.known[i] {
                 self.endpoints.push(i);
             }
         }
+        self.clear_along_rays(sensor, cancel)?;
         // Net changes: a cell cleared and marked again by the same scan did not change.
-        let mut changed: Option<Region> = None;
-        let mut note = |i: usize, cols: usize| {
-            let (row, col) = (i / cols, i % cols);
-            changed = Some(match changed {
-                None => Region {
-                    r0: row,
-                    r1: row,
-                    c0: col,
-                    c1: col,
-                },
-                Some(g) => Region {
-                    r0: g.r0.min(row),
-                    r1: g.r1.max(row),
-                    c0: g.c0.min(col),
-                    c1: g.c1.max(col),
-                },
-            });
-        };
+        self.removed.clear();
+        self.added.clear();
         for k in 0..self.endpoints.len() {
             let i = self.endpoints[k];
             if !self.marked[i] {
-                self.marked[i] = true;
-                self.row_marks[i / self.cols] += 1;
+                self.set_mark(i, true);
                 if !self.was_cleared[i] {
-                    note(i, self.cols);
+                    self.added.push(i);
                 }
             }
         }
@@ -620,13 +700,139 @@ impl Costmap {
             let i = self.cleared[k];
             self.was_cleared[i] = false;
             if !self.marked[i] {
-                note(i, self.cols);
+                self.removed.push(i);
             }
         }
-        match changed {
-            None => Ok(false),
-            Some(region) => self.refresh(region, cancel),
+        let changed = if was_stale {
+            self.rebuild(cancel)?
+        } else if self.removed.is_empty() && self.added.is_empty() {
+            false
+        } else {
+            self.refresh_tiles(cancel)?
+        };
+        self.stale = false;
+        Ok(changed)
+    }
+
+    /// Sets or removes the mark of cell `i` in every record of the marks.
+    #[inline]
+    fn set_mark(&mut self, i: usize, on: bool) {
+        let (row, col) = (i / self.cols, i % self.cols);
+        self.marked[i] = on;
+        let bit = 1u64 << (col % 64);
+        let tile = (row / TILE) * self.tile_cols + col / TILE;
+        let word = &mut self.mark_bits[row * self.words + col / 64];
+        if on {
+            *word |= bit;
+            self.tile_marks[tile] += 1;
+        } else {
+            *word &= !bit;
+            self.tile_marks[tile] -= 1;
         }
+    }
+
+    /// Removes the mark of cell `i` (marked) and notes it as cleared by this scan.
+    #[inline]
+    fn clear_mark(&mut self, i: usize) {
+        self.set_mark(i, false);
+        self.was_cleared[i] = true;
+        self.cleared.push(i);
+    }
+
+    /// Clears every mark that a line of `self.rays` (from the `sensor` cell) passes. Rather
+    /// than stepping along some 57,000 cells of a 360-beam 8 m scan at 0.05 m, it visits the
+    /// marks within the lines' bounding box and tests each against the few lines whose
+    /// direction is close enough: a cell on a line is within half a cell of the segment
+    /// between the end cells' centres (Bresenham's rounding), so its direction seen from
+    /// the sensor's cell differs from the line's by at most `asin(0.5 / d) < 0.53 / k`, `d`
+    /// its distance and `k >= 1` its Chebyshev distance in cells, and the pseudo-angle
+    /// (binned) changes by no more than the angle.
+    fn clear_along_rays(&mut self, sensor: (i64, i64), cancel: &dyn Cancel) -> Result<()> {
+        if self.rays.is_empty() {
+            return Ok(());
+        }
+        // Bin the lines by the pseudo-angle of their end cell (counting sort).
+        let bins = self.rays.len().next_power_of_two().max(16);
+        let scale = bins as f64 / 4.0;
+        let bin_of = |dx: f64, dy: f64| ((pseudo_angle(dx, dy) * scale) as usize).min(bins - 1);
+        let offset = |ray: &Ray| -> (i64, i64) {
+            let (a, b) = (ray.major * ray.step_major, ray.minor * ray.step_minor);
+            if ray.col_major {
+                (b, a)
+            } else {
+                (a, b)
+            }
+        };
+        self.bin_start.clear();
+        self.bin_start.resize(bins + 1, 0);
+        let (mut r_lo, mut r_hi, mut c_lo, mut c_hi) = (0i64, 0i64, 0i64, 0i64);
+        for ray in &self.rays {
+            let (dr, dc) = offset(ray);
+            (r_lo, r_hi, c_lo, c_hi) = (r_lo.min(dr), r_hi.max(dr), c_lo.min(dc), c_hi.max(dc));
+            self.bin_start[bin_of(dc as f64, dr as f64) + 1] += 1;
+        }
+        for b in 0..bins {
+            self.bin_start[b + 1] += self.bin_start[b];
+        }
+        self.bin_rays.clear();
+        self.bin_rays.resize(self.rays.len(), 0);
+        for (k, ray) in self.rays.iter().enumerate() {
+            let (dr, dc) = offset(ray);
+            let b = bin_of(dc as f64, dr as f64);
+            // bin_start[b] counts up while filling and ends at the next bin's start.
+            self.bin_rays[self.bin_start[b] as usize] = k as u32;
+            self.bin_start[b] += 1;
+        }
+        for b in (0..bins).rev() {
+            self.bin_start[b + 1] = self.bin_start[b];
+        }
+        self.bin_start[0] = 0;
+        let mut ticks = Every::new(cancel, 256);
+        let (c0, c1) = ((sensor.1 + c_lo) as usize, (sensor.1 + c_hi) as usize);
+        for row in (sensor.0 + r_lo) as usize..=(sensor.0 + r_hi) as usize {
+            let dr = row as i64 - sensor.0;
+            for w in c0 / 64..=c1 / 64 {
+                let mut bits = self.mark_bits[row * self.words + w];
+                if w == c0 / 64 {
+                    bits &= !0u64 << (c0 % 64);
+                }
+                if w == c1 / 64 {
+                    bits &= !0u64 >> (63 - c1 % 64);
+                }
+                while bits != 0 {
+                    let col = w * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let dc = col as i64 - sensor.1;
+                    let k = dr.abs().max(dc.abs());
+                    if k == 0 {
+                        continue;
+                    }
+                    ticks.tick()?;
+                    let p = pseudo_angle(dc as f64, dr as f64) * scale;
+                    let half = 0.53 / k as f64 * scale;
+                    // One bin more on each side absorbs rounding.
+                    let lo = (p - half).floor() as i64 - 1;
+                    let hi = (p + half).floor() as i64 + 1;
+                    let (lo, hi) = if hi - lo + 1 >= bins as i64 {
+                        (0, bins as i64 - 1)
+                    } else {
+                        (lo, hi)
+                    };
+                    let hit = (lo..=hi).any(|b| {
+                        // bins is a power of two: the mask wraps negative bins around too.
+                        let b = (b as usize) & (bins - 1);
+                        let span = self.bin_start[b] as usize..self.bin_start[b + 1] as usize;
+                        self.bin_rays[span]
+                            .iter()
+                            .any(|&k| self.rays[k as usize].clears(dr, dc))
+                    });
+                    if hit {
+                        self.clear_mark(row * self.cols + col);
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Clears the marks on the Bresenham line from `first` to `last` (`(row, col)`), the
@@ -644,10 +850,7 @@ impl Costmap {
             if (!at_first || clear_first) && (!at_last || clear_last) {
                 let u = i as usize;
                 if self.marked[u] {
-                    self.marked[u] = false;
-                    self.row_marks[u / self.cols] -= 1;
-                    self.was_cleared[u] = true;
-                    self.cleared.push(u);
+                    self.clear_mark(u);
                 }
             }
             if at_last {
@@ -670,71 +873,149 @@ impl Costmap {
     /// # Errors
     /// [`Error::Interrupted`] when `cancel` stops it.
     pub fn rebuild(&mut self, cancel: &dyn Cancel) -> Result<bool> {
-        let all = Region {
-            r0: 0,
-            r1: self.rows - 1,
-            c0: 0,
-            c1: self.cols - 1,
+        self.stale = true;
+        self.reset_tiles.fill(true);
+        self.master_tiles.fill(true);
+        self.source_tiles.fill(true);
+        self.added.clear();
+        let changed = self.refresh_marked_tiles(cancel)?;
+        self.stale = false;
+        Ok(changed)
+    }
+
+    /// Refreshes the tiles within the inflation reach of the net changes of an update
+    /// (`self.removed`, `self.added`). Around a removed mark the tiles are reset and
+    /// stamped from every mark within reach of them; an added mark is stamped where it
+    /// lies (its stamp only raises costs). Stamps are not clipped: a cell outside the reset
+    /// tiles is farther than the reach from every removed mark, so it already holds the
+    /// largest cost of the marks around it. The master costs are recomputed within reach
+    /// of either kind of change.
+    fn refresh_tiles(&mut self, cancel: &dyn Cancel) -> Result<bool> {
+        let (reach, rows, cols) = (self.kernel.reach, self.rows, self.cols);
+        let tile_rows = rows.div_ceil(TILE);
+        let tile_cols = self.tile_cols;
+        // Marks within reach of a tile lie within this many tiles of it.
+        let around = reach.div_ceil(TILE);
+        self.reset_tiles.fill(false);
+        self.source_tiles.fill(false);
+        self.master_tiles.fill(false);
+        // The tiles that the square of `reach` around cell `i` meets, grown by `grow` tiles.
+        let span = |i: usize, grow: usize| {
+            let (row, col) = (i / cols, i % cols);
+            (
+                (row.saturating_sub(reach) / TILE).saturating_sub(grow),
+                ((row + reach).min(rows - 1) / TILE + grow).min(tile_rows - 1),
+                (col.saturating_sub(reach) / TILE).saturating_sub(grow),
+                ((col + reach).min(cols - 1) / TILE + grow).min(tile_cols - 1),
+            )
         };
-        self.refresh_area(all, all, cancel)
-    }
-
-    /// Refreshes the cells within the inflation reach of `changed`: they are reset and
-    /// stamped from every mark within reach of them. Stamps are not clipped to them: a cell
-    /// outside is farther than the reach from every changed mark, so it already holds the
-    /// largest cost of the (unchanged) marks around it, which includes the stamp's.
-    fn refresh(&mut self, changed: Region, cancel: &dyn Cancel) -> Result<bool> {
-        let reach = self.kernel.reach;
-        let area = changed.grown(reach, self.rows, self.cols);
-        let sources = area.grown(reach, self.rows, self.cols);
-        self.refresh_area(area, sources, cancel)
-    }
-
-    /// Resets and re-stamps the obstacle costs of `area` from the marks in `sources` (which
-    /// must hold every cell within reach of `area`), then recomputes its master costs.
-    fn refresh_area(&mut self, area: Region, sources: Region, cancel: &dyn Cancel) -> Result<bool> {
-        let (cols, reach, w) = (self.cols, self.kernel.reach, self.obstacle_cols);
-        let padded = |row: usize, col: usize| (row + reach) * w + col + reach;
-        for row in area.r0..=area.r1 {
-            self.obstacle_cost[padded(row, area.c0)..=padded(row, area.c1)].fill(0);
-        }
-        let mut ticks = Every::new(cancel, 256);
-        for row in sources.r0..=sources.r1 {
-            if self.row_marks[row] == 0 {
-                continue;
+        for &i in &self.removed {
+            let (tr0, tr1, tc0, tc1) = span(i, 0);
+            for tr in tr0..=tr1 {
+                self.reset_tiles[tr * tile_cols + tc0..=tr * tile_cols + tc1].fill(true);
+                self.master_tiles[tr * tile_cols + tc0..=tr * tile_cols + tc1].fill(true);
             }
-            let line = &self.marked[row * cols + sources.c0..=row * cols + sources.c1];
-            for (j, chunk) in line.chunks(LANES).enumerate() {
-                // Whole chunks at a time: most are empty.
-                if !chunk.iter().fold(false, |a, &b| a | b) {
+            let (tr0, tr1, tc0, tc1) = span(i, around);
+            for tr in tr0..=tr1 {
+                self.source_tiles[tr * tile_cols + tc0..=tr * tile_cols + tc1].fill(true);
+            }
+        }
+        for &i in &self.added {
+            let (tr0, tr1, tc0, tc1) = span(i, 0);
+            for tr in tr0..=tr1 {
+                self.master_tiles[tr * tile_cols + tc0..=tr * tile_cols + tc1].fill(true);
+            }
+        }
+        self.refresh_marked_tiles(cancel)
+    }
+
+    /// Resets the obstacle costs of the reset tiles, stamps the marks of the source tiles
+    /// (which must hold every mark within reach of a reset tile) and the added marks outside
+    /// them, and recomputes the master costs of the master tiles. Returns whether any
+    /// master cost changed.
+    fn refresh_marked_tiles(&mut self, cancel: &dyn Cancel) -> Result<bool> {
+        let (rows, cols, reach, w) = (self.rows, self.cols, self.kernel.reach, self.obstacle_cols);
+        let tile_cols = self.tile_cols;
+        let tile_rows = rows.div_ceil(TILE);
+        let padded = |row: usize, col: usize| (row + reach) * w + col + reach;
+        // The cells of a run `tc0..=tc1` of tiles in tile row `tr`: rows and columns.
+        let cells = |tr: usize, tc0: usize, tc1: usize| {
+            (
+                tr * TILE..((tr + 1) * TILE).min(rows),
+                tc0 * TILE,
+                ((tc1 + 1) * TILE).min(cols) - 1,
+            )
+        };
+        for_runs(&self.reset_tiles, tile_rows, tile_cols, |tr, tc0, tc1| {
+            let (rs, c0, c1) = cells(tr, tc0, tc1);
+            for row in rs {
+                self.obstacle_cost[padded(row, c0)..=padded(row, c1)].fill(0);
+            }
+        });
+        let mut ticks = Every::new(cancel, 256);
+        for tr in 0..tile_rows {
+            for tc in 0..tile_cols {
+                let t = tr * tile_cols + tc;
+                if !self.source_tiles[t] || self.tile_marks[t] == 0 {
                     continue;
                 }
-                for (k, &m) in chunk.iter().enumerate() {
-                    if m {
+                for row in tr * TILE..((tr + 1) * TILE).min(rows) {
+                    let word = self.mark_bits[row * self.words + tc * TILE / 64];
+                    let mut bits = (word >> (tc * TILE % 64)) & 0xff;
+                    while bits != 0 {
+                        let col = tc * TILE + bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
                         ticks.tick()?;
-                        stamp(
-                            &self.kernel,
-                            &mut self.obstacle_cost,
-                            w,
-                            row,
-                            sources.c0 + j * LANES + k,
-                        );
+                        stamp(&self.kernel, &mut self.obstacle_cost, w, row, col);
                     }
                 }
             }
         }
-        let mut changed = false;
-        for row in area.r0..=area.r1 {
-            let span = row * cols + area.c0..=row * cols + area.c1;
-            let obstacle = &self.obstacle_cost[padded(row, area.c0)..=padded(row, area.c1)];
-            let out = &mut self.master[span.clone()];
-            for ((m, &s), &o) in out.iter_mut().zip(&self.static_cost[span]).zip(obstacle) {
-                let v = s.max(o);
-                changed |= *m != v;
-                *m = v;
+        for &i in &self.added {
+            let (row, col) = (i / cols, i % cols);
+            if !self.source_tiles[(row / TILE) * tile_cols + col / TILE] {
+                ticks.tick()?;
+                stamp(&self.kernel, &mut self.obstacle_cost, w, row, col);
             }
         }
+        let mut changed = false;
+        for_runs(&self.master_tiles, tile_rows, tile_cols, |tr, tc0, tc1| {
+            let (rs, c0, c1) = cells(tr, tc0, tc1);
+            for row in rs {
+                let span = row * cols + c0..=row * cols + c1;
+                let obstacle = &self.obstacle_cost[padded(row, c0)..=padded(row, c1)];
+                let out = &mut self.master[span.clone()];
+                // Differences or-ed into a byte (which vectorises), tested once per row.
+                let mut diff = 0u8;
+                for ((m, &s), &o) in out.iter_mut().zip(&self.static_cost[span]).zip(obstacle) {
+                    let v = s.max(o);
+                    diff |= *m ^ v;
+                    *m = v;
+                }
+                changed |= diff != 0;
+            }
+        });
         Ok(changed)
+    }
+}
+
+/// Calls `f(tile_row, first, last)` for each run of consecutive set tiles in a row of
+/// `flags` (`tile_rows` rows of `tile_cols`).
+fn for_runs(flags: &[bool], tile_rows: usize, tile_cols: usize, mut f: impl FnMut(usize, usize, usize)) {
+    for tr in 0..tile_rows {
+        let line = &flags[tr * tile_cols..(tr + 1) * tile_cols];
+        let mut tc = 0;
+        while tc < tile_cols {
+            if !line[tc] {
+                tc += 1;
+                continue;
+            }
+            let start = tc;
+            while tc < tile_cols && line[tc] {
+                tc += 1;
+            }
+            f(tr, start, tc - 1);
+        }
     }
 }
 

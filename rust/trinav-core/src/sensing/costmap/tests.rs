@@ -330,3 +330,206 @@ fn a_sensor_outside_the_map_traces_only_the_cells_inside() {
     assert!(map.update([1.0, 2.01, 0.0], &[7.0], &[0.0], 8.0, &Never).unwrap());
     assert_eq!(map.marked().iter().filter(|&&m| m).count(), 0);
 }
+
+/// The cells of the Bresenham line from `(0, 0)` to `(dr, dc)`, by the stepping of the
+/// all-octant algorithm (an independent copy of [`Costmap::trace`]'s).
+fn stepped_line(dr: i64, dc: i64) -> Vec<(i64, i64)> {
+    let (ar, ac, sr, sc) = (dr.abs(), dc.abs(), dr.signum(), dc.signum());
+    let (mut r, mut c, mut err) = (0, 0, ac - ar);
+    let mut out = vec![(0, 0)];
+    while (r, c) != (dr, dc) {
+        let e2 = 2 * err;
+        if e2 > -ar {
+            err -= ar;
+            c += sc;
+        }
+        if e2 < ac {
+            err += ac;
+            r += sr;
+        }
+        out.push((r, c));
+    }
+    out
+}
+
+#[test]
+fn the_closed_form_line_is_the_traced_line() {
+    for dr in -60i64..=60 {
+        for dc in -60i64..=60 {
+            if (dr, dc) == (0, 0) {
+                continue;
+            }
+            let line = stepped_line(dr, dc);
+            for clear_last in [false, true] {
+                let ray = Ray::new(dr, dc, clear_last);
+                let mut want: Vec<(i64, i64)> = line[1..].to_vec();
+                if !clear_last {
+                    want.pop();
+                }
+                let mut got = Vec::new();
+                for r in dr.min(0) - 1..=dr.max(0) + 1 {
+                    for c in dc.min(0) - 1..=dc.max(0) + 1 {
+                        if ray.clears(r, c) {
+                            got.push((r, c));
+                        }
+                    }
+                }
+                want.sort_unstable();
+                assert_eq!(got, want, "line to ({dr}, {dc}), clear_last {clear_last}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_pseudo_angle_grows_with_the_angle_no_faster_than_it() {
+    let n = 100_000;
+    let mut last = pseudo_angle(1.0, 0.0);
+    assert_eq!(last, 0.0);
+    for k in 1..n {
+        let a = k as f64 * std::f64::consts::TAU / n as f64;
+        let p = pseudo_angle(a.cos(), a.sin());
+        assert!((0.0..4.0).contains(&p), "{a}: {p}");
+        assert!(
+            p > last && p - last <= std::f64::consts::TAU / n as f64 + 1e-12,
+            "{a}"
+        );
+        last = p;
+    }
+}
+
+/// The obstacle layer by the rule of the module documentation, stepping along every beam:
+/// the model that [`Costmap::update`]'s mark-by-mark clearing must match.
+fn stepped_update(
+    map: &Costmap,
+    marked: &mut [bool],
+    pose: [f64; 3],
+    ranges: &[f64],
+    angles: &[f64],
+    range_max: f64,
+) {
+    let extent = map.extent();
+    let (x, y) = (pose[0], pose[1]);
+    let mut endpoints = Vec::new();
+    for (&r, &a) in ranges.iter().zip(angles) {
+        if !r.is_finite() {
+            continue;
+        }
+        let hit = r < range_max;
+        let length = if hit { r } else { range_max };
+        let end = [x + length * (pose[2] + a).cos(), y + length * (pose[2] + a).sin()];
+        let Some((t0, t1)) = clip([x, y], end, extent) else {
+            continue;
+        };
+        let (dx, dy) = (end[0] - x, end[1] - y);
+        let first = map.clamped_cell([x + t0 * dx, y + t0 * dy]);
+        let last = map.clamped_cell(if t1 < 1.0 { [x + t1 * dx, y + t1 * dy] } else { end });
+        let line = stepped_line(last.0 - first.0, last.1 - first.1);
+        for (k, &(r, c)) in line.iter().enumerate() {
+            let (is_first, is_last) = (k == 0, k + 1 == line.len());
+            if (!is_first || t0 > 0.0) && (!is_last || t1 < 1.0 || !hit) {
+                marked[((first.0 + r) * map.cols() as i64 + first.1 + c) as usize] = false;
+            }
+        }
+        let i = last.0 as usize * map.cols() + last.1 as usize;
+        if hit && r < map.config().obstacle_range && t1 >= 1.0 && !map.known[i] {
+            endpoints.push(i);
+        }
+    }
+    for i in endpoints {
+        marked[i] = true;
+    }
+}
+
+#[test]
+fn updates_equal_the_stepped_rule_and_a_full_rebuild_over_many_scans() {
+    let mut rng = Lcg::new(11);
+    for case in 0..6 {
+        let (w, h) = (4.0 + 10.0 * rng.unit(), 4.0 + 10.0 * rng.unit());
+        let bounds = [0.0, w, 0.0, h];
+        let circles: Vec<[f64; 3]> = (0..20)
+            .map(|_| [w * rng.unit(), h * rng.unit(), 0.05 + 0.5 * rng.unit()])
+            .collect();
+        let world = World::new(&circles[..6], Bounds::new(0.0, w, 0.0, h).unwrap()).unwrap();
+        let config = CostmapConfig {
+            resolution: [0.05, 0.07, 0.1, 0.13][case % 4],
+            inflation_radius: 0.3 + 0.6 * rng.unit(),
+            obstacle_range: if case % 3 == 0 { 3.0 } else { f64::INFINITY },
+            ..CostmapConfig::default()
+        };
+        let mut map = Costmap::new(&world, 0.1 + 0.3 * rng.unit(), config, &Never).unwrap();
+        let mut model = map.marked().to_vec();
+        let beams = 1 + rng.index() % 400;
+        let range_max = 2.0 + 6.0 * rng.unit();
+        let mut pose = [w * rng.unit(), h * rng.unit(), 0.0];
+        for step in 0..60 {
+            // Mostly a drive (small steps), sometimes a jump, now and then off the map.
+            if rng.unit() < 0.15 {
+                pose = [w * (1.4 * rng.unit() - 0.2), h * (1.4 * rng.unit() - 0.2), 0.0];
+            } else {
+                pose[0] += 0.2 * rng.unit() - 0.1;
+                pose[1] += 0.2 * rng.unit() - 0.1;
+            }
+            pose[2] = 6.0 * rng.unit() - 3.0;
+            let angles: Vec<f64> = if rng.unit() < 0.5 {
+                (0..beams)
+                    .map(|k| k as f64 * std::f64::consts::TAU / beams as f64)
+                    .collect()
+            } else {
+                (0..beams).map(|_| 7.0 * rng.unit() - 3.5).collect()
+            };
+            let ranges: Vec<f64> = angles
+                .iter()
+                .map(|&a| {
+                    let r = ray_range([pose[0], pose[1]], pose[2] + a, &circles, bounds, range_max);
+                    let u = rng.unit();
+                    if u < 0.05 {
+                        f64::NAN
+                    } else if u < 0.1 {
+                        f64::INFINITY
+                    } else {
+                        (r + 0.03 * rng.unit()).max(0.0)
+                    }
+                })
+                .collect();
+            let before = map.costs().to_vec();
+            let changed = map.update(pose, &ranges, &angles, range_max, &Never).unwrap();
+            stepped_update(&map, &mut model, pose, &ranges, &angles, range_max);
+            assert_eq!(map.marked(), &model[..], "case {case} step {step}: marks");
+            assert_eq!(changed, before != map.costs(), "case {case} step {step}");
+            let mut full = map.clone();
+            assert!(
+                !full.rebuild(&Never).unwrap(),
+                "case {case} step {step}: missed a cell"
+            );
+            assert_eq!(
+                full.obstacle_costs(),
+                map.obstacle_costs(),
+                "case {case} step {step}"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_interrupted_update_is_made_good_by_the_next() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let world = open_world(6.0);
+    let mut map = Costmap::new(&world, 0.2, CostmapConfig::default(), &Never).unwrap();
+    let angles: Vec<f64> = (0..400).map(|k| k as f64 * 0.0157).collect();
+    map.update([3.0, 3.0, 0.0], &[1.5; 400], &angles, 8.0, &Never)
+        .unwrap();
+    // Stopped at its n-th check (while casting, clearing or stamping), the costs may lag the
+    // marks; the next update brings them all up to date.
+    for n in 1..16 {
+        let mut cut = map.clone();
+        let calls = AtomicUsize::new(0);
+        let stop = || calls.fetch_add(1, Ordering::Relaxed) + 1 >= n;
+        if cut.update([3.0, 3.0, 0.0], &[2.5; 400], &angles, 8.0, &stop) != Err(Error::Interrupted) {
+            break;
+        }
+        cut.update([3.0, 3.0, 0.0], &[1.0], &[0.0], 8.0, &Never).unwrap();
+        let mut full = cut.clone();
+        assert!(!full.rebuild(&Never).unwrap(), "stopped at check {n}");
+    }
+}
