@@ -378,3 +378,39 @@ def test_returns_from_what_the_map_shows_mark_nothing(backend, angle):
             cm.update((x, y, 0.3), ranges, lidar.angles(), lidar.range_max)
     assert not cm.obstacles.any() and len(cm.sensed_points()) == 0
     assert np.array_equal(cm.costs, static)
+
+
+SCAN_VALUES = st.one_of(
+    st.floats(-2.0, 1e10),
+    st.sampled_from([math.nan, math.inf, -math.inf, -0.0, 1e9, -1e9, 1e9 * (1 + 1e-15)]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    pose=st.lists(SCAN_VALUES, min_size=3, max_size=3),
+    pose_kind=st.sampled_from(["tuple", "list", "array"]),
+    ranges=st.lists(SCAN_VALUES, min_size=0, max_size=6),
+    angles=st.lists(SCAN_VALUES, min_size=0, max_size=6),
+    range_max=SCAN_VALUES,
+)
+def test_the_fast_path_takes_exactly_the_scans_the_checks_pass(
+    pose, pose_kind, ranges, angles, range_max
+):
+    from trinav.errors import InvalidInputError
+    from trinav.sensing.costmap import _checked_scan, _plain_scan
+
+    p = {"tuple": tuple(pose), "list": list(pose), "array": np.array(pose)}[pose_kind]
+    args = (p, np.array(ranges, dtype=np.float64), np.array(angles, dtype=np.float64), range_max)
+    plain = _plain_scan(*args)
+    try:
+        checked = _checked_scan(*args)
+    except InvalidInputError:
+        assert plain is None
+        return
+    if len(ranges) == len(angles):
+        assert plain is not None  # a valid scan in the core's form takes the fast path
+    if plain is not None:
+        assert plain[0] == checked[0] and plain[3] == checked[3]
+        assert np.array_equal(plain[1], checked[1], equal_nan=True)
+        assert np.array_equal(plain[2], checked[2])

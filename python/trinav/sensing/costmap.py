@@ -134,20 +134,10 @@ class Costmap:
         (m; NaN or inf for a dropped beam), `angles` ``(B,)`` of the beams relative to the
         heading (rad), `range_max` (m) the sensor's range (a reading at or beyond it is a
         miss). Returns True when a master cost changed."""
-        p = float_array("pose", pose, (3,), ("x", "y", "theta"))
-        for name, v in zip(("x", "y", "theta"), p.tolist()):
-            if abs(v) > _MAX_MAGNITUDE:
-                raise InvalidInputError(f"pose {name} must be within +-1e9, got {v}")
-        rmax = positive("range_max", range_max)
-        if rmax > _MAX_MAGNITUDE:
-            raise InvalidInputError(f"range_max must be at most 1e9 m, got {rmax}")
-        a = float_array("angles", angles, (None,))
-        big = np.flatnonzero(np.abs(a) > _MAX_MAGNITUDE)
-        if big.size:
-            raise InvalidInputError(f"angle {int(big[0])} must be within +-1e9, got {a[big[0]]}")
-        r = check_ranges(ranges, a.shape[0], allow_inf=True, like="angles")
-        pose_t = (float(p[0]), float(p[1]), float(p[2]))
-        return bool(self._impl.update(pose_t, r, a, rmax))
+        scan = _plain_scan(pose, ranges, angles, range_max)
+        if scan is None:
+            scan = _checked_scan(pose, ranges, angles, range_max)
+        return bool(self._impl.update(*scan))
 
     @property
     def config(self) -> CostmapConfig:
@@ -252,6 +242,60 @@ class Costmap:
     def __repr__(self) -> str:
         rows, cols = self._shape
         return f"Costmap({rows} x {cols} cells of {self._resolution} m, {self._config})"
+
+
+_Scan = tuple[tuple[float, float, float], NDArray[np.float64], NDArray[np.float64], float]
+
+
+def _plain_scan(pose: Any, ranges: Any, angles: Any, range_max: Any) -> _Scan | None:
+    """The scan as it is, when it already is what the core takes (float64 C-contiguous
+    arrays of one length, a pose of three floats) and passes every check of
+    :func:`_checked_scan`, found in a handful of NumPy calls (that function's checks of a
+    360-beam scan cost as much as the core's update); None leaves the rest, and every
+    message, to it."""
+    if not (
+        type(ranges) is np.ndarray
+        and type(angles) is np.ndarray
+        and ranges.dtype == np.float64
+        and angles.dtype == np.float64
+        and ranges.ndim == 1
+        and ranges.shape == angles.shape
+        and ranges.flags.c_contiguous
+        and angles.flags.c_contiguous
+        and isinstance(range_max, float)
+        and 0.0 < range_max <= _MAX_MAGNITUDE
+    ):
+        return None
+    if isinstance(pose, np.ndarray) and pose.dtype == np.float64 and pose.shape == (3,):
+        pose = pose.tolist()
+    if not (isinstance(pose, (tuple, list)) and len(pose) == 3):
+        return None
+    x, y, theta = pose
+    if not all(type(v) is float and abs(v) <= _MAX_MAGNITUDE for v in (x, y, theta)):
+        return None
+    # NaN compares False: the angle check refuses it; the range check lets it (a dropped
+    # beam) through, as the checked path does.
+    if not (np.abs(angles) <= _MAX_MAGNITUDE).all() or (ranges < 0.0).any():
+        return None
+    return (x, y, theta), ranges, angles, float(range_max)
+
+
+def _checked_scan(pose: Any, ranges: Any, angles: Any, range_max: Any) -> _Scan:
+    """The scan converted for the core, or :class:`InvalidInputError` naming the value."""
+    p = float_array("pose", pose, (3,), ("x", "y", "theta"))
+    for name, v in zip(("x", "y", "theta"), p.tolist()):
+        if abs(v) > _MAX_MAGNITUDE:
+            raise InvalidInputError(f"pose {name} must be within +-1e9, got {v}")
+    rmax = positive("range_max", range_max)
+    if rmax > _MAX_MAGNITUDE:
+        raise InvalidInputError(f"range_max must be at most 1e9 m, got {rmax}")
+    a = float_array("angles", angles, (None,))
+    big = np.flatnonzero(np.abs(a) > _MAX_MAGNITUDE)
+    if big.size:
+        raise InvalidInputError(f"angle {int(big[0])} must be within +-1e9, got {a[big[0]]}")
+    r = check_ranges(ranges, a.shape[0], allow_inf=True, like="angles")
+    pose_t = (float(p[0]), float(p[1]), float(p[2]))
+    return pose_t, r, a, rmax
 
 
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
