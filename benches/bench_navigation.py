@@ -6,7 +6,10 @@
 - a whole episode (about 23 s of simulated driving, 10 Hz planning, 50 Hz control);
 - one planning cycle with sensing on a scenario whose map lacks obstacles: the lidar scan,
   the costmap update, the DWA and the MPC on the sensed world, from states of a real run
-  (with the map-only cycle on the same states beside it).
+  (with the map-only cycle on the same states beside it);
+- one planning cycle among 10 movers: the scan, the tracker, the costmap, the DWA and the
+  MPC avoiding the tracks in time, along a real run (beside the same cycle without movers'
+  tracking: the map-only stack on the same states).
 
     pytest benches/bench_navigation.py --benchmark-json=bench-nav.json
 """
@@ -111,3 +114,40 @@ def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
         return ep.mpc.solve(s, out.trajectory, out.v, out.omega, sc.world, disks=disks)
 
     benchmark(one_cycle)
+
+
+GROUP_MOVERS = "movers-cycle"
+
+
+@pytest.fixture(scope="module")
+def crowd_run():
+    sc = tn.scenarios.crowd(0, n=10)
+    result = Navigator(NavConfig()).run(sc)
+    return sc, result.states[:: round(NavConfig().control_rate / NavConfig().planning_rate)]
+
+
+@pytest.mark.parametrize("tracking", [True, False], ids=["10_movers_tracked", "map_only"])
+def test_full_stack_cycle_among_movers(benchmark, crowd_run, tracking):
+    """scan + tracker + costmap update + DWA + MPC per cycle among 10 movers, along a run
+    (the episode's clock follows the logged states, so the tracks are the run's)."""
+    sc, states = crowd_run
+    benchmark.group = GROUP_MOVERS
+    cfg = NavConfig() if tracking else NavConfig(sensor=None)
+    steps = itertools.cycle(enumerate(states))
+    holder = {"ep": None}
+
+    def one_cycle():
+        k, s = next(steps)
+        if k == 0 or holder["ep"] is None:  # a fresh episode (and tracker) per lap
+            holder["ep"] = Navigator(cfg).episode(sc)
+        ep = holder["ep"]
+        ep.state = s
+        if tracking:
+            ep.sense(0.1 * k)
+        disks = ep.disks if len(ep.disks) else None
+        out = ep.dwa.plan(s, sc.goal, sc.world, disks=disks)
+        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, sc.world, disks=disks)
+
+    benchmark(one_cycle)
+    if tracking:
+        benchmark.extra_info["tracks"] = max(len(tr) for _, tr in holder["ep"].track_log)

@@ -38,7 +38,14 @@ from .robot import Robot
 from .sensing.costmap import Costmap, CostmapConfig
 from .sensing.lidar import Lidar, scan_points
 from .sensing.tracking import Track, Tracker, TrackerConfig
-from .sim.architecture import ARCHITECTURES, Architecture, LocalPlanner, Outcome, Refinement
+from .sim.architecture import (
+    ARCHITECTURES,
+    Architecture,
+    LocalPlanner,
+    MoverSource,
+    Outcome,
+    Refinement,
+)
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
 from .sim.result import NavResult
@@ -66,6 +73,7 @@ __all__ = [
     "LocalPlanner",
     "Refinement",
     "Outcome",
+    "MoverSource",
     "Episode",
     "World",
     "MovingCircle",

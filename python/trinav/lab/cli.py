@@ -31,7 +31,7 @@ from ..planning.astar import HEURISTICS, METHODS, astar
 from ..planning.grid import OccupancyGrid
 from ..planning.simplify import simplify_path
 from ..robot import ROBOT_FIELDS, Robot
-from ..sim.architecture import ARCHITECTURES
+from ..sim.architecture import ARCHITECTURES, MoverSource
 from ..sim.scenario import Scenario
 from . import scenarios
 from ._json import json_safe
@@ -191,6 +191,8 @@ def _run(args: argparse.Namespace) -> int:
             settings[name] = getattr(args, name)
     if args.map_only:
         settings["sensor"] = None
+    if args.movers is not None:
+        settings["movers"] = args.movers
     plant = PlantConfig(velocity_noise_std=args.noise, slip_fraction=args.slip)
     config = NavConfig(
         architecture=args.architecture, robot=robot, seed=args.seed, plant=plant, **settings
@@ -257,6 +259,8 @@ def _compare(args: argparse.Namespace) -> int:
         overrides["progress_timeout"] = args.progress_timeout
     if args.map_only:
         overrides["sensor"] = None
+    if args.movers is not None:
+        overrides["movers"] = args.movers
     archs = tuple(args.architectures)
     print(
         f"trinav {__version__}: {what}: {len(scs)} scenarios x {len(archs)} architectures "
@@ -392,6 +396,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="no lidar: the planners see the scenario's map alone (obstacles it lacks hit)",
     )
     r.add_argument(
+        "--movers",
+        choices=[m.value for m in MoverSource],
+        default=None,
+        help="how the planners learn of movers: tracked from the lidar (track, the default), "
+        "tracked but not predicted (static) or the truth (oracle)",
+    )
+    r.add_argument(
         "--replan-period",
         type=float,
         default=None,
@@ -466,6 +477,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--progress-timeout", type=float, default=None, help="no-progress timeout (s)")
     c.add_argument(
         "--map-only", action="store_true", help="no lidar: the planners see the map alone"
+    )
+    c.add_argument(
+        "--movers",
+        choices=[m.value for m in MoverSource],
+        default=None,
+        help="how the planners learn of movers: tracked from the lidar (track, the default), "
+        "tracked but not predicted (static) or the truth (oracle)",
     )
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")

@@ -17,7 +17,14 @@ from typing import Any
 from .._validate import short
 from ..errors import InvalidInputError
 
-__all__ = ["LocalPlanner", "Refinement", "Architecture", "ARCHITECTURES", "Outcome"]
+__all__ = [
+    "LocalPlanner",
+    "Refinement",
+    "MoverSource",
+    "Architecture",
+    "ARCHITECTURES",
+    "Outcome",
+]
 
 
 class LocalPlanner(str, Enum):
@@ -35,6 +42,20 @@ class Refinement(str, Enum):
     NONE = "none"
     MPC = "mpc"
     """The SLSQP model-predictive refinement of the DWA command."""
+
+
+class MoverSource(str, Enum):
+    """How the local planners learn of moving obstacles (with a sensor)."""
+
+    TRACK = "track"
+    """Tracked from the scan (:class:`~trinav.Tracker`), each confirmed moving track a
+    disk predicted at its estimated constant velocity."""
+    STATIC = "static"
+    """Tracked the same way but not predicted: each moving track a disk at rest where it
+    is now (the "no prediction" ablation)."""
+    ORACLE = "oracle"
+    """The true movers, where they are and how fast they go now (the ablation that hands
+    the planners the truth)."""
 
 
 @dataclass(frozen=True)

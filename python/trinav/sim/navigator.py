@@ -39,9 +39,10 @@ from ..planning.grid import CostGrid, OccupancyGrid
 from ..planning.simplify import simplify_path
 from ..robot import Robot
 from ..sensing.costmap import INSCRIBED, Costmap, CostmapConfig
-from ..sensing.lidar import Lidar
+from ..sensing.lidar import Lidar, scan_points
+from ..sensing.tracking import Track, Tracker, TrackerConfig
 from . import metrics
-from .architecture import ARCHITECTURES, Architecture, Outcome
+from .architecture import ARCHITECTURES, Architecture, MoverSource, Outcome
 from .plant import DifferentialDrive, PlantConfig
 from .result import NavResult
 from .scenario import Scenario, validate
@@ -60,7 +61,7 @@ _POSITIVE = (
     "progress_distance",
     "replan_distance",
 )
-_NON_NEGATIVE = ("inflation_margin", "cost_weight", "replan_period")
+_NON_NEGATIVE = ("inflation_margin", "cost_weight", "replan_period", "mover_margin")
 #: Sub-configurations and their types.
 _PARTS: dict[str, type] = {
     "dwa": DWAConfig,
@@ -69,11 +70,16 @@ _PARTS: dict[str, type] = {
     "plant": PlantConfig,
     "pursuit": PursuitConfig,
     "costmap": CostmapConfig,
+    "tracker": TrackerConfig,
 }
 #: Margin (m) beyond the local planners' reach (fastest speed times the DWA's horizon, plus
 #: the robot's radius and the clearance that changes a decision) within which sensed cells
 #: are handed to them as disks.
 LOCAL_MARGIN = 0.5
+#: Tracks slower than this (m/s) are left to the costmap as static obstacles.
+MOVING_SPEED = 0.15
+#: A beam whose end lies within this (m) of a known mover's rim hit the mover.
+MOVER_HIT = 0.15
 #: Longest run (s) and most control steps a configuration may ask for.
 MAX_TIMEOUT = 86_400.0
 MAX_STEPS = 10_000_000
@@ -123,6 +129,16 @@ class NavConfig:
     replan_period: float = 0.0
     """Replan every this many seconds (s) as well as when the costmap blocks the path;
     0: only when blocked (or stuck, or strayed)."""
+    movers: MoverSource | str = "track"
+    """How the local planners learn of movers (with a sensor): a :class:`MoverSource` or
+    its value. Beams that hit a known mover mark nothing in the costmap (the global
+    planner keeps static obstacles only; a mover's earlier marks clear as beams pass
+    through where it was)."""
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    """Tracker tuning (``movers="track"`` or ``"static"``)."""
+    mover_margin: float = 0.1
+    """Added to a known mover's radius (m) in the local planners' disks: the fitted
+    radius of a partly seen circle and its predicted path are uncertain."""
     planning_rate: float = 10.0
     """Rate (Hz) of the planning layers (DWA, MPC, replanning checks)."""
     control_rate: float = 50.0
@@ -156,6 +172,13 @@ class NavConfig:
 
     def __post_init__(self, robot_radius: float | None) -> None:
         object.__setattr__(self, "architecture", Architecture.parse(self.architecture))
+        try:
+            object.__setattr__(self, "movers", MoverSource(self.movers))
+        except ValueError:
+            options = ", ".join(repr(m.value) for m in MoverSource)
+            raise InvalidInputError(
+                f"movers must be one of {options}, got {short(self.movers)}"
+            ) from None
         for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
             try:
@@ -330,6 +353,15 @@ class Episode:
             self.costmap = Costmap(scenario.world, robot.inscribed_radius, cfg.costmap)
             self.resolution = self.costmap.resolution
             self.grid = self.costmap.lethal(INSCRIBED)
+        self.tracker: Tracker | None = None
+        if self.lidar is not None and cfg.movers is not MoverSource.ORACLE:
+            self.tracker = Tracker(cfg.tracker)
+        self.track_log: list[tuple[float, list[Track]]] = []
+        """``(time, confirmed tracks)`` of every scan (with a tracker)."""
+        self.mover_disks = np.zeros((0, 5))
+        """The known movers as the local planners take them: ``(m, 5)`` disks ``(x, y, r +
+        mover_margin, vx, vy)`` at the last scan's time (velocity 0 for
+        ``movers="static"``)."""
         self.disks = np.zeros((0, 5))
         """What the DWA and MPC avoid besides the map: ``(m, 5)`` disks ``(x, y, r, vx,
         vy)``, one over each costmap cell near the robot that the sensor marked (the cell's
@@ -398,20 +430,56 @@ class Episode:
         return True
 
     def sense(self, t: float) -> bool:
-        """Scan the truth at time `t` (s), update the costmap and take the local planners'
-        disks from it. Returns whether the costmap changed (and the path should be checked
+        """Scan the truth at time `t` (s), learn of the movers (tracked from the scan, or
+        the truth with ``movers="oracle"``), update the costmap with the beams that did not
+        hit a known mover, and take the local planners' disks: the sensed cells and the
+        movers. Returns whether the costmap changed (and the path should be checked
         against it)."""
         assert self.lidar is not None and self.costmap is not None
         t0 = time.perf_counter()
         pose = self.state[:3].copy()
         ranges = self.lidar.scan(self.scenario.truth, pose, t, self.scenario.movers)
-        changed = self.costmap.update(pose, ranges, self.angles, self.lidar.range_max)
-        self.disks = self.sensed_disks()
+        self.mover_disks = self.known_movers(t, pose, ranges)
+        marking = ranges
+        if len(self.mover_disks):
+            ends = scan_points(ranges, pose, self.angles)  # nan rows for dropped beams
+            m = self.mover_disks
+            gap = np.hypot(ends[:, None, 0] - m[:, 0], ends[:, None, 1] - m[:, 1]) - m[:, 2]
+            hit = (gap < MOVER_HIT).any(axis=1)  # False for nan rows
+            if hit.any():
+                marking = ranges.copy()
+                marking[hit] = np.nan  # no mark, no clearing along it
+        changed = self.costmap.update(pose, marking, self.angles, self.lidar.range_max)
+        self.disks = np.vstack([self.sensed_disks(), self.mover_disks])
         self.timings["sense"].append(time.perf_counter() - t0)
         self.scan_times.append(t)
         self.scans.append(ranges)
         self.scan_poses.append(pose)
         return changed
+
+    def known_movers(self, t: float, pose: NDArray[np.float64], ranges) -> NDArray[np.float64]:
+        """``(m, 5)`` disks ``(x, y, r, vx, vy)`` of the movers the planners know of at time
+        `t` (s): the confirmed tracks faster than :data:`MOVING_SPEED` (their velocity
+        dropped for ``movers="static"``), or the true movers (``"oracle"``); radii grown by
+        ``mover_margin``."""
+        margin = self.cfg.mover_margin
+        if self.tracker is None:  # the oracle
+            rows = [
+                (*m.at(t)[:2], m.radius + margin, *m.velocity_at(t)) for m in self.scenario.movers
+            ]
+            return np.array(rows, dtype=np.float64).reshape(-1, 5)
+        assert self.lidar is not None
+        pts = scan_points(ranges, pose, self.angles, self.lidar.range_max)
+        self.tracker.update(t, pts, pose, self.scenario.world)
+        tracks = self.tracker.confirmed
+        self.track_log.append((t, tracks))
+        moving = [tr for tr in tracks if math.hypot(*tr.velocity) > MOVING_SPEED]
+        keep = self.cfg.movers is MoverSource.TRACK
+        rows = [
+            (*tr.position, tr.radius + margin, *(tr.velocity if keep else (0.0, 0.0)))
+            for tr in moving
+        ]
+        return np.array(rows, dtype=np.float64).reshape(-1, 5)
 
     def local_reach(self) -> float:
         """Distance (m) from the robot's centre beyond which nothing changes what the local
@@ -646,6 +714,7 @@ class Episode:
             sensed=self._sensed_circles(),
             replan_log=self.replan_log,
             paths=self.paths,
+            tracks=self.track_log,
         )
         result.metrics = metrics.compute(result, self.scenario, self.robot)
         return result

@@ -9,6 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..robot import Robot
+from ..sensing.lidar import scan_points
+from ..sensing.tracking import Track
 from .architecture import ARCHITECTURES, Architecture, Outcome
 
 __all__ = ["NavResult"]
@@ -67,10 +69,9 @@ class NavResult:
     ``strayed``, ``no progress``; ``: no path`` appended when it failed)."""
     paths: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list)
     """``(time, (n, 2))`` every global path the robot drove along, the first at time 0."""
+    tracks: list[tuple[float, list[Track]]] = field(default_factory=list)
+    """``(time, confirmed tracks)`` at every scan (with a sensor and a tracker)."""
 
     def scan_points(self, k: int) -> NDArray[np.float64]:
         """World points ``(beams, 2)`` (m) of scan `k`'s returns (NaN rows for none)."""
-        x, y, th = self.scan_poses[k]
-        r = self.scans[k]
-        a = th + self.beam_angles
-        return np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+        return scan_points(self.scans[k], self.scan_poses[k], self.beam_angles)
