@@ -64,6 +64,17 @@ def test_a_failed_run_exits_3(corridor, tmp_path, capsys):
     assert "run failed: timeout" in err
 
 
+def test_the_movers_option_picks_what_the_planners_know(tmp_path, capsys):
+    # The crossing file: tracked, the robot arrives; tracked but not predicted, it is hit.
+    crossing = str(Path(__file__).parents[2] / "scenarios" / "crossing.yaml")
+    base = ["run", crossing, "--out", str(tmp_path), "--quiet"]
+    assert run_cli(base, capsys)[0] == cli.EXIT_OK
+    code, _, err = run_cli([*base, "--movers", "static"], capsys)
+    assert code == cli.EXIT_FAILED and "collision" in err
+    code, _, err = run_cli([*base, "--movers", "psychic"], capsys)
+    assert code == cli.EXIT_USAGE and "--movers" in err
+
+
 @pytest.mark.parametrize(
     "extra, words",
     [
