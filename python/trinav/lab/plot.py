@@ -35,8 +35,10 @@ START, GOAL, ROBOT, ACTUAL = "tab:green", "tab:red", "tab:blue", "k"
 DWA_COLOUR, MPC_COLOUR, PATH_COLOUR = "tab:orange", "tab:purple", "tab:cyan"
 #: What the map lacks (drawn hatched, outlined), what the sensor found of it, the scan.
 UNKNOWN, SENSED, SCAN = "tab:brown", "tab:red", "tab:olive"
-#: The movers (tracks dotted, disks outlined).
-MOVER = "tab:gray"
+#: The movers (tracks dotted, disks outlined), and what the tracker made of them (estimated
+#: centres and constant-velocity predictions over :data:`PREDICT_S` seconds).
+MOVER, TRACKED = "tab:gray", "tab:pink"
+PREDICT_S = 2.0
 _NA = "n/a"
 
 
@@ -66,6 +68,7 @@ def trajectory(
     if unknown is not None and len(unknown):
         _shapes(ax, unknown, fill=False, ec=UNKNOWN, hatch="////", lw=1.0, label="not on the map")
     _movers(ax, scenario, getattr(result, "times", ()))
+    _tracks(ax, getattr(result, "tracks", ()))
     if len(result.sensed):
         ax.scatter(*result.sensed[:, :2].T, s=2, color=SENSED, zorder=3, label="sensed")
     if len(result.scans):
@@ -134,6 +137,34 @@ def _movers(ax: Any, scenario: Scenario, times: Any) -> None:
         disk = Circle(tuple(xy[-1]), m.radius, fill=False, ec=MOVER, lw=1.5, zorder=4,
                       label="movers" if first else None, gid=f"mover{i}")  # fmt: skip
         ax.add_patch(disk)
+
+
+def _tracks(ax: Any, log: Any) -> None:
+    """The tracker's estimate of each confirmed track over the run (its centres, solid) and
+    its prediction from the last scan it was in (dashed, :data:`PREDICT_S` seconds)."""
+    paths: dict[int, list[Any]] = {}
+    last: dict[int, Any] = {}
+    for _, tracks in log:
+        for tr in tracks:
+            paths.setdefault(tr.id, []).append(tr.position)
+            last[tr.id] = tr
+    for k, (tid, pts) in enumerate(paths.items()):
+        xy = np.asarray(pts)
+        ax.plot(*xy.T, color=TRACKED, lw=1.2, zorder=3, label="tracked" if k == 0 else None)
+        tr = last[tid]
+        ahead = tr.position + PREDICT_S * tr.velocity
+        ax.plot(*np.array([tr.position, ahead]).T, "--", color=TRACKED, lw=1, zorder=3,
+                label=f"predicted {PREDICT_S:g} s" if k == 0 else None)  # fmt: skip
+
+
+def _predictions(log: Any, t: float) -> list[Any]:
+    """Segments from each confirmed track's centre to where it is predicted in
+    :data:`PREDICT_S` seconds, at the last scan at or before `t` (s)."""
+    times = [s for s, _ in log]
+    k = int(np.searchsorted(times, t, side="right")) - 1
+    if k < 0:
+        return []
+    return [[tuple(tr.position), tuple(tr.position + PREDICT_S * tr.velocity)] for tr in log[k][1]]
 
 
 def _range_max(result: NavResult) -> float:
@@ -324,6 +355,9 @@ def animate(
     (plan,) = ax.plot([], [], color=DWA_COLOUR, lw=2, zorder=4, label="chosen rollout")
     (scan,) = ax.plot([], [], ".", color=SCAN, ms=1.5, zorder=3, label="scan")
     (route,) = ax.plot([], [], color=PATH_COLOUR, lw=1.2, zorder=2, label="global path now")
+    log = list(getattr(result, "tracks", ()))
+    ahead = LineCollection([], colors=TRACKED, lw=2, zorder=5)
+    ax.add_collection(ahead)
     ax.legend(loc="upper left", fontsize=7)
     plan_times = result.plan_times
     far = _range_max(result) if len(result.scans) else math.inf
@@ -349,8 +383,10 @@ def animate(
             route.set_data(*result.paths[k][1].T)
         for m, disk in zip(movers, disks):
             disk.set_center(tuple(m.positions(times[i : i + 1])[0]))
+        if log:
+            ahead.set_segments(_predictions(log, times[i]))
         ax.set_title(f"{scenario.name} ({result.architecture.name}): t = {times[i]:.1f} s")
-        return body, trail, heading, plan, scan, route, *disks
+        return body, trail, heading, plan, scan, route, ahead, *disks
 
     bar = None
     if progress:
