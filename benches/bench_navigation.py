@@ -93,6 +93,28 @@ def sensed_run():
     return sc, result.states[:: round(NavConfig().control_rate / NavConfig().planning_rate)]
 
 
+def cycles(cfg: NavConfig, sc, states):
+    """One planning cycle per call along the logged `states`: the scan (its costmap update,
+    tracker and disks) when `cfg` has a sensor, then the DWA and the MPC on the map and the
+    disks. A fresh episode each lap, so the episode's clock (and the tracker's) runs forward."""
+    steps = itertools.cycle(enumerate(states))
+    holder: dict = {}
+
+    def one_cycle():
+        k, s = next(steps)
+        if k == 0 or "ep" not in holder:
+            holder["ep"] = Navigator(cfg).episode(sc)
+        ep = holder["ep"]
+        ep.state = s
+        if cfg.sensor is not None:
+            ep.sense(0.1 * k)
+        disks = ep.disks if len(ep.disks) else None
+        out = ep.dwa.plan(s, sc.goal, sc.world, disks=disks)
+        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, sc.world, disks=disks)
+
+    return one_cycle, holder
+
+
 @pytest.mark.parametrize("sensing", [True, False], ids=["sensing", "map_only"])
 def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
     """scan + costmap update + DWA + MPC per cycle, along a sensed run (the map plus the
@@ -100,19 +122,7 @@ def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
     sc, states = sensed_run
     benchmark.group = GROUP_SENSING
     cfg = NavConfig() if sensing else NavConfig(sensor=None)
-    ep = Navigator(cfg).episode(sc)
-    assert ep.dwa is not None and ep.mpc is not None
-    steps = itertools.cycle(enumerate(states))
-
-    def one_cycle():
-        k, s = next(steps)
-        ep.state = s
-        if sensing:
-            ep.sense(0.1 * k)
-        disks = ep.disks if len(ep.disks) else None
-        out = ep.dwa.plan(s, sc.goal, sc.world, disks=disks)
-        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, sc.world, disks=disks)
-
+    one_cycle, _ = cycles(cfg, sc, states)
     benchmark(one_cycle)
 
 
@@ -133,21 +143,7 @@ def test_full_stack_cycle_among_movers(benchmark, crowd_run, tracking):
     sc, states = crowd_run
     benchmark.group = GROUP_MOVERS
     cfg = NavConfig() if tracking else NavConfig(sensor=None)
-    steps = itertools.cycle(enumerate(states))
-    holder = {"ep": None}
-
-    def one_cycle():
-        k, s = next(steps)
-        if k == 0 or holder["ep"] is None:  # a fresh episode (and tracker) per lap
-            holder["ep"] = Navigator(cfg).episode(sc)
-        ep = holder["ep"]
-        ep.state = s
-        if tracking:
-            ep.sense(0.1 * k)
-        disks = ep.disks if len(ep.disks) else None
-        out = ep.dwa.plan(s, sc.goal, sc.world, disks=disks)
-        return ep.mpc.solve(s, out.trajectory, out.v, out.omega, sc.world, disks=disks)
-
+    one_cycle, holder = cycles(cfg, sc, states)
     benchmark(one_cycle)
     if tracking:
-        benchmark.extra_info["tracks"] = max(len(tr) for _, tr in holder["ep"].track_log)
+        benchmark.extra_info["most_tracks"] = max(len(tr) for _, tr in holder["ep"].track_log)

@@ -118,6 +118,16 @@ class MovingCircle(Mover):
         t = np.asarray(times, dtype=np.float64).reshape(-1)
         return np.asarray(self.position) + np.outer(t, self.velocity)
 
+    def at(self, t: float) -> NDArray[np.float64]:
+        # The same operations as positions(), on floats: every scan asks each mover.
+        tt = finite("t", t)
+        (x, y), (vx, vy) = self.position, self.velocity
+        return np.array([x + vx * tt, y + vy * tt, self.radius])
+
+    def velocity_at(self, t: float) -> NDArray[np.float64]:
+        finite("t", t)
+        return np.array(self.velocity, dtype=np.float64)
+
     def velocities(self, times: ArrayLike) -> NDArray[np.float64]:
         n = np.asarray(times).reshape(-1).shape[0]
         return np.tile(np.asarray(self.velocity, dtype=np.float64), (n, 1))

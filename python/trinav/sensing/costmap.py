@@ -316,4 +316,4 @@ def _frozen(a: NDArray[Any]) -> NDArray[Any]:
 def _clip_cell(v: float, origin: float, resolution: float, n: int) -> int:
     """The index of the cell holding coordinate `v` (m) along an axis of `n` cells, clipped
     to ``0 .. n``."""
-    return int(np.clip(math.floor((v - origin) / resolution), 0, n))
+    return min(max(math.floor((v - origin) / resolution), 0), n)
