@@ -54,23 +54,12 @@ def _solid(world: World, o: NDArray[np.float64], movers: NDArray[np.float64]) ->
     xmin, xmax, ymin, ymax = world.bounds
     if not (xmin < x < xmax and ymin < y < ymax):
         return True
-    circles = np.concatenate((np.asarray(world.circles).reshape(-1, 3), movers))
-    if (np.hypot(x - circles[:, 0], y - circles[:, 1]) <= circles[:, 2]).any():
+    if (np.hypot(x - movers[:, 0], y - movers[:, 1]) <= movers[:, 2]).any():
         return True
-    b = np.asarray(world.boxes).reshape(-1, 4)
-    if ((b[:, 0] <= x) & (x <= b[:, 1]) & (b[:, 2] <= y) & (y <= b[:, 3])).any():
-        return True
-    for v in world.polygons:
-        v = np.asarray(v, dtype=np.float64)
-        e = np.roll(v, -1, axis=0) - v
-        cross = e[:, 0] * (y - v[:, 1]) - e[:, 1] * (x - v[:, 0])
-        if (cross >= 0).all() or (cross <= 0).all():
-            return True
-    w = np.asarray(world.walls).reshape(-1, 4)
-    a, e = w[:, :2], w[:, 2:] - w[:, :2]
-    p = np.array([x, y]) - a
-    s = np.clip((p * e).sum(axis=1) / (e * e).sum(axis=1), 0.0, 1.0)
-    return bool((np.hypot(*(p - s[:, None] * e).T) == 0.0).any())
+    # On or in a shape of the map: the World's own exact distance, the predicate the core
+    # uses (a formula of the twin's own disagreed with it in the last bit on surfaces, and
+    # for subnormal gaps the squared distance underflows to 0 in both).
+    return bool(world.distance(np.array([x, y])) <= 0.0)
 
 
 def _circle_hits(o, dx, dy, circles, best):
