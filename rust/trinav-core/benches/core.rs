@@ -359,24 +359,21 @@ fn bench_shapes(c: &mut Criterion) {
 
 /// A 360-beam, 8 m full-circle lidar scan among n random circles (radius 0.1 to 0.4 m) in a
 /// 20 m square, from 64 free poses in turn; `benches/bench_lidar.py` compares it with
-/// NumPy and IR-SIM.
+/// NumPy and IR-SIM. `mixed-400`: 400 obstacles of the same sizes, a quarter each circles,
+/// convex polygons (3 to 7 vertices), boxes and walls.
 fn bench_lidar(c: &mut Criterion) {
     use trinav_core::sensing::lidar::Lidar;
     let mut group = c.benchmark_group("lidar-360");
     let lidar = Lidar::new(360, 8.0, std::f64::consts::TAU).expect("lidar");
-    for n in [100usize, 400] {
-        let mut rnd = lcg(3);
-        let circles: Vec<[f64; 3]> = (0..n)
-            .map(|_| [rnd() * 20.0, rnd() * 20.0, 0.1 + 0.3 * rnd()])
-            .collect();
-        let world = World::new(&circles, Bounds::new(0.0, 20.0, 0.0, 20.0).expect("bounds")).expect("world");
+    let bounds = Bounds::new(0.0, 20.0, 0.0, 20.0).expect("bounds");
+    let mut run = |name: String, world: World, rnd: &mut dyn FnMut() -> f64| {
         let poses: Vec<[f64; 3]> = std::iter::repeat_with(|| [rnd() * 20.0, rnd() * 20.0, rnd() * 6.0])
             .filter(|p| world.distance(Point2::new(p[0], p[1])) > 0.0)
             .take(64)
             .collect();
         let mut out = vec![0.0; 360];
         let mut k = 0;
-        group.bench_function(format!("circles-{n}"), |b| {
+        group.bench_function(name, |b| {
             b.iter(|| {
                 k = (k + 1) % poses.len();
                 lidar
@@ -385,7 +382,46 @@ fn bench_lidar(c: &mut Criterion) {
                 out[0]
             })
         });
+    };
+    for n in [100usize, 400] {
+        let mut rnd = lcg(3);
+        let circles: Vec<[f64; 3]> = (0..n)
+            .map(|_| [rnd() * 20.0, rnd() * 20.0, 0.1 + 0.3 * rnd()])
+            .collect();
+        let world = World::new(&circles, bounds).expect("world");
+        run(format!("circles-{n}"), world, &mut rnd);
     }
+    let mut rnd = lcg(5);
+    let (mut circles, mut verts, mut sizes, mut boxes, mut walls) = (vec![], vec![], vec![], vec![], vec![]);
+    for i in 0..400 {
+        let (x, y, r) = (rnd() * 20.0, rnd() * 20.0, 0.1 + 0.3 * rnd());
+        match i % 4 {
+            0 => circles.push([x, y, r]),
+            1 => {
+                let k = 3 + i / 4 % 5;
+                let turn = rnd() * std::f64::consts::TAU;
+                for j in 0..k {
+                    let a = turn + j as f64 * std::f64::consts::TAU / k as f64;
+                    verts.push([x + r * a.cos(), y + r * a.sin()]);
+                }
+                sizes.push(k);
+            }
+            2 => boxes.push([x - r, x + r, y - 0.6 * r, y + 0.6 * r]),
+            _ => {
+                let a = rnd() * std::f64::consts::TAU;
+                walls.push([x - r * a.cos(), y - r * a.sin(), x + r * a.cos(), y + r * a.sin()]);
+            }
+        }
+    }
+    let obstacles = Obstacles {
+        circles: &circles,
+        polygon_vertices: &verts,
+        polygon_sizes: &sizes,
+        boxes: &boxes,
+        walls: &walls,
+    };
+    let world = World::build(obstacles, bounds, &Never).expect("world");
+    run("mixed-400".to_string(), world, &mut rnd);
     group.finish();
 }
 

@@ -39,6 +39,7 @@
 
 use super::shapes::{box_sd, circle_sd, Prim, Rect, Shapes, P2};
 use super::tree::Tree;
+pub(crate) use super::tree::Visit;
 use crate::cancel::{Cancel, Every};
 use crate::error::Result;
 use std::collections::HashSet;
@@ -605,25 +606,27 @@ impl Index {
         best
     }
 
-    /// `min(best, min over obstacles of cost(obstacle, best))` where `cost` is at least
-    /// `lower(obstacle's bounding box)`: [`Index::min_cost`] with the running best handed
-    /// to `cost`, for costs that can stop early (ray casts bounded by the best so far).
-    pub(crate) fn min_cost_below(
+    /// The obstacles of the nodes whose `lower(box) - tol` is below `best`, best first
+    /// (see [`Tree::best_first`]): `visit(box, bound)` decides on each node, `leaf` is
+    /// called with each obstacle of the leaves opened.
+    pub(crate) fn best_first(
         &self,
         best: f64,
         lower: impl Fn(&Rect) -> f64,
-        mut cost: impl FnMut(&Prim, f64) -> f64,
-    ) -> f64 {
+        visit: impl FnMut(&Rect, f64) -> Visit,
+        mut leaf: impl FnMut(&Prim),
+    ) {
         let tol = self.tol;
-        self.tree.search::<false>(
+        self.tree.best_first(
             best,
             |node| lower(node) - tol,
-            |e, best| {
-                self.entries
-                    .get(e)
-                    .map_or(best, |en| best.min(cost(&en.prim, best)))
+            visit,
+            |e| {
+                if let Some(en) = self.entries.get(e) {
+                    leaf(&en.prim);
+                }
             },
-        )
+        );
     }
 
     /// `min(best, min over obstacles of cost(obstacle))` where `cost` is bounded below by

@@ -161,6 +161,68 @@ impl Tree {
             };
         }
     }
+
+    /// Best-first traversal: the nodes whose `bound(box)` (finite; below 0 counts as 0) is
+    /// below `best`, in increasing order of it (a heap of the nodes met, held for this call,
+    /// at most one entry per node; no panic path). Each node
+    /// taken from the heap is handed to `visit(box, bound)`: [`Visit::Open`] goes on into
+    /// it (a leaf calls `leaf(obstacle)` for each of its obstacles, by tree position),
+    /// [`Visit::Skip`] leaves its subtree out, [`Visit::Stop`] ends the traversal (which
+    /// also ends once the least bound left is not below `best`).
+    pub fn best_first(
+        &self,
+        best: f64,
+        bound: impl Fn(&Rect) -> f64,
+        mut visit: impl FnMut(&Rect, f64) -> Visit,
+        mut leaf: impl FnMut(usize),
+    ) {
+        use std::cmp::Reverse;
+        // Non-negative floats order as their bits.
+        let key = |b: f64| b.max(0.0).to_bits();
+        let mut heap = std::collections::BinaryHeap::with_capacity(64);
+        if let Some(root) = self.nodes.first() {
+            heap.push(Reverse((key(bound(&root.r)), 0u32)));
+        }
+        while let Some(Reverse((k, n))) = heap.pop() {
+            let lb = f64::from_bits(k);
+            if lb >= best {
+                return;
+            }
+            let Some(node) = self.nodes.get(n as usize) else {
+                continue;
+            };
+            match visit(&node.r, lb) {
+                Visit::Stop => return,
+                Visit::Skip => continue,
+                Visit::Open => {}
+            }
+            if node.b > 0 {
+                for e in node.a..node.a + node.b {
+                    leaf(e as usize);
+                }
+            } else {
+                for c in [n + 1, node.a] {
+                    if let Some(child) = self.nodes.get(c as usize) {
+                        let lb = bound(&child.r);
+                        if lb < best {
+                            heap.push(Reverse((key(lb), c)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// What [`Tree::best_first`] does with a node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Visit {
+    /// Go into it.
+    Open,
+    /// Leave its subtree out.
+    Skip,
+    /// End the traversal.
+    Stop,
 }
 
 #[cfg(test)]
@@ -212,6 +274,66 @@ mod tests {
                 let all: Vec<usize> = (0..n).filter(|&e| d(&boxes[e]) <= 10.0).collect();
                 assert!(all.iter().all(|e| seen.contains(e)));
             }
+        }
+    }
+
+    #[test]
+    fn best_first_visits_in_order_of_the_bound() {
+        let mut rng = Lcg::new(4);
+        for n in [1, 5, 300] {
+            let boxes: Vec<Rect> = (0..n)
+                .map(|_| {
+                    let (x, y) = (rng.unit() * 50.0, rng.unit() * 50.0);
+                    Rect {
+                        x0: x,
+                        x1: x + rng.unit() * 3.0,
+                        y0: y,
+                        y1: y + rng.unit() * 3.0,
+                    }
+                })
+                .collect();
+            let (tree, order) = Tree::new(&boxes);
+            let (x, y) = (rng.unit() * 50.0, rng.unit() * 50.0);
+            let p = Rect {
+                x0: x,
+                x1: x,
+                y0: y,
+                y1: y,
+            };
+            let d = |r: &Rect| r.lowest_over(&p);
+            // Every box below the bound is reached, nodes come in non-decreasing order, and
+            // skipping a node leaves out exactly the boxes only it holds.
+            let mut last = 0.0;
+            let mut seen = vec![];
+            tree.best_first(
+                20.0,
+                d,
+                |_, lb| {
+                    assert!(lb >= last);
+                    last = lb;
+                    Visit::Open
+                },
+                |e| seen.push(order[e] as usize),
+            );
+            seen.sort();
+            let want: Vec<usize> = (0..n).filter(|&e| d(&boxes[e]) < 20.0).collect();
+            assert!(want.iter().all(|e| seen.contains(e)));
+            // Stop ends it: after two nodes, none is visited (a lone leaf is one node).
+            let mut visits = 0;
+            tree.best_first(
+                f64::INFINITY,
+                d,
+                |_, _| {
+                    visits += 1;
+                    if visits < 2 {
+                        Visit::Open
+                    } else {
+                        Visit::Stop
+                    }
+                },
+                |_| {},
+            );
+            assert_eq!(visits, if n == 1 { 1 } else { 2 });
         }
     }
 }

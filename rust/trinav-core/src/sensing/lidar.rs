@@ -13,20 +13,25 @@
 //! [`World::distance`] `<= 0` means).
 //!
 //! A scan is one angular sweep: every beam starts at `range_max` or where it leaves the
-//! bounds (in closed form); then each obstacle whose bounding box lies nearer than the
-//! farthest reading so far (found through the [`World`]'s bounding-volume hierarchy,
-//! nearer subtrees first, so the search ends once every beam has met something nearer than
-//! what is left) is intersected only with the beams inside the angle it subtends from the
-//! sensor, each beam keeping its nearest hit: circles and movers in closed form, boxes,
-//! walls and polygon edges facing the sensor by parry2d's [`RayCast`] (a convex polygon
-//! seen from outside is hit where one of its edges is). The angles are bounded, never
-//! decided: each extent is widened by 1e-6 rad and the exact test decides every beam in it,
-//! so a beam reads what a cast against every obstacle would. Extents wider than 3 rad
-//! (obstacles very near the sensor) try every beam. The cost is about the obstacles in
-//! reach times the few beams each covers, not the beams times the cells they cross.
+//! bounds (in closed form); then the [`World`]'s bounding-volume hierarchy is walked best
+//! first (nearest box first) down to the boxes nearer than the farthest reading so far. A
+//! box that subtends a narrow angle and behind which every beam of that angle already
+//! reads less than the box's distance is left out with everything in it (a beam cannot be
+//! shortened by what lies beyond its reading), and the walk ends once the next box is
+//! not nearer than the farthest reading. Each obstacle of the leaves reached is
+//! intersected only with the beams inside the angle it subtends from the sensor, each
+//! beam keeping its nearest hit: circles and movers in closed form, boxes, walls and
+//! polygon edges facing the sensor by parry2d's [`RayCast`] (a convex polygon seen from
+//! outside is hit where one of its edges is; a shape none of whose beams reads more than
+//! its box's distance is not cast at all). The angles are bounded, never decided: each
+//! extent is widened by 1e-4 rad and the exact test decides every beam in it, so a beam
+//! reads what a cast against every obstacle would. Extents wider than 3 rad (obstacles
+//! very near the sensor) try every beam. The cost is about the obstacles not hidden
+//! behind nearer ones times the few beams each covers.
 
 use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
+use crate::geometry::index::Visit;
 use crate::geometry::shapes::{point_rect_dist2, Prim, Shapes};
 use crate::geometry::{check_coordinate, World};
 use crate::limits::MAX_BEAMS;
@@ -145,7 +150,7 @@ impl Lidar {
     /// [`Error::InvalidInput`] for `out` not of [`Lidar::beams`] values, a pose that is not
     /// finite or whose position is beyond +-1e9 m, a mover with a coordinate that is not
     /// finite or beyond +-1e9 m or a negative radius. [`Error::Interrupted`] when `cancel`
-    /// stops it (checked every 1024 beams).
+    /// stops it (checked every 1024 beams, then every 1024 boxes of the walk).
     pub fn scan(
         &self,
         world: &World,
@@ -183,26 +188,30 @@ impl Lidar {
         let (s, c) = pose[2].sin_cos();
         let mut ticks = Every::new(cancel, 1024);
         // Each beam's direction in the world frame, and its range capped by the bounds
-        // (o is strictly inside them): where it leaves the rectangle.
+        // (o is strictly inside them): where it leaves the rectangle. Towards +x (or +0.0)
+        // the right side, else the left; a zero component gives +inf (the numerator has
+        // the sign of the zero's side), so this is branch free.
         let b = world.bounds();
-        let exit = |lo: f64, hi: f64, p: f64, v: f64| {
-            if v > 0.0 {
-                (hi - p) / v
-            } else if v < 0.0 {
-                (lo - p) / v
-            } else {
-                f64::INFINITY
+        let exit = |lo: f64, hi: f64, p: f64, v: f64| (if v.is_sign_positive() { hi } else { lo } - p) / v;
+        let mut dirs = vec![[0.0; 2]; self.beams()];
+        // In blocks of 1024 beams, `cancel` checked between them.
+        for (i, ((out, dirs), units)) in out
+            .chunks_mut(1024)
+            .zip(dirs.chunks_mut(1024))
+            .zip(self.units.chunks(1024))
+            .enumerate()
+        {
+            if i > 0 && cancel.cancelled() {
+                return Err(Error::Interrupted);
             }
-        };
-        let mut dirs = Vec::with_capacity(self.beams());
-        for (range, u) in out.iter_mut().zip(&self.units) {
-            ticks.tick()?;
-            let d = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
-            *range = self
-                .range_max
-                .min(exit(b.xmin, b.xmax, o[0], d[0]))
-                .min(exit(b.ymin, b.ymax, o[1], d[1]));
-            dirs.push(d);
+            for ((range, dir), u) in out.iter_mut().zip(dirs.iter_mut()).zip(units) {
+                let d = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
+                *range = self
+                    .range_max
+                    .min(exit(b.xmin, b.xmax, o[0], d[0]))
+                    .min(exit(b.ymin, b.ymax, o[1], d[1]));
+                *dir = d;
+            }
         }
         let (base, step) = if self.fov == TAU {
             (0.0, TAU / self.beams() as f64)
@@ -213,7 +222,7 @@ impl Lidar {
             o,
             rot: [c, s],
             base,
-            step,
+            inv_step: 1.0 / step,
             dirs: &dirs,
             out,
             tol: world.parts().0.tol(),
@@ -223,57 +232,25 @@ impl Lidar {
             sweep.circle(m);
         }
         if !world.is_empty() {
-            let (index, shapes) = world.parts();
-            // Every obstacle whose bounding box is nearer than the farthest beam's
-            // reading (squared distances), nearer subtrees first; the farthest reading
-            // is refreshed every few obstacles, so that the search ends once every beam
-            // has met something nearer than what is left.
-            let mut reach = sweep.reach2();
-            let mut seen = 0u32;
-            let mut stopped = Ok(());
-            index.min_cost_below(
-                reach,
-                |r| point_rect_dist2(o, r),
-                |prim, _| {
-                    if let Err(e) = ticks.tick() {
-                        stopped = Err(e);
-                        return f64::NEG_INFINITY;
-                    }
-                    sweep.prim(shapes, prim);
-                    seen += 1;
-                    if seen.is_multiple_of(16) {
-                        reach = sweep.reach2();
-                    }
-                    reach
-                },
-            );
-            stopped?;
+            sweep.obstacles(world, &mut ticks)?;
         }
         Ok(())
     }
 }
 
 /// Extra angle (rad) on each side of an obstacle's angular extent: far above the error of
-/// [`atan2`] (4e-8 rad) and the rounding of the beam angles (about 1e-15 rad), so that
+/// [`atan2`] (1.2e-5 rad) and the rounding of the beam angles (about 1e-15 rad), so that
 /// every beam the exact test could hit is tried.
-const PAD: f64 = 1e-6;
+const PAD: f64 = 1e-4;
 
-/// The direction `y.atan2(x)` (rad, in `[-pi, pi]`; pi for `y = -0.0`, `x < 0`) to within 4e-8 rad, three times cheaper than the
-/// library's correctly rounded one: it only bounds which beams are tried, and [`PAD`]
-/// covers its error. The polynomial is Abramowitz and Stegun's 4.4.49 for `atan` on
-/// `[0, 1]` (the test `fast_atan2_is_within_its_bound` measures it); 0 at the origin.
+/// The direction `y.atan2(x)` (rad, in `[-pi, pi]`; pi for `y = -0.0`, `x < 0`) to within
+/// 1.2e-5 rad, several times cheaper than the library's correctly rounded one: it only
+/// bounds which beams are tried, and [`PAD`] covers its error. The polynomial is Abramowitz
+/// and Stegun's 4.4.47 for `atan` on `[0, 1]` (the test `fast_atan2_is_within_its_bound`
+/// measures it); 0 at the origin.
 #[inline(always)]
 fn atan2(y: f64, x: f64) -> f64 {
-    const A: [f64; 8] = [
-        0.999_999_332_9,
-        -0.333_298_560_5,
-        0.199_465_359_9,
-        -0.139_085_335_1,
-        0.096_420_044_1,
-        -0.055_909_886_1,
-        0.021_861_228_8,
-        -0.004_054_058_0,
-    ];
+    const A: [f64; 5] = [0.999_866_0, -0.330_299_5, 0.180_141_0, -0.085_133_0, 0.020_835_1];
     let (ax, ay) = (x.abs(), y.abs());
     let (lo, hi) = if ay > ax { (ax, ay) } else { (ay, ax) };
     if hi == 0.0 {
@@ -281,8 +258,8 @@ fn atan2(y: f64, x: f64) -> f64 {
     }
     let z = lo / hi;
     let z2 = z * z;
-    let mut p = A[7];
-    for &c in A[..7].iter().rev() {
+    let mut p = A[4];
+    for &c in A[..4].iter().rev() {
         p = p * z2 + c;
     }
     let mut a = p * z;
@@ -308,9 +285,9 @@ struct Sweep<'a> {
     o: [f64; 2],
     /// `(cos, sin)` of the heading: beam angles are relative to it.
     rot: [f64; 2],
-    /// Beam `k` points at `base + k * step` from the heading.
+    /// Beam `k` points at `base + k / inv_step` from the heading.
     base: f64,
-    step: f64,
+    inv_step: f64,
     /// Each beam's unit direction in the world frame.
     dirs: &'a [[f64; 2]],
     /// Each beam's nearest hit so far (m).
@@ -320,10 +297,79 @@ struct Sweep<'a> {
 }
 
 impl Sweep<'_> {
-    /// The farthest reading so far, squared (an obstacle farther than it changes nothing).
-    fn reach2(&self) -> f64 {
-        let r = self.out.iter().fold(0.0f64, |a, &b| a.max(b));
-        r * r
+    /// The farthest reading so far (m). Four running maxima, so that it vectorises (the
+    /// readings are never NaN).
+    fn farthest(&self) -> f64 {
+        let mut m = [0.0f64; 4];
+        let chunks = self.out.chunks_exact(4);
+        for &r in chunks.remainder() {
+            m[0] = if r > m[0] { r } else { m[0] };
+        }
+        for q in chunks {
+            for (m, &r) in m.iter_mut().zip(q) {
+                *m = if r > *m { r } else { *m };
+            }
+        }
+        m.into_iter().fold(0.0, |a, b| if b > a { b } else { a })
+    }
+
+    /// Sweeps the world's obstacles: the nodes of the bounding-volume hierarchy nearer
+    /// than the farthest reading, nearest first (best first by the distance of their
+    /// boxes). A node none of whose beams (those within the angle its box subtends) reads
+    /// more than the box's distance cannot shorten any beam and is left out with its
+    /// subtree; the sweep ends when the next node is not nearer than the farthest reading
+    /// (refreshed every 16 nodes). Each obstacle of the leaves opened is swept.
+    fn obstacles(&mut self, world: &World, ticks: &mut Every<'_>) -> Result<()> {
+        let (index, shapes) = world.parts();
+        let o = self.o;
+        let tol = self.tol;
+        let reach = self.farthest();
+        let mut far2 = reach * reach;
+        let mut nodes = 0u32;
+        let mut stopped = Ok(());
+        // The sweep is shared by the node test and the leaf calls, which run one at a time.
+        let sweep = std::cell::RefCell::new(self);
+        index.best_first(
+            far2,
+            |r| point_rect_dist2(o, r),
+            |r, lb| {
+                if let Err(e) = ticks.tick() {
+                    stopped = Err(e);
+                    return Visit::Stop;
+                }
+                let sweep = sweep.borrow();
+                nodes += 1;
+                if nodes.is_multiple_of(16) {
+                    let f = sweep.farthest();
+                    far2 = f * f;
+                }
+                if lb >= far2 {
+                    return Visit::Stop;
+                }
+                // The box's distance, lowered by the rounding tolerance. Only a box that
+                // subtends a narrow angle (a diagonal below 0.6 of its distance) is
+                // likely to be hidden: wider ones are opened untested.
+                let near = lb.max(0.0).sqrt() - tol;
+                let (dx, dy) = (r.x1 - r.x0, r.y1 - r.y0);
+                if dx * dx + dy * dy > 0.36 * near * near {
+                    return Visit::Open;
+                }
+                let corners = [[r.x0, r.y0], [r.x1, r.y0], [r.x1, r.y1], [r.x0, r.y1]];
+                let (lo, hi, wide) = sweep.extent(corners.into_iter(), near, || near);
+                if !wide && !sweep.live(&sweep.runs(lo, hi, false), near) {
+                    return Visit::Skip;
+                }
+                Visit::Open
+            },
+            |prim| {
+                let near = match prim {
+                    Prim::Circle(_) => 0.0,
+                    _ => point_rect_dist2(o, &shapes.aabb(prim)).sqrt() - tol,
+                };
+                sweep.borrow_mut().prim(shapes, prim, near);
+            },
+        );
+        stopped
     }
 
     /// Angle (rad, in `[-pi, pi]`) of the world-frame vector `w` from the heading.
@@ -333,37 +379,64 @@ impl Sweep<'_> {
         atan2(c * w[1] - s * w[0], c * w[0] + s * w[1])
     }
 
-    /// Calls `f` with each beam whose angle from the heading lies in `[lo, hi]` (rad; `lo`
-    /// in `[-pi - PAD, pi]`, `hi - lo` at most `WIDE + 2 PAD`), whichever turn it is
-    /// written in; every beam when `wide`.
+    /// The beams whose angle from the heading lies in `[lo, hi]` (rad; `lo` in
+    /// `[-pi - PAD, pi]`, `hi - lo` at most `WIDE + 2 PAD`), whichever turn it is written
+    /// in, as up to three runs `a..=b` (the first `n`); every beam when `wide`.
     #[inline(always)]
-    fn beams_within(&mut self, lo: f64, hi: f64, wide: bool, mut f: impl FnMut(usize, [f64; 2], &mut f64)) {
-        if wide {
-            for (k, (d, r)) in self.dirs.iter().zip(self.out.iter_mut()).enumerate() {
-                f(k, *d, r);
-            }
-            return;
-        }
+    fn runs(&self, lo: f64, hi: f64, wide: bool) -> ([(usize, usize); 3], usize) {
+        let mut runs = [(0, 0); 3];
         let last = self.out.len() as i64 - 1;
+        if wide {
+            runs[0] = (0, last as usize);
+            return (runs, 1);
+        }
+        let mut n = 0;
         // A full circle's beams run over [0, 2 pi), a partial one's over [-fov/2, fov/2]:
-        // the extent, within (-2 pi, 2 pi), is tried as it is and one turn either way.
-        // (Beam numbers stay below 2^22, so the casts are exact; `ceil` and `floor` are
-        // library calls on the baseline x86-64 target.)
-        for turn in [-TAU, 0.0, TAU] {
-            let x = (lo + turn - self.base) / self.step;
-            let y = (hi + turn - self.base) / self.step;
+        // the extent, within (-2 pi, 2 pi), is tried as it is and, where it reaches below
+        // the first beam or above the last, one turn up or down (a turn can only meet
+        // beams then). (Beam numbers stay below 2^22, so the casts are exact; `ceil` and
+        // `floor` are library calls on the baseline x86-64 target. Multiplying by the
+        // inverse step moves a bound by about 1e-16 of a beam, far inside PAD.)
+        let mut turn = |lo: f64, hi: f64| {
+            let x = (lo - self.base) * self.inv_step;
+            let y = (hi - self.base) * self.inv_step;
             let (xi, yi) = (x as i64, y as i64);
             let a = if (xi as f64) < x { xi + 1 } else { xi }.max(0);
             let b = if (yi as f64) > y { yi - 1 } else { yi }.min(last);
-            if a > b {
-                continue;
+            if a <= b {
+                runs[n] = (a as usize, b as usize);
+                n += 1;
             }
-            let (a, b) = (a as usize, b as usize);
+            (x < 0.0, y > last as f64)
+        };
+        let (below, above) = turn(lo, hi);
+        if below {
+            turn(lo + TAU, hi + TAU);
+        }
+        if above {
+            turn(lo - TAU, hi - TAU);
+        }
+        (runs, n)
+    }
+
+    /// Whether some beam of `runs` reads more than `near` (m): if not, an obstacle at
+    /// least `near` away in their directions cannot shorten any of them.
+    #[inline(always)]
+    fn live(&self, (runs, n): &([(usize, usize); 3], usize), near: f64) -> bool {
+        runs[..*n]
+            .iter()
+            .any(|&(a, b)| self.out.get(a..=b).is_some_and(|r| r.iter().any(|&r| r > near)))
+    }
+
+    /// Calls `f` with each beam of `runs`: its unit direction and its reading.
+    #[inline(always)]
+    fn each(&mut self, (runs, n): &([(usize, usize); 3], usize), mut f: impl FnMut([f64; 2], &mut f64)) {
+        for &(a, b) in &runs[..*n] {
             let (Some(dirs), Some(out)) = (self.dirs.get(a..=b), self.out.get_mut(a..=b)) else {
                 continue;
             };
-            for (j, (d, r)) in dirs.iter().zip(out.iter_mut()).enumerate() {
-                f(a + j, *d, r);
+            for (d, r) in dirs.iter().zip(out.iter_mut()) {
+                f(*d, r);
             }
         }
     }
@@ -386,23 +459,28 @@ impl Sweep<'_> {
             (0.0, true)
         };
         let mid = self.local_angle(w);
-        self.beams_within(mid - half - PAD, mid + half + PAD, wide, |_, d, best| {
+        let runs = self.runs(mid - half - PAD, mid + half + PAD, wide);
+        self.each(&runs, |d, best| {
             let along = w[0] * d[0] + w[1] * d[1];
             let across = w[0] * d[1] - w[1] * d[0];
             let disc = rr - across * across;
-            if along > 0.0 && disc >= 0.0 {
-                let t = (along - disc.sqrt()).max(0.0);
-                if t < *best {
-                    *best = t;
-                }
-            }
+            // Without branches (hit or miss is not predictable beam to beam).
+            let t = (along - disc.max(0.0).sqrt()).max(0.0);
+            let hit = (along > 0.0) & (disc >= 0.0);
+            *best = if hit { best.min(t) } else { *best };
         });
     }
 
     /// The angular extent of the convex hull of `pts` (world frame) from the sensor,
-    /// which lies strictly outside it: `(lo, hi, wide)`, `wide` when it is too wide or
-    /// the sensor too near to trust it.
-    fn extent(&self, pts: impl Iterator<Item = [f64; 2]>, sd: f64) -> (f64, f64, bool) {
+    /// which lies strictly outside it, `near` (m) or more away: `(lo, hi, wide)`, `wide`
+    /// when it is too wide or the sensor too near to trust it (`sd` gives the distance when
+    /// `near` cannot tell).
+    fn extent(
+        &self,
+        pts: impl Iterator<Item = [f64; 2]>,
+        near: f64,
+        sd: impl FnOnce() -> f64,
+    ) -> (f64, f64, bool) {
         let o = self.o;
         let mut first = true;
         let (mut cw, mut ccw) = ([0.0; 2], [0.0; 2]);
@@ -424,34 +502,47 @@ impl Sweep<'_> {
         }
         // Seen from at least 1e-6 of its size away, the hull spans less than pi by far
         // more than rounding, so the one-pass extremes above are its true extremes.
-        if first || sd <= 1e-6 * far2.sqrt() + self.tol {
+        let close = 1e-6 * far2.sqrt() + self.tol;
+        if first || (near <= close && sd() <= close) {
             return (0.0, 0.0, true);
         }
-        let width = atan2(cross(cw, ccw), cw[0] * ccw[0] + cw[1] * ccw[1]);
+        // A narrow extent (below 0.5 rad) is bounded by its tangent, without an atan2.
+        let (cr, dot) = (cross(cw, ccw), cw[0] * ccw[0] + cw[1] * ccw[1]);
+        let width = if cr < 0.5 * dot { cr / dot } else { atan2(cr, dot) };
         let lo = self.local_angle(cw);
         (lo - PAD, lo + width + PAD, width > WIDE)
     }
 
-    /// An obstacle of the world (the sensor strictly outside it).
-    fn prim(&mut self, shapes: &Shapes, prim: &Prim) {
+    /// An obstacle of the world (the sensor strictly outside it), at least `near` (m)
+    /// away: skipped when no beam of its angular extent reads more.
+    fn prim(&mut self, shapes: &Shapes, prim: &Prim, near: f64) {
         let o = self.o;
         let ray = |d: [f64; 2]| Ray::new(Point2::new(o[0], o[1]), Vector2::new(d[0], d[1]));
         let sd = || shapes.sd(prim, o);
         match *prim {
             Prim::Circle(c) => self.circle(c),
             Prim::Box([x0, x1, y0, y1]) => {
-                let (lo, hi, wide) = self.extent([[x0, y0], [x1, y0], [x1, y1], [x0, y1]].into_iter(), sd());
+                let (lo, hi, wide) =
+                    self.extent([[x0, y0], [x1, y0], [x1, y1], [x0, y1]].into_iter(), near, sd);
+                let runs = self.runs(lo, hi, wide);
+                if !self.live(&runs, near) {
+                    return;
+                }
                 let aabb = Aabb::new(Point2::new(x0, y0), Point2::new(x1, y1));
-                self.beams_within(lo, hi, wide, |_, d, best| {
+                self.each(&runs, |d, best| {
                     if let Some(t) = aabb.cast_local_ray(&ray(d), *best, true) {
                         *best = best.min(t);
                     }
                 });
             }
             Prim::Wall([x1, y1, x2, y2]) => {
-                let (lo, hi, wide) = self.extent([[x1, y1], [x2, y2]].into_iter(), sd());
+                let (lo, hi, wide) = self.extent([[x1, y1], [x2, y2]].into_iter(), near, sd);
+                let runs = self.runs(lo, hi, wide);
+                if !self.live(&runs, near) {
+                    return;
+                }
                 let seg = Segment::new(Point2::new(x1, y1), Point2::new(x2, y2));
-                self.beams_within(lo, hi, wide, |_, d, best| {
+                self.each(&runs, |d, best| {
                     if let Some(t) = seg.cast_local_ray(&ray(d), *best, true) {
                         *best = best.min(t);
                     }
@@ -462,7 +553,11 @@ impl Sweep<'_> {
                     .edges
                     .get(start as usize..start as usize + len as usize)
                     .unwrap_or(&[]);
-                let (lo, hi, wide) = self.extent(edges.iter().map(|e| e.v), sd());
+                let (lo, hi, wide) = self.extent(edges.iter().map(|e| e.v), near, sd);
+                let runs = self.runs(lo, hi, wide);
+                if !self.live(&runs, near) {
+                    return;
+                }
                 let tol = self.tol;
                 for (i, e) in edges.iter().enumerate() {
                     // Seen from outside, a beam first meets an edge the sensor is in front
@@ -472,7 +567,7 @@ impl Sweep<'_> {
                     }
                     let next = edges[(i + 1) % edges.len()].v;
                     let seg = Segment::new(Point2::new(e.v[0], e.v[1]), Point2::new(next[0], next[1]));
-                    self.beams_within(lo, hi, wide, |_, d, best| {
+                    self.each(&runs, |d, best| {
                         if let Some(t) = seg.cast_local_ray(&ray(d), *best, true) {
                             *best = best.min(t);
                         }
