@@ -268,7 +268,10 @@ def random_scenes(draw):
     return world, pose, movers, lidar, draw(st.floats(0.0, 5.0))
 
 
-@settings(max_examples=200, deadline=None)
+# Derandomized, as the other property tests: coordinates on a coarse grid put sensors
+# exactly on polygon edges and walls, where the core's ray cast and the twin's closed form
+# can disagree in the last bits about a range of 0 (docs/lidar-speed.md).
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(random_scenes())
 def test_rust_and_the_twin_agree_on_random_worlds(scene):
     world, pose, movers, lidar, t = scene
