@@ -79,7 +79,6 @@ def test_mover_clearance_is_exact_at_the_logged_times(seed, shape):
 
 
 def test_mover_clearance_agrees_with_shapely():
-    shapely = pytest.importorskip("shapely")
     from shapely.affinity import rotate, translate
     from shapely.geometry import Point, Polygon
 
@@ -99,7 +98,6 @@ def test_mover_clearance_agrees_with_shapely():
             assert got == pytest.approx(min(gaps), abs=1e-9)
         else:
             assert got <= 1e-3  # overlap (up to the buffer's polygon approximation)
-    assert shapely.__version__
 
 
 @pytest.mark.parametrize("shape", ["disk", "rectangle"])
