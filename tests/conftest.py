@@ -159,6 +159,45 @@ def run_capped():
     return _run_capped
 
 
+def _interrupt_when_ready(code: str, *, wait: float = 0.5) -> tuple[str, str, float]:
+    """Start `code` in a fresh Python under a 3 GiB address-space cap; once it prints
+    ``ready``, wait `wait` s and send SIGINT. Returns its ``(stdout, stderr)`` after it
+    exits (within 60 s) and the monotonic time the signal was sent."""
+    import signal
+    import time
+
+    def cap():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, OPENBLAS_NUM_THREADS="1"),
+        preexec_fn=cap,
+    )
+    try:
+        assert child.stdout is not None and child.stderr is not None
+        assert child.stdout.readline().strip() == "ready", child.stderr.read()
+        time.sleep(wait)
+        sent = time.monotonic()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+    finally:
+        child.kill()
+    return out, err, sent
+
+
+@pytest.fixture(scope="session")
+def interrupt_when_ready():
+    """``interrupt_when_ready(code, wait=0.5) -> (stdout, stderr, sent)``: run `code` capped,
+    SIGINT it `wait` s after it prints ``ready`` (for the Ctrl-C tests of long searches)."""
+    return _interrupt_when_ready
+
+
 @pytest.fixture(scope="session")
 def run_ok(run_capped):
     """Like `run_capped`, and assert that the child exited 0 (else show its stderr)."""

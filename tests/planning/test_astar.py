@@ -14,7 +14,6 @@ backends of one method they must be identical.
 from __future__ import annotations
 
 import math
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -1050,39 +1049,12 @@ except tn.NoPathError:
 
 
 @pytest.mark.parametrize("method, density", [("astar", 0.0), ("jps", 0.3)])
-def test_ctrl_c_stops_a_long_search(method, density):
+def test_ctrl_c_stops_a_long_search(method, density, interrupt_when_ready):
     """SIGINT half a second into a search that runs 10 s to 15 s uninterrupted (Dijkstra
     over 36 million cells, the GIL released) raises KeyboardInterrupt out of tn.astar
     within a second of the signal. In a capped subprocess, as crash-prone cases are."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
     code = INTERRUPT.format(n=6000, density=density, method=method)
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-
-    def cap():
-        import resource
-
-        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
-
-    child = subprocess.Popen(
-        [sys.executable, "-c", code],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        preexec_fn=cap,
-    )
-    try:
-        assert child.stdout.readline().strip() == "ready", child.stderr.read()
-        time.sleep(0.5)  # well into the search
-        sent = time.monotonic()
-        child.send_signal(signal.SIGINT)
-        out, err = child.communicate(timeout=60)
-    finally:
-        child.kill()
+    out, err, sent = interrupt_when_ready(code)  # well into the search
     word, when = out.split()
     assert word == "interrupted", (out, err)
     assert float(when) - sent < 1.0, float(when) - sent

@@ -387,37 +387,11 @@ except tn.NoPathError:
 """
 
 
-def test_ctrl_c_stops_a_long_cost_search():
+def test_ctrl_c_stops_a_long_cost_search(interrupt_when_ready):
     """SIGINT half a second into a search over 16 million cells (seconds uninterrupted, the
     GIL released) raises KeyboardInterrupt out of tn.astar within a second of the signal.
     In a capped subprocess, as crash-prone cases are."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    def cap():
-        import resource
-
-        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
-
-    child = subprocess.Popen(
-        [sys.executable, "-c", INTERRUPT.format(n=4000)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ, OPENBLAS_NUM_THREADS="1"),
-        preexec_fn=cap,
-    )
-    try:
-        assert child.stdout.readline().strip() == "ready", child.stderr.read()
-        time.sleep(0.5)  # well into the search
-        sent = time.monotonic()
-        child.send_signal(signal.SIGINT)
-        out, err = child.communicate(timeout=60)
-    finally:
-        child.kill()
+    out, err, sent = interrupt_when_ready(INTERRUPT.format(n=4000))  # well into the search
     word, when = out.split()
     assert word == "interrupted", (out, err)
     assert float(when) - sent < 1.0, float(when) - sent
