@@ -575,22 +575,16 @@ class MPCProblem:
         total = 0.0
         gx = np.zeros_like(x)
         gy = np.zeros_like(y)
-        if len(self.circles):
-            rr = self.circles[:, 2] + c.robot_radius
-            dx = x[:, None] - self.circles[:, 0]
-            dy = y[:, None] - self.circles[:, 1]
+        # Circles (centres fixed) and disks (centres per step, (N, m)) by one formula.
+        for cx, cy, r in (
+            (self.circles[:, 0], self.circles[:, 1], self.circles[:, 2]),
+            (self.disk_centres[:, :, 0], self.disk_centres[:, :, 1], self.disk_radii),
+        ):
+            if not len(r):
+                continue
+            dx, dy = x[:, None] - cx, y[:, None] - cy
             dist = np.sqrt(dx * dx + dy * dy)
-            pen = np.maximum(1.0 - (dist - rr) * inv, 0.0)
-            total += float(np.sum(pen * pen))
-            g = np.divide(-2.0 * inv * pen, dist, out=np.zeros_like(dist), where=dist > 0)
-            gx += np.sum(g * dx, axis=1)
-            gy += np.sum(g * dy, axis=1)
-        if len(self.disk_radii):
-            rr = self.disk_radii + c.robot_radius
-            dx = x[:, None] - self.disk_centres[:, :, 0]
-            dy = y[:, None] - self.disk_centres[:, :, 1]
-            dist = np.sqrt(dx * dx + dy * dy)
-            pen = np.maximum(1.0 - (dist - rr) * inv, 0.0)
+            pen = np.maximum(1.0 - (dist - (r + c.robot_radius)) * inv, 0.0)
             total += float(np.sum(pen * pen))
             g = np.divide(-2.0 * inv * pen, dist, out=np.zeros_like(dist), where=dist > 0)
             gx += np.sum(g * dx, axis=1)
@@ -663,9 +657,10 @@ class MPCProblem:
         vd, wd = self.v_dwa, self.omega_dwa
         inv = 1.0 / c.obstacle_range
         circ = [(cx, cy, r + c.robot_radius) for cx, cy, r in self.circles.tolist()]
-        # The disks where they are at each predicted state's time, as circles per step.
+        # Per step the circles and the disks where they are at that predicted state's time.
+        disk_r = [r + c.robot_radius for r in self.disk_radii.tolist()]
         steps_circ = [
-            [(cx, cy, r + c.robot_radius) for (cx, cy), r in zip(at, self.disk_radii.tolist())]
+            circ + [(cx, cy, r) for (cx, cy), r in zip(at, disk_r)]
             for at in self.disk_centres.tolist()
         ]
         walls = [(axis == 0, sign, off, 2.0 * wobs * inv * sign) for axis, sign, off in self.walls]
@@ -731,7 +726,7 @@ class MPCProblem:
                 hn = sqrt(eth * eth + e2)
                 cost += whead * (hn - eps)
                 gth = whead * eth / hn
-                for cx, cy, rr in circ + steps_circ[k] if steps_circ[k] else circ:
+                for cx, cy, rr in steps_circ[k]:
                     dx, dy = x - cx, y - cy
                     dist = sqrt(dx * dx + dy * dy)
                     pen = 1.0 - (dist - rr) * inv

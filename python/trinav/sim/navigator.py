@@ -439,10 +439,10 @@ class Episode:
         t0 = time.perf_counter()
         pose = self.state[:3].copy()
         ranges = self.lidar.scan(self.scenario.truth, pose, t, self.scenario.movers)
-        self.mover_disks = self.known_movers(t, pose, ranges)
+        ends = scan_points(ranges, pose, self.angles)  # nan rows for dropped beams
+        self.mover_disks = self.known_movers(t, pose, ends[ranges < self.lidar.range_max])
         marking = ranges
         if len(self.mover_disks):
-            ends = scan_points(ranges, pose, self.angles)  # nan rows for dropped beams
             m = self.mover_disks
             gap = np.hypot(ends[:, None, 0] - m[:, 0], ends[:, None, 1] - m[:, 1]) - m[:, 2]
             hit = (gap < MOVER_HIT).any(axis=1)  # False for nan rows
@@ -457,10 +457,13 @@ class Episode:
         self.scan_poses.append(pose)
         return changed
 
-    def known_movers(self, t: float, pose: NDArray[np.float64], ranges) -> NDArray[np.float64]:
+    def known_movers(
+        self, t: float, pose: NDArray[np.float64], hits: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """``(m, 5)`` disks ``(x, y, r, vx, vy)`` of the movers the planners know of at time
-        `t` (s): the confirmed tracks faster than :data:`MOVING_SPEED` (their velocity
-        dropped for ``movers="static"``), or the true movers (``"oracle"``); radii grown by
+        `t` (s), from the scan's `hits` ``(k, 2)`` (its returns below range, m): the
+        confirmed tracks faster than :data:`MOVING_SPEED` (their velocity dropped for
+        ``movers="static"``), or the true movers (``"oracle"``); radii grown by
         ``mover_margin``."""
         margin = self.cfg.mover_margin
         if self.tracker is None:  # the oracle
@@ -468,9 +471,7 @@ class Episode:
                 (*m.at(t)[:2], m.radius + margin, *m.velocity_at(t)) for m in self.scenario.movers
             ]
             return np.array(rows, dtype=np.float64).reshape(-1, 5)
-        assert self.lidar is not None
-        pts = scan_points(ranges, pose, self.angles, self.lidar.range_max)
-        self.tracker.update(t, pts, pose, self.scenario.world)
+        self.tracker.update(t, hits, pose, self.scenario.world)
         tracks = self.tracker.confirmed
         self.track_log.append((t, tracks))
         moving = [tr for tr in tracks if math.hypot(*tr.velocity) > MOVING_SPEED]
