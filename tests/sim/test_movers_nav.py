@@ -89,20 +89,19 @@ def test_the_oracle_ablation_reaches_the_goal(seed):
     assert result.tracks == []  # the truth, no tracker
 
 
-def test_beams_on_a_tracked_mover_mark_nothing():
-    """Marks from a tracked mover do not stay: the costmap never keeps a wall of them along
-    its path, so the global path is not replanned around where it was."""
-    scenario, result, _ = run("head_on", 0)
-    mover = scenario.movers[0]
-    sensed = result.sensed
-    if len(sensed):
-        # What stays marked at the end is not on the mover's track over the run.
-        t = np.linspace(0, result.times[-1], 200)
-        track = np.column_stack(
-            [mover.position[0] + mover.velocity[0] * t, mover.position[1] + mover.velocity[1] * t]
-        )
-        d = np.hypot(sensed[:, None, 0] - track[None, :, 0], sensed[:, None, 1] - track[None, :, 1])
-        assert (d.min(axis=1) > mover.radius + 0.2).mean() > 0.9
+@pytest.mark.parametrize("seed", range(2))
+def test_beams_on_a_tracked_mover_mark_nothing(seed):
+    """Marks from a tracked mover do not stay. The head-on world has no static obstacles,
+    so every mark would be the mover's: the run ends with none, while the same logged scans
+    fed to a costmap without the mask mark hundreds of cells on the way and keep some."""
+    scenario, result, _ = run("head_on", seed)
+    assert len(result.sensed) == 0
+    plain = tn.Costmap(scenario.world, result.robot.inscribed_radius, NavConfig().costmap)
+    peak = 0
+    for ranges, pose in zip(result.scans, result.scan_poses):
+        plain.update(pose, ranges, result.beam_angles, NavConfig().sensor.range_max)
+        peak = max(peak, len(plain.sensed_points()))
+    assert peak > 100 and len(plain.sensed_points()) > 0
 
 
 def test_bad_mover_source_is_refused():
