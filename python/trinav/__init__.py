@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ._core import __version__
 from .control.dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult, ExtraCritic
-from .control.mpc import MPCConfig, MPCController, MPCResult
+from .control.mpc import MPCConfig, MPCController, MPCResult, MPCSolver
 from .control.pid import (
     PID,
     LoopGains,
@@ -107,6 +107,7 @@ __all__ = [
     "MPCConfig",
     "MPCController",
     "MPCResult",
+    "MPCSolver",
     "Scenario",
     "scenarios",
     "movingai",

@@ -15,6 +15,7 @@ __all__ = [
     "INSCRIBED_COST",
     "cost_astar",
     "DwaPlanner",
+    "MpcCost",
     "MAX_CELLS",
     "OccupancyGrid",
     "UnicycleModel",
@@ -162,6 +163,33 @@ class UnicycleModel:
     def rollout_batch(
         self, states: NDArray[np.float64], commands: NDArray[np.float64], dt: float
     ) -> NDArray[np.float64]: ...
+
+@final
+class MpcCost:
+    def __new__(
+        cls,
+        params: tuple[float, float, float, float, float, float],
+        weights: tuple[float, float, float, float, float, float, float],
+        state: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        previous: tuple[float, float],
+        dwa: tuple[float, float],
+        circles: NDArray[np.float64],
+        disks: NDArray[np.float64],
+        walls: NDArray[np.float64],
+        world: World | None,
+    ) -> MpcCost: ...
+    def horizon(self) -> int: ...
+    def cost_grad(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]: ...
+    def solve(
+        self,
+        a: NDArray[np.float64],
+        b: NDArray[np.float64],
+        start: NDArray[np.float64],
+        l: NDArray[np.float64],
+        ftol: float,
+        max_evaluations: int,
+    ) -> tuple[NDArray[np.float64], float, int, int]: ...
 
 @final
 class DwaPlanner:

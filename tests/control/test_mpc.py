@@ -57,6 +57,12 @@ ROBOT_KEYS = {
 }
 
 
+#: Exit modes of an accepted solve, per solver (module docs of trinav.control.mpc).
+ACCEPTED = {tn.MPCSolver.SCIPY: (0,), tn.MPCSolver.CORE: mpc_module._CORE_ACCEPTED}
+#: The SciPy solver, for the tests that replace its minimize.
+SCIPY = tn.MPCConfig(solver="scipy")
+
+
 def mpc_config(**kw):
     """An MPCConfig from tuning and robot keywords alike: the robot's go to its Robot; the
     rate limits dv_max and dw_max become its accelerations (limit / period)."""
@@ -688,7 +694,7 @@ def check_result(cfg, res, previous, v_dwa, omega_dwa, state):
         np.testing.assert_array_equal(res.commands, np.tile([v_dwa, omega_dwa], (n, 1)))
         assert res.cost_after == res.cost_before
     else:
-        assert res.status == 0 and res.iterations >= 1
+        assert res.status in ACCEPTED[cfg.solver] and res.iterations >= 1
         assert feasible(cfg, res.commands, previous)
     model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
     np.testing.assert_allclose(
@@ -720,8 +726,9 @@ def test_never_worse_than_dwa_and_within_limits(seed, horizon):
         state = model.step(state, (res.v, res.omega), 0.1)
 
 
-def test_closed_loop_converges_and_rarely_falls_back():
-    cfg = mpc_config()
+@pytest.mark.parametrize("solver", list(tn.MPCSolver))
+def test_closed_loop_converges_and_rarely_falls_back(solver):
+    cfg = mpc_config(solver=solver)
     model = tn.UnicycleModel()
     iterations, improved = [], 0
     for seed in range(3):
@@ -732,12 +739,15 @@ def test_closed_loop_converges_and_rarely_falls_back():
             out = dwa.plan(state, (10.0, 10.0), world)
             res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
             assert res.success, res.message
-            assert res.status == 0 and "terminated successfully" in res.message
+            assert res.status in ACCEPTED[solver]
             iterations.append(res.iterations)
             improved += res.cost_after < res.cost_before - 1e-9
             state = model.step(state, (res.v, res.omega), 0.1)
         assert mpc.solves == 100 and mpc.fallbacks == 0
-    assert min(iterations) >= 1 and np.median(iterations) <= 10 and max(iterations) < 50
+    # SciPy counts iterations, the core evaluations (module docs)
+    per = 1 if solver is tn.MPCSolver.SCIPY else mpc_module.CORE_EVALUATIONS_PER_ITERATION
+    assert min(iterations) >= 1 and np.median(iterations) <= 10 * per
+    assert max(iterations) <= cfg.maxiter * per
     assert improved > 50  # the MPC does refine, not just echo the DWA command
 
 
@@ -875,9 +885,23 @@ def test_warm_start_loses_to_a_cheaper_dwa_command():
 # --- fallback ------------------------------------------------------------------------------------
 
 
+def test_core_limit_ended_point_is_checked_like_any():
+    """The core accepts a point its evaluation limit ended (module docs) only when it costs
+    no more than the DWA command and keeps the limits."""
+    state, traj, vd, wd, world = jump_case()
+    for maxiter in (1, 2, 50):
+        res = tn.MPCController(mpc_config(maxiter=maxiter)).solve(state, traj, vd, wd, world)
+        assert res.evaluations <= mpc_module.CORE_EVALUATIONS_PER_ITERATION * maxiter
+        assert res.cost_after <= res.cost_before
+        if res.success:
+            assert res.status in mpc_module._CORE_ACCEPTED
+            p = tn.MPCController(mpc_config()).problem(state, traj, vd, wd, world)
+            assert p.violation(p.to_z(res.commands)) <= mpc_module.FEASIBILITY_TOL
+
+
 def test_fallback_when_the_iteration_limit_hits():
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController(mpc_config(maxiter=1))
+    mpc = tn.MPCController(mpc_config(maxiter=1, solver="scipy"))
     res = mpc.solve(state, traj, vd, wd, world)
     assert not res.success and res.fallback
     assert (res.v, res.omega) == (vd, wd)
@@ -887,7 +911,7 @@ def test_fallback_when_the_iteration_limit_hits():
     assert (mpc.solves, mpc.fallbacks) == (1, 1)
     assert mpc.warm_start is None and mpc.previous_command == (vd, wd)
     # The full iteration budget converges on the same input.
-    ok = tn.MPCController().solve(state, traj, vd, wd, world)
+    ok = tn.MPCController(SCIPY).solve(state, traj, vd, wd, world)
     assert ok.success and ok.iterations > 1
 
 
@@ -897,7 +921,7 @@ def test_fallback_when_the_solver_raises(monkeypatch):
 
     monkeypatch.setattr(mpc_module, "minimize", broken)
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController()
+    mpc = tn.MPCController(SCIPY)
     res = mpc.solve(state, traj, vd, wd, world)
     assert res.fallback and not res.success and (res.v, res.omega) == (vd, wd)
     assert res.status == -1 and "RuntimeError: boom" in res.message
@@ -915,7 +939,7 @@ def test_fallback_when_the_solution_costs_more(monkeypatch):
 
     monkeypatch.setattr(mpc_module, "minimize", worse)
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController()
+    mpc = tn.MPCController(SCIPY)
     res = mpc.solve(state, traj, vd, wd, world)
     assert res.fallback and (res.v, res.omega) == (vd, wd)
     assert "> DWA cost" in res.message and res.solver_cost > res.cost_before
@@ -931,7 +955,7 @@ def test_fallback_when_the_solution_breaks_a_limit(monkeypatch):
 
     monkeypatch.setattr(mpc_module, "minimize", unconstrained)
     state, traj, vd, wd, world = jump_case()
-    mpc = tn.MPCController(mpc_config(dv_max=0.01, dw_max=0.01))
+    mpc = tn.MPCController(mpc_config(dv_max=0.01, dw_max=0.01, solver="scipy"))
     res = mpc.solve(state, traj, vd, wd, world)
     assert res.fallback and (res.v, res.omega) == (vd, wd)
     assert "constraint violation" in res.message
@@ -1066,13 +1090,15 @@ def test_exports():
         assert name in tn.__all__ and getattr(tn, name) is getattr(mpc_module, name)
 
 
-def test_a_state_beyond_the_limits_has_a_feasible_start():
+@pytest.mark.parametrize("solver", list(tn.MPCSolver))
+def test_a_state_beyond_the_limits_has_a_feasible_start(solver):
     """v = 1.0 against v_max = 0.8: the previous command (the state's velocity) is taken at
     the limit, so the feasible set is never empty and SLSQP needs no more iterations than
     from within the limits (it used to spend 25 on an empty set, then fall back)."""
     world = tn.World(np.zeros((0, 3)), (-10.0, 10.0, -10.0, 10.0))
-    mpc = tn.MPCController()
+    mpc = tn.MPCController(tn.MPCConfig(solver=solver))
     model = tn.UnicycleModel()
+    per = 1 if solver is tn.MPCSolver.SCIPY else mpc_module.CORE_EVALUATIONS_PER_ITERATION
     for state in (
         [0.0, 0.0, 0.0, 1.0, 0.0],
         [0.0, 0.0, 0.0, 0.5, 2.5],
@@ -1085,5 +1111,5 @@ def test_a_state_beyond_the_limits_has_a_feasible_start():
         assert p.violation(held) == 0.0  # the clamped previous command held is feasible
         res = mpc.solve(state, traj, 0.7, 0.0, world)
         assert res.success and not res.fallback, res.message
-        assert res.iterations <= 10
+        assert res.iterations <= 10 * per
         assert p.config.v_min <= res.v <= p.config.v_max

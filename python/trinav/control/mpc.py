@@ -79,11 +79,18 @@ and SciPy's bound bookkeeping costs about 50 us per call, a tenth of the time bu
 
 Solve
 -----
-``scipy.optimize.minimize(method="SLSQP", jac=True)`` with the cost and its gradient from one
-function: forward-mode sensitivities ``d s_k / d u_j`` of the model, derived by hand (see
-:meth:`MPCProblem.sensitivities`). Two evaluators compute it: plain-float loops (O(N^2),
-about 6 us at N = 2, 40 us at N = 10) up to ``N = 16``, where NumPy's per-call overhead
-would dominate, and vectorised NumPy (about 65-100 us, nearly flat in N) beyond.
+SLSQP (Kraft's sequential least squares programming) with the cost and its gradient from
+one function: forward-mode sensitivities ``d s_k / d u_j`` of the model, derived by hand
+(see :meth:`MPCProblem.sensitivities`), evaluated in the Rust core
+(``trinav._core.MpcCost``, O(N^2 + N m) for m circles and disks, a microsecond or two at
+N = 2); :meth:`MPCProblem.cost_grad_vector` is its NumPy twin. :attr:`MPCConfig.solver`
+picks the SLSQP: the core's (default; the ``slsqp`` crate, a translation of NLopt's SLSQP,
+the whole loop in Rust without the GIL) or SciPy's
+(``scipy.optimize.minimize(method="SLSQP", jac=True)``, calling the core's evaluator
+from Python, several hundred microseconds of per-call overhead). Both start from the
+same point in the same scaled variable, take the same constraints and stop on the same
+absolute change ``ftol`` of the cost; their answers agree to about ``ftol`` (not
+bit for bit: the two implementations differ in their line searches).
 
 Start: the previous solution shifted by one step (last command repeated) when it is
 feasible for the new constraints, else the DWA command held for all steps; when the DWA
@@ -112,6 +119,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from enum import Enum
 from typing import Any, Callable
 
 import numpy as np
@@ -122,6 +130,7 @@ try:  # SciPy is needed to solve, not to import trinav
 except ImportError:  # pragma: no cover - exercised only without SciPy
     minimize = None
 
+from .. import _core
 from .._validate import STATE, finite, float_array, non_negative, positive, short
 from .._validate import disks as check_disks
 from ..errors import InvalidInputError
@@ -130,7 +139,7 @@ from ..planning.world import World
 from ..robot import Robot, RobotView
 from .dwa import DWAConfig
 
-__all__ = ["MPCConfig", "MPCController", "MPCProblem", "MPCResult"]
+__all__ = ["MPCConfig", "MPCController", "MPCProblem", "MPCResult", "MPCSolver"]
 
 PI = math.pi
 TAU = 2.0 * math.pi
@@ -138,12 +147,36 @@ TAU = 2.0 * math.pi
 MAX_HORIZON = 50
 #: Tolerance on bounds and rate limits of an accepted solution.
 FEASIBILITY_TOL = 1e-9
-#: Horizons up to this use the plain-float evaluator (faster than NumPy for tiny arrays).
-SCALAR_MAX_HORIZON = 16
 
+#: The core's SLSQP counts cost evaluations, SciPy's iterations (each one or a few
+#: evaluations, with the line search): the core stops after this many per ``maxiter``.
+CORE_EVALUATIONS_PER_ITERATION = 3
+#: Messages of the core solver's statuses.
+_CORE_MESSAGES = {
+    0: "Optimization terminated successfully",
+    9: "Evaluation limit reached",
+    20: "Rounding limited the progress (the best point found)",
+    -1: "SLSQP failed",
+}
+#: Core statuses whose point is accepted when it passes the cost and feasibility checks:
+#: NLopt's SLSQP can idle in its line search at a minimum (the cost unchanged to the last
+#: bits) until the evaluation limit, so the limit is no sign of a bad point there.
+_CORE_ACCEPTED = (0, 9, 20)
 _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
 #: The obstacle kinds of the shape term (the circles and the bounds have their own terms).
 SHAPE_KINDS = ["polygon", "box", "wall"]
+
+
+class MPCSolver(str, Enum):
+    """Which SLSQP minimises the MPC cost. Both are Kraft's SLSQP with the same start,
+    scaling, constraints and stopping tolerance; they differ in where the loop runs."""
+
+    CORE = "core"
+    """The Rust core's (``trinav_core::mpc::solve``, the ``slsqp`` crate, a translation of
+    NLopt's SLSQP): cost, gradient and iterations in Rust, without the GIL."""
+    SCIPY = "scipy"
+    """``scipy.optimize.minimize(method="SLSQP")`` calling the core's cost and gradient
+    once per evaluation from Python (the reference; slower by its per-call overhead)."""
 
 
 @dataclass(frozen=True)
@@ -179,9 +212,12 @@ class MPCConfig(RobotView):
     eps: float = 1e-2
     """Smoothing (m for positions, rad for angles) of the norm and absolute value."""
     ftol: float = 1e-9
-    """SLSQP's ``ftol``."""
+    """SLSQP's ``ftol``: the absolute change of the cost at which it stops."""
     maxiter: int = 50
-    """SLSQP's iteration limit."""
+    """SLSQP's iteration limit (the core's SLSQP, which counts cost evaluations, stops
+    after ``3 * maxiter`` of them)."""
+    solver: MPCSolver = MPCSolver.CORE
+    """Which SLSQP runs (:class:`MPCSolver`; its value as a string is accepted)."""
     robot: Robot | None = None
     """The robot (its limits, lags and radius); None: the controller's (default Robot)."""
 
@@ -197,8 +233,15 @@ class MPCConfig(RobotView):
             raise InvalidInputError(f"maxiter must be in 1..10000, got {self.maxiter}")
         if self.robot is not None and not isinstance(self.robot, Robot):
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
+        try:
+            object.__setattr__(self, "solver", MPCSolver(self.solver))
+        except ValueError:
+            names = ", ".join(repr(m.value) for m in MPCSolver)
+            raise InvalidInputError(
+                f"solver must be one of {names}, got {short(self.solver)}"
+            ) from None
         for f in fields(self):
-            if f.name not in ("horizon", "maxiter", "robot"):
+            if f.name not in ("horizon", "maxiter", "robot", "solver"):
                 object.__setattr__(self, f.name, finite(f.name, getattr(self, f.name)))
         for name in ("dt", "period", "obstacle_range", "eps", "ftol"):
             positive(name, getattr(self, name))
@@ -252,9 +295,15 @@ class MPCResult:
     predicted: NDArray[np.float64]
     """``(N + 1, 5)`` rollout of `commands` from the state."""
     iterations: int
-    """SLSQP iterations (``nit``); 0 if the solver raised."""
+    """SLSQP iterations (SciPy's ``nit``; the core's SLSQP reports its evaluations); 0 if
+    the solver raised."""
     status: int
-    """SLSQP exit mode (0 = converged); -1 if the solver raised."""
+    """SLSQP exit mode: 0 converged, 9 iteration (evaluation) limit, SciPy's other modes
+    1-8 and the core's -1 failures, the core's 20 rounding limited the progress near a
+    minimum (NLopt's ``ROUNDOFF_LIMITED``); -1 also if the solver raised. SciPy's point is
+    accepted on 0 only, the core's on 0, 9 and 20 (NLopt's SLSQP can idle in its line
+    search at a minimum until the limit), in both cases only when it passes the cost and
+    feasibility checks."""
     message: str
     """SLSQP's message; on fallback prefixed with the reason."""
     cost_before: float
@@ -431,14 +480,24 @@ class MPCProblem:
         self._vfree = v0 * h.decay_v
         self._wfree = w0 * h.decay_w
         self._thfree = th0 + w0 * h.theta_w
-        if n <= SCALAR_MAX_HORIZON:
-            self.cost_grad = self._scalar_evaluator()
-        else:
-            self.cost_grad = self.cost_grad_vector
+        walls_arr = np.array(self.walls, dtype=np.float64).reshape(-1, 3)
+        self._core = _core.MpcCost(
+            (c.dt, h.a, h.b, c.eps, rr, c.obstacle_range),
+            tuple(getattr(c, w) for w in _WEIGHTS),
+            np.ascontiguousarray(state, dtype=np.float64),
+            np.ascontiguousarray(self.reference),
+            previous,
+            (v_dwa, omega_dwa),
+            self.circles,
+            np.ascontiguousarray(d.reshape(-1, 5)),
+            walls_arr,
+            None if self.shapes is None else self.shapes._inner,
+        )
+        self.cost_grad = self._core.cost_grad
 
     cost_grad: Callable[[NDArray[np.float64]], tuple[float, NDArray[np.float64]]]
-    """``(cost, gradient)`` at ``z``: the evaluator SLSQP uses (plain floats for N <= 16,
-    else :meth:`cost_grad_vector`)."""
+    """``(cost, gradient)`` at ``z``: the core's evaluator (``trinav._core.MpcCost``), the
+    one both solvers use; :meth:`cost_grad_vector` is its NumPy twin."""
 
     # --- public helpers -------------------------------------------------------------------
 
@@ -605,7 +664,8 @@ class MPCProblem:
         return total, gx, gy
 
     def cost_grad_vector(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        """Vectorised NumPy ``(cost, gradient)`` (the evaluator for horizons above 16)."""
+        """Vectorised NumPy ``(cost, gradient)``: the independent twin of the core's
+        :attr:`cost_grad` (the same model and cost, other float operations)."""
         c, h = self.config, self._h
         n = self.horizon
         v, w, th, x, y, cs, sn, vsd, vcd = self._predict(z)
@@ -640,137 +700,6 @@ class MPCProblem:
         gw[:-1] -= sdw[1:]
         return cost, np.concatenate([gv, gw])
 
-    def _scalar_evaluator(self) -> Callable[[NDArray[np.float64]], tuple[float, NDArray]]:
-        """Plain-float ``(cost, gradient)``: the same model, cost and forward-mode
-        sensitivities as :meth:`cost_grad_vector`, written as loops over the few steps."""
-        c = self.config
-        n = self.horizon
-        rng = range(n)
-        dt, a, b = c.dt, self._h.a, self._h.b
-        ma, mb = 1.0 - a, 1.0 - b
-        x0, y0, th0, v0, w0 = self.state.tolist()
-        ref = [tuple(r) for r in self.reference.tolist()]
-        eps, e2 = c.eps, c.eps * c.eps
-        wpos, whead, wobs = c.w_pos, c.w_head, c.w_obs
-        wdv, wdw, wv, ww = c.w_dv, c.w_dw, c.w_v, c.w_w
-        vprev, wprev = self.previous
-        vd, wd = self.v_dwa, self.omega_dwa
-        inv = 1.0 / c.obstacle_range
-        circ = [(cx, cy, r + c.robot_radius) for cx, cy, r in self.circles.tolist()]
-        # Per step the circles and the disks where they are at that predicted state's time.
-        disk_r = [r + c.robot_radius for r in self.disk_radii.tolist()]
-        steps_circ = [
-            circ + [(cx, cy, r) for (cx, cy), r in zip(at, disk_r)]
-            for at in self.disk_centres.tolist()
-        ]
-        walls = [(axis == 0, sign, off, 2.0 * wobs * inv * sign) for axis, sign, off in self.walls]
-        sqrt, cos, sin, array = math.sqrt, math.cos, math.sin, np.array
-        zeros = [0.0] * n
-        shapes, scap, srad = self.shapes, self._shape_cap, c.robot_radius
-        sgain = 2.0 * wobs * inv
-        query = shapes._nearest_of if shapes is not None else None
-
-        def shape_terms(vc: list[float], wc: list[float]) -> tuple[list[float], list]:
-            """Distances to the nearest shape and their gradients at the predicted
-            positions, found by the same float operations as in the main loop."""
-            x, y, th, v, w = x0, y0, th0, v0, w0
-            pts = []
-            for k in rng:
-                v += (vc[k] - v) * a
-                w += (wc[k] - w) * b
-                x += v * cos(th) * dt
-                y += v * sin(th) * dt
-                th += w * dt
-                pts.append((x, y))
-            d, g = query(array(pts), SHAPE_KINDS, scap)  # type: ignore[misc]
-            return d.tolist(), g.tolist()
-
-        def cost_grad(z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-            zl = z.tolist()
-            vc, wc = zl[:n], zl[n:]
-            if shapes is not None:
-                sd, sg = shape_terms(vc, wc)
-            gv, gw = zeros[:], zeros[:]
-            dvv, dww, dthw = zeros[:], zeros[:], zeros[:]
-            dxv, dxw, dyv, dyw = zeros[:], zeros[:], zeros[:], zeros[:]
-            x, y, th, v, w = x0, y0, th0, v0, w0
-            cost = 0.0
-            for k in rng:
-                v += (vc[k] - v) * a
-                w += (wc[k] - w) * b
-                for j in range(k):
-                    dvv[j] *= ma
-                    dww[j] *= mb
-                dvv[k] = a
-                dww[k] = b
-                co, si = cos(th), sin(th)
-                vcd, vsd, cdt, sdt = v * co * dt, v * si * dt, dt * co, dt * si
-                x += vcd
-                y += vsd
-                for j in range(k + 1):  # th is still the pre-step heading theta_k here
-                    dxv[j] += cdt * dvv[j]
-                    dyv[j] += sdt * dvv[j]
-                    dxw[j] -= vsd * dthw[j]
-                    dyw[j] += vcd * dthw[j]
-                th += w * dt
-                for j in range(k + 1):
-                    dthw[j] += dt * dww[j]
-                xr, yr, thr = ref[k]
-                ex, ey = x - xr, y - yr
-                nrm = sqrt(ex * ex + ey * ey + e2)
-                cost += wpos * (nrm - eps)
-                gx, gy = wpos * ex / nrm, wpos * ey / nrm
-                eth = th - thr
-                if not -PI < eth <= PI:
-                    eth = PI - (PI - eth) % TAU
-                hn = sqrt(eth * eth + e2)
-                cost += whead * (hn - eps)
-                gth = whead * eth / hn
-                for cx, cy, rr in steps_circ[k]:
-                    dx, dy = x - cx, y - cy
-                    dist = sqrt(dx * dx + dy * dy)
-                    pen = 1.0 - (dist - rr) * inv
-                    if pen > 0.0:
-                        cost += wobs * pen * pen
-                        if dist > 0.0:
-                            g = -2.0 * wobs * inv * pen / dist
-                            gx += g * dx
-                            gy += g * dy
-                for is_x, sign, off, gain in walls:
-                    pen = 1.0 - (sign * (x if is_x else y) - off) * inv
-                    if pen > 0.0:
-                        cost += wobs * pen * pen
-                        if is_x:
-                            gx -= gain * pen
-                        else:
-                            gy -= gain * pen
-                if shapes is not None and sd[k] < scap:
-                    pen = 1.0 - (sd[k] - srad) * inv
-                    if pen > 0.0:
-                        cost += wobs * pen * pen
-                        sgx, sgy = sg[k]
-                        gx -= sgain * pen * sgx
-                        gy -= sgain * pen * sgy
-                for j in range(k + 1):
-                    gv[j] += gx * dxv[j] + gy * dyv[j]
-                    gw[j] += gx * dxw[j] + gy * dyw[j] + gth * dthw[j]
-            pv, pw = vprev, wprev
-            for k in rng:
-                uv, uw = vc[k], wc[k]
-                dv, dw = uv - pv, uw - pw
-                ev, ew = uv - vd, uw - wd
-                cost += wdv * dv * dv + wdw * dw * dw + wv * ev * ev + ww * ew * ew
-                sdv, sdw = 2.0 * wdv * dv, 2.0 * wdw * dw
-                gv[k] += sdv + 2.0 * wv * ev
-                gw[k] += sdw + 2.0 * ww * ew
-                if k:
-                    gv[k - 1] -= sdv
-                    gw[k - 1] -= sdw
-                pv, pw = uv, uw
-            return cost, array(gv + gw)
-
-        return cost_grad
-
 
 def _wrap_vec(a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Wrap to (-pi, pi] with the reference formula (identity inside)."""
@@ -789,13 +718,13 @@ class MPCController:
     """
 
     def __init__(self, config: MPCConfig | None = None, *, robot: Robot | None = None):
-        if minimize is None:
-            raise ImportError("tn.MPCController needs SciPy: pip install scipy")
         config = config if config is not None else MPCConfig()
         if not isinstance(config, MPCConfig):
             raise InvalidInputError(f"config must be an MPCConfig, got {type(config).__name__}")
         if robot is not None and not isinstance(robot, Robot):
             raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
+        if config.solver is MPCSolver.SCIPY and minimize is None:
+            raise ImportError('MPCConfig(solver="scipy") needs SciPy: pip install scipy')
         self.robot = robot or config.robot or Robot()
         # The config the problem reads, with the robot it serves.
         self.config = replace(config, robot=self.robot)
@@ -935,19 +864,29 @@ class MPCController:
             clamped = _clamp(p, z_dwa)
             if clamped is not None:
                 start, kind = clamped, "dwa_clamped"
-        fun_y, constraint, to_z = p.scaled(start)
         try:
-            res = minimize(
-                fun_y,
-                np.zeros(len(start)),
-                jac=True,
-                method="SLSQP",
-                constraints=(constraint,),
-                options=self._options,
-            )
-            z = to_z(np.asarray(res.x, dtype=np.float64))
-            nit, status, message = int(res.nit), int(res.status), str(res.message)
-            nfev, ok = int(res.nfev), bool(res.success)
+            if self.config.solver is MPCSolver.CORE:
+                c = self.config
+                z, _, status, nfev = p._core.solve(
+                    A, bvec, start, p._h.L, c.ftol, CORE_EVALUATIONS_PER_ITERATION * c.maxiter
+                )
+                nit, ok = nfev, status in _CORE_ACCEPTED
+                message = _CORE_MESSAGES[status]
+            else:
+                fun_y, constraint, to_z = p.scaled(start)
+                res = minimize(
+                    fun_y,
+                    np.zeros(len(start)),
+                    jac=True,
+                    method="SLSQP",
+                    constraints=(constraint,),
+                    options=self._options,
+                )
+                z = to_z(np.asarray(res.x, dtype=np.float64))
+                nit, status, message = int(res.nit), int(res.status), str(res.message)
+                nfev, ok = int(res.nfev), bool(res.success)
+        except KeyboardInterrupt:
+            raise
         except Exception as exc:  # the controller must answer: fall back and say why
             z = np.full_like(z_dwa, np.nan)
             nit, status, message, nfev, ok = 0, -1, f"{type(exc).__name__}: {exc}", 0, False

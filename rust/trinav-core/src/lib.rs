@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod grid;
 pub mod kinematics;
 pub mod limits;
+pub mod mpc;
 pub mod search;
 pub mod sensing;
 pub mod simplify;

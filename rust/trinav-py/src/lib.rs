@@ -13,6 +13,7 @@ mod errors;
 mod geometry;
 mod grid;
 mod kinematics;
+mod mpc;
 mod sensing;
 mod signals;
 mod simplify;
@@ -26,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<grid::PyOccupancyGrid>()?;
     m.add_class::<kinematics::PyUnicycleModel>()?;
     m.add_class::<dwa::PyDwaPlanner>()?;
+    m.add_class::<mpc::PyMpcCost>()?;
     m.add_class::<costmap::PyCostmap>()?;
     m.add("MAX_CELLS", trinav_core::grid::MAX_CELLS)?;
     m.add_function(wrap_pyfunction!(astar::astar, m)?)?;

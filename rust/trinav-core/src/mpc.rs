@@ -1,0 +1,595 @@
+//! The MPC refinement's cost, its exact gradient, and its SLSQP solve.
+//!
+//! The problem is the one `trinav.control.mpc` documents (its module docs are the
+//! reference for every term): commands `z = (v_0 .. v_{N-1}, omega_0 .. omega_{N-1})`, each
+//! held for `dt` through the unicycle with first-order velocity lags, a smooth tracking
+//! cost to the DWA rollout, a hinge-squared clearance penalty, smoothness and stay-near-DWA
+//! terms, and linear bounds and rate limits `A z + b >= 0`.
+//!
+//! [`MpcCost::cost_grad`] evaluates the cost and its gradient by forward-mode sensitivities,
+//! `O(N^2 + N m)` for `m` circles and disks. [`solve`] minimises it with SLSQP (Kraft's
+//! algorithm, from the `slsqp` crate) in the scaled variable `y`, `z = start + L y`, with
+//! every evaluation in Rust: no interpreter call per iteration.
+
+use crate::cancel::Cancel;
+use crate::dwa::MovingDisk;
+use crate::error::{Error, Result};
+use crate::geometry::{Kinds, ShapeKind, World};
+use nalgebra::Point2;
+use std::cell::Cell;
+use std::f64::consts::{PI, TAU};
+
+/// Largest horizon [`MpcCost::new`] takes (the Python config's limit).
+pub const MAX_HORIZON: usize = 50;
+/// Most circles plus disks one cost takes.
+pub const MAX_OBSTACLES: usize = 1 << 16;
+/// Most evaluations one [`solve`] may be given.
+pub const MAX_EVALUATIONS: usize = 100_000;
+
+/// The kinds of the shape term: polygons, boxes and wall segments (the circles and the
+/// bounds have their own terms).
+pub const SHAPE_KINDS: Kinds = Kinds::of(&[ShapeKind::Polygon, ShapeKind::Box, ShapeKind::Wall]);
+
+/// The weights of the cost terms (units as in the Python config).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcWeights {
+    pub pos: f64,
+    pub head: f64,
+    pub obs: f64,
+    pub dv: f64,
+    pub dw: f64,
+    pub v: f64,
+    pub w: f64,
+}
+
+/// One wall of the world's bounds: the robot disk's clearance from it is
+/// `sign * p[axis] - offset` (m; axis 0 = x, 1 = y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundWall {
+    pub axis: usize,
+    pub sign: f64,
+    pub offset: f64,
+}
+
+/// Everything one MPC cost reads, validated by [`MpcCost::new`].
+#[derive(Debug, Clone)]
+pub struct MpcCost {
+    dt: f64,
+    /// `dt / tau_v` and `dt / tau_omega`, in (0, 2).
+    a: f64,
+    b: f64,
+    eps: f64,
+    weights: MpcWeights,
+    robot_radius: f64,
+    obstacle_range: f64,
+    state: [f64; 5],
+    reference: Vec<[f64; 3]>,
+    previous: [f64; 2],
+    dwa: [f64; 2],
+    circles: Vec<[f64; 3]>,
+    disks: Vec<MovingDisk>,
+    walls: Vec<BoundWall>,
+}
+
+/// The scalar parameters of a cost: step, lags as fractions per step, smoothing, radius,
+/// obstacle range (s, 1, 1, m, m, m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcParams {
+    pub dt: f64,
+    pub a: f64,
+    pub b: f64,
+    pub eps: f64,
+    pub robot_radius: f64,
+    pub obstacle_range: f64,
+}
+
+fn bad(what: &str, value: impl std::fmt::Display) -> Error {
+    Error::InvalidInput(format!("MPC {what} must be finite, got {value}"))
+}
+
+impl MpcCost {
+    /// A cost over `reference.len()` steps (the horizon N, 1..=[`MAX_HORIZON`]):
+    /// `reference[k]` the `(x, y, theta)` the state after command `k` tracks, `state` the
+    /// start `(x, y, theta, v, omega)`, `previous` the last applied command, `dwa` the DWA
+    /// command, `circles` `(x, y, r)` fixed, `disks` moving (each counted where it is at the
+    /// time `(k + 1) dt` of the state it is measured against), `walls` the bounds' walls
+    /// kept. The shape term (the nearest polygon, box or wall segment) is the World's handed
+    /// to [`MpcCost::cost_grad`], when one is.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a horizon out of range, too many obstacles, a value that
+    /// is not finite, `dt`, `eps` or `obstacle_range` not positive, `a` or `b` outside
+    /// `(0, 2)`, a negative weight or radius, or a wall axis other than 0 or 1.
+    ///
+    /// ```
+    /// use trinav_core::mpc::{MpcCost, MpcParams, MpcWeights};
+    /// let p = MpcParams { dt: 0.1, a: 0.5, b: 0.5, eps: 0.01, robot_radius: 0.2, obstacle_range: 0.45 };
+    /// let w = MpcWeights { pos: 1.0, head: 0.3, obs: 0.5, dv: 4.0, dw: 0.4, v: 0.5, w: 0.05 };
+    /// let cost = MpcCost::new(p, w, [0.0; 5], vec![[0.0, 0.0, 0.0]], [0.0; 2], [0.0; 2],
+    ///     vec![], vec![], vec![]).unwrap();
+    /// assert_eq!(cost.horizon(), 1);
+    /// ```
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        params: MpcParams,
+        weights: MpcWeights,
+        state: [f64; 5],
+        reference: Vec<[f64; 3]>,
+        previous: [f64; 2],
+        dwa: [f64; 2],
+        circles: Vec<[f64; 3]>,
+        disks: Vec<MovingDisk>,
+        walls: Vec<BoundWall>,
+    ) -> Result<Self> {
+        let n = reference.len();
+        if !(1..=MAX_HORIZON).contains(&n) {
+            return Err(Error::InvalidInput(format!(
+                "MPC horizon must be in 1..={MAX_HORIZON}, got {n}"
+            )));
+        }
+        if circles.len() + disks.len() > MAX_OBSTACLES {
+            return Err(Error::InvalidInput(format!(
+                "MPC takes at most {MAX_OBSTACLES} circles and disks, got {}",
+                circles.len() + disks.len()
+            )));
+        }
+        let MpcParams {
+            dt,
+            a,
+            b,
+            eps,
+            robot_radius,
+            obstacle_range,
+        } = params;
+        for (what, v) in [("dt", dt), ("eps", eps), ("obstacle_range", obstacle_range)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::InvalidInput(format!(
+                    "MPC {what} must be finite and > 0, got {v}"
+                )));
+            }
+        }
+        for (what, v) in [("a", a), ("b", b)] {
+            // dt / tau below 2: the explicit lag update is stable (the kinematic model's rule).
+            if !(v > 0.0 && v < 2.0) {
+                return Err(Error::InvalidInput(format!(
+                    "MPC lag fraction {what} = dt / tau must be in (0, 2), got {v}"
+                )));
+            }
+        }
+        if !(robot_radius.is_finite() && robot_radius >= 0.0) {
+            return Err(Error::InvalidInput(format!(
+                "MPC robot_radius must be finite and >= 0, got {robot_radius}"
+            )));
+        }
+        let MpcWeights {
+            pos,
+            head,
+            obs,
+            dv,
+            dw,
+            v,
+            w,
+        } = weights;
+        for (what, x) in [
+            ("w_pos", pos),
+            ("w_head", head),
+            ("w_obs", obs),
+            ("w_dv", dv),
+            ("w_dw", dw),
+            ("w_v", v),
+            ("w_w", w),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(Error::InvalidInput(format!(
+                    "MPC weight {what} must be finite and >= 0, got {x}"
+                )));
+            }
+        }
+        if let Some(x) = state.iter().chain(&previous).chain(&dwa).find(|x| !x.is_finite()) {
+            return Err(bad("state, previous and DWA commands", x));
+        }
+        if let Some(x) = reference.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(bad("reference", x));
+        }
+        if let Some(c) = circles
+            .iter()
+            .find(|c| !c.iter().all(|x| x.is_finite()) || c[2] < 0.0)
+        {
+            return Err(Error::InvalidInput(format!(
+                "MPC circle {c:?} must be finite with r >= 0"
+            )));
+        }
+        if let Some(d) = disks
+            .iter()
+            .find(|d| ![d.x, d.y, d.r, d.vx, d.vy].iter().all(|x| x.is_finite()) || d.r < 0.0)
+        {
+            return Err(Error::InvalidInput(format!(
+                "MPC disk {d:?} must be finite with r >= 0"
+            )));
+        }
+        if let Some(wall) = walls
+            .iter()
+            .find(|w| w.axis > 1 || !w.sign.is_finite() || !w.offset.is_finite())
+        {
+            return Err(Error::InvalidInput(format!(
+                "MPC bound wall {wall:?} is not valid"
+            )));
+        }
+        Ok(Self {
+            dt,
+            a,
+            b,
+            eps,
+            weights,
+            robot_radius,
+            obstacle_range,
+            state,
+            reference,
+            previous,
+            dwa,
+            circles,
+            disks,
+            walls,
+        })
+    }
+
+    /// The horizon N.
+    pub fn horizon(&self) -> usize {
+        self.reference.len()
+    }
+
+    /// The cost at `z` (`2N` values), with its gradient written to `grad` (`2N`). `world`,
+    /// when given, makes the shape term (its nearest polygon, box or wall segment; its
+    /// circles and bounds are not read: they are the cost's own circles and walls).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when `z` or `grad` is not `2N` long.
+    pub fn cost_grad(&self, world: Option<&World>, z: &[f64], grad: &mut [f64]) -> Result<f64> {
+        let n = self.horizon();
+        if z.len() != 2 * n || grad.len() != 2 * n {
+            return Err(Error::InvalidInput(format!(
+                "MPC z and gradient must have 2N = {} values, got {} and {}",
+                2 * n,
+                z.len(),
+                grad.len()
+            )));
+        }
+        Ok(self.eval(world, z, grad))
+    }
+
+    /// The body of [`MpcCost::cost_grad`] for checked sizes. The float operations follow
+    /// the plain-float evaluator of the Python module step by step.
+    fn eval(&self, world: Option<&World>, z: &[f64], grad: &mut [f64]) -> f64 {
+        let n = self.horizon();
+        let (vc, wc) = z.split_at(n);
+        let (gv, gw) = grad.split_at_mut(n);
+        gv.fill(0.0);
+        gw.fill(0.0);
+        let (dt, a, b) = (self.dt, self.a, self.b);
+        let (ma, mb) = (1.0 - a, 1.0 - b);
+        let [x0, y0, th0, v0, w0] = self.state;
+        let (eps, e2) = (self.eps, self.eps * self.eps);
+        let MpcWeights {
+            pos: wpos,
+            head: whead,
+            obs: wobs,
+            dv: wdv,
+            dw: wdw,
+            v: wv,
+            w: ww,
+        } = self.weights;
+        let inv = 1.0 / self.obstacle_range;
+        let rad = self.robot_radius;
+        let scap = rad + self.obstacle_range;
+        let sgain = 2.0 * wobs * inv;
+        // Forward sensitivities, O(N) each: dv_k/dv_j, domega_k/domega_j, dtheta/domega_j,
+        // and of x and y to v_j and omega_j.
+        let mut buf = [0.0f64; 7 * MAX_HORIZON];
+        let (dvv, rest) = buf.split_at_mut(MAX_HORIZON);
+        let (dww, rest) = rest.split_at_mut(MAX_HORIZON);
+        let (dthw, rest) = rest.split_at_mut(MAX_HORIZON);
+        let (dxv, rest) = rest.split_at_mut(MAX_HORIZON);
+        let (dxw, rest) = rest.split_at_mut(MAX_HORIZON);
+        let (dyv, dyw) = rest.split_at_mut(MAX_HORIZON);
+        let (mut x, mut y, mut th, mut v, mut w) = (x0, y0, th0, v0, w0);
+        let mut cost = 0.0;
+        for k in 0..n {
+            v += (vc[k] - v) * a;
+            w += (wc[k] - w) * b;
+            for j in 0..k {
+                dvv[j] *= ma;
+                dww[j] *= mb;
+            }
+            dvv[k] = a;
+            dww[k] = b;
+            let (co, si) = (th.cos(), th.sin());
+            let (vcd, vsd, cdt, sdt) = (v * co * dt, v * si * dt, dt * co, dt * si);
+            x += vcd;
+            y += vsd;
+            for j in 0..=k {
+                // th is still the pre-step heading theta_k here
+                dxv[j] += cdt * dvv[j];
+                dyv[j] += sdt * dvv[j];
+                dxw[j] -= vsd * dthw[j];
+                dyw[j] += vcd * dthw[j];
+            }
+            th += w * dt;
+            for j in 0..=k {
+                dthw[j] += dt * dww[j];
+            }
+            let [xr, yr, thr] = self.reference[k];
+            let (ex, ey) = (x - xr, y - yr);
+            let nrm = (ex * ex + ey * ey + e2).sqrt();
+            cost += wpos * (nrm - eps);
+            let (mut gx, mut gy) = (wpos * ex / nrm, wpos * ey / nrm);
+            let mut eth = th - thr;
+            if !(-PI < eth && eth <= PI) {
+                eth = PI - (PI - eth).rem_euclid(TAU);
+            }
+            let hn = (eth * eth + e2).sqrt();
+            cost += whead * (hn - eps);
+            let gth = whead * eth / hn;
+            let t = (k + 1) as f64 * dt;
+            let circles = self.circles.iter().map(|&[cx, cy, r]| (cx, cy, r));
+            let disks = self.disks.iter().map(|d| (d.x + d.vx * t, d.y + d.vy * t, d.r));
+            for (cx, cy, r) in circles.chain(disks) {
+                let rr = r + rad;
+                let (dx, dy) = (x - cx, y - cy);
+                let dist = (dx * dx + dy * dy).sqrt();
+                let pen = 1.0 - (dist - rr) * inv;
+                if pen > 0.0 {
+                    cost += wobs * pen * pen;
+                    if dist > 0.0 {
+                        let g = -2.0 * wobs * inv * pen / dist;
+                        gx += g * dx;
+                        gy += g * dy;
+                    }
+                }
+            }
+            for wall in &self.walls {
+                let gain = 2.0 * wobs * inv * wall.sign;
+                let p = if wall.axis == 0 { x } else { y };
+                let pen = 1.0 - (wall.sign * p - wall.offset) * inv;
+                if pen > 0.0 {
+                    cost += wobs * pen * pen;
+                    if wall.axis == 0 {
+                        gx -= gain * pen;
+                    } else {
+                        gy -= gain * pen;
+                    }
+                }
+            }
+            if let Some(world) = world {
+                let (d, g, _) = world.nearest_of(Point2::new(x, y), SHAPE_KINDS, scap);
+                if d < scap {
+                    let pen = 1.0 - (d - rad) * inv;
+                    if pen > 0.0 {
+                        cost += wobs * pen * pen;
+                        gx -= sgain * pen * g.x;
+                        gy -= sgain * pen * g.y;
+                    }
+                }
+            }
+            for j in 0..=k {
+                gv[j] += gx * dxv[j] + gy * dyv[j];
+                gw[j] += gx * dxw[j] + gy * dyw[j] + gth * dthw[j];
+            }
+        }
+        let [vd, wd] = self.dwa;
+        let [mut pv, mut pw] = self.previous;
+        for k in 0..n {
+            let (uv, uw) = (vc[k], wc[k]);
+            let (dv, dw) = (uv - pv, uw - pw);
+            let (ev, ew) = (uv - vd, uw - wd);
+            cost += wdv * dv * dv + wdw * dw * dw + wv * ev * ev + ww * ew * ew;
+            let (sdv, sdw) = (2.0 * wdv * dv, 2.0 * wdw * dw);
+            gv[k] += sdv + 2.0 * wv * ev;
+            gw[k] += sdw + 2.0 * ww * ew;
+            if k > 0 {
+                gv[k - 1] -= sdv;
+                gw[k - 1] -= sdw;
+            }
+            pv = uv;
+            pw = uw;
+        }
+        cost
+    }
+}
+
+/// Linear inequalities `a z + b >= 0`: `a` row-major `(m, 2N)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linear {
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+}
+
+/// How a [`solve`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveStatus {
+    /// Converged: the cost changed by less than the tolerance, or the step vanished.
+    Converged,
+    /// The evaluation limit was reached.
+    EvaluationLimit,
+    /// Rounding stopped the progress (NLopt's `ROUNDOFF_LIMITED`): near a minimum the line
+    /// search can no longer tell costs apart. The point is the best SLSQP found.
+    RoundoffLimited,
+    /// SLSQP failed (an inconsistent linearisation, a singular step, rounding).
+    Failed,
+}
+
+/// The outcome of a [`solve`]: the final `z`, its cost, the status and the number of cost
+/// evaluations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    pub z: Vec<f64>,
+    pub cost: f64,
+    pub status: SolveStatus,
+    pub evaluations: usize,
+}
+
+/// Minimises `cost` subject to `linear` (`a z + b >= 0`) by SLSQP, in the scaled variable
+/// `y` with `z = start + L y` (`l` row-major `(2N, 2N)`; the identity for no scaling), from
+/// `y = 0`. Stops when the cost changes by less than `ftol` (absolute) or after
+/// `max_evaluations` evaluations. `cancel` is asked between evaluations, about once per
+/// million obstacle distances.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for sizes that do not match the cost's horizon, values that are
+/// not finite, `ftol` not positive, or `max_evaluations` outside `1..=`[`MAX_EVALUATIONS`];
+/// [`Error::Interrupted`] when `cancel` said so.
+///
+/// ```
+/// use trinav_core::cancel::Never;
+/// use trinav_core::mpc::{solve, Linear, MpcCost, MpcParams, MpcWeights, SolveStatus};
+/// let p = MpcParams { dt: 0.1, a: 0.5, b: 0.5, eps: 0.01, robot_radius: 0.2, obstacle_range: 0.45 };
+/// let w = MpcWeights { pos: 1.0, head: 0.3, obs: 0.5, dv: 4.0, dw: 0.4, v: 0.5, w: 0.05 };
+/// // Track a point 0.05 m ahead from rest; the DWA says (0.5, 0).
+/// let cost = MpcCost::new(p, w, [0.0; 5], vec![[0.05, 0.0, 0.0]], [0.0; 2], [0.5, 0.0],
+///     vec![], vec![], vec![]).unwrap();
+/// // 0 <= v <= 1, |omega| <= 1
+/// let linear = Linear { a: vec![1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, -1.0], b: vec![0.0, 1.0, 1.0, 1.0] };
+/// let identity = [1.0, 0.0, 0.0, 1.0];
+/// let s = solve(&cost, None, &linear, &[0.5, 0.0], &identity, 1e-10, 100, &Never).unwrap();
+/// assert_eq!(s.status, SolveStatus::Converged);
+/// assert!((0.0..=1.0).contains(&s.z[0]));
+/// let mut g = [0.0; 2];
+/// assert!(s.cost <= cost.cost_grad(None, &[0.5, 0.0], &mut g).unwrap());
+/// ```
+#[allow(clippy::too_many_arguments)]
+pub fn solve(
+    cost: &MpcCost,
+    world: Option<&World>,
+    linear: &Linear,
+    start: &[f64],
+    l: &[f64],
+    ftol: f64,
+    max_evaluations: usize,
+    cancel: &dyn Cancel,
+) -> Result<Solution> {
+    let dim = 2 * cost.horizon();
+    let m = linear.b.len();
+    if start.len() != dim || l.len() != dim * dim || linear.a.len() != m * dim {
+        return Err(Error::InvalidInput(format!(
+            "MPC solve needs start (2N = {dim}), L ({dim} x {dim}) and A (m x {dim}) for m = {m} \
+             rows of b; got {}, {} and {}",
+            start.len(),
+            l.len(),
+            linear.a.len()
+        )));
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !(finite(start) && finite(l) && finite(&linear.a) && finite(&linear.b)) {
+        return Err(Error::InvalidInput("MPC solve inputs must be finite".into()));
+    }
+    if !(ftol.is_finite() && ftol > 0.0) {
+        return Err(Error::InvalidInput(format!(
+            "MPC ftol must be finite and > 0, got {ftol}"
+        )));
+    }
+    if !(1..=MAX_EVALUATIONS).contains(&max_evaluations) {
+        return Err(Error::InvalidInput(format!(
+            "MPC max_evaluations must be in 1..={MAX_EVALUATIONS}, got {max_evaluations}"
+        )));
+    }
+    // In y: A L y + (A start + b) >= 0; SLSQP (NLopt's convention) wants c(y) <= 0.
+    let mut al = vec![0.0; m * dim];
+    let mut by = linear.b.clone();
+    for i in 0..m {
+        let row = &linear.a[i * dim..(i + 1) * dim];
+        by[i] += row.iter().zip(start).map(|(p, q)| p * q).sum::<f64>();
+        for j in 0..dim {
+            al[i * dim + j] = (0..dim).map(|k| row[k] * l[k * dim + j]).sum();
+        }
+    }
+    let to_z = |y: &[f64], z: &mut [f64]| {
+        for (i, zi) in z.iter_mut().enumerate() {
+            *zi = start[i] + (0..dim).map(|k| l[i * dim + k] * y[k]).sum::<f64>();
+        }
+    };
+    let evaluations = Cell::new(0usize);
+    let work = cost.horizon() * (1 + cost.circles.len() + cost.disks.len());
+    let check_every = ((1usize << 20) / work).max(1);
+    let interrupted = Cell::new(false);
+    let objective = |y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| -> f64 {
+        let count = evaluations.get() + 1;
+        evaluations.set(count);
+        if interrupted.get() || (count.is_multiple_of(check_every) && cancel.cancelled()) {
+            // Every later evaluation returns at once; SLSQP ends within its limit.
+            interrupted.set(true);
+            if let Some(g) = grad {
+                g.fill(f64::NAN);
+            }
+            return f64::NAN;
+        }
+        let mut z = [0.0; 2 * MAX_HORIZON];
+        let mut gz = [0.0; 2 * MAX_HORIZON];
+        let (z, gz) = (&mut z[..dim], &mut gz[..dim]);
+        to_z(y, z);
+        let f = cost.eval(world, z, gz);
+        if let Some(g) = grad {
+            // L^T times the gradient in z
+            for (j, gj) in g.iter_mut().enumerate() {
+                *gj = (0..dim).map(|i| l[i * dim + j] * gz[i]).sum();
+            }
+        }
+        f
+    };
+    let rows: Vec<_> = (0..m)
+        .map(|i| {
+            let (row, off) = (&al[i * dim..(i + 1) * dim], by[i]);
+            move |y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| -> f64 {
+                if let Some(g) = grad {
+                    for (gj, r) in g.iter_mut().zip(row) {
+                        *gj = -r;
+                    }
+                }
+                -(off + row.iter().zip(y).map(|(r, q)| r * q).sum::<f64>())
+            }
+        })
+        .collect();
+    let cons: Vec<&dyn slsqp::Func<()>> = rows.iter().map(|r| r as &dyn slsqp::Func<()>).collect();
+    let bounds = vec![(f64::NEG_INFINITY, f64::INFINITY); dim];
+    let tols = slsqp::StopTols {
+        ftol_abs: ftol,
+        ftol_rel: ftol,
+        ..slsqp::StopTols::default()
+    };
+    let y0 = vec![0.0; dim];
+    let (status, y) = match slsqp::minimize(objective, &y0, &bounds, &cons, (), max_evaluations, Some(tols)) {
+        Ok((s, y, _)) => (
+            match s {
+                slsqp::SuccessStatus::MaxEvalReached | slsqp::SuccessStatus::MaxTimeReached => {
+                    SolveStatus::EvaluationLimit
+                }
+                _ => SolveStatus::Converged,
+            },
+            y,
+        ),
+        Err((slsqp::FailStatus::RoundoffLimited, y, _)) => (SolveStatus::RoundoffLimited, y),
+        Err((_, y, _)) => (SolveStatus::Failed, y),
+    };
+    if interrupted.get() {
+        return Err(Error::Interrupted);
+    }
+    let mut z = vec![0.0; dim];
+    if y.iter().all(|v| v.is_finite()) {
+        to_z(&y, &mut z);
+    } else {
+        z.fill(f64::NAN);
+    }
+    let mut g = vec![0.0; dim];
+    let c = if z.iter().all(|v| v.is_finite()) {
+        cost.eval(world, &z, &mut g)
+    } else {
+        f64::NAN
+    };
+    Ok(Solution {
+        z,
+        cost: c,
+        status,
+        evaluations: evaluations.get(),
+    })
+}
+
+#[cfg(test)]
+mod tests;
