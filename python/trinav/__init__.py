@@ -22,6 +22,7 @@ from .errors import (
     NoPathError,
     OccupiedCellError,
     OutOfGridError,
+    RunFileError,
     ScenarioError,
     TrinavError,
 )
@@ -49,6 +50,7 @@ from .sim.architecture import (
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
 from .sim.result import NavResult
+from .sim.runfile import load as load_result
 from .sim.scenario import Scenario
 
 
@@ -102,6 +104,8 @@ __all__ = [
     "Navigator",
     "NavConfig",
     "NavResult",
+    "load_result",
+    "RunFileError",
     "ARCHITECTURES",
     "compare",
     "MPCConfig",

@@ -43,3 +43,11 @@ class ScenarioError(InvalidInputError):
 
 
 __all__.append("ScenarioError")
+
+
+class RunFileError(InvalidInputError):
+    """A file that is not a saved run (:meth:`trinav.NavResult.save`) of the format version
+    this TriNav reads, or a damaged one; the message names the file and the problem."""
+
+
+__all__.append("RunFileError")

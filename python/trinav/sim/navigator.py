@@ -716,6 +716,8 @@ class Episode:
             replan_log=self.replan_log,
             paths=self.paths,
             tracks=self.track_log,
+            scenario=self.scenario,
+            config=self.cfg,
         )
         result.metrics = metrics.compute(result, self.scenario, self.robot)
         return result

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from os import PathLike
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,6 +14,10 @@ from ..robot import Robot
 from ..sensing.lidar import scan_points
 from ..sensing.tracking import Track
 from .architecture import ARCHITECTURES, Architecture, Outcome
+
+if TYPE_CHECKING:
+    from .navigator import NavConfig
+    from .scenario import Scenario
 
 __all__ = ["NavResult"]
 
@@ -71,6 +77,27 @@ class NavResult:
     """``(time, (n, 2))`` every global path the robot drove along, the first at time 0."""
     tracks: list[tuple[float, list[Track]]] = field(default_factory=list)
     """``(time, confirmed tracks)`` at every scan (with a sensor and a tracker)."""
+    scenario: Scenario | None = None
+    """The scenario that was driven (None when not known)."""
+    config: NavConfig | None = None
+    """The configuration it was driven with (None when not known)."""
+
+    def save(self, path: str | PathLike[str]) -> Path:
+        """Write the run to `path` as an NPZ file (:mod:`trinav.sim.runfile`: every log
+        array, the scenario, config, robot, metrics and the TriNav version, loaded back bit
+        for bit by :meth:`load` or ``trinav.load_result``); returns the path."""
+        from . import runfile
+
+        return runfile.save(self, path)
+
+    @classmethod
+    def load(cls, path: str | PathLike[str]) -> NavResult:
+        """A run saved by :meth:`save`; raises :class:`~trinav.sim.runfile.RunFileError`
+        naming the file and the problem for a damaged file or one of another format
+        version."""
+        from . import runfile
+
+        return runfile.load(path)
 
     def scan_points(self, k: int) -> NDArray[np.float64]:
         """World points ``(beams, 2)`` (m) of scan `k`'s returns (NaN rows for none)."""
