@@ -1,12 +1,13 @@
-"""The command line: ``trinav run``, ``plan``, ``compare`` and ``bench``.
+"""The command line: ``trinav run``, ``plan``, ``compare``, ``plot`` and ``bench``.
 
 ``trinav run [SCENARIO]`` drives a scenario (the reference scenario by default) with the
 robot of the scenario file, changed by any robot option given, prints the metrics and writes
 the report figure (PNG), the metrics and the run's settings (JSON) and, with ``--gif``, an
 animation into ``--out``. ``trinav plan [SCENARIO]`` only plans the global path.
-``trinav compare`` runs architectures over a suite of scenarios and writes a table, a JSON of
-every run and figures. ``trinav bench`` runs the speed comparison of the repository's
-``benches/``.
+``trinav compare`` runs architectures over a suite of scenarios (here, or on a Dask cluster)
+and writes a table, a JSON of every run and figures, and with ``--save-dir`` every run
+whole. ``trinav plot RESULT`` redraws the figures of a saved run. ``trinav bench`` runs the
+speed comparison of the repository's ``benches/``.
 """
 
 from __future__ import annotations
@@ -183,6 +184,8 @@ def _run(args: argparse.Namespace) -> int:
     from . import plot
 
     out = _out_folder(args.out)
+    if args.save is not None and not Path(args.save).resolve().parent.is_dir():
+        raise OSError(f"--save {args.save}: its folder does not exist")
     sc = _scenario(args.scenario, args.start, args.goal)
     robot = _robot(args, sc)
     settings: dict[str, Any] = {}
@@ -220,7 +223,7 @@ def _run(args: argparse.Namespace) -> int:
     plot.report(result, sc, written[0])
     if args.gif:
         written.append(out / f"{stem}.gif")
-        plot.animate(result, sc, written[-1], progress=not args.quiet)
+        plot.animate(result, sc, written[-1], progress=_progress(args))
     written.append(out / f"{stem}.json")
     record = {
         "scenario": sc.name,
@@ -233,16 +236,54 @@ def _run(args: argparse.Namespace) -> int:
     }
     written[-1].write_text(json.dumps(json_safe(record), indent=2))
     print(f"wrote to {out.resolve()}: " + ", ".join(p.name for p in written))
+    if args.save is not None:
+        print(f"saved the run to {result.save(args.save).resolve()}")
     if not result.success:
         print(f"trinav: run failed: {result.reason}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
 
 
+def _plot(args: argparse.Namespace) -> int:
+    """Redraw the figures of a saved run."""
+    from ..sim.runfile import RunFileError, load
+    from . import plot
+
+    out = _out_folder(args.out)
+    result = load(args.result)
+    if result.scenario is None:
+        raise RunFileError(f"{args.result}: the run carries no scenario to draw")
+    sc = result.scenario
+    stem = Path(args.result).stem
+    written = [out / f"{stem}.png"]
+    plot.report(result, sc, written[0])
+    if args.gif:
+        written.append(out / f"{stem}.gif")
+        plot.animate(result, sc, written[-1], progress=_progress(args))
+    print(f"trinav {__version__}: {sc.name}, architecture {result.architecture}: {result.reason}")
+    print(f"wrote to {out.resolve()}: " + ", ".join(p.name for p in written))
+    return EXIT_OK
+
+
+def _progress(args: argparse.Namespace) -> bool:
+    """A progress bar only for a person watching: stderr a terminal and no --quiet."""
+    return not args.quiet and sys.stderr.isatty()
+
+
 def _compare(args: argparse.Namespace) -> int:
-    from .compare import SweepInterrupted, compare
+    from .compare import Comparison, SweepInterrupted, compare
 
     out = _out_folder(args.out)  # before any run: a sweep may take hours
+    if args.from_runs is not None:
+        again = Comparison.from_runs(args.from_runs)
+        paths = again.save(out, figures=not args.no_figures)
+        print(again.table())
+        print(
+            f"{len(again.records)} saved runs re-analysed from {args.from_runs}; "
+            f"wrote {', '.join(str(p) for p in paths.values())}",
+            file=sys.stderr,
+        )
+        return EXIT_OK
     if args.scenarios:
         scs = [scenarios.load(f) for f in args.scenarios]
         what = f"{len(scs)} scenario files"
@@ -262,6 +303,11 @@ def _compare(args: argparse.Namespace) -> int:
     if args.movers is not None:
         overrides["movers"] = args.movers
     archs = tuple(args.architectures)
+    client = None
+    if args.dask is not None or args.scheduler_file is not None:
+        from .executors import dask_client
+
+        client = dask_client(args.dask, args.scheduler_file)
     print(
         f"trinav {__version__}: {what}: {len(scs)} scenarios x {len(archs)} architectures "
         f"({', '.join(archs)})",
@@ -273,7 +319,9 @@ def _compare(args: argparse.Namespace) -> int:
             archs,
             config=overrides,
             workers=args.workers,
-            progress=not args.quiet,
+            executor=None if client is None else client.get_executor(),
+            progress=_progress(args),
+            save_dir=args.save_dir,
         )
     except SweepInterrupted as stop:
         partial = stop.comparison
@@ -289,6 +337,9 @@ def _compare(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERRUPTED
+    finally:
+        if client is not None:
+            client.close()
     paths = result.save(out, figures=not args.no_figures)
     print(result.table())
     errors = sum(r["outcome"] == "error" for r in result.records)
@@ -413,9 +464,28 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="seed of the noise and slip")
     r.add_argument("--out", default=".", help="folder for the figure, JSON and GIF (default: .)")
     r.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
+    r.add_argument(
+        "--save",
+        metavar="PATH",
+        default=None,
+        help="also save the whole run (every log, the scenario and the config) to this NPZ "
+        "file, for trinav plot and tn.load_result",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     _robot_options(r)
     r.set_defaults(func=_run)
+
+    g = sub.add_parser(
+        "plot",
+        help="redraw the figures of a saved run (trinav run --save)",
+        epilog=EPILOG,
+        formatter_class=fmt,
+    )
+    g.add_argument("result", help="a saved run (.npz, from trinav run --save or result.save)")
+    g.add_argument("--out", default=".", help="folder for the figure and GIF (default: .)")
+    g.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.set_defaults(func=_plot)
 
     p = sub.add_parser(
         "plan", help="plan the global path of a scenario", epilog=EPILOG, formatter_class=fmt
@@ -487,6 +557,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
+    c.add_argument(
+        "--save-dir",
+        metavar="DIR",
+        default=None,
+        help="also keep every run whole, one NPZ file each (as trinav run --save), and the "
+        "records (runs.json, table.md) in DIR, for --from-runs",
+    )
+    c.add_argument(
+        "--from-runs",
+        metavar="DIR",
+        default=None,
+        help="run nothing: re-analyse the runs a sweep kept with --save-dir and write the "
+        "table, JSON and figures into --out",
+    )
+    engine = c.add_mutually_exclusive_group()
+    engine.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        default=None,
+        help="send the runs to the Dask cluster whose scheduler is at ADDRESS "
+        '(tcp://host:port; pip install "trinav[dask]")',
+    )
+    engine.add_argument(
+        "--scheduler-file",
+        metavar="FILE",
+        default=None,
+        help="send the runs to the Dask cluster of this scheduler file",
+    )
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(func=_compare)
 

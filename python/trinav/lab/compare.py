@@ -77,8 +77,11 @@ import json
 import math
 import numbers
 import os
+import re
 import signal
 import sys
+import tempfile
+import threading
 import time
 from collections import Counter, deque
 from collections.abc import Iterable, Mapping, Sequence
@@ -92,6 +95,7 @@ import numpy as np
 from .._validate import short
 from ..errors import InvalidInputError
 from ..sim import metrics as _metrics
+from ..sim import runfile
 from ..sim.architecture import Outcome
 from ..sim.navigator import NavConfig, Navigator
 from ..sim.result import NavResult
@@ -199,22 +203,32 @@ def run_one(
     architecture: str,
     config: NavConfig | None = None,
     trajectory_points: int = TRAJECTORY_POINTS,
+    keep: bool = False,
 ) -> Record:
     """Run one architecture on one scenario (given as :meth:`Scenario.to_dict`) and return
     its record: ``scenario``, ``kind``, ``architecture``, ``success``, ``collided``,
     ``reason``, ``outcome``, ``metrics`` (deterministic), ``timing`` (measured) and
     ``trajectory`` (at most `trajectory_points` ``[x, y]``, 1e-4 m). Never raises but
     KeyboardInterrupt: any other exception (SystemExit and a Rust PanicException included)
-    becomes a record with reason ``"error: <type>: <message>"``, plain strings that pickle."""
+    becomes a record with reason ``"error: <type>: <message>"``, plain strings that pickle.
+    With `keep`, the record also holds the whole run as ``run_file``: the bytes of its
+    saved-run file (:mod:`trinav.sim.runfile`, about 1 MB for a 20 s run with a lidar)."""
     name = "?"
     t0 = time.perf_counter()
     try:
         if isinstance(scenario, Mapping) and isinstance(scenario.get("name"), str):
             name = scenario["name"]
         sc = Scenario.from_dict(scenario)
-        cfg = replace(config if config is not None else NavConfig(), architecture=architecture)
+        base = config if config is not None else NavConfig()
+        # robot_radius=None: replace() would otherwise pass the config's robot_radius
+        # property on as the init-only short form, setting a default robot over the
+        # scenario's own.
+        cfg = replace(base, architecture=architecture, robot_radius=None)
         result = Navigator(cfg).run(sc)
-        return _record(name, architecture, result, time.perf_counter() - t0, trajectory_points)
+        rec = _record(name, architecture, result, time.perf_counter() - t0, trajectory_points)
+        if keep:
+            rec["run_file"] = runfile.to_bytes(result)
+        return rec
     except KeyboardInterrupt:  # Ctrl-C stops the sweep, not just this run
         raise
     except BaseException as exc:  # noqa: BLE001 - a failed run must not stop the sweep
@@ -319,6 +333,7 @@ def compare(
     executor: cf.Executor | None = None,
     progress: bool | TextIO = True,
     trajectory_points: int = TRAJECTORY_POINTS,
+    save_dir: PathArg | None = None,
 ) -> Comparison:
     """Run every architecture on every scenario; see the module docs.
 
@@ -328,6 +343,10 @@ def compare(
     ProcessPoolExecutor (None: the CPU count; 1: run in this process). `executor`: any
     :class:`concurrent.futures.Executor` to use instead (not shut down here). `progress`:
     True draws a tqdm progress bar on stderr, or give a text stream; False is silent.
+    `save_dir`: a folder to keep every run in, one saved-run file each (see
+    :func:`run_file_name`; written as the runs finish, by this process, whatever the
+    executor), and the records (``runs.json``, ``table.md``) at the end or on Ctrl-C;
+    :meth:`Comparison.from_runs` re-analyses them without running anything.
 
     Raises :class:`SweepInterrupted` (a KeyboardInterrupt holding the partial comparison)
     on Ctrl-C.
@@ -349,6 +368,7 @@ def compare(
         isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1
     ):
         raise InvalidInputError(f"workers must be an integer >= 1, got {short(workers)}")
+    keep_dir = None if save_dir is None else _save_folder(save_dir)
     dicts = [s.to_dict() for s in scs]
     names = [d["name"] for d in dicts]
     tasks = [(i, j) for i in range(len(dicts)) for j in range(len(archs))]
@@ -362,21 +382,25 @@ def compare(
     def done(key: tuple[int, int], rec: Record) -> None:
         i, j = key
         rec["scenario"], rec["architecture"] = names[i], archs[j]  # trust the task list
+        data = rec.pop("run_file", None)
+        if keep_dir is not None and isinstance(data, bytes):
+            _write_run(keep_dir / run_file_name(i, names[i], archs[j]), data)
         results[key] = rec
         bar.update(rec)
 
-    sweep = _Sweep(dicts, names, archs, base, trajectory_points, done)
+    keep = keep_dir is not None
+    sweep = _Sweep(dicts, names, archs, base, trajectory_points, done, keep)
     interrupted = False
     mode = "in-process" if executor is None and n_workers == 1 else f"{pool_size} processes"
     try:
         if executor is None and n_workers == 1:
             for key in tasks:
-                done(key, run_one(dicts[key[0]], archs[key[1]], base, trajectory_points))
+                done(key, run_one(dicts[key[0]], archs[key[1]], base, trajectory_points, keep))
         elif executor is None:
             _pool_sweep(sweep, pool_size, tasks)
         else:
             mode = type(executor).__name__
-            lost = _drain(executor, tasks, dicts, names, archs, base, trajectory_points, done)
+            lost = _drain(executor, tasks, sweep)
             if lost:  # rerun on the default pool, under its rules
                 _pool_sweep(sweep, min(pool_size, len(lost)), lost)
     except KeyboardInterrupt:
@@ -392,6 +416,12 @@ def compare(
         mode=mode,
         planned=len(tasks),
     )
+    if keep_dir is not None:
+        previous = _ignore_sigint()  # let the records be written
+        try:
+            result.save(keep_dir, figures=False)
+        finally:
+            _restore_sigint(previous)
     if interrupted:
         raise SweepInterrupted(result)
     return result
@@ -430,10 +460,12 @@ class _Sweep:
     base: NavConfig
     points: int
     done: Callable[[Key, Record], None]
+    keep: bool = False
 
     def submit(self, executor: cf.Executor, key: Key) -> cf.Future[Record]:
         i, j = key
-        return executor.submit(run_one, self.dicts[i], self.archs[j], self.base, self.points)
+        d, arch = self.dicts[i], self.archs[j]
+        return executor.submit(run_one, d, arch, self.base, self.points, self.keep)
 
     def error(self, key: Key, exc: BaseException, note: str = "") -> None:
         self.done(key, error_record(self.names[key[0]], self.archs[key[1]], exc, note))
@@ -451,20 +483,10 @@ class _Sweep:
             self.error(key, TypeError(f"the task returned {type(rec).__name__}, not a record"))
 
 
-def _drain(
-    executor: cf.Executor,
-    tasks: list[Key],
-    dicts: list[dict[str, Any]],
-    names: list[str],
-    archs: tuple[str, ...],
-    base: NavConfig,
-    points: int,
-    done: Callable[[Key, Record], None],
-) -> list[Key]:
+def _drain(executor: cf.Executor, tasks: list[Key], sweep: _Sweep) -> list[Key]:
     """Run `tasks` on a given executor, all submitted at once; returns the runs lost to a
     broken executor (a dead worker), for a retry. On KeyboardInterrupt the runs not yet
     started are cancelled (the executor is the caller's: it is not shut down)."""
-    sweep = _Sweep(dicts, names, archs, base, points, done)
     futures: dict[cf.Future[Record], Key] = {}
     lost: list[Key] = []
     try:
@@ -539,6 +561,45 @@ def _pool_sweep(sweep: _Sweep, workers: int, tasks: list[Key]) -> None:
     finally:
         if pool is not None:
             pool.shutdown(wait=True)
+
+
+def run_file_name(index: int, scenario: str, architecture: str) -> str:
+    """The file name of a kept run: ``<scenario index>-<architecture>-<scenario name>.npz``
+    (index 4 digits, the name with characters other than letters, digits, ``._-`` as ``_``,
+    at most 80 of them)."""
+    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", scenario)[:80]
+    return f"{index:04d}-{architecture}-{slug}.npz"
+
+
+def _save_folder(path: PathArg) -> FsPath:
+    """`path` created if needed and checked writable, before any run."""
+    d = FsPath(path)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=d):
+            pass
+    except OSError as exc:
+        raise OSError(f"save_dir {d} is not a writable folder: {exc.strerror or exc}") from None
+    return d
+
+
+def _write_run(path: FsPath, data: bytes) -> None:
+    """Write a run file whole (beside its name, then moved into place)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _ignore_sigint() -> Any:
+    """Ignore SIGINT while files are written (only in the main thread, where it can be)."""
+    if threading.current_thread() is threading.main_thread():
+        return signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return None
+
+
+def _restore_sigint(previous: Any) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _worker_init() -> None:
@@ -877,6 +938,54 @@ class Comparison:
             elapsed=float(data.get("elapsed", 0.0)),
             mode=str(data.get("mode", "")),
             planned=data.get("planned"),
+        )
+
+    @classmethod
+    def from_runs(cls, folder: PathArg, trajectory_points: int = TRAJECTORY_POINTS) -> Comparison:
+        """The comparison re-analysed from the runs a sweep kept (``compare(save_dir=...)``):
+        each saved run is loaded and its record rebuilt, the metrics recomputed from its
+        logs (:func:`trinav.sim.metrics.compute`), so nothing is run again. The records
+        equal the live sweep's but for ``timing["wall"]`` (not kept: NaN); the tables and
+        figures are the same (the scenarios come with the runs). Runs that raised have no
+        file: their records are taken from the folder's ``runs.json`` when it is there,
+        which also gives the architectures' order and the sweep's elapsed time."""
+        d = FsPath(folder)
+        files = sorted(d.glob("*.npz"))
+        if not files:
+            raise InvalidInputError(f"{d}: no saved runs (*.npz) in this folder")
+        listed: dict[str, Any] = {}
+        if (d / "runs.json").is_file():
+            listed = json.loads((d / "runs.json").read_text(encoding="utf-8"))
+        archs: list[str] = list(listed.get("architectures", []))
+        names: list[str] = list(listed.get("scenarios", []))
+        scenarios: dict[str, dict[str, Any]] = {}
+        records: dict[tuple[str, str], Record] = {}
+        config: NavConfig | None = None
+        for f in files:
+            result = runfile.load(f)
+            config = config or result.config
+            sc = result.scenario
+            if sc is None:
+                raise runfile.RunFileError(f"{f}: the run carries no scenario to re-analyse")
+            arch = result.architecture.name
+            result.metrics = _metrics.compute(result, sc, result.robot)
+            records[(sc.name, arch)] = _record(sc.name, arch, result, math.nan, trajectory_points)
+            scenarios.setdefault(sc.name, sc.to_dict())
+            if arch not in archs:
+                archs.append(arch)
+            if sc.name not in names:
+                names.append(sc.name)
+        for r in listed.get("runs", []):
+            if r.get("outcome") == "error":
+                records.setdefault((r["scenario"], r["architecture"]), {**r, "trajectory": []})
+        return cls(
+            records=[records[(n, a)] for n in names for a in archs if (n, a) in records],
+            architectures=tuple(archs),
+            scenarios=[scenarios.get(n, {"name": n}) for n in names],
+            config=_config_summary(config or NavConfig()),
+            elapsed=float(listed.get("elapsed", 0.0)),
+            mode="saved runs",
+            planned=listed.get("planned"),
         )
 
     def plot_metrics(self, path: PathArg) -> FsPath:

@@ -41,7 +41,6 @@ import io
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -99,13 +98,12 @@ def save(result: NavResult, path: PathArg) -> Path:
     written beside its final name and moved into place, so a reader never sees half a file."""
     target = Path(os.fspath(path))
     data = to_bytes(result)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=target.name + ".", suffix=".tmp")
+    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
+        tmp.write_bytes(data)
         os.replace(tmp, target)
     except BaseException:
-        os.unlink(tmp)
+        tmp.unlink(missing_ok=True)
         raise
     return target
 
