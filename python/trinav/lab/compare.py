@@ -38,8 +38,10 @@ Progress is a tqdm bar on stderr (``progress=False``: none).
 
 Determinism: the navigator is deterministic and the scenario dicts round-trip floats
 exactly, so every record's ``metrics`` (and reason, outcome, trajectory) is identical
-whatever the number of workers or the executor. Only ``timing`` (measured compute and wall
-times) varies from run to run.
+whatever the number of workers or the executor. Each run uses one BLAS thread
+(threadpoolctl): the MPC's SLSQP sums in another order with more, which changes the last
+bits of a run, and engines differ in the thread count they give their workers. Only
+``timing`` (measured compute and wall times) varies from run to run.
 
 Table conventions (:meth:`Comparison.table`): each cell is the **median [p10, p90] over
 scenarios**. Time to goal, path length ratio, RMS jerks and command total variation are
@@ -91,6 +93,7 @@ from pathlib import Path as FsPath
 from typing import Any, Callable, TextIO, Union, cast
 
 import numpy as np
+import threadpoolctl
 
 from .._validate import short
 from ..errors import InvalidInputError
@@ -224,7 +227,11 @@ def run_one(
         # property on as the init-only short form, setting a default robot over the
         # scenario's own.
         cfg = replace(base, architecture=architecture, robot_radius=None)
-        result = Navigator(cfg).run(sc)
+        # One BLAS thread: SLSQP's sums then come out the same whatever the thread count
+        # the engine gives its workers (Dask's set OPENBLAS_NUM_THREADS=1, a process pool's
+        # inherit this process's), and parallel runs do not oversubscribe the cores.
+        with threadpoolctl.threadpool_limits(limits=1, user_api="blas"):
+            result = Navigator(cfg).run(sc)
         rec = _record(name, architecture, result, time.perf_counter() - t0, trajectory_points)
         if keep:
             rec["run_file"] = runfile.to_bytes(result)

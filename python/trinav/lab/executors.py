@@ -22,12 +22,13 @@ CONNECT_TIMEOUT = 20.0
 def dask_client(
     address: str | None = None,
     scheduler_file: str | None = None,
-    timeout: float = CONNECT_TIMEOUT,
+    timeout: float | None = None,
 ) -> Any:
     """A ``dask.distributed.Client`` of an existing cluster, by its scheduler's `address`
     (``tcp://host:port``) or its `scheduler_file` (the JSON a scheduler started with
     ``--scheduler-file`` writes). Raises OSError naming the scheduler when dask is not
-    installed or the scheduler does not answer within `timeout` (s)."""
+    installed or the scheduler does not answer within `timeout` (s; default
+    :data:`CONNECT_TIMEOUT`)."""
     if (address is None) == (scheduler_file is None):
         raise ValueError("give a scheduler address or a scheduler file, not both or neither")
     where = address if address is not None else f"the scheduler file {scheduler_file}"
@@ -38,7 +39,8 @@ def dask_client(
             f'sending a sweep to {where} needs dask.distributed: pip install "trinav[dask]"'
         ) from None
     try:
-        return distributed.Client(address, scheduler_file=scheduler_file, timeout=timeout)
+        wait = CONNECT_TIMEOUT if timeout is None else timeout
+        return distributed.Client(address, scheduler_file=scheduler_file, timeout=wait)
     except (OSError, TimeoutError, ValueError) as exc:
         raise OSError(f"cannot reach the Dask scheduler at {where}: {exc}") from None
 
