@@ -363,7 +363,9 @@ def test_ctrl_c_stops_promptly_and_writes_the_finished_runs(tmp_path, workers):
     """Ctrl-C used to leave a traceback and no results. Now: exit 130, no traceback, the
     runs finished so far in runs.json and a table that says it is partial; no process left."""
     out = tmp_path / "cmp"
-    proc = trinav_compare("--suite", "all", "--n", "2", "--workers", workers, "--out", str(out))
+    proc = trinav_compare(
+        "--suite", "all", "--n", "2", "--workers", workers, "--out", str(out), "--progress"
+    )  # fmt: skip
     err = bytearray()
 
     def read():

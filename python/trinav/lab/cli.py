@@ -266,8 +266,9 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _progress(args: argparse.Namespace) -> bool:
-    """A progress bar only for a person watching: stderr a terminal and no --quiet."""
-    return not args.quiet and sys.stderr.isatty()
+    """A progress bar for a person watching (stderr a terminal) or when asked for
+    (``--progress``), never with ``--quiet``."""
+    return not args.quiet and (getattr(args, "progress", False) or sys.stderr.isatty())
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -586,6 +587,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="send the runs to the Dask cluster of this scheduler file",
     )
     c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.add_argument(
+        "--progress",
+        action="store_true",
+        help="draw the progress bar on stderr even when it is not a terminal (a log file)",
+    )
     c.set_defaults(func=_compare)
 
     b = sub.add_parser(
