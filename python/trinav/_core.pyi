@@ -29,6 +29,8 @@ __all__ = [
     "MAX_BEAMS",
     "lidar_angles",
     "lidar_scan",
+    "MAX_SCAN_RANGES",
+    "lidar_scan_many",
     "TrackClusters",
     "tracking_clusters",
     "CvFilters",
@@ -218,6 +220,17 @@ def lidar_scan(
     movers: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]: ...
 def lidar_angles(beams: int, range_max: float, fov: float) -> NDArray[np.float64]: ...
+
+MAX_SCAN_RANGES: int
+
+def lidar_scan_many(
+    worlds: list[World],
+    poses: NDArray[np.float64],
+    beams: int,
+    range_max: float,
+    fov: float,
+    movers: list[NDArray[np.float64] | None] | None = None,
+) -> NDArray[np.float64]: ...
 
 # sensing: tracking's clusters
 @final

@@ -260,6 +260,17 @@ def movers_at(movers: Iterable[Mover], t: float) -> NDArray[np.float64]:
     return np.array(rows, dtype=np.float64).reshape(-1, 3)
 
 
+def _world_from_shapes(
+    circles: NDArray[np.float64],
+    bounds: Bounds,
+    polygons: list[NDArray[np.float64]],
+    boxes: NDArray[np.float64],
+    walls: NDArray[np.float64],
+) -> World:
+    """The World of these shapes (how a pickled World is rebuilt)."""
+    return World(circles, bounds, polygons=polygons, boxes=boxes, walls=walls)
+
+
 class World:
     """Obstacles inside ``bounds = (xmin, xmax, ymin, ymax)`` (m).
 
@@ -327,6 +338,11 @@ class World:
         self._boxes = boxes
         self._walls = walls
         self._bounds = bounds
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Pickled and deep-copied as its shapes; the core's index is rebuilt from them.
+        shapes = (self._circles, self._bounds, list(self._polygons), self._boxes, self._walls)
+        return (_world_from_shapes, shapes)
 
     @classmethod
     def from_occupancy(

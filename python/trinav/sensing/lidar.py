@@ -24,7 +24,7 @@ differently.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,6 +125,58 @@ class Lidar:
 
             ranges = twin.scan(world, p, self.beams, self.range_max, self.fov, placed)
         return self._corrupt(ranges, tt)
+
+    def scan_many(
+        self,
+        worlds: World | Sequence[World],
+        poses: ArrayLike,
+        times: ArrayLike = 0.0,
+        movers: Sequence[Iterable[Mover]] | None = None,
+    ) -> NDArray[np.float64]:
+        """``(n, beams)`` ranges (m) of `n` scans in one Rust call (the GIL released): row
+        ``i`` is ``scan(worlds[i], poses[i], times[i], movers[i])`` bit for bit, noise and
+        dropouts included. `worlds` is one World for every pose or a sequence of `n`;
+        `poses` ``(n, 3)`` ``(x, y, theta)`` (m, m, rad); `times` (s) one for all or ``(n,)``;
+        `movers` None (no movers) or one sequence of :class:`trinav.Mover` per pose. At most
+        ``trinav._core.MAX_SCAN_RANGES`` ranges per call."""
+        p = float_array("poses", poses, (None, 3), POSE)
+        n = p.shape[0]
+        if isinstance(worlds, World):
+            ws = [worlds]
+        elif isinstance(worlds, Sequence) and all(isinstance(w, World) for w in worlds):
+            ws = list(worlds)
+            if len(ws) != n:
+                raise InvalidInputError(
+                    f"worlds must be one World or one per pose ({n}), got {len(ws)}"
+                )
+        else:
+            raise InvalidInputError(
+                f"worlds must be a trinav.World or a sequence of them, got {short(worlds)}"
+            )
+        tt = float_array("times", times, (n,)) if np.ndim(times) else None
+        t0 = finite("times", times) if tt is None else 0.0
+        ts = [t0] * n if tt is None else [float(t) for t in tt]
+        placed: list[NDArray[np.float64] | None] | None = None
+        if movers is not None:
+            if not isinstance(movers, Sequence) or len(movers) != n:
+                raise InvalidInputError(
+                    f"movers must be None or one sequence of movers per pose ({n}), "
+                    f"got {short(movers)}"
+                )
+            placed = []
+            for i, ms in enumerate(movers):
+                if isinstance(ms, Mover) or not isinstance(ms, Iterable):
+                    raise InvalidInputError(
+                        f"movers[{i}] must be a sequence of trinav.Mover, got {short(ms)}"
+                    )
+                placed.append(movers_at(ms, ts[i]))
+        out = _core.lidar_scan_many(
+            [w._inner for w in ws], p, self.beams, self.range_max, self.fov, placed
+        )
+        if self.noise_std != 0.0 or self.dropout != 0.0:
+            for i in range(n):
+                out[i] = self._corrupt(out[i], ts[i])
+        return out
 
     def _corrupt(self, ranges: NDArray[np.float64], t: float) -> NDArray[np.float64]:
         """Noise and dropouts, drawn from ``(seed, t)`` alone."""

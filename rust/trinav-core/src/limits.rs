@@ -6,3 +6,6 @@ pub const MAX_CELLS: usize = 1 << 28;
 
 /// Most beams a lidar has (`sensing::lidar`): its directions take 16 bytes each.
 pub const MAX_BEAMS: usize = 1 << 20;
+
+/// Most ranges one batch of lidar scans returns (scans times beams): 512 MiB of `f64`.
+pub const MAX_SCAN_RANGES: usize = 1 << 26;

@@ -40,6 +40,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_BEAMS", trinav_core::limits::MAX_BEAMS)?;
     m.add_function(wrap_pyfunction!(sensing::lidar_scan, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::lidar_angles, m)?)?;
+    m.add("MAX_SCAN_RANGES", trinav_core::limits::MAX_SCAN_RANGES)?;
+    m.add_function(wrap_pyfunction!(sensing::lidar_scan_many, m)?)?;
     m.add_class::<tracking::PyTrackClusters>()?;
     m.add_class::<tracking::PyCvFilters>()?;
     m.add_function(wrap_pyfunction!(tracking::tracking_clusters, m)?)?;

@@ -1,0 +1,139 @@
+"""Many episodes stepped together: :class:`VecNavEnv`, a :class:`gymnasium.vector.VectorEnv`.
+
+Each sub-environment is the same simulation as :class:`~trinav.gym.NavEnv` (one
+:class:`~trinav.gym.env.Driver` each), so sub-environment ``i`` reset with seed ``seed + i``
+matches a :class:`~trinav.gym.NavEnv` reset with that seed step for step, bit for bit. A
+step advances every sub-environment's PID loops and plant, then takes all ``num_envs``
+lidar scans in one Rust call (:meth:`trinav.Lidar.scan_many`, the GIL released).
+
+Finished sub-environments reset on the *next* step (Gymnasium's ``NEXT_STEP`` autoreset
+mode): that step returns the new episode's first observation with reward 0 and neither
+flag set, and ignores its action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike, NDArray
+
+from .._validate import integer, short
+from ..errors import InvalidInputError
+from ..lab import scenarios as generators
+from .env import Driver, EnvConfig, ScenarioSource, spaces_for
+
+__all__ = ["VecNavEnv", "MAX_ENVS"]
+
+#: Most sub-environments one :class:`VecNavEnv` holds.
+MAX_ENVS = 65_536
+
+
+class VecNavEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
+    """``num_envs`` TriNav environments stepped together (see the module docs).
+
+    ``VecNavEnv(num_envs, scenario, config)`` with the arguments of
+    :class:`~trinav.gym.NavEnv`; every sub-environment draws its own scenarios from the
+    same source. Also ``gymnasium.make_vec("trinav/Nav-v0", num_envs,
+    vectorization_mode="vector_entry_point", scenario=...)``. Observations ``(num_envs,
+    beams + 4)``, actions ``(num_envs, 2)``; ``infos`` holds one array per key of
+    :meth:`NavEnv.step`'s info.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: ScenarioSource | None = None,
+        config: EnvConfig | None = None,
+        *,
+        render_mode: str | None = None,
+    ):
+        n = integer("num_envs", num_envs)
+        if not 1 <= n <= MAX_ENVS:
+            raise InvalidInputError(f"num_envs must be in 1..{MAX_ENVS}, got {n}")
+        self.config = config if config is not None else EnvConfig()
+        if not isinstance(self.config, EnvConfig):
+            raise InvalidInputError(f"config must be a trinav.gym.EnvConfig, got {short(config)}")
+        if render_mode is not None:
+            raise InvalidInputError(f"VecNavEnv renders nothing, got render_mode={render_mode!r}")
+        self.render_mode = None
+        source = generators.seed() if scenario is None else scenario
+        self.drivers = [Driver(self.config, source) for _ in range(n)]
+        self.num_envs = n
+        self.single_observation_space, self.single_action_space = spaces_for(
+            self.config, self.drivers[0].robot
+        )
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._done = np.zeros(n, dtype=bool)
+        lidar = self.config.lidar
+        self._noisy = lidar.noise_std != 0.0 or lidar.dropout != 0.0
+        self._clean = replace(lidar, noise_std=0.0, dropout=0.0)
+
+    def _observe(self) -> NDArray[np.float32]:
+        requests = [d.scan_request() for d in self.drivers]
+        poses = np.array([r[1] for r in requests])
+        worlds = [r[0] for r in requests]
+        times = np.array([r[2] for r in requests])
+        movers = [r[3] for r in requests] if any(r[3] for r in requests) else None
+        ranges = self._clean.scan_many(worlds, poses, times, movers)
+        if self._noisy:  # each episode's own noise seed, as NavEnv draws it
+            for i, d in enumerate(self.drivers):
+                ranges[i] = d.lidar._corrupt(ranges[i], float(times[i]))
+        return np.stack([d.observe(r) for d, r in zip(self.drivers, ranges)])
+
+    def _infos(self) -> dict[str, Any]:
+        rows = [d.info() for d in self.drivers]
+        return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every sub-environment: `seed` an int (sub-environment ``i`` gets ``seed +
+        i``), a list of one seed (or None) per sub-environment, or None (continue each
+        generator's stream). ``options={"scenario": s}`` drives `s` in all of them."""
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        elif isinstance(seed, (list, tuple)) and len(seed) == n:
+            seeds = list(seed)
+        else:
+            raise InvalidInputError(
+                f"seed must be None, an int or a list of {n} seeds, got {short(seed)}"
+            )
+        forced = (options or {}).get("scenario")
+        for d, s in zip(self.drivers, seeds):
+            if s is not None:
+                d.rng, _ = seeding.np_random(s)
+            d.reset(forced)
+        self._done[:] = False
+        return self._observe(), self._infos()
+
+    def step(self, actions: ArrayLike) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        """Advance every sub-environment one step with its row of `actions` ``(num_envs,
+        2)``; ``(observations, rewards, terminated, truncated, infos)``."""
+        a = np.asarray(actions, dtype=np.float64)
+        n = self.num_envs
+        if a.shape != (n, 2):
+            raise InvalidInputError(f"actions must have shape ({n}, 2), got {a.shape}")
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        for i, d in enumerate(self.drivers):
+            if self._done[i]:
+                d.reset()
+            else:
+                rewards[i], terminated[i], truncated[i] = d.advance(a[i])
+        self._done = terminated | truncated
+        return self._observe(), rewards, terminated, truncated, self._infos()
