@@ -1,0 +1,70 @@
+"""VecNavEnv: n episodes in one step (one Rust call for the scans) match n NavEnvs step for
+step, bit for bit, through episode ends and Gymnasium's next-step autoreset."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import trinav as tn
+
+gymnasium = pytest.importorskip("gymnasium")
+tgym = pytest.importorskip("trinav.gym")
+
+FOREST = functools.partial(tn.scenarios.random_forest, 0.2, size=(8, 6))
+
+
+def _config(noisy):
+    lidar = tn.Lidar(beams=48, noise_std=0.01, dropout=0.02) if noisy else tn.Lidar(beams=48)
+    plant = tn.PlantConfig(velocity_noise_std=0.02, slip_fraction=0.05) if noisy else None
+    nav = tn.NavConfig(sensor=lidar, timeout=3.0, **({"plant": plant} if plant else {}))
+    return tgym.EnvConfig(nav=nav)
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_vector_matches_single_envs_bit_for_bit(noisy):
+    n, seed, steps = 4, 11, 70
+    cfg = _config(noisy)
+    vec = tgym.VecNavEnv(n, FOREST, cfg)
+    singles = [tgym.NavEnv(FOREST, cfg) for _ in range(n)]
+    obs, infos = vec.reset(seed=seed)
+    for i, env in enumerate(singles):
+        o, info = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(obs[i], o)
+        assert infos["scenario"][i] == info["scenario"]
+    assert len(set(infos["scenario"])) == n  # each sub-environment draws its own forest
+    rng = np.random.default_rng(0)
+    done = np.zeros(n, dtype=bool)
+    ends = 0
+    for _ in range(steps):
+        # Mostly forward, so that some episodes collide or time out and autoreset.
+        actions = np.column_stack((rng.uniform(0.3, 0.8, n), rng.uniform(-1.2, 1.2, n)))
+        obs, rewards, term, trunc, infos = vec.step(actions)
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, _ = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, _ = env.step(actions[i])
+            np.testing.assert_array_equal(obs[i], o)
+            np.testing.assert_array_equal(vec.drivers[i].state, env.state)
+            assert (rewards[i], term[i], trunc[i]) == (r, te, tr)
+            assert infos["time"][i] == env.time
+        done = term | trunc
+        ends += int(done.sum())
+    assert ends >= n  # the comparison went through resets
+    assert vec.observation_space.contains(obs)
+
+
+def test_vector_spaces_and_seeds():
+    vec = tgym.VecNavEnv(3, tn.scenarios.seed(), _config(False))
+    assert vec.single_observation_space.shape == (52,)
+    assert vec.observation_space.shape == (3, 52) and vec.action_space.shape == (3, 2)
+    a, _ = vec.reset(seed=[5, None, 6])
+    assert a.shape == (3, 52)
+    with pytest.raises(tn.InvalidInputError, match="seed"):
+        vec.reset(seed=[1, 2])
+    with pytest.raises(tn.InvalidInputError, match="actions"):
+        vec.step(np.zeros((2, 2)))
