@@ -8,6 +8,7 @@ use crate::geometry::PyWorld;
 use crate::signals::detach;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
+use trinav_core::cancel::Every;
 use trinav_core::limits::MAX_SCAN_RANGES;
 use trinav_core::sensing::lidar::Lidar;
 
@@ -109,7 +110,11 @@ pub fn lidar_scan_many<'py>(
     let out = detach(py, |cancel| {
         let mut out = vec![0.0; total];
         let b = lidar.beams();
-        for (i, (row, pose)) in out.chunks_mut(b.max(1)).zip(&poses).enumerate() {
+        // A short scan never reaches the core's own check (every 1024 beams): ask between
+        // scans too, so that a long batch stops on Ctrl-C.
+        let mut ticks = Every::new(cancel, 64);
+        for (i, (row, pose)) in out.chunks_mut(b).zip(&poses).enumerate() {
+            ticks.tick()?;
             let world = &shared[if shared.len() == 1 { 0 } else { i }].inner;
             lidar.scan(world, *pose, &placed[i], row, cancel)?;
         }
