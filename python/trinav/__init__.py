@@ -48,6 +48,7 @@ from .sim.architecture import (
 )
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
+from .sim.plants import MujocoPlant, MujocoPlantConfig, Plant, PlantKind
 from .sim.result import NavResult
 from .sim.scenario import Scenario
 
@@ -125,4 +126,8 @@ __all__ = [
     "DifferentialDrive",
     "PlantConfig",
     "Collision",
+    "Plant",
+    "PlantKind",
+    "MujocoPlant",
+    "MujocoPlantConfig",
 ]

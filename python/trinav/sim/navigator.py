@@ -43,7 +43,7 @@ from ..sensing.lidar import Lidar, scan_points
 from ..sensing.tracking import Track, Tracker, TrackerConfig
 from . import metrics
 from .architecture import ARCHITECTURES, Architecture, MoverSource, Outcome
-from .plant import DifferentialDrive, PlantConfig
+from .plants import PlantSettings, plant_settings
 from .result import NavResult
 from .scenario import Scenario, validate
 
@@ -67,7 +67,6 @@ _PARTS: dict[str, type] = {
     "dwa": DWAConfig,
     "mpc": MPCConfig,
     "pid": VelocityControllerConfig,
-    "plant": PlantConfig,
     "pursuit": PursuitConfig,
     "costmap": CostmapConfig,
     "tracker": TrackerConfig,
@@ -163,8 +162,12 @@ class NavConfig:
     """MPC tuning; None: :meth:`MPCConfig.from_dwa` of `dwa`."""
     pid: VelocityControllerConfig | None = None
     """Velocity loop tuning; None: the defaults at `control_rate`."""
-    plant: PlantConfig = field(default_factory=PlantConfig)
-    """Simulation settings of the plant (noise, slip, substep)."""
+    plant: PlantSettings | str = "trinav"
+    """The plant and its settings: a :class:`~trinav.sim.plants.PlantKind` or its value
+    (``"trinav"``, ``"mujoco"``: that plant with its default settings), a
+    :class:`~trinav.sim.plant.PlantConfig` (TriNav's plant: noise, slip, substep) or a
+    :class:`~trinav.sim.mujoco_plant.MujocoPlantConfig` (MuJoCo's); stored as the
+    settings."""
     pursuit: PursuitConfig = field(default_factory=PursuitConfig)
     """Pure pursuit tuning (the ``astar`` architecture)."""
     robot_radius: InitVar[float | None] = None
@@ -172,6 +175,7 @@ class NavConfig:
 
     def __post_init__(self, robot_radius: float | None) -> None:
         object.__setattr__(self, "architecture", Architecture.parse(self.architecture))
+        object.__setattr__(self, "plant", plant_settings(self.plant))
         try:
             object.__setattr__(self, "movers", MoverSource(self.movers))
         except ValueError:
@@ -328,7 +332,8 @@ class Episode:
         arch: Architecture = cfg.layers
         self.architecture = arch
         self.uses_path = arch.global_path
-        self.plant = DifferentialDrive(cfg.plant, robot=robot, seed=cfg.seed)
+        settings: PlantSettings = cfg.plant  # type: ignore[assignment]
+        self.plant = settings.build(robot=robot, world=scenario.truth, seed=cfg.seed)
         self.state = self.plant.reset(np.array([*scenario.start, 0.0, 0.0]))
         self.dt = 1.0 / cfg.control_rate
         self.controller = VelocityController(cfg.pid_config(), robot=robot)

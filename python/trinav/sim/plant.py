@@ -89,6 +89,18 @@ class PlantConfig:
         """True when either noise source is on."""
         return self.velocity_noise_std > 0.0 or self.slip_fraction > 0.0
 
+    kind = "trinav"
+    """The :class:`~trinav.sim.plants.PlantKind` value of this plant."""
+
+    def build(
+        self, *, robot: Robot | None = None, world: World | None = None, seed: Seed = 0
+    ) -> DifferentialDrive:
+        """A :class:`DifferentialDrive` of `robot` with these settings and noise `seed`
+        (`world` is passed to each step by the caller; accepted for the
+        :class:`~trinav.sim.plants.Plant` interface)."""
+        del world
+        return DifferentialDrive(self, robot=robot, seed=seed)
+
 
 @dataclass(frozen=True, eq=False)
 class Collision:
