@@ -32,6 +32,7 @@ from ..planning.grid import OccupancyGrid
 from ..planning.simplify import simplify_path
 from ..robot import ROBOT_FIELDS, Robot
 from ..sim.architecture import ARCHITECTURES, MoverSource
+from ..sim.plants import PlantKind
 from ..sim.scenario import Scenario
 from . import scenarios
 from ._json import json_safe
@@ -193,13 +194,25 @@ def _run(args: argparse.Namespace) -> int:
         settings["sensor"] = None
     if args.movers is not None:
         settings["movers"] = args.movers
-    plant = PlantConfig(velocity_noise_std=args.noise, slip_fraction=args.slip)
+    plant: Any = PlantConfig(velocity_noise_std=args.noise, slip_fraction=args.slip)
+    if args.plant != PlantKind.TRINAV.value:
+        if args.noise or args.slip:
+            raise UsageError("--noise and --slip are settings of the trinav plant")
+        plant = args.plant
     config = NavConfig(
         architecture=args.architecture, robot=robot, seed=args.seed, plant=plant, **settings
     )
     t0 = time.perf_counter()
     result = Navigator(config).run(sc)
     wall = time.perf_counter() - t0
+    deviation = None
+    if args.against_plant is not None:
+        from dataclasses import replace
+
+        from .plant_compare import trajectory_deviation
+
+        other = Navigator(replace(config, plant=args.against_plant)).run(sc)
+        deviation = trajectory_deviation(other, result)
     m = result.metrics
     print(f"trinav {__version__}: {sc.name}, architecture {args.architecture}")
     print(f"{'result':<24} {result.reason}")
@@ -215,6 +228,10 @@ def _run(args: argparse.Namespace) -> int:
                 f"p50 {stats['p50'] * 1e3:.3f} ms, p99 {stats['p99'] * 1e3:.3f} ms"
             )
     print(f"{'wall time':<24} {wall:.3f} s for {m['sim_time']:.1f} s simulated")
+    if deviation is not None:
+        print(f"{'against plant':<24} {args.against_plant}: {other.reason}")
+        for key, value in deviation.items():
+            print(f"{'plant deviation ' + key:<24} {value:.4f}")
     stem = f"{sc.name}-{args.architecture}"
     written = [out / f"{stem}.png"]
     plot.report(result, sc, written[0])
@@ -229,8 +246,11 @@ def _run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "noise": args.noise,
         "slip": args.slip,
+        "plant": args.plant,
         **m,
     }
+    if deviation is not None:
+        record["plant_deviation"] = {"against": args.against_plant, **deviation}
     written[-1].write_text(json.dumps(json_safe(record), indent=2))
     print(f"wrote to {out.resolve()}: " + ", ".join(p.name for p in written))
     if not result.success:
@@ -261,6 +281,8 @@ def _compare(args: argparse.Namespace) -> int:
         overrides["sensor"] = None
     if args.movers is not None:
         overrides["movers"] = args.movers
+    if args.plant != PlantKind.TRINAV.value:
+        overrides["plant"] = args.plant
     archs = tuple(args.architectures)
     print(
         f"trinav {__version__}: {what}: {len(scs)} scenarios x {len(archs)} architectures "
@@ -355,6 +377,16 @@ def _find_benches() -> Path | None:
     return None
 
 
+def _plant_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--plant",
+        choices=[k.value for k in PlantKind],
+        default=PlantKind.TRINAV.value,
+        help="the simulated robot: TriNav's own (trinav, the default) or MuJoCo's (mujoco, "
+        'pip install "trinav[mujoco]")',
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``trinav``."""
     fmt = argparse.RawDescriptionHelpFormatter
@@ -411,6 +443,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--noise", type=float, default=0.0, help="wheel ground-speed noise std (m/s)")
     r.add_argument("--slip", type=float, default=0.0, help="largest wheel slip fraction (0 .. 1)")
     r.add_argument("--seed", type=int, default=0, help="seed of the noise and slip")
+    _plant_option(r)
+    r.add_argument(
+        "--against-plant",
+        choices=[k.value for k in PlantKind],
+        default=None,
+        help="also drive on this plant and print how far the two trajectories differ (m)",
+    )
     r.add_argument("--out", default=".", help="folder for the figure, JSON and GIF (default: .)")
     r.add_argument("--gif", action="store_true", help="also write an animation (GIF)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -485,6 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="how the planners learn of movers: tracked from the lidar (track, the default), "
         "tracked but not predicted (static) or the truth (oracle)",
     )
+    _plant_option(c)
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
