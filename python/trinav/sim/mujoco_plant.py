@@ -30,14 +30,16 @@ motors; :func:`mjcf` returns the text) and the :class:`~trinav.planning.world.Wo
   segment; the bounds as four boxes whose inner faces are the bounds.
 
 **Collision**: MuJoCo reports the chassis' contacts with obstacles closer than
-:attr:`MujocoPlantConfig.contact_margin` (``margin``) but lets them act only on penetration
-(``gap = margin``). The robot collides at the first physics step at whose start such a
-contact's distance is negative; it stops there (the state of that instant, velocities zero),
+:attr:`MujocoPlantConfig.contact_margin` but lets them act only on penetration (the
+chassis' geom has ``margin="0"`` and ``gap`` the contact margin: contacts up to
+``margin + gap`` are detected, those beyond ``margin`` are excluded from the solver). The
+robot collides at the first physics step at whose start such a contact's distance is
+negative; it stops there (the state of that instant, velocities zero),
 :attr:`MujocoPlant.collision` records when and where, with the clearance measured on the
-exact geometry (``world.distance`` minus the radius, or the footprint distance). Later steps
-only advance the clock. Walls are thicker than the World's: a contact with one is reported
-up to :data:`WALL_HALF_THICKNESS` early. Movers are not in the model (the navigator checks
-them against the logged states).
+exact geometry (``world.distance`` minus the radius, or the footprint distance). Later
+steps only advance the clock. Walls are thicker than the World's: a contact with one is
+reported up to :data:`WALL_HALF_THICKNESS` early. Movers are not in the model (the
+navigator checks them against the logged states).
 
 **Odometry**: :attr:`MujocoPlant.wheel_speeds` are the hinge joints' velocities (rad/s) and
 :attr:`MujocoPlant.wheel_angles` their angles (rad), what wheel encoders measure;
@@ -229,7 +231,7 @@ def mjcf(robot: Robot, world: World | None, config: MujocoPlantConfig | None = N
 <freejoint name="base"/>
 <inertial pos="{_f(d_com, 0, 0)}" mass="{_f(mc)}" diaginertia="{inertia}"/>
 <geom name="chassis" {chassis} contype="0" conaffinity="{_OBSTACLE}"
- margin="{margin}" gap="{margin}"/>
+ margin="0" gap="{margin}"/>
 <geom name="caster" type="sphere" size="{_f(rc)}" pos="{_f(xc, 0, rc - r)}" condim="1"
  contype="0" conaffinity="{_FLOOR}"/>
 {"".join(wheel_rows)}
@@ -446,7 +448,9 @@ class MujocoPlant:
         mine = (geoms[:, 0] == self._chassis) | (geoms[:, 1] == self._chassis)
         if not mine.any():
             return None
-        return float(d.contact.dist[mine].min())
+        # Some of MuJoCo's colliders return contacts a little beyond the margin too.
+        nearest = float(d.contact.dist[mine].min())
+        return nearest if nearest < self.config.contact_margin else None
 
     def step(
         self, motor_signals: ArrayLike, dt: float, world: World | None = None
