@@ -1,7 +1,7 @@
 """The package's layers as folders: a module imports only its own layer and those below
-(top level < planning < sensing < control < sim < lab), and production code never imports a
-reference twin at import time (only inside the function that runs it, when a caller asks
-for ``backend="python"``)."""
+(top level < planning < sensing < estimation < control < sim < lab), and production code
+never imports a reference twin at import time (only inside the function that runs it, when
+a caller asks for ``backend="python"``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 import trinav
 
 PACKAGE = Path(trinav.__file__).resolve().parent
-LAYERS = {"planning": 1, "sensing": 2, "control": 3, "sim": 4, "lab": 5}
+LAYERS = {"planning": 1, "sensing": 2, "estimation": 3, "control": 4, "sim": 5, "lab": 6}
 TOP = 0  # robot, kinematics, errors, _validate, _core
 
 

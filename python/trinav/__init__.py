@@ -25,6 +25,7 @@ from .errors import (
     ScenarioError,
     TrinavError,
 )
+from .estimation import EKF, EKFConfig, EstimatorEvent, ScanMatcher, ScanMatcherConfig, SensorConfig
 from .kinematics import UnicycleModel, wrap_angle
 from .lab import scenarios
 from .lab.compare import compare
@@ -41,6 +42,7 @@ from .sensing.tracking import Track, Tracker, TrackerConfig
 from .sim.architecture import (
     ARCHITECTURES,
     Architecture,
+    Estimator,
     LocalPlanner,
     MoverSource,
     Outcome,
@@ -62,6 +64,13 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "EKF",
+    "EKFConfig",
+    "Estimator",
+    "EstimatorEvent",
+    "ScanMatcher",
+    "ScanMatcherConfig",
+    "SensorConfig",
     "Lidar",
     "scan_points",
     "Track",

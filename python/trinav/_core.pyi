@@ -251,3 +251,20 @@ class CvFilters:
     def birth(self, z: NDArray[np.float64]) -> None: ...
     def states(self) -> NDArray[np.float64]: ...
     def covariances(self) -> NDArray[np.float64]: ...
+
+# estimation: scan to map matching
+@final
+class DistanceField:
+    def __new__(
+        cls, values: NDArray[np.float64], resolution: float, origin: tuple[float, float]
+    ) -> DistanceField: ...
+    def sample(self, points: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def match_scan(
+        self,
+        points: NDArray[np.float64],
+        initial: tuple[float, float, float],
+        sigma: float,
+        huber: float,
+        max_iterations: int,
+        tolerance: float,
+    ) -> tuple[tuple[float, float, float], NDArray[np.float64], float, int, bool, int]: ...

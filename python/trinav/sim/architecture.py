@@ -21,6 +21,7 @@ __all__ = [
     "LocalPlanner",
     "Refinement",
     "MoverSource",
+    "Estimator",
     "Architecture",
     "ARCHITECTURES",
     "Outcome",
@@ -56,6 +57,16 @@ class MoverSource(str, Enum):
     ORACLE = "oracle"
     """The true movers, where they are and how fast they go now (the ablation that hands
     the planners the truth)."""
+
+
+class Estimator(str, Enum):
+    """What the stack drives on instead of the true state (``NavConfig(estimator=None)``:
+    the truth)."""
+
+    ODOMETRY = "odometry"
+    """Dead reckoning: the EKF's prediction and wheel odometry alone (no gyro, no lidar)."""
+    EKF = "ekf"
+    """The EKF fusing wheel odometry, the gyro and scan-to-map matching of the lidar."""
 
 
 @dataclass(frozen=True)
@@ -151,6 +162,9 @@ class Outcome(str, Enum):
     """The run's time limit passed."""
     NO_PROGRESS = "no progress"
     """No progress along the path for twice the progress timeout (one recovery between)."""
+    LOST = "lost"
+    """Stopped where the estimate said the goal was, but the true pose is outside the goal
+    tolerance (judged on the truth)."""
     NO_PATH = "no path"
     """The global planner found no path from the start."""
     ERROR = "error"

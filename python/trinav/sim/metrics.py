@@ -13,7 +13,14 @@ between the robot (disk or footprint) and any mover's disk over the logged state
 (:func:`mover_clearance`; NaN without movers); ``time_yielding`` (s) is the time the robot
 spends nearly stopped while a mover is near (:func:`time_yielding`: ``|v| <``
 :data:`YIELD_SPEED` = 0.05 m/s while the clearance to some mover is at most
-:data:`YIELD_DISTANCE` = 1.5 m; NaN without movers)."""
+:data:`YIELD_DISTANCE` = 1.5 m; NaN without movers).
+
+With an estimator (:func:`estimation_errors`): ``estimate_rms_position_error`` (m) and
+``estimate_rms_heading_error`` (rad) of the estimate against the truth over the logged
+states, ``estimate_final_position_error`` and ``estimate_final_heading_error`` at the last,
+``estimate_nees`` the mean normalised estimation error squared of the pose (3 degrees of
+freedom: about 3 for a consistent filter) and ``estimator_events`` their count; NaN (0
+events) without an estimator."""
 
 from __future__ import annotations
 
@@ -123,6 +130,53 @@ def footprint_point_distance(
     return np.where(inside, -dist, dist)
 
 
+def pose_errors(states: NDArray[np.float64], estimates: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(T, 3)`` pose errors ``estimate - truth`` ``(dx, dy, dtheta)`` (m, m, rad; the
+    heading's wrapped to (-pi, pi])."""
+    e = np.asarray(estimates, dtype=np.float64)[:, :3] - np.asarray(states)[:, :3]
+    e[:, 2] = np.angle(np.exp(1j * e[:, 2]))
+    return e
+
+
+def nees(
+    states: NDArray[np.float64],
+    estimates: NDArray[np.float64],
+    covariances: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``(T,)`` normalised estimation error squared of the pose: ``e^T P^-1 e`` with ``e``
+    the pose error (:func:`pose_errors`) and ``P`` the pose block of each covariance. For a
+    consistent filter each is chi-square with 3 degrees of freedom (mean 3)."""
+    e = pose_errors(states, estimates)
+    p = np.asarray(covariances, dtype=np.float64)[:, :3, :3]
+    return np.einsum("ti,ti->t", e, np.linalg.solve(p, e[:, :, None])[:, :, 0])
+
+
+def estimation_errors(result: NavResult) -> dict[str, float]:
+    """The estimate's metrics (see the module docs); NaN without an estimator."""
+    states, est = result.states, result.estimates
+    names = (
+        "rms_position_error",
+        "rms_heading_error",
+        "final_position_error",
+        "final_heading_error",
+        "nees",
+    )
+    if len(est) == 0 or len(est) != len(states):
+        out = {f"estimate_{n}": math.nan for n in names}
+    else:
+        e = pose_errors(states, est)
+        pos = np.hypot(e[:, 0], e[:, 1])
+        out = {
+            "estimate_rms_position_error": float(np.sqrt(np.mean(pos**2))),
+            "estimate_rms_heading_error": float(np.sqrt(np.mean(e[:, 2] ** 2))),
+            "estimate_final_position_error": float(pos[-1]),
+            "estimate_final_heading_error": float(abs(e[-1, 2])),
+            "estimate_nees": float(np.mean(nees(states, est, result.covariances))),
+        }
+    out["estimator_events"] = len(result.estimator_events)
+    return out
+
+
 def total_variation(commands: NDArray[np.float64]) -> tuple[float, float]:
     """Sum of |change| of (v, omega) between consecutive commands."""
     if len(commands) < 2:
@@ -197,4 +251,5 @@ def compute(result: NavResult, scenario: Scenario, robot: Robot) -> dict[str, An
         "mpc_fallbacks": result.mpc_fallbacks,
         "planning_cycles": len(result.plan_times),
         "time_per_layer": {k: timing_summary(v) for k, v in result.layer_times.items()},
+        **estimation_errors(result),
     }

@@ -11,6 +11,9 @@ else the scenario's robot, else the default robot.
 
 The robot drives in the truth (:attr:`Scenario.truth` and the movers): the plant and the
 metrics check it; the planners see the map (``scenario.world``) and what the sensor shows.
+With an ``estimator`` they also see the robot's pose and velocities only as the estimator
+has them (:mod:`trinav.estimation`): the lidar scans from the true pose, but what the
+scan marks, the arrival check and every command are computed from the estimate.
 
 The run ends when the robot is within ``goal_tolerance`` of the goal and stopped
 (:attr:`Outcome.GOAL`), when it collides (checked by the plant against exact geometry), at
@@ -34,6 +37,10 @@ from ..control.mpc import MPCConfig, MPCController
 from ..control.pid import VelocityController, VelocityControllerConfig
 from ..control.tracker import PursuitConfig, pure_pursuit
 from ..errors import InvalidInputError, NoPathError
+from ..estimation.ekf import EKF, EKFConfig
+from ..estimation.scan_match import ScanMatcher
+from ..estimation.sensors import Gyro, SensorConfig
+from ..kinematics import wrap_angle
 from ..planning.astar import astar
 from ..planning.grid import CostGrid, OccupancyGrid
 from ..planning.simplify import simplify_path
@@ -42,7 +49,7 @@ from ..sensing.costmap import INSCRIBED, Costmap, CostmapConfig
 from ..sensing.lidar import Lidar, scan_points
 from ..sensing.tracking import Track, Tracker, TrackerConfig
 from . import metrics
-from .architecture import ARCHITECTURES, Architecture, MoverSource, Outcome
+from .architecture import ARCHITECTURES, Architecture, Estimator, MoverSource, Outcome
 from .plant import DifferentialDrive, PlantConfig
 from .result import NavResult
 from .scenario import Scenario, validate
@@ -71,6 +78,8 @@ _PARTS: dict[str, type] = {
     "pursuit": PursuitConfig,
     "costmap": CostmapConfig,
     "tracker": TrackerConfig,
+    "sensors": SensorConfig,
+    "ekf": EKFConfig,
 }
 #: Margin (m) beyond the local planners' reach (fastest speed times the DWA's horizon, plus
 #: the robot's radius and the clearance that changes a decision) within which sensed cells
@@ -167,6 +176,15 @@ class NavConfig:
     """Simulation settings of the plant (noise, slip, substep)."""
     pursuit: PursuitConfig = field(default_factory=PursuitConfig)
     """Pure pursuit tuning (the ``astar`` architecture)."""
+    estimator: Estimator | str | None = None
+    """What the stack drives on: None, the true state; an :class:`Estimator` or its value
+    (``"odometry"``: dead reckoning; ``"ekf"``: the EKF with scan matching, which needs the
+    `sensor`). Success and collisions are judged on the truth either way."""
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    """Rates and noise of the encoders, the gyro and the scan matching (with an
+    estimator)."""
+    ekf: EKFConfig = field(default_factory=EKFConfig)
+    """The filter's tuning (with an estimator)."""
     robot_radius: InitVar[float | None] = None
     """Short for a robot of this radius (m)."""
 
@@ -179,6 +197,14 @@ class NavConfig:
             raise InvalidInputError(
                 f"movers must be one of {options}, got {short(self.movers)}"
             ) from None
+        if self.estimator is not None:
+            try:
+                object.__setattr__(self, "estimator", Estimator(self.estimator))
+            except ValueError:
+                options = ", ".join(repr(m.value) for m in Estimator)
+                raise InvalidInputError(
+                    f"estimator must be None or one of {options}, got {short(self.estimator)}"
+                ) from None
         for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
             try:
@@ -225,6 +251,22 @@ class NavConfig:
                 continue
             if not isinstance(value, kind):
                 raise InvalidInputError(f"{name} must be a {kind.__name__}, got {short(value)}")
+        if self.estimator is Estimator.EKF and self.sensor is None:
+            raise InvalidInputError(
+                "estimator='ekf' matches the lidar against the map: it needs a sensor"
+            )
+        if self.estimator is not None:
+            for name, rate, base in (
+                ("odometry_rate", self.sensors.odometry_rate, "control_rate"),
+                ("gyro_rate", self.sensors.gyro_rate, "control_rate"),
+                ("scan_match_rate", self.sensors.scan_match_rate, "planning_rate"),
+            ):
+                ratio = getattr(self, base) / rate
+                if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                    raise InvalidInputError(
+                        f"sensors.{name} must divide {base} a whole number of times, got "
+                        f"{rate} and {getattr(self, base)} Hz"
+                    )
         if self.robot is not None and not isinstance(self.robot, Robot):
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
         robot = self.robot
@@ -329,8 +371,35 @@ class Episode:
         self.architecture = arch
         self.uses_path = arch.global_path
         self.plant = DifferentialDrive(cfg.plant, robot=robot, seed=cfg.seed)
-        self.state = self.plant.reset(np.array([*scenario.start, 0.0, 0.0]))
+        self.truth = self.plant.reset(np.array([*scenario.start, 0.0, 0.0]))
+        """The true state (the plant's)."""
+        self.state = self.truth.copy()
+        """The state the stack drives on: the truth, or the estimate with an estimator."""
         self.dt = 1.0 / cfg.control_rate
+        self.ekf: EKF | None = None
+        self.gyro: Gyro | None = None
+        self.matcher: ScanMatcher | None = None
+        if cfg.estimator is not None:
+            sensors = cfg.sensors
+            self.ekf = EKF(
+                robot,
+                cfg.ekf,
+                state=self.truth,
+                slip_fraction=cfg.plant.slip_fraction,
+                wheel_noise_std=cfg.plant.velocity_noise_std,
+                gyro_bias_std=sensors.gyro_bias_std if cfg.estimator is Estimator.EKF else 0.0,
+            )
+            self.odometry_every = round(cfg.control_rate / sensors.odometry_rate)
+            self.gyro_every = round(cfg.control_rate / sensors.gyro_rate)
+            self.match_every = round(cfg.planning_rate / sensors.scan_match_rate)
+            self.last_angles = self.plant.wheel_angles
+            self.last_heading = float(self.truth[2])
+            if cfg.estimator is Estimator.EKF:
+                self.gyro = Gyro(sensors, seed=np.random.SeedSequence((cfg.seed, 16)))
+                self.matcher = ScanMatcher(scenario.world, cfg.ekf.scan_match)
+        self.estimates: list[NDArray[np.float64]] = []
+        self.covariances: list[NDArray[np.float64]] = []
+        self.scan_count = 0
         self.controller = VelocityController(cfg.pid_config(), robot=robot)
         self.dwa = DWAPlanner(cfg.dwa_config(), robot=robot) if arch.uses_dwa else None
         self.mpc = MPCController(cfg.mpc_config(), robot=robot) if arch.uses_mpc else None
@@ -369,6 +438,10 @@ class Episode:
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("sense", "astar", "dwa", "mpc", "pid", "plant")
         }
+        if cfg.estimator is not None:
+            self.timings["estimate"] = []
+            if cfg.estimator is Estimator.EKF:
+                self.timings["localise"] = []
         self.beams = self.lidar.beams if self.lidar is not None else 0
         self.angles = self.lidar.angles() if self.lidar is not None else np.zeros(0)
         """Beam angles (rad) relative to the heading, computed once."""
@@ -437,8 +510,11 @@ class Episode:
         against it)."""
         assert self.lidar is not None and self.costmap is not None
         t0 = time.perf_counter()
+        ranges = self.lidar.scan(self.scenario.truth, self.truth[:3], t, self.scenario.movers)
+        if self.matcher is not None and self.scan_count % self.match_every == 0:
+            self.localise(t, ranges)
+        self.scan_count += 1
         pose = self.state[:3].copy()
-        ranges = self.lidar.scan(self.scenario.truth, pose, t, self.scenario.movers)
         ends = scan_points(ranges, pose, self.angles)  # nan rows for dropped beams
         self.mover_disks = self.known_movers(t, pose, ends[ranges < self.lidar.range_max])
         marking = ranges
@@ -456,6 +532,45 @@ class Episode:
         self.scans.append(ranges)
         self.scan_poses.append(pose)
         return changed
+
+    def localise(self, t: float, ranges: NDArray[np.float64]) -> None:
+        """Match the scan `ranges` taken at time `t` (s) against the map from the estimate
+        and fuse the fit (gated) into the EKF."""
+        assert self.matcher is not None and self.ekf is not None and self.lidar is not None
+        t0 = time.perf_counter()
+        pts = self.matcher.endpoints(ranges, self.angles, self.lidar.range_max)
+        match = self.matcher.match(pts, self.ekf.state[:3])
+        if match is not None:
+            self.ekf.update_pose(t, match)
+            self.state = self.ekf.state
+        self.timings["localise"].append(time.perf_counter() - t0)
+
+    def estimate(self, step: int, command: tuple[float, float]) -> None:
+        """The estimator's share of control step `step` (just simulated): predict under
+        the velocity `command` the PID loops track, fuse the encoders and the gyro when
+        they read."""
+        assert self.ekf is not None
+        t0 = time.perf_counter()
+        self.ekf.predict(command, self.dt)
+        if step % self.odometry_every == 0:
+            al, ar = self.plant.wheel_angles
+            self.ekf.update_odometry(
+                al - self.last_angles[0], ar - self.last_angles[1], self.odometry_every * self.dt
+            )
+            self.last_angles = (al, ar)
+        if self.gyro is not None and step % self.gyro_every == 0:
+            period = self.gyro_every * self.dt
+            heading = float(self.truth[2])
+            turn = wrap_angle(heading - self.last_heading) / period
+            self.last_heading = heading
+            self.ekf.update_gyro(self.gyro.read(turn), self.cfg.sensors.gyro_noise_std)
+        self.state = self.ekf.state
+        self.timings["estimate"].append(time.perf_counter() - t0)
+
+    def log_estimate(self) -> None:
+        if self.ekf is not None:
+            self.estimates.append(self.ekf.state)
+            self.covariances.append(self.ekf.covariance)
 
     def known_movers(
         self, t: float, pose: NDArray[np.float64], hits: NDArray[np.float64]
@@ -549,14 +664,15 @@ class Episode:
             raw, pts = self.plan_global(self.scenario.start_xy)
         except NoPathError as exc:
             return self.result(
-                Outcome.NO_PATH, f"no global path: {exc}", [0.0], [self.state], [], [], 0.0
+                Outcome.NO_PATH, f"no global path: {exc}", [0.0], [self.truth], [], [], 0.0
             )
         astar_length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
         if self.uses_path:
             self.raw_path, self.path = raw, pts
             self.paths.append((0.0, pts))
         per_plan = round(cfg.control_rate / cfg.planning_rate)
-        times, states, setpoints, motors = [0.0], [self.state.copy()], [], []
+        times, states, setpoints, motors = [0.0], [self.truth.copy()], [], []
+        self.log_estimate()
         filtered: list[tuple[float, float]] = []
         setpoint = (0.0, 0.0)
         best_dist, last_progress, recovering = math.inf, 0.0, False
@@ -576,7 +692,12 @@ class Episode:
                 if dist < cfg.goal_tolerance:
                     setpoint = (0.0, 0.0)
                     if abs(state[3]) < cfg.stop_speed and abs(state[4]) < 5 * cfg.stop_speed:
-                        outcome, reason = Outcome.GOAL, "goal reached"
+                        miss = math.hypot(self.truth[0] - goal[0], self.truth[1] - goal[1])
+                        if miss < cfg.goal_tolerance:
+                            outcome, reason = Outcome.GOAL, "goal reached"
+                        else:
+                            outcome = Outcome.LOST
+                            reason = f"stopped at the estimated goal, {miss:.2f} m from it"
                         break
                 else:
                     # Progress is measured along the global path where there is one: leaving
@@ -602,13 +723,19 @@ class Episode:
             t0 = time.perf_counter()
             u = self.controller.step(setpoint, (state[3], state[4]))
             t1 = time.perf_counter()
-            self.state = self.plant.step(u, self.dt, self.scenario.truth)
+            self.truth = self.plant.step(u, self.dt, self.scenario.truth)
             self.timings["pid"].append(t1 - t0)
             self.timings["plant"].append(time.perf_counter() - t1)
             step += 1
+            if self.ekf is None:
+                self.state = self.truth
+            else:
+                lin, ang = self.controller.linear, self.controller.angular
+                self.estimate(step, (lin.filtered_setpoint, ang.filtered_setpoint))
             t = step * self.dt
             times.append(t)
-            states.append(self.state.copy())
+            states.append(self.truth.copy())
+            self.log_estimate()
             setpoints.append(setpoint)
             filtered.append(
                 (
@@ -618,7 +745,7 @@ class Episode:
             )
             motors.append(tuple(u))
             if self.scenario.movers and not self.plant.collided:
-                here = np.array([self.state])
+                here = np.array([self.truth])
                 gap = metrics.mover_clearance(here, np.array([t]), self.scenario, self.robot)
                 self.hit_mover = bool(gap[0] < 0.0)
             if self.plant.collided or self.hit_mover:
@@ -716,6 +843,9 @@ class Episode:
             replan_log=self.replan_log,
             paths=self.paths,
             tracks=self.track_log,
+            estimates=np.asarray(self.estimates, dtype=np.float64).reshape(-1, 5),
+            covariances=np.asarray(self.covariances, dtype=np.float64).reshape(-1, 5, 5),
+            estimator_events=list(self.ekf.events) if self.ekf is not None else [],
         )
         result.metrics = metrics.compute(result, self.scenario, self.robot)
         return result

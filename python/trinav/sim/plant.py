@@ -200,6 +200,7 @@ class DifferentialDrive:
         self._x, self._y, self._theta = x, y, wrap_angle(th)
         self._v, self._omega = v, w
         self._wl, self._wr = (v - w * half) / r, (v + w * half) / r
+        self._al = self._ar = 0.0
         self._time = 0.0
         self._wheel_commands = (0.0, 0.0)
         self._collision: Collision | None = None
@@ -224,6 +225,18 @@ class DifferentialDrive:
     def wheel_speeds(self) -> tuple[float, float]:
         """Motor angular speeds ``(left, right)`` (rad/s)."""
         return self._wl, self._wr
+
+    @property
+    def wheel_angles(self) -> tuple[float, float]:
+        """Motor rotations ``(left, right)`` (rad) since the last reset: what wheel
+        encoders read (slip and ground noise act after them, on the ground speed)."""
+        return self._al, self._ar
+
+    def teleport(self, pose: ArrayLike) -> None:
+        """Put the robot at `pose` ``(x, y, theta)`` without telling anything (clock,
+        wheels, encoders and velocities unchanged): a kidnapped robot."""
+        p = float_array("pose", pose, (3,), STATE[:3])
+        self._x, self._y, self._theta = float(p[0]), float(p[1]), wrap_angle(float(p[2]))
 
     @property
     def wheel_commands(self) -> tuple[float, float]:
@@ -319,6 +332,8 @@ class DifferentialDrive:
         self._v = av + bv * grid.e_end
         self._omega = aw + bw * grid.e_end
         self._wl, self._wr = cl + dl * grid.e_end, cr + dr * grid.e_end
+        self._al += cl * dt + dl * grid.g_end
+        self._ar += cr * dt + dr * grid.g_end
         self._time += dt
         return self.state
 

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..estimation.ekf import EstimatorEvent
 from ..robot import Robot
 from ..sensing.lidar import scan_points
 from ..sensing.tracking import Track
@@ -71,6 +72,13 @@ class NavResult:
     """``(time, (n, 2))`` every global path the robot drove along, the first at time 0."""
     tracks: list[tuple[float, list[Track]]] = field(default_factory=list)
     """``(time, confirmed tracks)`` at every scan (with a sensor and a tracker)."""
+    estimates: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
+    """``(T, 5)`` the estimated states the stack drove on, beside :attr:`states` (empty
+    with ``estimator=None``: the stack read the truth)."""
+    covariances: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5, 5)))
+    """``(T, 5, 5)`` their covariances."""
+    estimator_events: list[EstimatorEvent] = field(default_factory=list)
+    """What the estimator noticed (a kidnapping: ``time``, ``kind``, ``detail``)."""
 
     def scan_points(self, k: int) -> NDArray[np.float64]:
         """World points ``(beams, 2)`` (m) of scan `k`'s returns (NaN rows for none)."""

@@ -11,6 +11,7 @@
 pub mod cancel;
 pub mod dwa;
 pub mod error;
+pub mod estimation;
 pub mod geometry;
 pub mod grid;
 pub mod kinematics;

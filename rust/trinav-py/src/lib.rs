@@ -13,6 +13,7 @@ mod errors;
 mod geometry;
 mod grid;
 mod kinematics;
+mod scan_match;
 mod sensing;
 mod signals;
 mod simplify;
@@ -43,5 +44,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tracking::PyTrackClusters>()?;
     m.add_class::<tracking::PyCvFilters>()?;
     m.add_function(wrap_pyfunction!(tracking::tracking_clusters, m)?)?;
+    m.add_class::<scan_match::PyDistanceField>()?;
     Ok(())
 }
