@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     "CostGrid",
+    "DistanceField",
     "Costmap",
     "INSCRIBED_COST",
     "cost_astar",

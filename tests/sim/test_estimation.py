@@ -28,8 +28,9 @@ def scenario():
 
 
 def test_dead_reckoning_drifts_and_the_ekf_does_not(scenario):
-    dr = tn.Navigator(config("odometry", timeout=40.0)).run(scenario)
+    dr = tn.Navigator(config("odometry", seed=1)).run(scenario)
     assert dr.metrics["estimate_final_position_error"] > 0.3
+    assert not dr.success  # it stops where it believes the goal is: judged on the truth
     ekf = tn.Navigator(config("ekf")).run(scenario)
     assert ekf.success and not ekf.collided, ekf.reason
     assert ekf.metrics["estimate_rms_position_error"] < 0.05

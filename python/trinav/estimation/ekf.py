@@ -56,13 +56,13 @@ __all__ = ["EKFConfig", "EKF", "EstimatorEvent"]
 class EKFConfig:
     """Tuning of the :class:`EKF` (m, s, rad); see the module docs for each term."""
 
-    accel_std: float = 2.0
+    accel_std: float = 1.0
     """White linear acceleration noise (m/s^2) of the prediction."""
-    angular_accel_std: float = 6.0
+    angular_accel_std: float = 3.0
     """White angular acceleration noise (rad/s^2) of the prediction."""
-    position_walk_std: float = 0.005
+    position_walk_std: float = 0.002
     """Random walk of the position (m per sqrt(s)): what the model leaves out."""
-    heading_walk_std: float = 0.002
+    heading_walk_std: float = 0.0008
     """Random walk of the heading (rad per sqrt(s))."""
     bias_walk_std: float = 1e-4
     """Random walk of the gyro bias (rad/s per sqrt(s))."""

@@ -8,9 +8,11 @@ minimises ``sum_i rho(d(T(pose) p_i)) / sigma^2`` over the scan's endpoints ``p_
 frame), ``rho`` the Huber function of threshold ``huber`` (returns off what the map shows,
 such as unmapped obstacles and movers, are down-weighted), by Gauss-Newton with reweighted
 residuals and step halving, from the filter's predicted pose. The fit's information
-matrix (the Gauss-Newton Hessian ``sum w_i J_i^T J_i / sigma^2``) gives its covariance,
-scaled by ``covariance_scale`` (neighbouring beams' errors are correlated, which a sum over
-independent beams does not know). The loop runs in the Rust core
+matrix (the Gauss-Newton Hessian ``sum w_i J_i^T J_i / sigma^2``) gives its covariance:
+its inverse, times the fit's variance factor (the residuals' own spread against ``sigma``,
+``2 C / (n - 3)``, at least ``(sigma_floor / sigma)^2``), times ``covariance_scale``
+(neighbouring beams' errors are correlated, which a sum over independent beams does not
+know). The loop runs in the Rust core
 (``trinav_core::estimation::scan_match``); ``backend="python"`` runs the NumPy twin.
 """
 
@@ -55,14 +57,23 @@ class ScanMatcherConfig:
     """Most Gauss-Newton iterations per scan."""
     tolerance: float = 1e-4
     """A step shorter than this (m, plus rad) ends the fit."""
-    covariance_scale: float = 4.0
-    """Factor on the fit's covariance (the inverse information): beams are not
-    independent (docs/estimation.md measures it)."""
+    sigma_floor: float = 0.002
+    """The least residual spread (m) the covariance assumes, however well a scan fits."""
+    covariance_scale: float = 1.0
+    """Factor on the fit's covariance: beams are not independent (docs/estimation.md
+    measures it)."""
     min_points: int = 20
     """Fewer returns than this give no match."""
 
     def __post_init__(self) -> None:
-        for name in ("resolution", "max_distance", "sigma", "huber", "covariance_scale"):
+        for name in (
+            "resolution",
+            "max_distance",
+            "sigma",
+            "sigma_floor",
+            "huber",
+            "covariance_scale",
+        ):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         object.__setattr__(self, "tolerance", non_negative("tolerance", self.tolerance))
         it = integer("max_iterations", self.max_iterations)
@@ -177,10 +188,14 @@ class ScanMatcher:
                 self.field, cfg.resolution, self.origin, pts, p0, *args
             )
         info = np.asarray(info, dtype=np.float64)
+        # The residuals' own spread (the variance factor of the fit, 2 cost / (n - 3) in
+        # units of sigma^2, exact when every return is an inlier) rescales the likelihood's
+        # sigma: a noiseless scan is trusted more, a noisy one less.
+        factor = max(2.0 * float(cost) / max(len(pts) - 3, 1), (cfg.sigma_floor / cfg.sigma) ** 2)
         # Regularised inverse: a direction the scan does not constrain (a corridor) gets a
         # large variance instead of an error.
         scale = max(float(np.trace(info)), 1e-300)
-        cov = np.linalg.inv(info + np.eye(3) * 1e-9 * scale) * cfg.covariance_scale
+        cov = np.linalg.inv(info + np.eye(3) * 1e-9 * scale) * (factor * cfg.covariance_scale)
         cov = 0.5 * (cov + cov.T)
         return ScanMatch(
             pose=np.asarray(pose, dtype=np.float64),

@@ -136,7 +136,17 @@ RECORD_METRICS = (
     "recoveries",
     "mpc_fallbacks",
     "planning_cycles",
+    "estimate_rms_position_error",
+    "estimate_final_position_error",
+    "estimate_nees",
 )
+
+#: Noisy conditions for a sweep (:func:`noisy_config`): the plant's slip and ground-speed
+#: noise and the gyro's noise and bias; the stack then drives on an estimate.
+NOISE_LEVELS: dict[str, dict[str, float]] = {
+    "slip": {"slip_fraction": 0.2, "velocity_noise_std": 0.0},
+    "slip_noise": {"slip_fraction": 0.2, "velocity_noise_std": 0.02},
+}
 
 #: Columns of the tables: (key, header, scale, format, over successful runs only).
 #: Keys are record metrics, except ``per_cycle`` (from the timing) and ``cmd_tv_omega``.
@@ -295,6 +305,23 @@ def _cruise_jerk(times: Any, values: Any, edge: float = CRUISE_EDGE) -> float:
         return math.nan
     keep = (times >= times[0] + edge) & (times <= times[-1] - edge)
     return float(_metrics.rms_jerk(times[keep], values[keep]))
+
+
+def noisy_config(level: str, estimator: str = "ekf", base: NavConfig | None = None) -> NavConfig:
+    """`base` (default :class:`NavConfig`) under the noise of :data:`NOISE_LEVELS`
+    ``[level]`` (20 % slip; with ``"slip_noise"`` also 0.02 m/s of ground-speed noise per
+    wheel; the gyro at 0.02 rad/s of noise and 0.01 rad/s of bias spread), driving on
+    `estimator` (``"ekf"``, ``"odometry"``, or ``"none"`` for the truth): the noisy suites
+    are any suite run under this config, ``compare(suite(...), config=noisy_config(...))``."""
+    if level not in NOISE_LEVELS:
+        raise InvalidInputError(f"level must be one of {tuple(NOISE_LEVELS)}, got {short(level)}")
+    cfg = base if base is not None else NavConfig()
+    return replace(
+        cfg,
+        plant=replace(cfg.plant, **NOISE_LEVELS[level]),
+        sensors=replace(cfg.sensors, gyro_noise_std=0.02, gyro_bias_std=0.01),
+        estimator=None if estimator == "none" else estimator,
+    )
 
 
 def _plain(value: Any) -> Any:

@@ -100,6 +100,7 @@ def trajectory(
         ax.plot(*ends.T, color=MPC_COLOUR, lw=0.8, alpha=0.8, label="MPC (horizon end)")
     if actual:
         ax.plot(*result.states[:, :2].T, color=ACTUAL, lw=1.6, label=label or "actual path")
+        _estimates(ax, result)
     ax.plot(*scenario.start_xy, "o", color=START, ms=9, label="start", zorder=6)
     ax.plot(*scenario.goal, "*", color=GOAL, ms=14, label="goal", zorder=6)
     ax.set_aspect("equal")
@@ -107,6 +108,49 @@ def trajectory(
     ax.set_ylim(ymin, ymax)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
+
+
+#: Colour of the estimated path, its covariance ellipses and the estimator's events.
+ESTIMATE = "tab:cyan"
+#: Radius of the 95 % ellipse of a 2-D Gaussian, in standard deviations: sqrt(chi2(2, 0.95)).
+_ELLIPSE_95 = math.sqrt(-2.0 * math.log(0.05))
+
+
+def _estimates(ax: Any, result: NavResult, every: float = 1.0) -> None:
+    """The estimated path beside the true one, the 95 % ellipses of its position every
+    `every` seconds (magnified by a stated power of ten when they would be too small to
+    see) and the estimator's events (a cross where the truth was then)."""
+    est = getattr(result, "estimates", np.zeros((0, 5)))
+    if not len(est) or len(est) != len(result.times):
+        return
+    ax.plot(*est[:, :2].T, color=ESTIMATE, lw=1.0, ls="--", label="estimated path", zorder=5)
+    period = float(np.median(np.diff(result.times))) if len(result.times) > 1 else 1.0
+    idx = np.arange(0, len(est), max(1, round(every / period)))
+    cov = result.covariances[idx, :2, :2]
+    vals, vecs = np.linalg.eigh(cov)
+    major = 2.0 * _ELLIPSE_95 * np.sqrt(np.maximum(vals[:, 1], 0.0))
+    size = float(np.median(major)) if len(major) else 0.0
+    span = max(np.ptp(result.states[:, 0]), np.ptp(result.states[:, 1]), 1.0)
+    gain = 1.0
+    if 0.0 < size < 0.01 * span:
+        gain = 10.0 ** math.ceil(math.log10(0.02 * span / size))
+    from matplotlib.patches import Ellipse
+
+    for k, i in enumerate(idx):
+        w, h = 2.0 * _ELLIPSE_95 * np.sqrt(np.maximum(vals[k, ::-1], 0.0)) * gain
+        angle = math.degrees(math.atan2(vecs[k, 1, 1], vecs[k, 0, 1]))
+        ax.add_patch(
+            Ellipse(
+                tuple(est[i, :2]), w, h, angle=angle, fill=False, ec=ESTIMATE, lw=0.8, zorder=5,
+                label=(f"95 % ellipses (x{gain:g})" if gain != 1 else "95 % ellipses")
+                if k == 0
+                else None,
+            )
+        )  # fmt: skip
+    for k, ev in enumerate(getattr(result, "estimator_events", [])):
+        j = min(int(np.searchsorted(result.times, ev.time)), len(result.states) - 1)
+        ax.plot(*result.states[j, :2], "x", color=ESTIMATE, ms=10, mew=2, zorder=7,
+                label=ev.kind if k == 0 else None)  # fmt: skip
 
 
 def _shapes(ax: Any, world: Any, label: str | None = None, **style: Any) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 MAX_HALVINGS = 8
-MIN_DECREASE = 1e-6
+MIN_DECREASE = 1e-5
 
 
 def sample(
@@ -84,7 +84,7 @@ def match_scan(field, resolution, origin, points, initial, sigma, huber, max_ite
         return _cost(s[:, 0], k)
 
     cost, g, h, inliers = linearise(pose)
-    iterations, converged = 0, len(points) == 0
+    iterations, converged, scale = 0, len(points) == 0, 1.0
     while not converged and iterations < max_iterations:
         iterations += 1
         ridge = 1e-12 * (np.trace(h) + 1e-12)
@@ -93,7 +93,7 @@ def match_scan(field, resolution, origin, points, initial, sigma, huber, max_ite
         except np.linalg.LinAlgError:
             converged = True
             break
-        step = -np.linalg.solve(h + np.eye(3) * ridge, g)
+        step = -np.linalg.solve(h + np.eye(3) * ridge, g) * scale
         accepted = None
         for _ in range(MAX_HALVINGS + 1):
             trial = [pose[0] + step[0], pose[1] + step[1], _wrap(pose[2] + step[2])]
@@ -101,6 +101,8 @@ def match_scan(field, resolution, origin, points, initial, sigma, huber, max_ite
                 accepted = trial
                 break
             step = step * 0.5
+            scale *= 0.5
+        scale = min(scale * 2.0, 1.0)
         if accepted is None:
             converged = True
             break

@@ -18,7 +18,7 @@
 //! world, `d` the field and `k` the Huber threshold (endpoints on what the map lacks are
 //! down-weighted, not trusted). It runs Gauss-Newton with iteratively reweighted residuals
 //! (weight `min(1, k / |e|)`), each step halved until the cost decreases (at most
-//! [`MAX_HALVINGS`] times), and stops when a step is below the tolerance, lowers the cost
+//! [`MAX_HALVINGS`] times; the next step starts at twice the fraction that worked), and stops when a step is below the tolerance, lowers the cost
 //! by less than [`MIN_DECREASE`] of it, no halving helps, or after `max_iterations`. The returned information matrix
 //! `sum_i w_i J_i^T J_i / sigma^2` at the final pose is the inverse covariance of the fit
 //! under the likelihood (the Hessian of the Gauss-Newton model).
@@ -33,7 +33,7 @@ use nalgebra::{Matrix3, Vector3};
 pub const MAX_HALVINGS: usize = 8;
 /// A step that lowers the cost by less than this fraction of it ends the iterations (the
 /// bilinear field is only piecewise smooth: near the optimum steps creep).
-pub const MIN_DECREASE: f64 = 1e-6;
+pub const MIN_DECREASE: f64 = 1e-5;
 /// Most Gauss-Newton iterations a match may ask for.
 pub const MAX_ITERATIONS: usize = 1000;
 
@@ -315,6 +315,7 @@ pub fn match_scan(
     let mut pose = [initial[0], initial[1], wrap_angle(initial[2])];
     let (mut cost, mut g, mut h, mut inliers) = linearise(field, points, pose, k, &mut ticks)?;
     let mut iterations = 0;
+    let mut scale = 1.0;
     let mut converged = points.is_empty();
     while !converged && iterations < config.max_iterations {
         iterations += 1;
@@ -325,7 +326,7 @@ pub fn match_scan(
             converged = true;
             break;
         };
-        let mut step = -chol.solve(&g);
+        let mut step = -chol.solve(&g) * scale;
         let mut accepted = None;
         for _ in 0..=MAX_HALVINGS {
             let trial = [
@@ -339,7 +340,11 @@ pub fn match_scan(
                 break;
             }
             step *= 0.5;
+            scale *= 0.5;
         }
+        // The next step starts from twice the scale that worked (at most the full step):
+        // far from the optimum the quadratic model overshoots for several iterations.
+        scale = (scale * 2.0).min(1.0);
         let Some(next) = accepted else {
             converged = true;
             break;
