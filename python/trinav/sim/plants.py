@@ -86,6 +86,12 @@ class Plant(Protocol):
         ...
 
     @property
+    def wheel_angles(self) -> tuple[float, float]:
+        """Wheel angles ``(left, right)`` (rad) since the reset: the encoders (the EKF's
+        odometry reads their change)."""
+        ...
+
+    @property
     def collided(self) -> bool:
         """Whether the robot has hit the world."""
         ...

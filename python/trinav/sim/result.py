@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..estimation.ekf import EstimatorEvent
 from ..robot import Robot
 from ..sensing.lidar import scan_points
 from ..sensing.tracking import Track
@@ -77,6 +78,13 @@ class NavResult:
     """``(time, (n, 2))`` every global path the robot drove along, the first at time 0."""
     tracks: list[tuple[float, list[Track]]] = field(default_factory=list)
     """``(time, confirmed tracks)`` at every scan (with a sensor and a tracker)."""
+    estimates: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
+    """``(T, 5)`` the estimated states the stack drove on, beside :attr:`states` (empty
+    with ``estimator=None``: the stack read the truth)."""
+    covariances: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5, 5)))
+    """``(T, 5, 5)`` their covariances."""
+    estimator_events: list[EstimatorEvent] = field(default_factory=list)
+    """What the estimator noticed (a kidnapping: ``time``, ``kind``, ``detail``)."""
     scenario: Scenario | None = None
     """The scenario that was driven (None when not known)."""
     config: NavConfig | None = None

@@ -14,6 +14,7 @@ mod geometry;
 mod grid;
 mod kinematics;
 mod mpc;
+mod scan_match;
 mod sensing;
 mod signals;
 mod simplify;
@@ -47,5 +48,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tracking::PyTrackClusters>()?;
     m.add_class::<tracking::PyCvFilters>()?;
     m.add_function(wrap_pyfunction!(tracking::tracking_clusters, m)?)?;
+    m.add_class::<scan_match::PyDistanceField>()?;
     Ok(())
 }
