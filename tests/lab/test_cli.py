@@ -180,12 +180,18 @@ def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
     sc = tn.Scenario(tn.World(None, (0.0, 602.0, 0.0, 4.0)), (1.0, 2.0, 0.0), (601.0, 2.0),
                      name="long")  # fmt: skip
     path = S.save(sc, tmp_path / "long.yaml")
+    # The signal is sent once the CLI is imported and about to run (on a loaded machine
+    # the import alone can take seconds, and a signal then would test the import instead).
+    argv = ["run", str(path), "--timeout", "3000", "--out", str(tmp_path)]
+    code = (
+        "import sys\nfrom trinav.lab import cli\nprint('ready', flush=True)\n"
+        f"sys.exit(cli.main({argv!r}))\n"
+    )
     proc = subprocess.Popen(
-        [sys.executable, "-m", "trinav.lab.cli", "run", str(path), "--timeout", "3000",
-         "--out", str(tmp_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    time.sleep(3.0)
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == cli.EXIT_INTERRUPTED == 130, err

@@ -70,7 +70,7 @@ from ..robot import Robot
 from ..sensing.lidar import Lidar
 from ..sim import metrics
 from ..sim.navigator import NavConfig
-from ..sim.plant import DifferentialDrive
+from ..sim.plant import DifferentialDrive, PlantConfig
 from ..sim.scenario import Scenario, validate
 
 __all__ = ["EnvConfig", "NavEnv", "ScenarioSource"]
@@ -185,6 +185,8 @@ class Driver:
         self.lidar = config.lidar
         self.rng = np.random.default_rng()
         self._scenario: Scenario | None = None
+        if not isinstance(nav.plant, PlantConfig):
+            raise InvalidInputError("the environment runs on TriNav's plant (nav.plant)")
         self.plant = DifferentialDrive(nav.plant, robot=self.robot, seed=nav.seed)
         self.controller = VelocityController(nav.pid_config(), robot=self.robot)
         self.state = self.plant.state

@@ -101,6 +101,7 @@ from ..sim import metrics as _metrics
 from ..sim import runfile
 from ..sim.architecture import Outcome
 from ..sim.navigator import NavConfig, Navigator
+from ..sim.plant import PlantConfig
 from ..sim.result import NavResult
 from ..sim.scenario import Scenario
 from ._json import json_safe
@@ -337,6 +338,8 @@ def noisy_config(level: str, estimator: str = "ekf", base: NavConfig | None = No
     if level not in NOISE_LEVELS:
         raise InvalidInputError(f"level must be one of {tuple(NOISE_LEVELS)}, got {short(level)}")
     cfg = base if base is not None else NavConfig()
+    if not isinstance(cfg.plant, PlantConfig):
+        raise InvalidInputError("the noisy suites need TriNav's plant (its slip and noise)")
     return replace(
         cfg,
         plant=replace(cfg.plant, **NOISE_LEVELS[level]),

@@ -50,6 +50,7 @@ from ..sensing.lidar import Lidar, scan_points
 from ..sensing.tracking import Track, Tracker, TrackerConfig
 from . import metrics
 from .architecture import ARCHITECTURES, Architecture, Estimator, MoverSource, Outcome
+from .plant import PlantConfig
 from .plants import PlantSettings, plant_settings
 from .result import NavResult
 from .scenario import Scenario, validate
@@ -386,12 +387,15 @@ class Episode:
         self.matcher: ScanMatcher | None = None
         if cfg.estimator is not None:
             sensors = cfg.sensors
+            # The filter's ground model: TriNav's plant's noise statistics; MuJoCo's plant
+            # has none of that kind (its slip is the contact's).
+            own = cfg.plant if isinstance(cfg.plant, PlantConfig) else None
             self.ekf = EKF(
                 robot,
                 cfg.ekf,
                 state=self.truth,
-                slip_fraction=cfg.plant.slip_fraction,
-                wheel_noise_std=cfg.plant.velocity_noise_std,
+                slip_fraction=own.slip_fraction if own is not None else 0.0,
+                wheel_noise_std=own.velocity_noise_std if own is not None else 0.0,
                 gyro_bias_std=sensors.gyro_bias_std if cfg.estimator is Estimator.EKF else 0.0,
             )
             self.odometry_every = round(cfg.control_rate / sensors.odometry_rate)
