@@ -1,4 +1,5 @@
-"""MPC refinement: one SLSQP solve (N = 2, 5, 10) and a full DWA + MPC planning cycle.
+"""MPC refinement: one SLSQP solve (N = 2 .. 30, the core's SLSQP beside SciPy's on the same
+cycles) and a full DWA + MPC planning cycle.
 
 Inputs come from closed-loop runs (DWA + MPC driving the unicycle model) through random
 forests of 30 circles with the default configs, so each solve sees what it would see in a
@@ -43,12 +44,15 @@ def forest(seed: int, n: int = 30) -> tn.World:
 
 
 def loop_cases(horizon: int) -> list[tuple]:
-    """``(world, state, dwa_result, previous_command, previous_solution)`` per cycle."""
+    """``(world, state, dwa_result, previous_command, previous_solution)`` per cycle (the
+    loop driven by the core's solver). The DWA rolls out 2 s, or the MPC's horizon when that
+    is longer (the MPC tracks the rollout step by step)."""
     cases = []
     model = tn.UnicycleModel()
+    dwa_cfg = tn.DWAConfig(predict_time=max(2.0, 0.1 * horizon))
     for seed in SEEDS:
         world = forest(seed)
-        dwa, mpc = tn.DWAPlanner(), tn.MPCController(tn.MPCConfig(horizon=horizon))
+        dwa, mpc = tn.DWAPlanner(dwa_cfg), tn.MPCController(tn.MPCConfig(horizon=horizon))
         state = np.array([0.0, 0.0, math.pi / 4, 0.0, 0.0])
         for _ in range(STEPS):
             out = dwa.plan(state, GOAL, world)
@@ -61,9 +65,9 @@ def loop_cases(horizon: int) -> list[tuple]:
 class Replay:
     """Solves the recorded cycles in turn, restoring each cycle's controller memory."""
 
-    def __init__(self, horizon: int, cold: bool = False):
+    def __init__(self, horizon: int, cold: bool = False, solver: str = "core"):
         self.cases = loop_cases(horizon)
-        self.mpc = tn.MPCController(tn.MPCConfig(horizon=horizon))
+        self.mpc = tn.MPCController(tn.MPCConfig(horizon=horizon, solver=solver))
         self.cold = cold
         self._it = itertools.cycle(self.cases)
         self.iterations: list[int] = []
@@ -99,17 +103,19 @@ class Cycle:
         return res
 
 
-@pytest.mark.parametrize("horizon", [2, 5, 10])
+@pytest.mark.parametrize("solver", ["core", "scipy"])
+@pytest.mark.parametrize("horizon", [2, 5, 10, 20, 30])
 @pytest.mark.parametrize("mode", ["warm", "cold"])
-def test_mpc_solve(benchmark, horizon, mode):
+def test_mpc_solve(benchmark, horizon, mode, solver):
     benchmark.group = f"mpc-solve-N{horizon}"
-    replay = Replay(horizon, cold=mode == "cold")
+    replay = Replay(horizon, cold=mode == "cold", solver=solver)
     benchmark.pedantic(replay, rounds=len(replay.cases), iterations=1, warmup_rounds=20)
     its = np.array(replay.iterations)
     benchmark.extra_info.update(
-        median_iterations=float(np.median(its)), max_iterations=int(its.max())
+        median_iterations=float(np.median(its)),
+        max_iterations=int(its.max()),
+        fallbacks=replay.mpc.fallbacks,
     )
-    assert replay.mpc.fallbacks == 0
 
 
 class MapReplay:

@@ -447,10 +447,8 @@ class MPCProblem:
         self.circles = np.ascontiguousarray(circles, dtype=np.float64).reshape(-1, 3)
         """Circles kept by the cutoff (all when ``cutoff=False``)."""
         d = np.zeros((0, 5)) if disks is None else np.asarray(disks, dtype=np.float64)
-        times = c.dt * np.arange(1, n + 1)
-        self.disk_centres = d[None, :, :2] + times[:, None, None] * d[None, :, 3:5]
-        """``(N, m, 2)`` centres of the disks kept by the cutoff at the times of the
-        predicted states (``(k + 1) dt``); their radii are :attr:`disk_radii`."""
+        self.disks = d
+        """``(m, 5)`` disks kept by the cutoff, rows ``(x, y, r, vx, vy)``."""
         self.disk_radii = np.ascontiguousarray(d[:, 2])
         self.shapes: World | None = None
         """The World whose polygons, boxes and walls make the shape term, or None: no
@@ -494,6 +492,14 @@ class MPCProblem:
             None if self.shapes is None else self.shapes._inner,
         )
         self.cost_grad = self._core.cost_grad
+
+    @property
+    def disk_centres(self) -> NDArray[np.float64]:
+        """``(N, m, 2)`` centres of the kept disks at the times of the predicted states
+        (``(k + 1) dt``); their radii are :attr:`disk_radii`."""
+        d = self.disks
+        times = self.config.dt * np.arange(1, self.horizon + 1)
+        return d[None, :, :2] + times[:, None, None] * d[None, :, 3:5]
 
     cost_grad: Callable[[NDArray[np.float64]], tuple[float, NDArray[np.float64]]]
     """``(cost, gradient)`` at ``z``: the core's evaluator (``trinav._core.MpcCost``), the
@@ -635,9 +641,10 @@ class MPCProblem:
         gx = np.zeros_like(x)
         gy = np.zeros_like(y)
         # Circles (centres fixed) and disks (centres per step, (N, m)) by one formula.
+        centres = self.disk_centres
         for cx, cy, r in (
             (self.circles[:, 0], self.circles[:, 1], self.circles[:, 2]),
-            (self.disk_centres[:, :, 0], self.disk_centres[:, :, 1], self.disk_radii),
+            (centres[:, :, 0], centres[:, :, 1], self.disk_radii),
         ):
             if not len(r):
                 continue
@@ -730,7 +737,8 @@ class MPCController:
         self.config = replace(config, robot=self.robot)
         c = self.config
         self._h = _Horizon(c)
-        UnicycleModel(c.tau_v, c.tau_omega).check_dt(c.dt)
+        self._model = UnicycleModel(c.tau_v, c.tau_omega)
+        self._model.check_dt(c.dt)
         self._options = {"ftol": c.ftol, "maxiter": c.maxiter}
         self.solves = 0
         """Calls of :meth:`solve` (past input validation)."""
@@ -745,15 +753,10 @@ class MPCController:
             f"fallbacks={self.fallbacks})"
         )
 
-    @staticmethod
-    def _rollout(p: MPCProblem, z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``(N + 1, 5)`` states under the commands `z`: the problem's own prediction (the one
-        model, closed form for these few steps), headings wrapped."""
-        v, w, th, x, y = p._predict(z)[:5]
-        out = np.empty((p.horizon + 1, 5))
-        out[0] = p.state
-        out[1:] = np.column_stack((x, y, _wrap_vec(th), v, w))
-        return out
+    def _rollout(self, p: MPCProblem, commands: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N + 1, 5)`` states under `commands` ``(N, 2)``: the one kinematic model's
+        rollout (the core's), headings wrapped."""
+        return self._model._inner.rollout(p.state, commands, self.config.dt)
 
     def reset(self) -> None:
         """Forget the previous command and solution (the counters are kept)."""
@@ -864,10 +867,11 @@ class MPCController:
             clamped = _clamp(p, z_dwa)
             if clamped is not None:
                 start, kind = clamped, "dwa_clamped"
+        core_cost = None  # the core's solve reports the cost at its point
         try:
             if self.config.solver is MPCSolver.CORE:
                 c = self.config
-                z, _, status, nfev = p._core.solve(
+                z, core_cost, status, nfev = p._core.solve(
                     A, bvec, start, p._h.L, c.ftol, CORE_EVALUATIONS_PER_ITERATION * c.maxiter
                 )
                 nit, ok = nfev, status in _CORE_ACCEPTED
@@ -891,7 +895,10 @@ class MPCController:
             z = np.full_like(z_dwa, np.nan)
             nit, status, message, nfev, ok = 0, -1, f"{type(exc).__name__}: {exc}", 0, False
         finite_z = bool(np.isfinite(z).all())
-        solver_cost = fun(z)[0] if finite_z else math.nan
+        if not finite_z:
+            solver_cost = math.nan
+        else:
+            solver_cost = core_cost if core_cost is not None else fun(z)[0]
         reason = None
         if not ok:
             reason = "solver failed"
@@ -918,7 +925,7 @@ class MPCController:
             omega=w,
             success=reason is None,
             commands=commands,
-            predicted=self._rollout(p, p.to_z(commands)),
+            predicted=self._rollout(p, commands),
             iterations=nit,
             status=status,
             message=message,
