@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import pytest
 
@@ -105,7 +106,7 @@ def cycles(cfg: NavConfig, sc, states):
         if k == 0 or "ep" not in holder:
             holder["ep"] = Navigator(cfg).episode(sc)
         ep = holder["ep"]
-        ep.state = s
+        ep.state = ep.truth = s  # on the truth (no estimator): the two are one
         if cfg.sensor is not None:
             ep.sense(0.1 * k)
         disks = ep.disks if len(ep.disks) else None
@@ -115,13 +116,20 @@ def cycles(cfg: NavConfig, sc, states):
     return one_cycle, holder
 
 
+def nav_config(sensing: bool, solver: str) -> NavConfig:
+    cfg = NavConfig() if sensing else NavConfig(sensor=None)
+    return replace(cfg, mpc=tn.MPCConfig.from_dwa(cfg.dwa_config(), solver=solver))
+
+
+@pytest.mark.parametrize("solver", ["scipy", "core"], ids=["mpc_scipy", "mpc_core"])
 @pytest.mark.parametrize("sensing", [True, False], ids=["sensing", "map_only"])
-def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing):
+def test_full_stack_cycle_with_sensing(benchmark, sensed_run, sensing, solver):
     """scan + costmap update + DWA + MPC per cycle, along a sensed run (the map plus the
-    sensed cells near the robot as disks, as the navigator takes them)."""
+    sensed cells near the robot as disks, as the navigator takes them); the MPC on SciPy's
+    SLSQP (the default) or the core's."""
     sc, states = sensed_run
     benchmark.group = GROUP_SENSING
-    cfg = NavConfig() if sensing else NavConfig(sensor=None)
+    cfg = nav_config(sensing, solver)
     one_cycle, _ = cycles(cfg, sc, states)
     benchmark(one_cycle)
 
@@ -136,13 +144,14 @@ def crowd_run():
     return sc, result.states[:: round(NavConfig().control_rate / NavConfig().planning_rate)]
 
 
+@pytest.mark.parametrize("solver", ["scipy", "core"], ids=["mpc_scipy", "mpc_core"])
 @pytest.mark.parametrize("tracking", [True, False], ids=["10_movers_tracked", "map_only"])
-def test_full_stack_cycle_among_movers(benchmark, crowd_run, tracking):
+def test_full_stack_cycle_among_movers(benchmark, crowd_run, tracking, solver):
     """scan + tracker + costmap update + DWA + MPC per cycle among 10 movers, along a run
     (the episode's clock follows the logged states, so the tracks are the run's)."""
     sc, states = crowd_run
     benchmark.group = GROUP_MOVERS
-    cfg = NavConfig() if tracking else NavConfig(sensor=None)
+    cfg = nav_config(tracking, solver)
     one_cycle, holder = cycles(cfg, sc, states)
     benchmark(one_cycle)
     if tracking:

@@ -890,7 +890,8 @@ def test_core_limit_ended_point_is_checked_like_any():
     no more than the DWA command and keeps the limits."""
     state, traj, vd, wd, world = jump_case()
     for maxiter in (1, 2, 50):
-        res = tn.MPCController(mpc_config(maxiter=maxiter)).solve(state, traj, vd, wd, world)
+        cfg = mpc_config(maxiter=maxiter, solver="core")
+        res = tn.MPCController(cfg).solve(state, traj, vd, wd, world)
         assert res.evaluations <= mpc_module.CORE_EVALUATIONS_PER_ITERATION * maxiter
         assert res.cost_after <= res.cost_before
         if res.success:

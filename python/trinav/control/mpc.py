@@ -84,9 +84,9 @@ one function: forward-mode sensitivities ``d s_k / d u_j`` of the model, derived
 (see :meth:`MPCProblem.sensitivities`), evaluated in the Rust core
 (``trinav._core.MpcCost``, O(N^2 + N m) for m circles and disks, a microsecond or two at
 N = 2); :meth:`MPCProblem.cost_grad_vector` is its NumPy twin. :attr:`MPCConfig.solver`
-picks the SLSQP: the core's (default; the ``slsqp`` crate, a translation of NLopt's SLSQP,
-the whole loop in Rust without the GIL) or SciPy's
-(``scipy.optimize.minimize(method="SLSQP", jac=True)``, calling the core's evaluator
+picks the SLSQP: the core's (the ``slsqp`` crate, a translation of NLopt's SLSQP,
+the whole loop in Rust without the GIL) or SciPy's (the default;
+``scipy.optimize.minimize(method="SLSQP", jac=True)``, calling the core's evaluator
 from Python, several hundred microseconds of per-call overhead). Both start from the
 same point in the same scaled variable, take the same constraints and stop on the same
 absolute change ``ftol`` of the cost; their answers agree to about ``ftol`` (not
@@ -216,8 +216,11 @@ class MPCConfig(RobotView):
     maxiter: int = 50
     """SLSQP's iteration limit (the core's SLSQP, which counts cost evaluations, stops
     after ``3 * maxiter`` of them)."""
-    solver: MPCSolver = MPCSolver.CORE
-    """Which SLSQP runs (:class:`MPCSolver`; its value as a string is accepted)."""
+    solver: MPCSolver = MPCSolver.SCIPY
+    """Which SLSQP runs (:class:`MPCSolver`; its value as a string is accepted). SciPy's
+    stays the default until the core's has driven the suites as long: the two answer the
+    same cycles alike (commands within about 1e-5), but closed loops are chaotic and one
+    tested unmapped forest ends in a DWA/MPC limit cycle with the core's (docs/mpc.md)."""
     robot: Robot | None = None
     """The robot (its limits, lags and radius); None: the controller's (default Robot)."""
 
