@@ -7,6 +7,7 @@ hot loops (grid A*, rollouts) in a Rust core and pure-Python reference twins of 
 from __future__ import annotations
 
 from ._core import __version__
+from .control.cbf import CBFConfig, CBFFilter, CBFResult
 from .control.dwa import CRITICS, DWACandidates, DWAConfig, DWAPlanner, DWAResult, ExtraCritic
 from .control.mpc import MPCConfig, MPCController, MPCResult, MPCSolver
 from .control.pid import (
@@ -48,6 +49,7 @@ from .sim.architecture import (
     MoverSource,
     Outcome,
     Refinement,
+    Safety,
 )
 from .sim.navigator import Episode, NavConfig, Navigator
 from .sim.plant import Collision, DifferentialDrive, PlantConfig
@@ -86,6 +88,10 @@ __all__ = [
     "Refinement",
     "Outcome",
     "MoverSource",
+    "Safety",
+    "CBFConfig",
+    "CBFFilter",
+    "CBFResult",
     "Episode",
     "World",
     "MovingCircle",

@@ -8,6 +8,8 @@ dotted, with their disks where the run ended), the heading, the velocities, the
 motor signals and the commands of the planning layers over time. Panels of layers the run's
 architecture does not have say so instead of showing zeros. :func:`animate` writes a GIF of
 the robot driving, its path drawn as it goes, its scans and the movers where they are.
+With the CBF safety filter its interventions are marked (crosses on the map, ticks under
+the velocities).
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ UNKNOWN, SENSED, SCAN = "tab:brown", "tab:red", "tab:olive"
 #: centres and constant-velocity predictions over :data:`PREDICT_S` seconds).
 MOVER, TRACKED = "tab:gray", "tab:pink"
 PREDICT_S = 2.0
+#: Where the CBF safety filter changed the command.
+CBF_COLOUR = "tab:red"
 _NA = "n/a"
 
 
@@ -244,6 +248,22 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def _cbf_marks(ax: Any, result: NavResult, *, times: bool = False) -> None:
+    """The CBF safety filter's interventions: where the robot was (map panel), or ticks
+    along the time axis (`times`)."""
+    when = np.asarray(getattr(result, "cbf_interventions", ()), dtype=np.float64)
+    if not len(when) or not len(result.states):
+        return
+    label = f"CBF interventions ({len(when)})"
+    if times:
+        lo = ax.get_ylim()[0]
+        ax.plot(when, np.full(len(when), lo), "|", color=CBF_COLOUR, ms=8, label=label)
+        return
+    k = np.clip(np.searchsorted(result.times, when), 0, len(result.states) - 1)
+    pts = result.states[k]
+    ax.plot(pts[:, 0], pts[:, 1], "x", color=CBF_COLOUR, ms=4, label=label, zorder=6)
+
+
 def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | None = None):
     """The report figure; saved as PNG to `path` when given. Returns the figure."""
     arch = result.architecture
@@ -269,6 +289,7 @@ def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | No
         f"{scenario.name} ({arch.name}): {result.reason}, t = {m.get('sim_time', 0):.1f} s, "
         f"min clearance {_fmt(m.get('min_clearance', math.nan))} m"
     )
+    _cbf_marks(ax, result)
     ax.legend(loc="upper left", fontsize=7)
     t, s = result.times, result.states
     ax = fig.add_subplot(grid[0, 2])
@@ -279,6 +300,7 @@ def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | No
     ax = fig.add_subplot(grid[1, 2])
     ax.plot(t, s[:, 3], label="v (m/s)")
     ax.plot(t, s[:, 4], label="omega (rad/s)")
+    _cbf_marks(ax, result, times=True)
     ax.set_title("velocities")
     ax.set_ylabel("m/s, rad/s")
     ax.set_xlabel("time (s)")

@@ -22,6 +22,7 @@ __all__ = [
     "Refinement",
     "MoverSource",
     "Estimator",
+    "Safety",
     "Architecture",
     "ARCHITECTURES",
     "Outcome",
@@ -67,6 +68,17 @@ class Estimator(str, Enum):
     """Dead reckoning: the EKF's prediction and wheel odometry alone (no gyro, no lidar)."""
     EKF = "ekf"
     """The EKF fusing wheel odometry, the gyro and scan-to-map matching of the lidar."""
+
+
+class Safety(str, Enum):
+    """The safety filter between the planning layers and the PID loops
+    (``NavConfig(safety=None)``: none)."""
+
+    NONE = "none"
+    """No filter: the planned command goes to the PID loops."""
+    CBF = "cbf"
+    """The control barrier function filter (:class:`~trinav.control.cbf.CBFFilter`) at
+    every control step."""
 
 
 @dataclass(frozen=True)

@@ -249,6 +249,7 @@ def compute(result: NavResult, scenario: Scenario, robot: Robot) -> dict[str, An
         "replans": result.replans,
         "recoveries": result.recoveries,
         "mpc_fallbacks": result.mpc_fallbacks,
+        "cbf_interventions": len(result.cbf_interventions),
         "planning_cycles": len(result.plan_times),
         "time_per_layer": {k: timing_summary(v) for k, v in result.layer_times.items()},
         **estimation_errors(result),

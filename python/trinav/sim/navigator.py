@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import short
+from ..control.cbf import CBFConfig, CBFFilter
 from ..control.dwa import DWAConfig, DWAPlanner, DWAResult
 from ..control.mpc import MPCConfig, MPCController
 from ..control.pid import VelocityController, VelocityControllerConfig
@@ -49,7 +50,7 @@ from ..sensing.costmap import INSCRIBED, Costmap, CostmapConfig
 from ..sensing.lidar import Lidar, scan_points
 from ..sensing.tracking import Track, Tracker, TrackerConfig
 from . import metrics
-from .architecture import ARCHITECTURES, Architecture, Estimator, MoverSource, Outcome
+from .architecture import ARCHITECTURES, Architecture, Estimator, MoverSource, Outcome, Safety
 from .plant import PlantConfig
 from .plants import PlantSettings, plant_settings
 from .result import NavResult
@@ -80,6 +81,7 @@ _PARTS: dict[str, type] = {
     "tracker": TrackerConfig,
     "sensors": SensorConfig,
     "ekf": EKFConfig,
+    "cbf": CBFConfig,
 }
 #: Margin (m) beyond the local planners' reach (fastest speed times the DWA's horizon, plus
 #: the robot's radius and the clearance that changes a decision) within which sensed cells
@@ -189,6 +191,13 @@ class NavConfig:
     estimator)."""
     ekf: EKFConfig = field(default_factory=EKFConfig)
     """The filter's tuning (with an estimator)."""
+    safety: Safety | str | None = None
+    """The safety filter between the planning layers and the PID loops: a :class:`Safety`
+    or its value (``"cbf"``: the control barrier function filter at every control step,
+    on the map, the sensed disks and the known movers); None: none (stored as
+    ``Safety.NONE``)."""
+    cbf: CBFConfig = field(default_factory=CBFConfig)
+    """CBF filter tuning (``safety="cbf"``); its step is set from `control_rate`."""
     robot_radius: InitVar[float | None] = None
     """Short for a robot of this radius (m)."""
 
@@ -201,6 +210,13 @@ class NavConfig:
             options = ", ".join(repr(m.value) for m in MoverSource)
             raise InvalidInputError(
                 f"movers must be one of {options}, got {short(self.movers)}"
+            ) from None
+        try:
+            object.__setattr__(self, "safety", Safety(self.safety or Safety.NONE))
+        except ValueError:
+            options = ", ".join(repr(m.value) for m in Safety)
+            raise InvalidInputError(
+                f"safety must be None or one of {options}, got {short(self.safety)}"
             ) from None
         if self.estimator is not None:
             try:
@@ -276,7 +292,9 @@ class NavConfig:
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
         robot = self.robot
         named = {
-            getattr(self, n).robot for n in ("dwa", "mpc", "pid") if getattr(self, n) is not None
+            getattr(self, n).robot
+            for n in ("dwa", "mpc", "pid", "cbf")
+            if getattr(self, n) is not None
         }
         named.discard(None)
         if robot is None and len(named) == 1:
@@ -317,6 +335,10 @@ class NavConfig:
         """MPC tuning; by default the one matching the DWA's (step, period, range)."""
         base = self.mpc or MPCConfig.from_dwa(self.dwa_config())
         return replace(base, robot=None, period=1.0 / self.planning_rate)
+
+    def cbf_config(self) -> CBFConfig:
+        """CBF filter tuning at the control period."""
+        return replace(self.cbf, robot=None, dt=1.0 / self.control_rate)
 
     def pid_config(self) -> VelocityControllerConfig:
         """Velocity loop tuning at the control period."""
@@ -412,6 +434,9 @@ class Episode:
         self.controller = VelocityController(cfg.pid_config(), robot=robot)
         self.dwa = DWAPlanner(cfg.dwa_config(), robot=robot) if arch.uses_dwa else None
         self.mpc = MPCController(cfg.mpc_config(), robot=robot) if arch.uses_mpc else None
+        self.cbf = CBFFilter(cfg.cbf_config(), robot=robot) if cfg.safety is Safety.CBF else None
+        self.cbf_interventions: list[float] = []
+        """Times (s) of the control steps where the CBF filter changed the command."""
         self.inflation = robot.inscribed_radius + cfg.inflation_margin
         """Inflation (m) of the A* grid: the robot's inscribed radius plus the margin (the
         radius itself for a disk)."""
@@ -447,6 +472,8 @@ class Episode:
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("sense", "astar", "dwa", "mpc", "pid", "plant")
         }
+        if self.cbf is not None:
+            self.timings["cbf"] = []
         if cfg.estimator is not None:
             self.timings["estimate"] = []
             if cfg.estimator is Estimator.EKF:
@@ -729,8 +756,10 @@ class Episode:
                         if self.replan(t, "strayed"):
                             best_dist, last_progress = math.inf, t
                     setpoint = self.plan_local(t)
+            # The PID loops track the planned setpoint, or what the safety filter makes of it.
+            command = self.safe(t, setpoint) if self.cbf is not None else setpoint
             t0 = time.perf_counter()
-            u = self.controller.step(setpoint, (state[3], state[4]))
+            u = self.controller.step(command, (state[3], state[4]))
             t1 = time.perf_counter()
             self.truth = self.plant.step(u, self.dt, self.scenario.truth)
             self.timings["pid"].append(t1 - t0)
@@ -745,7 +774,7 @@ class Episode:
             times.append(t)
             states.append(self.truth.copy())
             self.log_estimate()
-            setpoints.append(setpoint)
+            setpoints.append(command)
             filtered.append(
                 (
                     self.controller.linear.filtered_setpoint,
@@ -762,6 +791,23 @@ class Episode:
                 break
         self.filtered = filtered
         return self.result(outcome, reason, times, states, setpoints, motors, astar_length)
+
+    def safe(self, t: float, setpoint: tuple[float, float]) -> tuple[float, float]:
+        """The CBF filter's command at time `t` (s) for the planned `setpoint`: on the map,
+        the sensed disks and the known movers (advanced from the last scan to `t`)."""
+        assert self.cbf is not None
+        t0 = time.perf_counter()
+        disks = self.disks
+        if len(disks) and self.scan_times:
+            disks = disks.copy()
+            disks[:, :2] += disks[:, 3:5] * (t - self.scan_times[-1])
+        out = self.cbf._filter(
+            self.state, np.asarray(setpoint, dtype=np.float64), self.scenario.world, disks
+        )
+        self.timings["cbf"].append(time.perf_counter() - t0)
+        if out.intervened:
+            self.cbf_interventions.append(t)
+        return out.v, out.omega
 
     def plan_local(self, t: float) -> tuple[float, float]:
         """One planning cycle of the local layers; returns the velocity setpoint."""
@@ -857,6 +903,7 @@ class Episode:
             estimates=np.asarray(self.estimates, dtype=np.float64).reshape(-1, 5),
             covariances=np.asarray(self.covariances, dtype=np.float64).reshape(-1, 5, 5),
             estimator_events=list(self.ekf.events) if self.ekf is not None else [],
+            cbf_interventions=np.asarray(self.cbf_interventions, dtype=np.float64),
         )
         result.metrics = metrics.compute(result, self.scenario, self.robot)
         return result

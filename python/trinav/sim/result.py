@@ -85,6 +85,9 @@ class NavResult:
     """``(T, 5, 5)`` their covariances."""
     estimator_events: list[EstimatorEvent] = field(default_factory=list)
     """What the estimator noticed (a kidnapping: ``time``, ``kind``, ``detail``)."""
+    cbf_interventions: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """Times (s) of the control steps where the CBF safety filter changed the command
+    (empty without ``safety="cbf"``)."""
     scenario: Scenario | None = None
     """The scenario that was driven (None when not known)."""
     config: NavConfig | None = None
