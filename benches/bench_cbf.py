@@ -3,8 +3,9 @@
 Inputs: states next to the obstacles of a circle forest (with two sensed disks, one
 moving), commanded at full speed into them, so that the filter intervenes; and the same
 states with commands that need no change (the pass-through: constraints built, no solver).
-The QP alone is timed for the solvers on the same constraints (Clarabel, what the filter
-uses; OSQP, polished; SciPy's SLSQP).
+The QP alone is timed for the solvers on the same constraints (the exact enumeration, what
+the filter uses by default; Clarabel, its ``solver="clarabel"`` and its fallback for a
+problem with no feasible command; OSQP, polished; SciPy's SLSQP).
 
     pytest benches/bench_cbf.py --benchmark-json=bench-cbf.json
     python benches/bench_cbf.py            # timeit medians and ratios, one run
@@ -42,16 +43,22 @@ WORLD = _forest()
 def cases(n: int = 50) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``(state, command, disks)`` next to a circle, heading at it, at full speed."""
     rng = np.random.default_rng(1)
-    out = []
-    for k in range(n):
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    k = 0
+    while len(out) < n:
         cx, cy, r = WORLD.circles[k % len(WORLD.circles)]
+        k += 1
         ang = rng.uniform(-math.pi, math.pi)
-        d = r + ROBOT.radius + 0.17 + rng.uniform(0.0, 0.05)
-        s = np.array([cx - d * math.cos(ang), cy - d * math.sin(ang), ang, 0.7, 0.0])
+        # The barrier h (m) where it binds at 0.4 m/s and the lagged speed can still
+        # meet it (0.07 m to 0.085 m ahead).
+        d = r + ROBOT.radius + 2 * FILTER.config.lookahead + FILTER.config.margin
+        d += rng.uniform(0.07, 0.085)
+        s = np.array([cx - d * math.cos(ang), cy - d * math.sin(ang), ang, 0.4, 0.0])
         disks = np.array(
-            [[s[0] + 0.9, s[1] + 0.4, 0.1, -0.3, 0.0], [s[0] - 0.5, s[1] - 0.6, 0.1, 0.0, 0.0]]
+            [[s[0] + 0.9, s[1] + 0.4, 0.1, 0.0, 0.3], [s[0] - 0.5, s[1] - 0.6, 0.1, 0.0, 0.0]]
         )
-        out.append((s, np.array([ROBOT.v_max, 0.1]), disks))
+        if (FILTER.constraints(s, WORLD, disks).h >= 0.05).all():  # nothing else that near
+            out.append((s, np.array([ROBOT.v_max, 0.1]), disks))
     return out
 
 
@@ -68,8 +75,9 @@ def run_filter() -> int:
 
 
 def run_pass_through() -> int:
+    # The same places at rest, told to stay: every constraint holds, no solver runs.
     for s, _, d in CASES:
-        FILTER._filter(s, np.array([0.0, 0.0]), WORLD, d)
+        FILTER._filter(s * (1, 1, 1, 0, 0), np.array([0.0, 0.0]), WORLD, d)
     return len(CASES)
 
 
@@ -77,6 +85,10 @@ def run_constraints() -> int:
     for s, _, d in CASES:
         FILTER._constraints(s, WORLD, d)
     return len(CASES)
+
+
+def _exact(con, u_ref):
+    return FILTER._solve_exact(con, u_ref)[0]
 
 
 def _clarabel(con, u_ref):
@@ -120,7 +132,7 @@ def _slsqp(con, u_ref):
     ).x
 
 
-SOLVERS = {"clarabel": _clarabel, "osqp": _osqp, "slsqp": _slsqp}
+SOLVERS = {"exact": _exact, "clarabel": _clarabel, "osqp": _osqp, "slsqp": _slsqp}
 
 
 def run_qp(name: str) -> int:
@@ -146,7 +158,8 @@ def test_qp(benchmark, solver):
 
 
 def main() -> None:
-    print(f"{len(CASES)} states, {run_filter()} interventions, {len(QPS)} QPs with a binding row")
+    feasible = sum(FILTER._filter(s, u, WORLD, d).feasible for s, u, d in CASES)
+    print(f"{len(CASES)} states, {run_filter()} interventions ({feasible} feasible)")
     rows = {}
     for name, fn, n in (
         ("filter call (intervening)", run_filter, len(CASES)),
@@ -157,9 +170,9 @@ def main() -> None:
         t = min(timeit.repeat(fn, number=5, repeat=7)) / 5 / n
         rows[name] = t
         print(f"{name:30s} {t * 1e6:8.1f} us per call")
-    base = rows["QP clarabel"]
-    for s in ("osqp", "slsqp"):
-        print(f"QP {s} / clarabel: {rows[f'QP {s}'] / base:.2f}")
+    base = rows["QP exact"]
+    for s in ("clarabel", "osqp", "slsqp"):
+        print(f"QP {s} / exact: {rows[f'QP {s}'] / base:.2f}")
     print(f"clarabel version {clarabel.__version__}")
 
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize
 
 import trinav as tn
-from trinav.control.cbf import CBFConfig, CBFFilter
+from trinav.control.cbf import SOLVERS, CBFConfig, CBFFilter
 from trinav.control.pid import VelocityController, VelocityControllerConfig
 from trinav.sim.plant import PlantConfig
 
@@ -58,10 +58,11 @@ def _slsqp(con, u_ref, w):
     return res.x
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("lag", [True, False])
-def test_kkt_and_independent_solve(lag):
+def test_kkt_and_independent_solve(lag, solver):
     rng = np.random.default_rng(7)
-    f = CBFFilter(CBFConfig(lag=lag), robot=ROBOT)
+    f = CBFFilter(CBFConfig(lag=lag, solver=solver), robot=ROBOT)
     w = f.weights
     disks = np.array([[2.0, 1.5, 0.1, 0.0, -0.2], [3.3, -0.6, 0.1, 0.0, 0.0]])
     solved = 0
@@ -92,9 +93,10 @@ def test_kkt_and_independent_solve(lag):
     assert solved >= 20  # the cases drive the filter into its constraints
 
 
-def test_brute_force_grid():
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_brute_force_grid(solver):
     """The QP's minimum against a fine grid over the box (the grid never does better)."""
-    f = CBFFilter(robot=ROBOT)
+    f = CBFFilter(CBFConfig(solver=solver), robot=ROBOT)
     s = np.array([0.85, 0.05, 0.1, 0.5, 0.0])
     u_ref = np.array([0.8, 0.0])
     out = f.filter(s, u_ref, WORLD)
@@ -175,7 +177,7 @@ def test_linearised_barrier_is_conservative():
     vx=st.floats(-0.5, 0.5),
 )
 def test_filtered_command_meets_every_constraint(x, y, th, v, om, uv, uw, dx, dy, vx):
-    f = CBFFilter(robot=ROBOT)
+    f = CBFFilter(robot=ROBOT)  # the default solver
     s = np.array([x, y, th, v, om])
     disks = np.array([[x + 0.6 + dx, y + dy, 0.1, vx, 0.0], [1.5, 1.0, 0.2, 0.0, 0.0]])
     out = f.filter(s, (uv, uw), WORLD, disks)
@@ -197,6 +199,7 @@ def test_filtered_command_meets_every_constraint(x, y, th, v, om, uv, uw, dx, dy
         {"weight_v": math.nan},
         {"dt": -1.0},
         {"lag": "yes"},
+        {"solver": "cvxpy"},
     ],
 )
 def test_bad_config(bad):

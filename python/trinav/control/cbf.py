@@ -74,6 +74,11 @@ __all__ = ["CBFConfig", "CBFFilter", "CBFResult", "Constraints"]
 #: Weight of the slack (per m of barrier violation, linear and squared) when the barrier
 #: constraints cannot all hold: far above any tracking cost in the box.
 SLACK_WEIGHT = 1e6
+#: The QP solvers of :attr:`CBFConfig.solver`.
+SOLVERS = ("exact", "clarabel")
+#: Feasibility tolerance (m in the weighted command space, rows normalised) of the exact
+#: solver's candidates.
+EXACT_TOL = 1e-10
 #: A command counts as changed (an intervention) when it moves more than this.
 CHANGED = 1e-9
 
@@ -101,10 +106,16 @@ class CBFConfig:
     lag: bool = True
     """Model the velocities' lag (the robot's ``tau_v``, ``tau_omega``): the command moves
     the next velocity by ``dt / tau`` of the way. False: the command is the velocity."""
+    solver: str = "exact"
+    """``"exact"``: every vertex and edge candidate of the 2-variable QP (exact, the
+    fastest measured); ``"clarabel"``: the Clarabel interior-point solver. Both hand a
+    problem no command meets to Clarabel with a slack."""
     robot: Robot | None = None
     """The robot; None: the filter's (or the default)."""
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise InvalidInputError(f"solver must be one of {SOLVERS}, got {short(self.solver)}")
         g = finite("gamma", self.gamma)
         if not 0.0 < g <= 1.0:
             raise InvalidInputError(f"gamma must be in (0, 1], got {g}")
@@ -185,6 +196,11 @@ class CBFFilter:
         self._settings.verbose = False
         self._box_A = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
         self._box_b = np.array([r.v_max, -r.v_min, r.omega_max, r.omega_max])
+        # The barrier rows and the box as one system g . u >= c (the exact solver's form).
+        self._box_g, self._box_c = -self._box_A, -self._box_b
+        self._root_w = np.sqrt(w)
+        self._counted: World | None = None
+        self._counts = (0, 0, 0, 0)
 
     def constraints(
         self,
@@ -207,71 +223,75 @@ class CBFFilter:
         c, r = self.config, self.robot
         x, y, th, v, om = (float(t) for t in s)
         ct, st = math.cos(th), math.sin(th)
-        p = np.array([x + c.lookahead * ct, y + c.lookahead * st])
+        l = c.lookahead
+        px, py = x + l * ct, y + l * st
         dt, gamma, R = c.dt, c.gamma, self.reach_radius + c.margin
         # The farthest the look-ahead point can move in one step (velocities in the box,
         # or where they are now if outside), and the chord error of its turn.
         vfast = max(r.v_max, -r.v_min, abs(v))
         wfast = max(r.omega_max, abs(om))
-        err = 0.5 * c.lookahead * (wfast * dt) ** 2
-        normals: list[NDArray[np.float64]] = []
-        hs: list[float] = []
-        shifts: list[float] = []
-        labels: list[str] = []
+        err = 0.5 * l * (wfast * dt) ** 2
         # Obstacles farther than this (m, barrier value) cannot bind this step.
-        cap = ((vfast + c.lookahead * wfast) * dt + err) / gamma
+        cap = ((vfast + l * wfast) * dt + err) / gamma
+        # Rows (nx, ny, h, shift): the obstacle's unit gradient at p, its barrier value
+        # and how far it moves along the gradient in the step (m).
+        rows: list[tuple[float, float, float, float]] = []
+        labels: list[str] = []
         if world is not None:
-            for kind, n_shapes in zip(
-                KINDS,
-                (len(world.circles), len(world.polygons), len(world.boxes), len(world.walls)),
-            ):
+            here = np.array([[px, py]])
+            for kind, n_shapes in zip(KINDS, self._shape_counts(world)):
                 if not n_shapes:
                     continue
-                dist, grad = world._nearest_of(p[None, :], [kind], cap + R)
+                dist, grad = world._nearest_of(here, [kind], cap + R)
                 h = float(dist[0]) - R
-                if h < cap and np.any(grad[0]):
-                    normals.append(grad[0])
-                    hs.append(h)
-                    shifts.append(0.0)
+                gx, gy = float(grad[0, 0]), float(grad[0, 1])
+                if h < cap and (gx or gy):
+                    rows.append((gx, gy, h, 0.0))
                     labels.append(kind)
             xmin, xmax, ymin, ymax = world.bounds
-            bound: tuple[str, tuple[float, float], float]
-            for bound in (
-                ("bound:left", (1.0, 0.0), p[0] - xmin),
-                ("bound:right", (-1.0, 0.0), xmax - p[0]),
-                ("bound:bottom", (0.0, 1.0), p[1] - ymin),
-                ("bound:top", (0.0, -1.0), ymax - p[1]),
+            for name, nx, ny, gap in (
+                ("bound:left", 1.0, 0.0, px - xmin),
+                ("bound:right", -1.0, 0.0, xmax - px),
+                ("bound:bottom", 0.0, 1.0, py - ymin),
+                ("bound:top", 0.0, -1.0, ymax - py),
             ):
-                name, n, gap = bound
-                h = float(gap) - R
-                if h < cap:
-                    normals.append(np.array(n))
-                    hs.append(h)
-                    shifts.append(0.0)
+                if gap - R < cap:
+                    rows.append((nx, ny, gap - R, 0.0))
                     labels.append(name)
         if len(disks):
-            rel = p - disks[:, :2]
-            dist = np.hypot(rel[:, 0], rel[:, 1])
+            rx, ry = px - disks[:, 0], py - disks[:, 1]
+            dist = np.hypot(rx, ry)
             h_d = dist - disks[:, 2] - R
-            near = np.flatnonzero(h_d < cap)
-            for k in near:
+            for k in np.flatnonzero(h_d < cap).tolist():
+                dk = float(dist[k])
                 # On a disk's centre any direction is a gradient: backwards.
-                nk = rel[k] / dist[k] if dist[k] > 0 else np.array([-ct, -st])
-                normals.append(nk)
-                hs.append(float(h_d[k]))
-                shifts.append(float(nk @ disks[k, 3:5]) * dt)
+                nx, ny = (float(rx[k]) / dk, float(ry[k]) / dk) if dk > 0 else (-ct, -st)
+                shift = (nx * float(disks[k, 3]) + ny * float(disks[k, 4])) * dt
+                rows.append((nx, ny, float(h_d[k]), shift))
                 labels.append(f"disk:{k}")
-        m = len(hs)
-        if not m:
+        if not rows:
             return Constraints(np.zeros((0, 2)), np.zeros(0), np.zeros(0), ())
-        N = np.array(normals)
-        h_arr = np.array(hs)
-        ne = N @ np.array([ct, st])  # along the heading
-        nl = c.lookahead * (N @ np.array([-st, ct]))  # the look-ahead's turn
-        G = np.column_stack([dt * self.a * ne, dt * self.b * nl])
-        rest = dt * (ne * (1.0 - self.a) * v + nl * (1.0 - self.b) * om)
-        b = -gamma * h_arr + np.array(shifts) + err - rest
-        return Constraints(G, b, h_arr, tuple(labels))
+        arr = np.array(rows)
+        ne = arr[:, 0] * ct + arr[:, 1] * st  # along the heading
+        nl = l * (arr[:, 1] * ct - arr[:, 0] * st)  # the look-ahead's turn
+        G = np.empty((len(rows), 2))
+        G[:, 0] = dt * self.a * ne
+        G[:, 1] = dt * self.b * nl
+        rest = dt * (ne * ((1.0 - self.a) * v) + nl * ((1.0 - self.b) * om))
+        b = -gamma * arr[:, 2] + arr[:, 3] + err - rest
+        return Constraints(G, b, arr[:, 2].copy(), tuple(labels))
+
+    def _shape_counts(self, world: World) -> tuple[int, int, int, int]:
+        """How many shapes of each kind `world` has (kept for the last world seen)."""
+        if self._counted is not world:
+            self._counts = (
+                len(world.circles),
+                len(world.polygons),
+                len(world.boxes),
+                len(world.walls),
+            )
+            self._counted = world
+        return self._counts
 
     def filter(
         self,
@@ -306,13 +326,82 @@ class CBFFilter:
         if in_box and bool((con.G @ u_ref >= con.b - tol).all()):
             # The unconstrained minimum is feasible: it is the answer.
             return CBFResult(float(u_ref[0]), float(u_ref[1]), False, h_min, (), True, np.zeros(m))
-        u, z, feasible = self._solve(con, u_ref)
+        if self.config.solver == "exact":
+            u, z, feasible = self._solve_exact(con, u_ref)
+        else:
+            u, z, feasible = self._solve(con, u_ref)
         slack = con.G @ u - con.b
         active = tuple(lab for lab, g in zip(con.labels, slack) if g <= 1e-7)
         changed = bool(np.abs(u - u_ref).max() > CHANGED)
         return CBFResult(
             float(u[0]), float(u[1]), changed, h_min, active, feasible, z[:m], z[m : m + 4]
         )
+
+    def _solve_exact(
+        self, con: Constraints, u_ref: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+        """The QP by enumeration: in ``z = W^(1/2) (u - u_ref)`` it is the point of least
+        norm in a polygon of half-planes, which lies on a side (the projection of 0 onto
+        one row's line) or at a vertex (two rows' lines meeting). Every candidate's norm
+        bounds the answer's from below only if it is feasible, so the least-norm feasible
+        candidate is the answer: exact but for rounding. Scalar Python (a handful of rows:
+        faster than array calls). Infeasible: :meth:`_solve`."""
+        m = len(con.b)
+        rw0, rw1 = float(self._root_w[0]), float(self._root_w[1])
+        u0, u1 = float(u_ref[0]), float(u_ref[1])
+        rows: list[tuple[float, float, float, float]] = []  # unit gx, gy, c, |g|
+        for (g0, g1), c in zip(
+            [*con.G.tolist(), *self._box_g.tolist()], [*con.b.tolist(), *self._box_c.tolist()]
+        ):
+            gx, gy = g0 / rw0, g1 / rw1
+            nrm = math.hypot(gx, gy)
+            rows.append((gx / nrm, gy / nrm, (c - g0 * u0 - g1 * u1) / nrm, nrm))
+
+        def feasible(zx: float, zy: float) -> bool:
+            return all(gx * zx + gy * zy >= c - EXACT_TOL for gx, gy, c, _ in rows)
+
+        best: tuple[float, float] | None = None
+        best_n, best_rows = math.inf, (-1, -1)
+        for i, (gx, gy, c, _) in enumerate(rows):
+            if c > 0.0 and c * c < best_n and feasible(c * gx, c * gy):
+                best, best_n, best_rows = (c * gx, c * gy), c * c, (i, -1)
+        k = len(rows)
+        for i in range(k):
+            ax, ay, ac, _ = rows[i]
+            for j in range(i + 1, k):
+                bx, by, bc, _ = rows[j]
+                det = ax * by - ay * bx
+                if abs(det) <= 1e-12:
+                    continue
+                zx, zy = (ac * by - bc * ay) / det, (ax * bc - bx * ac) / det
+                n = zx * zx + zy * zy
+                if n < best_n and feasible(zx, zy):
+                    best, best_n, best_rows = (zx, zy), n, (i, j)
+        if best is None:
+            return self._solve(con, u_ref)
+        zx, zy = best
+        # Multipliers of 2 z = sum lam_i g_i (g the rows in z, unnormalised).
+        lam = np.zeros(k)
+        i, j = best_rows
+        if j < 0:
+            lam[i] = 2.0 * rows[i][2] / rows[i][3]
+        else:
+            ax, ay, _, an = rows[i]
+            bx, by, _, bn = rows[j]
+            det = ax * by - ay * bx
+            li, lj = (2 * zx * by - 2 * zy * bx) / det, (ax * 2 * zy - ay * 2 * zx) / det
+            if li >= -1e-9 and lj >= -1e-9:
+                lam[i], lam[j] = max(li, 0.0) / an, max(lj, 0.0) / bn
+            else:  # a degenerate vertex (three lines through it): the active rows' NNLS
+                from scipy.optimize import nnls  # type: ignore[import-untyped,unused-ignore]
+
+                act = [
+                    t for t, (gx, gy, c, _) in enumerate(rows) if abs(gx * zx + gy * zy - c) <= 1e-9
+                ]
+                g = np.array([[rows[t][0] * rows[t][3], rows[t][1] * rows[t][3]] for t in act])
+                lam[act] = nnls(g.T, np.array([2 * zx, 2 * zy]))[0]
+        u = np.array([u0 + zx / rw0, u1 + zy / rw1])
+        return u, lam[: m + 4], True
 
     def _solve(
         self, con: Constraints, u_ref: NDArray[np.float64]
