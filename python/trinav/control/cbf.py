@@ -238,7 +238,7 @@ class CBFFilter:
         rows: list[tuple[float, float, float, float]] = []
         labels: list[str] = []
         if world is not None:
-            here = np.array([[px, py]])
+            here = np.array([[px, py]])  # C-contiguous float64, as _nearest_of takes
             for kind, n_shapes in zip(KINDS, self._shape_counts(world)):
                 if not n_shapes:
                     continue
@@ -271,15 +271,17 @@ class CBFFilter:
                 labels.append(f"disk:{k}")
         if not rows:
             return Constraints(np.zeros((0, 2)), np.zeros(0), np.zeros(0), ())
-        arr = np.array(rows)
-        ne = arr[:, 0] * ct + arr[:, 1] * st  # along the heading
-        nl = l * (arr[:, 1] * ct - arr[:, 0] * st)  # the look-ahead's turn
-        G = np.empty((len(rows), 2))
-        G[:, 0] = dt * self.a * ne
-        G[:, 1] = dt * self.b * nl
-        rest = dt * (ne * ((1.0 - self.a) * v) + nl * ((1.0 - self.b) * om))
-        b = -gamma * arr[:, 2] + arr[:, 3] + err - rest
-        return Constraints(G, b, arr[:, 2].copy(), tuple(labels))
+        # Scalar arithmetic: a handful of rows costs less than array calls.
+        ga, gb = dt * self.a, dt * self.b
+        v_rest, w_rest = (1.0 - self.a) * v, (1.0 - self.b) * om
+        G, b, h_all = [], [], []
+        for nx, ny, h, shift in rows:
+            ne = nx * ct + ny * st  # along the heading
+            nl = l * (ny * ct - nx * st)  # the look-ahead's turn
+            G.append((ga * ne, gb * nl))
+            b.append(-gamma * h + shift + err - dt * (ne * v_rest + nl * w_rest))
+            h_all.append(h)
+        return Constraints(np.array(G), np.array(b), np.array(h_all), tuple(labels))
 
     def _shape_counts(self, world: World) -> tuple[int, int, int, int]:
         """How many shapes of each kind `world` has (kept for the last world seen)."""
@@ -319,31 +321,32 @@ class CBFFilter:
     ) -> CBFResult:
         """:meth:`filter` without the checks (for the navigator's loop)."""
         con = self._constraints(s, world, disks)
-        h_min = float(con.h.min()) if len(con.h) else math.inf
-        m = len(con.b)
-        tol = 1e-12
-        in_box = bool((self._box_A @ u_ref <= self._box_b + tol).all())
-        if in_box and bool((con.G @ u_ref >= con.b - tol).all()):
+        hs, G, b = con.h.tolist(), con.G.tolist(), con.b.tolist()
+        h_min = min(hs) if hs else math.inf
+        m, tol, r = len(b), 1e-12, self.robot
+        v0, w0 = float(u_ref[0]), float(u_ref[1])
+        in_box = r.v_min - tol <= v0 <= r.v_max + tol and abs(w0) <= r.omega_max + tol
+        if in_box and all(g0 * v0 + g1 * w0 >= c - tol for (g0, g1), c in zip(G, b)):
             # The unconstrained minimum is feasible: it is the answer.
-            return CBFResult(float(u_ref[0]), float(u_ref[1]), False, h_min, (), True, np.zeros(m))
+            return CBFResult(v0, w0, False, h_min, (), True, np.zeros(m))
         if self.config.solver == "exact":
             u, z, feasible = self._solve_exact(con, u_ref)
         else:
             u, z, feasible = self._solve(con, u_ref)
-        slack = con.G @ u - con.b
-        active = tuple(lab for lab, g in zip(con.labels, slack) if g <= 1e-7)
-        changed = bool(np.abs(u - u_ref).max() > CHANGED)
-        return CBFResult(
-            float(u[0]), float(u[1]), changed, h_min, active, feasible, z[:m], z[m : m + 4]
+        v1, w1 = float(u[0]), float(u[1])
+        active = tuple(
+            lab for lab, (g0, g1), c in zip(con.labels, G, b) if g0 * v1 + g1 * w1 - c <= 1e-7
         )
+        changed = max(abs(v1 - v0), abs(w1 - w0)) > CHANGED
+        return CBFResult(v1, w1, changed, h_min, active, feasible, z[:m], z[m : m + 4])
 
     def _solve_exact(
         self, con: Constraints, u_ref: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
         """The QP by enumeration: in ``z = W^(1/2) (u - u_ref)`` it is the point of least
         norm in a polygon of half-planes, which lies on a side (the projection of 0 onto
-        one row's line) or at a vertex (two rows' lines meeting). Every candidate's norm
-        bounds the answer's from below only if it is feasible, so the least-norm feasible
+        one row's line) or at a vertex (two rows' lines meeting). The answer is one of these
+        candidates and no feasible candidate has a smaller norm, so the least-norm feasible
         candidate is the answer: exact but for rounding. Scalar Python (a handful of rows:
         faster than array calls). Infeasible: :meth:`_solve`."""
         m = len(con.b)
