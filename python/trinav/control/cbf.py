@@ -223,7 +223,7 @@ class CBFFilter:
         c, r = self.config, self.robot
         x, y, th, v, om = (float(t) for t in s)
         ct, st = math.cos(th), math.sin(th)
-        l = c.lookahead
+        l = c.lookahead  # noqa: E741 (the look-ahead distance, as in the docs)
         px, py = x + l * ct, y + l * st
         dt, gamma, R = c.dt, c.gamma, self.reach_radius + c.margin
         # The farthest the look-ahead point can move in one step (velocities in the box,
