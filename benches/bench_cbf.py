@@ -114,7 +114,7 @@ def _osqp(con, u_ref):
         eps_abs=1e-8,
         eps_rel=1e-8,
     )
-    return m.solve().x
+    return m.solve(raise_error=False).x
 
 
 def _slsqp(con, u_ref):
