@@ -6,6 +6,11 @@ the robot integrating finer still. The layers a run uses are its
 :class:`~trinav.sim.architecture.Architecture` (see :data:`ARCHITECTURES` for the named
 ones: ``astar``, ``dwa``, ``dwa_mpc``, ``full``, ``astar_dwa``).
 
+With ``safety="cbf"`` a control barrier function filter
+(:class:`~trinav.control.cbf.CBFFilter`) changes the setpoint at every control step, before
+the PID loops, where the command would bring the robot too close too fast
+(``result.cbf_interventions``).
+
 Every layer reads the one :class:`~trinav.robot.Robot`: ``NavConfig.robot`` when given,
 else the scenario's robot, else the default robot.
 
