@@ -248,3 +248,20 @@ def test_straight_into_an_obstacle_the_planner_missed():
     gap = np.hypot(states[:, 0] - 3.0, states[:, 1] - 0.1) - 0.5 - ROBOT.radius
     assert gap.min() >= 0.0
     assert states[-1, 0] > 1.5  # it drove up to the obstacle, not stopped at the start
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_too_late_returns_the_least_violation(solver):
+    """At full speed just short of a circle no command meets the barrier: the answer is
+    in the box, says so, and violates the rows no more than any command of a grid."""
+    f = CBFFilter(CBFConfig(solver=solver), robot=ROBOT)
+    s = np.array([0.9, 0.0, 0.0, 0.8, 0.0])  # look-ahead disk 0.05 m from the circle
+    out = f.filter(s, (0.8, 0.0), WORLD)
+    con = f.constraints(s, WORLD)
+    assert not out.feasible and out.intervened
+    u = np.array([out.v, out.omega])
+    assert (BOX_A @ u <= BOX_B + 1e-7).all()
+    vs, ws = np.meshgrid(np.linspace(ROBOT.v_min, ROBOT.v_max, 201), np.linspace(-1.2, 1.2, 201))
+    grid = np.column_stack([vs.ravel(), ws.ravel()])
+    worst = (con.b[None, :] - grid @ con.G.T).max(axis=1)
+    assert float((con.b - con.G @ u).max()) <= worst.min() + 1e-6
