@@ -16,6 +16,7 @@ __all__ = [
     "INSCRIBED_COST",
     "cost_astar",
     "DwaPlanner",
+    "MppiPlanner",
     "MpcCost",
     "MAX_CELLS",
     "OccupancyGrid",
@@ -206,6 +207,29 @@ class DwaPlanner:
         world: World,
         path: NDArray[np.float64] | None = None,
         disks: NDArray[np.float64] | None = None,
+    ) -> dict[str, Any]: ...
+    @staticmethod
+    def critic_names() -> list[str]: ...
+    @staticmethod
+    def defaults() -> dict[str, Any]: ...
+    @staticmethod
+    def field_names() -> list[str]: ...
+
+@final
+class MppiPlanner:
+    def __new__(cls, values: dict[str, Any]) -> MppiPlanner: ...
+    def values(self) -> dict[str, Any]: ...
+    def noise(self, seed: int) -> NDArray[np.float64]: ...
+    def plan(
+        self,
+        state: NDArray[np.float64],
+        goal: tuple[float, float],
+        world: World,
+        path: NDArray[np.float64] | None = None,
+        disks: NDArray[np.float64] | None = None,
+        nominal: NDArray[np.float64] | None = None,
+        noise: NDArray[np.float64] | None = None,
+        seed: int = 0,
     ) -> dict[str, Any]: ...
     @staticmethod
     def critic_names() -> list[str]: ...

@@ -293,7 +293,7 @@ def _record(name: str, architecture: str, result: NavResult, wall: float, points
     metrics["rms_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 3])
     metrics["rms_angular_jerk_cruise"] = _cruise_jerk(result.times, result.states[:, 4])
     layers = {k: float(np.sum(v)) for k, v in result.layer_times.items()}
-    counted = ("sense", "dwa", "mpc") + (("astar",) if layers_used.global_path else ())
+    counted = ("sense", "dwa", "mpc", "mppi") + (("astar",) if layers_used.global_path else ())
     cycles = len(result.plan_times)
     planning = sum(layers.get(k, 0.0) for k in counted)
     timing = {

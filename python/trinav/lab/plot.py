@@ -247,7 +247,7 @@ def _fmt(value: Any) -> str:
 def report(result: NavResult, scenario: Scenario, path: str | PathLike[str] | None = None):
     """The report figure; saved as PNG to `path` when given. Returns the figure."""
     arch = result.architecture
-    local = "DWA" if arch.uses_dwa else "pure pursuit"
+    local = "DWA" if arch.uses_dwa else "MPPI" if arch.uses_mppi else "pure pursuit"
     fig = plt.figure(figsize=(18, 9), constrained_layout=True)
     grid = fig.add_gridspec(3, 4)
     ax = fig.add_subplot(grid[0:3, 0:2])

@@ -35,6 +35,8 @@ class LocalPlanner(str, Enum):
     """Pure pursuit along the global path: no reaction to obstacles."""
     DWA = "dwa"
     """The Dynamic Window Approach."""
+    MPPI = "mppi"
+    """Model Predictive Path Integral control (:class:`~trinav.control.mppi.MPPIPlanner`)."""
 
 
 class Refinement(str, Enum):
@@ -90,6 +92,8 @@ class Architecture:
         object.__setattr__(self, "refine", Refinement(self.refine))
         if self.local is LocalPlanner.PURSUIT and self.refine is not Refinement.NONE:
             raise InvalidInputError("pure pursuit has no refinement: refine must be NONE")
+        if self.local is LocalPlanner.MPPI and self.refine is not Refinement.NONE:
+            raise InvalidInputError("MPPI has no refinement: refine must be NONE")
         if self.local is LocalPlanner.PURSUIT and not self.global_path:
             raise InvalidInputError("pure pursuit needs the global path: global_path must be True")
 
@@ -97,6 +101,11 @@ class Architecture:
     def uses_dwa(self) -> bool:
         """True when the DWA plans the commands."""
         return self.local is LocalPlanner.DWA
+
+    @property
+    def uses_mppi(self) -> bool:
+        """True when MPPI plans the commands."""
+        return self.local is LocalPlanner.MPPI
 
     @property
     def uses_mpc(self) -> bool:
@@ -142,12 +151,14 @@ _NAMED = (
     Architecture("dwa_mpc", False, LocalPlanner.DWA, Refinement.MPC),
     Architecture("full", True, LocalPlanner.DWA, Refinement.MPC),
     Architecture("astar_dwa", True, LocalPlanner.DWA),
+    Architecture("astar_mppi", True, LocalPlanner.MPPI),
 )
 
 #: The named architectures: ``astar`` (A* followed by pure pursuit, no obstacle reaction),
 #: ``dwa`` (DWA to the goal), ``dwa_mpc`` (DWA refined by the MPC), ``full`` (DWA along the A*
 #: path, refined by the MPC: the default) and ``astar_dwa`` (``full`` without the MPC, to
-#: measure what the MPC adds).
+#: measure what the MPC adds) and ``astar_mppi`` (MPPI along the A* path, in place of DWA and
+#: MPC).
 ARCHITECTURES: Mapping[str, Architecture] = MappingProxyType({a.name: a for a in _NAMED})
 
 

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from .._validate import short
 from ..control.dwa import DWAConfig, DWAPlanner, DWAResult
 from ..control.mpc import MPCConfig, MPCController
+from ..control.mppi import MPPIConfig, MPPIPlanner, MPPIResult
 from ..control.pid import VelocityController, VelocityControllerConfig
 from ..control.tracker import PursuitConfig, pure_pursuit
 from ..errors import InvalidInputError, NoPathError
@@ -73,6 +74,7 @@ _NON_NEGATIVE = ("inflation_margin", "cost_weight", "replan_period", "mover_marg
 #: Sub-configurations and their types.
 _PARTS: dict[str, type] = {
     "dwa": DWAConfig,
+    "mppi": MPPIConfig,
     "mpc": MPCConfig,
     "pid": VelocityControllerConfig,
     "pursuit": PursuitConfig,
@@ -170,6 +172,8 @@ class NavConfig:
     """DWA tuning; its period is set from `planning_rate`."""
     mpc: MPCConfig | None = None
     """MPC tuning; None: :meth:`MPCConfig.from_dwa` of `dwa`."""
+    mppi: MPPIConfig = field(default_factory=MPPIConfig)
+    """MPPI tuning (the ``astar_mppi`` architecture's local planner)."""
     pid: VelocityControllerConfig | None = None
     """Velocity loop tuning; None: the defaults at `control_rate`."""
     plant: PlantSettings | str = "trinav"
@@ -276,7 +280,7 @@ class NavConfig:
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
         robot = self.robot
         named = {
-            getattr(self, n).robot for n in ("dwa", "mpc", "pid") if getattr(self, n) is not None
+            getattr(self, n).robot for n in ("dwa", "mpc", "mppi", "pid") if getattr(self, n) is not None
         }
         named.discard(None)
         if robot is None and len(named) == 1:
@@ -312,6 +316,10 @@ class NavConfig:
             period=1.0 / self.planning_rate,
             arrival_radius=self.goal_tolerance,
         )
+
+    def mppi_config(self) -> MPPIConfig:
+        """MPPI tuning (the robot left to the planner)."""
+        return replace(self.mppi, robot=None)
 
     def mpc_config(self) -> MPCConfig:
         """MPC tuning; by default the one matching the DWA's (step, period, range)."""
@@ -412,6 +420,7 @@ class Episode:
         self.controller = VelocityController(cfg.pid_config(), robot=robot)
         self.dwa = DWAPlanner(cfg.dwa_config(), robot=robot) if arch.uses_dwa else None
         self.mpc = MPCController(cfg.mpc_config(), robot=robot) if arch.uses_mpc else None
+        self.mppi = MPPIPlanner(cfg.mppi_config(), robot=robot) if arch.uses_mppi else None
         self.inflation = robot.inscribed_radius + cfg.inflation_margin
         """Inflation (m) of the A* grid: the robot's inscribed radius plus the margin (the
         radius itself for a disk)."""
@@ -447,6 +456,8 @@ class Episode:
         self.timings: dict[str, list[float]] = {
             k: [] for k in ("sense", "astar", "dwa", "mpc", "pid", "plant")
         }
+        if self.mppi is not None:
+            self.timings["mppi"] = []
         if cfg.estimator is not None:
             self.timings["estimate"] = []
             if cfg.estimator is Estimator.EKF:
@@ -613,7 +624,10 @@ class Episode:
         d = self.dwa.config if self.dwa is not None else self.cfg.dwa_config()
         fastest = max(abs(self.robot.v_min), abs(self.robot.v_max), abs(float(self.state[3])))
         cap = max(d.obstacle_range, fastest**2 / (2.0 * self.robot.accel_v), d.safety_margin)
-        return fastest * d.predict_time + self.robot.radius + cap + LOCAL_MARGIN
+        horizon = d.predict_time
+        if self.mppi is not None:
+            horizon = max(horizon, self.mppi.config.steps * self.mppi.config.dt)
+        return fastest * horizon + self.robot.radius + cap + LOCAL_MARGIN
 
     def sensed_disks(self) -> NDArray[np.float64]:
         """``(m, 5)`` disks at rest over the costmap cells the sensor marked within
@@ -723,6 +737,8 @@ class Episode:
                         self.recoveries += 1
                         if self.dwa is not None:
                             self.dwa.reset()
+                        if self.mppi is not None:
+                            self.mppi.reset()
                         if self.uses_path and self.replan(t, "no progress"):
                             best_dist = math.inf  # remaining lengths change with the path
                     if self.uses_path and _project(state, self.path)[0] > cfg.replan_distance:
@@ -767,6 +783,8 @@ class Episode:
         """One planning cycle of the local layers; returns the velocity setpoint."""
         state, goal = self.state, self.scenario.goal
         self.plan_times.append(t)
+        if self.mppi is not None:
+            return self.plan_mppi(state, goal)
         if self.dwa is None:
             cmd = pure_pursuit(state, self.path, self.cfg.pursuit, self.robot)
             self.dwa_cmds.append(cmd)
@@ -800,6 +818,19 @@ class Episode:
         self.mpc_cmds.append((ref.v, ref.omega))
         self.mpc_trajs.append(ref.predicted)
         return ref.v, ref.omega
+
+    def plan_mppi(self, state: NDArray[np.float64], goal: tuple[float, float]) -> tuple[float, float]:
+        """One MPPI cycle (in place of DWA and MPC); its commands and optimal rollouts are
+        logged as the local planner's (``dwa_commands``, ``dwa_trajectories``)."""
+        assert self.mppi is not None
+        t0 = time.perf_counter()
+        disks = self.disks if len(self.disks) else None
+        path = self.path if self.uses_path else None
+        out: MPPIResult = self.mppi.plan(state, goal, self.scenario.world, path, disks=disks)
+        self.timings["mppi"].append(time.perf_counter() - t0)
+        self.dwa_cmds.append((out.v, out.omega))
+        self.dwa_trajs.append(out.trajectory)
+        return out.v, out.omega
 
     def _sensed_circles(self) -> NDArray[np.float64]:
         """The ``(k, 3)`` circles over every costmap cell the sensor marked (what the map

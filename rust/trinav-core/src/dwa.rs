@@ -137,7 +137,7 @@ impl<'a> From<&'a World> for Scene<'a> {
 /// their radii (module docs), in the order of the first rollout step at which they can
 /// matter. Kept as columns for the hot loop.
 #[derive(Debug, Default)]
-struct Disks {
+pub(crate) struct Disks {
     x: Vec<f64>,
     y: Vec<f64>,
     vx: Vec<f64>,
@@ -151,7 +151,7 @@ struct Disks {
 }
 
 impl Disks {
-    fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
 
@@ -171,7 +171,7 @@ impl Disks {
     /// `min(cap, distance from (x, y) to the nearest disk's centre minus its radius)` at
     /// rollout step `k`.
     #[inline(always)]
-    fn centre_distance(&self, x: f64, y: f64, k: usize, cap: f64) -> f64 {
+    pub(crate) fn centre_distance(&self, x: f64, y: f64, k: usize, cap: f64) -> f64 {
         let t = k as f64 * self.dt;
         let mut best = cap;
         for i in 0..self.active(k) {
@@ -213,7 +213,7 @@ impl Disks {
 /// robot's centre lies within `fastest k dt` of the state's and a disk of speed `s` within
 /// `s k dt` of where it started, so a disk whose gap exceeds `(fastest + s) k dt + extent +
 /// cap` cannot matter before step `k`.
-fn relevant_disks(
+pub(crate) fn relevant_disks(
     disks: &[MovingDisk],
     state: &State,
     steps: usize,

@@ -17,6 +17,7 @@ pub mod grid;
 pub mod kinematics;
 pub mod limits;
 pub mod mpc;
+pub mod mppi;
 pub mod search;
 pub mod sensing;
 pub mod simplify;

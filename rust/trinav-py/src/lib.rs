@@ -14,6 +14,7 @@ mod geometry;
 mod grid;
 mod kinematics;
 mod mpc;
+mod mppi;
 mod scan_match;
 mod sensing;
 mod signals;
@@ -28,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<grid::PyOccupancyGrid>()?;
     m.add_class::<kinematics::PyUnicycleModel>()?;
     m.add_class::<dwa::PyDwaPlanner>()?;
+    m.add_class::<mppi::PyMppiPlanner>()?;
     m.add_class::<mpc::PyMpcCost>()?;
     m.add_class::<costmap::PyCostmap>()?;
     m.add("MAX_CELLS", trinav_core::grid::MAX_CELLS)?;
