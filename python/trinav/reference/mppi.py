@@ -115,7 +115,7 @@ class ReferenceMPPI:
             collided |= np.minimum(prev, c) < margin + 0.5 * np.abs(vel) * dt
             prev = c
             crit[:, 3] += 1.0 - np.clip(c, 0.0, rng) / rng
-            crit[:, 0] += np.hypot(x - goal[0], y - goal[1])
+            crit[:, 0] += np.sqrt((x - goal[0]) ** 2 + (y - goal[1]) ** 2)
             if len(segs):
                 ax, ay, dx, dy, inv, head = (segs[:, i][None] for i in range(6))
                 t = np.clip(((x[:, None] - ax) * dx + (y[:, None] - ay) * dy) * inv, 0.0, 1.0)
@@ -149,7 +149,7 @@ class ReferenceMPPI:
             segs = np.asarray(rows, dtype=np.float64).reshape(-1, 6)
         else:
             point, segs = (float(goal[0]), float(goal[1])), np.zeros((0, 6))
-        disks = np.asarray(disks, dtype=np.float64).reshape(-1, 5)
+        disks = np.zeros((0, 5)) if disks is None else np.asarray(disks, np.float64).reshape(-1, 5)
         nom = (
             np.tile([state[3], state[4]], (steps, 1))
             if nominal is None

@@ -280,7 +280,9 @@ class NavConfig:
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
         robot = self.robot
         named = {
-            getattr(self, n).robot for n in ("dwa", "mpc", "mppi", "pid") if getattr(self, n) is not None
+            getattr(self, n).robot
+            for n in ("dwa", "mpc", "mppi", "pid")
+            if getattr(self, n) is not None
         }
         named.discard(None)
         if robot is None and len(named) == 1:
@@ -819,7 +821,9 @@ class Episode:
         self.mpc_trajs.append(ref.predicted)
         return ref.v, ref.omega
 
-    def plan_mppi(self, state: NDArray[np.float64], goal: tuple[float, float]) -> tuple[float, float]:
+    def plan_mppi(
+        self, state: NDArray[np.float64], goal: tuple[float, float]
+    ) -> tuple[float, float]:
         """One MPPI cycle (in place of DWA and MPC); its commands and optimal rollouts are
         logged as the local planner's (``dwa_commands``, ``dwa_trajectories``)."""
         assert self.mppi is not None

@@ -46,7 +46,7 @@ use crate::cancel::{Cancel, Every};
 use crate::dwa::{lookahead_point, relevant_disks, Disks, LocalGoal, Scene, MAX_COORDINATE};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
-use crate::kinematics::{advance, check_state, wrap_angle, Command, Gains, State, UnicycleModel};
+use crate::kinematics::{advance_lanes, check_state, wrap_angle, Command, Gains, State, UnicycleModel};
 use nalgebra::Point2;
 
 /// Number of critics.
@@ -303,14 +303,19 @@ impl Rng {
         out
     }
 
-    /// Two independent standard normal numbers (Box-Muller).
+    /// Two independent standard normal numbers (Marsaglia's polar method: a point uniform
+    /// in the unit disk, scaled; no trigonometry).
     pub fn normal_pair(&mut self) -> [f64; 2] {
-        // u1 in (0, 1], so its logarithm is finite.
-        let u1 = ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64;
-        let u2 = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        [r * c, r * s]
+        loop {
+            // Uniform in [-1, 1) from the top 53 bits.
+            let a = (self.next_u64() >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0;
+            let b = (self.next_u64() >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0;
+            let s = a * a + b * b;
+            if s < 1.0 && s > 0.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                return [a * f, b * f];
+            }
+        }
     }
 }
 
@@ -458,67 +463,148 @@ fn clip(cfg: &MppiConfig, state: &State, seq: &mut [Command]) {
 
 /// Rolls `seq` out from `state` and returns its critics and smallest clearance, writing the
 /// states into `traj` when given.
-#[inline(always)]
 fn score(
     ctx: &Ctx,
     state: &State,
     seq: &[Command],
-    mut traj: Option<&mut Vec<State>>,
+    traj: Option<&mut Vec<State>>,
 ) -> ([f64; N_CRITICS], f64) {
+    let [(c, m)] = score_lanes::<1>(ctx, state, [seq], traj);
+    (c, m)
+}
+
+/// [`score`] for `L` sequences in lockstep, with identical results: the kinematics of all
+/// lanes advance together (and vectorise), the clearance queries of different lanes overlap
+/// in the pipeline. `traj` records lane 0.
+#[inline(always)]
+fn score_lanes<const L: usize>(
+    ctx: &Ctx,
+    state: &State,
+    seqs: [&[Command]; L],
+    mut traj: Option<&mut Vec<State>>,
+) -> [([f64; N_CRITICS], f64); L] {
     let cfg = ctx.cfg;
-    let clearance = |s: &State, k: usize| {
-        let d = ctx.world.distance_capped(Point2::new(s[0], s[1]), ctx.cap);
+    let clearance = |x: f64, y: f64, k: usize| {
+        let d = ctx.world.distance_capped(Point2::new(x, y), ctx.cap);
         let d = if ctx.disks.is_empty() {
             d
         } else {
-            ctx.disks.centre_distance(s[0], s[1], k, d)
+            ctx.disks.centre_distance(x, y, k, d)
         };
         d - cfg.robot_radius
     };
-    let mut st = *state;
+    let mut st: [[f64; L]; 5] = std::array::from_fn(|c| [state[c]; L]);
     if let Some(t) = traj.as_deref_mut() {
         t.clear();
-        t.push(st);
+        t.push(*state);
     }
-    let mut prev = clearance(&st, 0);
-    let mut min_c = prev;
-    let mut collided = prev < cfg.safety_margin;
-    let (mut goal, mut path, mut align, mut obs, mut effort, mut fwd) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let c0 = clearance(state[0], state[1], 0);
+    let mut prev = [c0; L];
+    let mut min_c = [c0; L];
+    let mut collided = [c0 < cfg.safety_margin; L];
+    let mut acc = [[0.0f64; N_CRITICS]; L];
     let (sv, sw) = (1.0 / (cfg.accel_v * cfg.dt), 1.0 / (cfg.accel_omega * cfg.dt));
-    let (mut pv, mut pw) = (state[3], state[4]);
-    for (k, u) in seq.iter().enumerate() {
-        st = advance(&st, u, ctx.g);
+    let mut pu = [[state[3], state[4]]; L];
+    let steps = seqs[0].len();
+    for k in 0..steps {
+        let u: [Command; L] = std::array::from_fn(|l| seqs[l][k]);
+        advance_lanes(&mut st, &u, ctx.g);
         if let Some(t) = traj.as_deref_mut() {
-            t.push(st);
+            t.push([st[0][0], st[1][0], st[2][0], st[3][0], st[4][0]]);
         }
-        let c = clearance(&st, k + 1);
-        min_c = min_c.min(c);
-        if prev.min(c) < cfg.safety_margin + 0.5 * st[3].abs() * cfg.dt {
-            collided = true;
+        for l in 0..L {
+            let (x, y, th, v) = (st[0][l], st[1][l], st[2][l], st[3][l]);
+            let c = clearance(x, y, k + 1);
+            min_c[l] = min_c[l].min(c);
+            if prev[l].min(c) < cfg.safety_margin + 0.5 * v.abs() * cfg.dt {
+                collided[l] = true;
+            }
+            prev[l] = c;
+            let a = &mut acc[l];
+            a[3] += 1.0 - c.clamp(0.0, cfg.obstacle_range) / cfg.obstacle_range;
+            let (gx, gy) = (x - ctx.goal[0], y - ctx.goal[1]);
+            a[0] += (gx * gx + gy * gy).sqrt();
+            if let Some((d, h)) = ctx.path.as_ref().and_then(|p| p.nearest(x, y)) {
+                a[1] += d;
+                a[2] += wrap_angle(th - h).abs();
+            }
+            let (dv, dw) = ((u[l][0] - pu[l][0]) * sv, (u[l][1] - pu[l][1]) * sw);
+            a[5] += dv * dv + dw * dw;
+            a[6] += (-u[l][0]).max(0.0);
+            pu[l] = u[l];
         }
-        prev = c;
-        obs += 1.0 - c.clamp(0.0, cfg.obstacle_range) / cfg.obstacle_range;
-        goal += (st[0] - ctx.goal[0]).hypot(st[1] - ctx.goal[1]);
-        if let Some((d, h)) = ctx.path.as_ref().and_then(|p| p.nearest(st[0], st[1])) {
-            path += d;
-            align += wrap_angle(st[2] - h).abs();
-        }
-        let (a, b) = ((u[0] - pv) * sv, (u[1] - pw) * sw);
-        effort += a * a + b * b;
-        fwd += (-u[0]).max(0.0);
-        (pv, pw) = (u[0], u[1]);
     }
-    let n = seq.len() as f64;
-    let critics = [
-        goal / n,
-        path / n,
-        align / n,
-        obs / n,
-        if collided { 1.0 } else { 0.0 },
-        effort / n,
-        fwd / n,
-    ];
-    (critics, min_c)
+    let n = steps as f64;
+    std::array::from_fn(|l| {
+        let a = acc[l];
+        let critics = [
+            a[0] / n,
+            a[1] / n,
+            a[2] / n,
+            a[3] / n,
+            if collided[l] { 1.0 } else { 0.0 },
+            a[5] / n,
+            a[6] / n,
+        ];
+        (critics, min_c[l])
+    })
+}
+
+const LANES: usize = 4;
+
+/// Critics and costs of every clipped sample of `sampled` (`steps` commands each), groups
+/// of [`LANES`] in lockstep and the rest one by one.
+#[inline(always)]
+fn score_all_generic(
+    ctx: &Ctx,
+    state: &State,
+    sampled: &[Command],
+    steps: usize,
+    cancel: &dyn Cancel,
+) -> Result<Vec<[f64; N_CRITICS]>> {
+    let n = sampled.len() / steps;
+    let mut out = Vec::with_capacity(n);
+    // About 2 10^4 states between checks: well under a millisecond.
+    let mut ticks = Every::new(cancel, (20_000 / (LANES * (steps + 1))).max(1) as u32);
+    let mut groups = sampled.chunks_exact(LANES * steps);
+    for group in groups.by_ref() {
+        ticks.tick()?;
+        let seqs: [&[Command]; LANES] = std::array::from_fn(|l| &group[l * steps..(l + 1) * steps]);
+        out.extend(score_lanes(ctx, state, seqs, None).map(|(c, _)| c));
+    }
+    for seq in groups.remainder().chunks_exact(steps) {
+        ticks.tick()?;
+        out.push(score(ctx, state, seq, None).0);
+    }
+    Ok(out)
+}
+
+/// [`score_all_generic`] compiled for AVX2; same operations, bit-identical results.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn score_all_avx2(
+    ctx: &Ctx,
+    state: &State,
+    sampled: &[Command],
+    steps: usize,
+    cancel: &dyn Cancel,
+) -> Result<Vec<[f64; N_CRITICS]>> {
+    score_all_generic(ctx, state, sampled, steps, cancel)
+}
+
+fn score_all(
+    ctx: &Ctx,
+    state: &State,
+    sampled: &[Command],
+    steps: usize,
+    cancel: &dyn Cancel,
+) -> Result<Vec<[f64; N_CRITICS]>> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { score_all_avx2(ctx, state, sampled, steps, cancel) };
+    }
+    score_all_generic(ctx, state, sampled, steps, cancel)
 }
 
 fn cost(cfg: &MppiConfig, critics: &[f64; N_CRITICS]) -> f64 {
@@ -651,20 +737,13 @@ pub fn plan(
     };
     // The clipped samples, kept for the weighted mean.
     let mut sampled: Vec<Command> = Vec::with_capacity(k_samples * steps);
-    let mut critics = Vec::with_capacity(k_samples);
-    let mut costs = Vec::with_capacity(k_samples);
-    // About 2 10^4 states between checks: well under a millisecond.
-    let mut ticks = Every::new(cancel, (20_000 / (steps + 1)).max(1) as u32);
-    for i in 0..k_samples {
-        ticks.tick()?;
+    for eps in noise.chunks_exact(steps) {
         let start = sampled.len();
-        let eps = &noise[i * steps..(i + 1) * steps];
         sampled.extend(nominal.iter().zip(eps).map(|(n, e)| [n[0] + e[0], n[1] + e[1]]));
         clip(cfg, state, &mut sampled[start..]);
-        let (c, _) = score(&ctx, state, &sampled[start..], None);
-        costs.push(cost(cfg, &c));
-        critics.push(c);
     }
+    let critics = score_all(&ctx, state, &sampled, steps, cancel)?;
+    let costs: Vec<f64> = critics.iter().map(|c| cost(cfg, c)).collect();
     let best = costs.iter().copied().fold(f64::INFINITY, f64::min);
     let mut weights: Vec<f64> = costs
         .iter()
