@@ -53,8 +53,8 @@ class ReferenceMPPI:
     """The twin of one core planner, built from the same values mapping."""
 
     def __init__(self, values: Mapping[str, Any], clearance: Clearance):
-        self.v = {k: (list(v) if k == "weights" else float(v)) for k, v in values.items()}
-        self.w = np.asarray(self.v["weights"], dtype=np.float64)
+        self.v: dict[str, float] = {k: float(v) for k, v in values.items() if k != "weights"}
+        self.w = np.asarray(values["weights"], dtype=np.float64)
         self.clearance = clearance
 
     def _clip(self, state: F64, seq: F64) -> F64:
