@@ -254,7 +254,7 @@ impl MppiConfig {
         non_negative("noise_v", self.noise_v)?;
         non_negative("noise_omega", self.noise_omega)?;
         check_positive("temperature", self.temperature)?;
-        if self.smoothing % 2 == 0 || self.smoothing > MAX_SMOOTHING {
+        if self.smoothing.is_multiple_of(2) || self.smoothing > MAX_SMOOTHING {
             return Err(Error::InvalidInput(format!(
                 "smoothing must be an odd number of steps <= {MAX_SMOOTHING}, got {}",
                 self.smoothing
@@ -303,17 +303,80 @@ impl Rng {
         out
     }
 
-    /// Two independent standard normal numbers (Marsaglia's polar method: a point uniform
-    /// in the unit disk, scaled; no trigonometry).
-    pub fn normal_pair(&mut self) -> [f64; 2] {
+    /// A number uniform in `[0, 1)` from the top 53 bits.
+    fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A number uniform in `(0, 1]` (its logarithm is finite).
+    fn unit_open(&mut self) -> f64 {
+        ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Standard normal numbers by the ziggurat method (Marsaglia and Tsang, 2000, in Doornik's
+/// 2005 form with 128 blocks): most draws cost one random word, a multiply and a compare.
+#[derive(Debug, Clone)]
+pub struct Ziggurat {
+    /// Right edges of the blocks (`x[0]`: the base block's virtual width, `x[128] = 0`).
+    x: [f64; ZIG_BLOCKS + 1],
+    /// `x[i + 1] / x[i]`: the share of block `i` inside the curve for sure.
+    ratio: [f64; ZIG_BLOCKS],
+}
+
+const ZIG_BLOCKS: usize = 128;
+/// Start of the tail (the base block's right edge).
+const ZIG_R: f64 = 3.442619855899;
+/// Area of each block.
+const ZIG_V: f64 = 9.91256303526217e-3;
+
+impl Default for Ziggurat {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Ziggurat {
+    /// The tables.
+    pub fn new() -> Self {
+        let mut x = [0.0; ZIG_BLOCKS + 1];
+        let mut f = (-0.5 * ZIG_R * ZIG_R).exp();
+        x[0] = ZIG_V / f;
+        x[1] = ZIG_R;
+        for i in 2..ZIG_BLOCKS {
+            x[i] = (-2.0 * (ZIG_V / x[i - 1] + f).ln()).sqrt();
+            f = (-0.5 * x[i] * x[i]).exp();
+        }
+        let ratio = std::array::from_fn(|i| x[i + 1] / x[i]);
+        Self { x, ratio }
+    }
+
+    /// One standard normal number.
+    #[inline]
+    pub fn sample(&self, rng: &mut Rng) -> f64 {
         loop {
-            // Uniform in [-1, 1) from the top 53 bits.
-            let a = (self.next_u64() >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0;
-            let b = (self.next_u64() >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0;
-            let s = a * a + b * b;
-            if s < 1.0 && s > 0.0 {
-                let f = (-2.0 * s.ln() / s).sqrt();
-                return [a * f, b * f];
+            let bits = rng.next_u64();
+            // The block from the low 7 bits, the uniform from the top 53: disjoint bits.
+            let i = (bits & 0x7F) as usize;
+            let u = 2.0 * ((bits >> 11) as f64 / (1u64 << 53) as f64) - 1.0;
+            if u.abs() < self.ratio[i] {
+                return u * self.x[i];
+            }
+            if i == 0 {
+                // The tail beyond R (Marsaglia, 1964).
+                loop {
+                    let t = rng.unit_open().ln() / ZIG_R;
+                    let y = rng.unit_open().ln();
+                    if -2.0 * y >= t * t {
+                        return if u < 0.0 { t - ZIG_R } else { ZIG_R - t };
+                    }
+                }
+            }
+            let x = u * self.x[i];
+            let f0 = (-0.5 * (self.x[i] * self.x[i] - x * x)).exp();
+            let f1 = (-0.5 * (self.x[i + 1] * self.x[i + 1] - x * x)).exp();
+            if f1 + rng.unit() * (f0 - f1) < 1.0 {
+                return x;
             }
         }
     }
@@ -338,9 +401,11 @@ impl Rng {
 pub fn sample_noise(cfg: &MppiConfig, model: &UnicycleModel, seed: u64) -> Result<Vec<Command>> {
     cfg.validate(model)?;
     let mut rng = Rng::new(seed);
+    let zig = Ziggurat::new();
     let mut out = vec![[0.0; 2]; cfg.samples * cfg.steps];
     for u in out.iter_mut().skip(cfg.steps) {
-        let [a, b] = rng.normal_pair();
+        let a = zig.sample(&mut rng);
+        let b = zig.sample(&mut rng);
         *u = [a * cfg.noise_v, b * cfg.noise_omega];
     }
     Ok(out)
@@ -477,6 +542,8 @@ fn score(
 /// lanes advance together (and vectorise), the clearance queries of different lanes overlap
 /// in the pipeline. `traj` records lane 0.
 #[inline(always)]
+// The step index reads every lane's sequence at once.
+#[allow(clippy::needless_range_loop)]
 fn score_lanes<const L: usize>(
     ctx: &Ctx,
     state: &State,
@@ -839,6 +906,13 @@ mod tests {
             let var = rest.iter().map(|u| (u[c] - mean).powi(2)).sum::<f64>() / n;
             assert!(mean.abs() < 4.0 * sd / n.sqrt(), "{mean}");
             assert!((var.sqrt() / sd - 1.0).abs() < 0.01, "{}", var.sqrt());
+            // The shape: kurtosis 3, and the two-sided 2 and 3 sigma tails of the normal.
+            let m4 = rest.iter().map(|u| (u[c] - mean).powi(4)).sum::<f64>() / n;
+            assert!((m4 / (var * var) - 3.0).abs() < 0.05, "{}", m4 / (var * var));
+            for (k, p) in [(2.0, 0.045_500_26), (3.0, 0.002_699_80)] {
+                let out = rest.iter().filter(|u| u[c].abs() > k * sd).count() as f64 / n;
+                assert!((out - p).abs() < 5.0 * (p / n).sqrt(), "{k}: {out}");
+            }
         }
     }
 
