@@ -6,8 +6,9 @@
 //! average of the sampled sequences, smoothed over time.
 //!
 //! **Sampling.** Sequence `i` is `nominal + noise_i` (noise `(samples, steps, 2)`, m/s and
-//! rad/s; [`sample_noise`] draws it from a seed: Gaussian with the configured standard
-//! deviation per channel, sample 0 all zeros so that the nominal itself is scored). Each
+//! rad/s; [`sample_noise`] draws it from a seed with xoshiro256++ and the ziggurat:
+//! Gaussian with the configured standard deviation per channel, sample 0 all zeros so that
+//! the nominal itself is scored). Each
 //! sequence is clipped step by step: a command moves at most `accel * dt` from the one
 //! before it (from the state's velocities for the first), then into `[v_min, v_max]` and
 //! `[-omega_max, omega_max]`.
@@ -513,8 +514,8 @@ struct Ctx<'a> {
     cap: f64,
 }
 
-/// The clipped version of `raw` (in place): each command within `accel dt` of the one
-/// before (the state's velocities before the first), then within the limits.
+/// Clips `seq` in place: each command within `accel dt` of the one before (the state's
+/// velocities before the first), then within the limits.
 fn clip(cfg: &MppiConfig, state: &State, seq: &mut [Command]) {
     let (dv, dw) = (cfg.accel_v * cfg.dt, cfg.accel_omega * cfg.dt);
     let (mut pv, mut pw) = (state[3], state[4]);
