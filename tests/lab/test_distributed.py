@@ -34,18 +34,23 @@ def pool_sweep():
 
 
 @pytest.fixture(scope="module")
-def cluster():
+def cluster(tmp_path_factory):
+    """``(cluster, client, scheduler_file)``. The scheduler file is written before any task
+    runs: distributed's ``write_scheduler_file`` dumps ``scheduler_info()``, whose worker
+    metrics gain tuple keys once tasks have run, and JSON refuses those."""
     with (
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
         ) as lc,
         distributed.Client(lc) as client,
     ):
-        yield lc, client
+        scheduler_file = tmp_path_factory.mktemp("dask") / "scheduler.json"
+        client.write_scheduler_file(str(scheduler_file))
+        yield lc, client, scheduler_file
 
 
 def test_dask_executor_gives_the_process_pools_records(cluster, pool_sweep, tmp_path):
-    _, client = cluster
+    _, client, _ = cluster
     out = tn.compare(
         scenarios(), ARCHS, config=SHORT, executor=client.get_executor(), progress=False,
         save_dir=tmp_path,
@@ -75,12 +80,11 @@ def scenario_files(folder):
 
 @pytest.mark.parametrize("how", ["address", "scheduler-file"])
 def test_cli_sends_a_sweep_to_a_running_cluster(cluster, pool_sweep, tmp_path, how):
-    lc, client = cluster
+    lc, _, scheduler_file = cluster
     if how == "address":
         target = ["--dask", lc.scheduler_address]
     else:
-        client.write_scheduler_file(str(tmp_path / "scheduler.json"))
-        target = ["--scheduler-file", str(tmp_path / "scheduler.json")]
+        target = ["--scheduler-file", str(scheduler_file)]
     files = scenario_files(tmp_path)
     done = cli("--scenarios", *files, "--architectures", *ARCHS, "--timeout", "30",
                "--out", str(tmp_path / "out"), "--no-figures", *target)  # fmt: skip
