@@ -379,8 +379,9 @@ macro_rules! dwa_config {
     };
 }
 
-/// A numeric configuration field, read from and reported as `f64`.
-trait Field: Sized {
+/// A numeric configuration field, read from and reported as `f64` (the DWA's and the
+/// MPPI's configurations).
+pub(crate) trait Field: Sized {
     fn from_f64(name: &str, v: f64) -> Result<Self>;
     fn to_f64(self) -> f64;
 }

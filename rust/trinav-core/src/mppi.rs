@@ -44,7 +44,7 @@
 //! when every sample collides, the cheapest one (`collision_free` false).
 
 use crate::cancel::{Cancel, Every};
-use crate::dwa::{lookahead_point, relevant_disks, Disks, LocalGoal, Scene, MAX_COORDINATE};
+use crate::dwa::{lookahead_point, relevant_disks, Disks, Field, LocalGoal, Scene, MAX_COORDINATE};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
 use crate::kinematics::{advance_lanes, check_state, wrap_angle, Command, Gains, State, UnicycleModel};
@@ -141,34 +141,7 @@ macro_rules! mppi_config {
     };
 }
 
-/// A numeric configuration field, read from and reported as `f64`.
-trait Field: Sized {
-    fn from_f64(name: &str, v: f64) -> Result<Self>;
-    fn to_f64(self) -> f64;
-}
-
-impl Field for f64 {
-    fn from_f64(_: &str, v: f64) -> Result<Self> {
-        Ok(v)
-    }
-    fn to_f64(self) -> f64 {
-        self
-    }
-}
-
-impl Field for usize {
-    fn from_f64(name: &str, v: f64) -> Result<Self> {
-        if !((0.0..=9_007_199_254_740_992.0).contains(&v) && v.fract() == 0.0) {
-            return Err(Error::InvalidInput(format!(
-                "{name} must be a whole number >= 0, got {v}"
-            )));
-        }
-        Ok(v as usize)
-    }
-    fn to_f64(self) -> f64 {
-        self as f64
-    }
-}
+// The numeric fields convert as the DWA's do (`dwa::Field`).
 
 mppi_config! {
     /// Radius (m) of the robot disk checked against obstacles.
