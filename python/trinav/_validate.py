@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 import operator
 import reprlib
-from typing import Any
+from enum import Enum
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -217,6 +218,20 @@ def disks(value: Any) -> NDArray[np.float64]:
         k = int(np.argmax(arr[:, 2] < 0))
         raise InvalidInputError(f"disks radius must be >= 0, got {arr[k, 2]} at row {k}")
     return arr
+
+
+E = TypeVar("E", bound=Enum)
+
+
+def member(name: str, value: Any, kind: type[E], *, optional: bool = False) -> E:
+    """`value` as a member of the enum `kind` (a member or its value), or raise naming the
+    options (``optional``: the message says None is allowed too; the caller handles it)."""
+    try:
+        return kind(value)
+    except ValueError:
+        options = ", ".join(repr(m.value) for m in kind)
+        either = "None or one of" if optional else "one of"
+        raise InvalidInputError(f"{name} must be {either} {options}, got {short(value)}") from None
 
 
 def choice(name: str, value: Any, options: tuple[str, ...]) -> str:

@@ -131,7 +131,7 @@ except ImportError:  # pragma: no cover - exercised only without SciPy
     minimize = None
 
 from .. import _core
-from .._validate import STATE, finite, float_array, non_negative, positive, short
+from .._validate import STATE, finite, float_array, member, non_negative, positive, short
 from .._validate import disks as check_disks
 from ..errors import InvalidInputError
 from ..kinematics import UnicycleModel
@@ -236,13 +236,7 @@ class MPCConfig(RobotView):
             raise InvalidInputError(f"maxiter must be in 1..10000, got {self.maxiter}")
         if self.robot is not None and not isinstance(self.robot, Robot):
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
-        try:
-            object.__setattr__(self, "solver", MPCSolver(self.solver))
-        except ValueError:
-            names = ", ".join(repr(m.value) for m in MPCSolver)
-            raise InvalidInputError(
-                f"solver must be one of {names}, got {short(self.solver)}"
-            ) from None
+        object.__setattr__(self, "solver", member("solver", self.solver, MPCSolver))
         for f in fields(self):
             if f.name not in ("horizon", "maxiter", "robot", "solver"):
                 object.__setattr__(self, f.name, finite(f.name, getattr(self, f.name)))

@@ -36,7 +36,7 @@ from dataclasses import InitVar, dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import short
+from .._validate import member, short
 from ..control.cbf import CBFConfig, CBFFilter
 from ..control.dwa import DWAConfig, DWAPlanner, DWAResult
 from ..control.mpc import MPCConfig, MPCController
@@ -213,28 +213,12 @@ class NavConfig:
     def __post_init__(self, robot_radius: float | None) -> None:
         object.__setattr__(self, "architecture", Architecture.parse(self.architecture))
         object.__setattr__(self, "plant", plant_settings(self.plant))
-        try:
-            object.__setattr__(self, "movers", MoverSource(self.movers))
-        except ValueError:
-            options = ", ".join(repr(m.value) for m in MoverSource)
-            raise InvalidInputError(
-                f"movers must be one of {options}, got {short(self.movers)}"
-            ) from None
-        try:
-            object.__setattr__(self, "safety", Safety(self.safety or Safety.NONE))
-        except ValueError:
-            options = ", ".join(repr(m.value) for m in Safety)
-            raise InvalidInputError(
-                f"safety must be None or one of {options}, got {short(self.safety)}"
-            ) from None
+        object.__setattr__(self, "movers", member("movers", self.movers, MoverSource))
+        safety = member("safety", self.safety or Safety.NONE, Safety, optional=True)
+        object.__setattr__(self, "safety", safety)
         if self.estimator is not None:
-            try:
-                object.__setattr__(self, "estimator", Estimator(self.estimator))
-            except ValueError:
-                options = ", ".join(repr(m.value) for m in Estimator)
-                raise InvalidInputError(
-                    f"estimator must be None or one of {options}, got {short(self.estimator)}"
-                ) from None
+            estimator = member("estimator", self.estimator, Estimator, optional=True)
+            object.__setattr__(self, "estimator", estimator)
         for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
             try:
