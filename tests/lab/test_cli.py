@@ -75,6 +75,22 @@ def test_the_movers_option_picks_what_the_planners_know(tmp_path, capsys):
     assert code == cli.EXIT_USAGE and "--movers" in err
 
 
+def test_the_stack_options_set_the_config_fields():
+    """--safety, --estimator, --mpc-horizon and --mpc-solver become NavConfig's fields, for
+    run and compare alike; unset, the defaults stand."""
+    parser = cli.build_parser()
+    for command in (["run", "x.yaml"], ["compare"]):
+        args = parser.parse_args(
+            [*command, "--safety", "cbf", "--estimator", "ekf", "--mpc-horizon", "7",
+             "--mpc-solver", "core"]
+        )  # fmt: skip
+        cfg = tn.NavConfig(**cli._stack_settings(args))
+        assert cfg.safety is tn.Safety.CBF and cfg.estimator is tn.Estimator.EKF
+        assert cfg.mpc.horizon == 7 and cfg.mpc.solver is tn.MPCSolver.CORE
+        assert cfg.mpc.w_obs == tn.MPCConfig().w_obs  # the rest of the MPC's tuning kept
+        assert cli._stack_settings(parser.parse_args(command)) == {}
+
+
 @pytest.mark.parametrize(
     "extra, words",
     [
@@ -84,6 +100,7 @@ def test_the_movers_option_picks_what_the_planners_know(tmp_path, capsys):
         (["--resolution", "0"], "resolution"),
         (["--slip", "1.5"], "slip_fraction"),
         (["--noise", "-0.1"], "velocity_noise_std"),
+        (["--mpc-horizon", "0"], "horizon"),
         (["--radius", "1.6"], "robot disk"),  # the start no longer fits
     ],
 )

@@ -24,7 +24,7 @@ import pytest
 import trinav as tn
 from trinav.control.tracker import PursuitConfig
 from trinav.lab.cli import main
-from trinav.lab.compare import OUTCOMES, Comparison, run_one
+from trinav.lab.compare import OUTCOMES, Comparison, _config_summary, run_one
 from trinav.sim.navigator import NavConfig
 
 # `tn.compare` is the function; the module is reached through importlib.
@@ -324,6 +324,16 @@ def test_outcomes_are_the_results_enum():
     rec = run_one(sc.to_dict(), "dwa", tn.NavConfig(timeout=1.0))
     result = tn.Navigator(tn.NavConfig(architecture="dwa", timeout=1.0)).run(sc)
     assert rec["outcome"] == result.outcome.value == "timeout"
+
+
+def test_the_config_summary_names_only_what_differs():
+    cfg = tn.NavConfig(mpc=tn.MPCConfig(horizon=5, solver="core"), safety="cbf", sensor=None)
+    assert _config_summary(cfg) == {
+        "sensor": None,
+        "mpc": {"horizon": 5, "solver": "core"},
+        "safety": "cbf",
+    }
+    assert _config_summary(tn.NavConfig()) == {}
 
 
 def test_cli_compare_writes_the_files(tmp_path, capsys):

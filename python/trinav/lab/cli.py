@@ -27,12 +27,13 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from ..control.mpc import MPCConfig, MPCSolver
 from ..errors import NoPathError, TrinavError
 from ..planning.astar import HEURISTICS, METHODS, astar
 from ..planning.grid import OccupancyGrid
 from ..planning.simplify import simplify_path
 from ..robot import ROBOT_FIELDS, Robot
-from ..sim.architecture import ARCHITECTURES, MoverSource
+from ..sim.architecture import ARCHITECTURES, Estimator, MoverSource, Safety
 from ..sim.plants import PlantKind
 from ..sim.scenario import Scenario
 from . import scenarios
@@ -197,6 +198,7 @@ def _run(args: argparse.Namespace) -> int:
         settings["sensor"] = None
     if args.movers is not None:
         settings["movers"] = args.movers
+    settings.update(_stack_settings(args))
     plant: Any = PlantConfig(velocity_noise_std=args.noise, slip_fraction=args.slip)
     if args.plant != PlantKind.TRINAV.value:
         if args.noise or args.slip:
@@ -325,6 +327,7 @@ def _compare(args: argparse.Namespace) -> int:
         overrides["movers"] = args.movers
     if args.plant != PlantKind.TRINAV.value:
         overrides["plant"] = args.plant
+    overrides.update(_stack_settings(args))
     archs = tuple(args.architectures)
     client = None
     if args.dask is not None or args.scheduler_file is not None:
@@ -439,6 +442,53 @@ def _plant_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _stack_options(parser: argparse.ArgumentParser) -> None:
+    """The layers' switches shared by ``run`` and ``compare`` (NavConfig's fields)."""
+    parser.add_argument(
+        "--safety",
+        choices=[s.value for s in Safety],
+        default=None,
+        help="the safety filter before the PID loops: none (the default) or cbf",
+    )
+    parser.add_argument(
+        "--estimator",
+        choices=[e.value for e in Estimator],
+        default=None,
+        help="drive on an estimate instead of the truth: ekf (odometry, gyro, scan matching) "
+        "or odometry (dead reckoning); default: the truth",
+    )
+    parser.add_argument(
+        "--mpc-horizon",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"the MPC's horizon in steps (default {MPCConfig.horizon})",
+    )
+    parser.add_argument(
+        "--mpc-solver",
+        choices=[s.value for s in MPCSolver],
+        default=None,
+        help=f"the MPC's solver (default {MPCConfig.solver.value})",
+    )
+
+
+def _stack_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """NavConfig fields from :func:`_stack_options` (only those given)."""
+    settings: dict[str, Any] = {}
+    if args.safety is not None:
+        settings["safety"] = args.safety
+    if args.estimator is not None:
+        settings["estimator"] = args.estimator
+    mpc: dict[str, Any] = {}
+    if args.mpc_horizon is not None:
+        mpc["horizon"] = args.mpc_horizon
+    if args.mpc_solver is not None:
+        mpc["solver"] = args.mpc_solver
+    if mpc:
+        settings["mpc"] = MPCConfig(**mpc)
+    return settings
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``trinav``."""
     fmt = argparse.RawDescriptionHelpFormatter
@@ -496,6 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--slip", type=float, default=0.0, help="largest wheel slip fraction (0 .. 1)")
     r.add_argument("--seed", type=int, default=0, help="seed of the noise and slip")
     _plant_option(r)
+    _stack_options(r)
     r.add_argument(
         "--against-plant",
         choices=[k.value for k in PlantKind],
@@ -596,6 +647,7 @@ def build_parser() -> argparse.ArgumentParser:
         "tracked but not predicted (static) or the truth (oracle)",
     )
     _plant_option(c)
+    _stack_options(c)
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
     c.add_argument("--no-figures", action="store_true", help="write the table and JSON only")
     c.add_argument(

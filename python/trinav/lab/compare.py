@@ -87,7 +87,8 @@ import threading
 import time
 from collections import Counter, deque
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+from enum import Enum
 from os import PathLike
 from pathlib import Path as FsPath
 from typing import Any, Callable, TextIO, Union, cast
@@ -680,10 +681,33 @@ def _config_summary(cfg: NavConfig) -> dict[str, Any]:
     for f in fields(NavConfig):
         if f.name == "architecture":
             continue
-        value = getattr(cfg, f.name)
-        if value != getattr(default, f.name):
-            out[f.name] = value if isinstance(value, (int, float, str, bool)) else repr(value)
+        value, base = getattr(cfg, f.name), getattr(default, f.name)
+        if value != base:
+            out[f.name] = _summary_value(value, base)
     return out
+
+
+def _summary_value(value: Any, base: Any) -> Any:
+    """`value` for the JSON summary: an enum's value, a plain scalar, the fields of a
+    config record that differ from `base` (its defaults when `base` is None), else repr."""
+    if value is None:
+        return None
+    if isinstance(value, Enum):
+        return value.value
+    if isinstance(value, (int, float, str, bool)):
+        return value
+    if is_dataclass(value) and not isinstance(value, type):
+        if type(base) is not type(value):
+            try:
+                base = type(value)()
+            except (TypeError, ValueError):
+                return repr(value)
+        return {
+            f.name: _summary_value(getattr(value, f.name), getattr(base, f.name))
+            for f in fields(value)
+            if getattr(value, f.name) != getattr(base, f.name)
+        }
+    return repr(value)
 
 
 class _Progress:
