@@ -92,6 +92,19 @@ def test_the_map_only_ablation_runs_into_what_the_map_lacks(unmapped_runs, name)
     assert len(blind.scans) == 0 and len(blind.sensed) == 0
 
 
+@pytest.mark.parametrize("solver", ["scipy", "core"])
+def test_the_mpc_restarts_from_the_measured_speed_after_a_recovery(solver):
+    """In this pocket the robot meets an unmapped wall at 0.7 m/s; the DWA finds nothing
+    feasible and brakes (recovery commands, which bypass the MPC) for a second. The MPC
+    used to resume from its last command of 0.7 m/s, its rate limits let it command 0.63
+    against the DWA's 0.12, and the robot hit the wall (with either solver)."""
+    sc = tn.scenarios.unmapped_walls(5, "pocket")
+    cfg = NavConfig(architecture="full", mpc=tn.MPCConfig(solver=solver))
+    result = Navigator(cfg).run(sc)
+    assert not result.collided, result.reason
+    assert truth_clearance(sc, result.states, sc.robot.radius).min() >= 0.0
+
+
 def test_the_unmapped_wall_forces_a_logged_replan(unmapped_runs):
     sc, run, _ = unmapped_runs[tn.scenarios.unmapped_walls(0, "wall").name]
     blocked = [t for t, why in run.replan_log if why == "blocked"]

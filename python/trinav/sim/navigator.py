@@ -845,6 +845,10 @@ class Episode:
             # Recovery commands go straight to the robot: there is nothing to refine. So do
             # the DWA's where the MPC's model of the robot, its circumscribed disk, overlaps
             # an obstacle: there only the DWA's exact footprint check tells what fits.
+            # The MPC forgets its previous command, which the robot did not get: its next
+            # rate limits start from the measured velocities, not from a stale command
+            # (a recovery braking from 0.7 m/s let the next solve jump back to 0.6).
+            self.mpc.reset()
             self.mpc_cmds.append((out.v, out.omega))
             return out.v, out.omega
         t0 = time.perf_counter()
