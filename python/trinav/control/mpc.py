@@ -84,9 +84,9 @@ one function: forward-mode sensitivities ``d s_k / d u_j`` of the model, derived
 (see :meth:`MPCProblem.sensitivities`), evaluated in the Rust core
 (``trinav._core.MpcCost``, O(N^2 + N m) for m circles and disks, a microsecond or two at
 N = 2); :meth:`MPCProblem.cost_grad_vector` is its NumPy twin. :attr:`MPCConfig.solver`
-picks the SLSQP: the core's (the ``slsqp`` crate, a translation of NLopt's SLSQP,
-the whole loop in Rust without the GIL) or SciPy's (the default;
-``scipy.optimize.minimize(method="SLSQP", jac=True)``, calling the core's evaluator
+picks the SLSQP: the core's (the default; the ``slsqp`` crate, a translation of NLopt's
+SLSQP, the whole loop in Rust without the GIL) or SciPy's
+(``scipy.optimize.minimize(method="SLSQP", jac=True)``, calling the core's evaluator
 from Python, several hundred microseconds of per-call overhead). Both start from the
 same point in the same scaled variable, take the same constraints and stop on the same
 absolute change ``ftol`` of the cost; their answers agree to about ``ftol`` (not
@@ -198,8 +198,14 @@ class MPCConfig(RobotView):
     """Weight (1/m) of the position error to the DWA rollout."""
     w_head: float = 0.3
     """Weight (1/rad) of the heading error."""
-    w_obs: float = 0.5
-    """Weight of the clearance penalty (1 per obstacle touched, per step)."""
+    w_obs: float = 0.2
+    """Weight of the clearance penalty (1 per obstacle touched, per step). Keep
+    ``w_obs * 2 / obstacle_range < w_pos`` (0.89 < 1 with the defaults): the penalty's
+    steepest slope, at contact, then never outweighs the pull of the position term (slope
+    ``w_pos`` once the error passes ``eps``) back to the DWA's rollout, which the DWA has
+    checked against the obstacles. The MPC bends its smoothing towards clearance but does
+    not hold the robot back from where the DWA sends it; at 0.5 it did, in tight gaps,
+    and the two fell into a limit cycle in front of the gap (docs/mpc-solvers.md)."""
     w_dv: float = 4.0
     """Weight ((s/m)^2) of command changes in v: with the defaults a jump of the DWA
     command is spread over a few cycles (the tracking terms pull towards it)."""
@@ -216,11 +222,10 @@ class MPCConfig(RobotView):
     maxiter: int = 50
     """SLSQP's iteration limit (the core's SLSQP, which counts cost evaluations, stops
     after ``3 * maxiter`` of them)."""
-    solver: MPCSolver = MPCSolver.SCIPY
-    """Which SLSQP runs (:class:`MPCSolver`; its value as a string is accepted). SciPy's
-    stays the default until the core's has driven the suites as long: the two answer the
-    same cycles alike (commands within about 1e-5), but closed loops are chaotic and one
-    tested unmapped forest ends in a DWA/MPC limit cycle with the core's (docs/mpc.md)."""
+    solver: MPCSolver = MPCSolver.CORE
+    """Which SLSQP runs (:class:`MPCSolver`; its value as a string is accepted). The
+    core's, five times faster per solve at N = 2; SciPy's answers the same cycles alike
+    (commands within about 1e-5) and stays as the reference (docs/mpc-solvers.md)."""
     robot: Robot | None = None
     """The robot (its limits, lags and radius); None: the controller's (default Robot)."""
 
