@@ -33,6 +33,11 @@ __all__ = [
     "lidar_angles",
     "lidar_scan",
     "MAX_SCAN_RANGES",
+    "EnvBatch",
+    "MAX_ENVS",
+    "plant_step",
+    "plant_noise",
+    "pid_steps",
     "lidar_scan_many",
     "TrackClusters",
     "tracking_clusters",
@@ -334,3 +339,63 @@ class DistanceField:
         max_iterations: int,
         tolerance: float,
     ) -> tuple[tuple[float, float, float], NDArray[np.float64], float, int, bool, int]: ...
+
+# sim: the environments' plant and PID loops
+MAX_ENVS: int
+
+@final
+class EnvBatch:
+    def __new__(
+        cls,
+        n: int,
+        linear: dict[str, Any],
+        angular: dict[str, Any],
+        turn_priority: bool,
+        plant: dict[str, Any],
+        env: dict[str, Any],
+        lidar: tuple[int, float, float],
+        footprint: NDArray[np.float64] | None = None,
+    ) -> EnvBatch: ...
+    def __len__(self) -> int: ...
+    def reset(
+        self, i: int, start: tuple[float, float, float], goal: tuple[float, float], seed: int
+    ) -> None: ...
+    def step(
+        self,
+        actions: NDArray[np.float64],
+        active: NDArray[np.bool_],
+        worlds: list[World],
+        movers: list[NDArray[np.float64] | None] | None = None,
+    ) -> tuple[
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.float64],
+        NDArray[np.uint32],
+        NDArray[np.uint64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        NDArray[np.float64],
+        NDArray[np.float64],
+    ]: ...
+    def states(self) -> NDArray[np.float64]: ...
+    def contact(self, i: int) -> tuple[float, list[float], float] | None: ...
+    def pid(self, i: int) -> tuple[list[float], list[float]]: ...
+    def wheels(self, i: int) -> tuple[list[float], list[float]]: ...
+
+def plant_step(
+    plant: dict[str, Any],
+    state: Sequence[float],
+    u: tuple[float, float],
+    dt: float,
+    draws: Sequence[float],
+    world: World | None = None,
+    footprint: NDArray[np.float64] | None = None,
+) -> tuple[list[float], list[float], list[float], tuple[float, list[float], float] | None]: ...
+def plant_noise(seed: int, count: int) -> NDArray[np.float64]: ...
+def pid_steps(
+    linear: dict[str, Any],
+    angular: dict[str, Any],
+    turn_priority: bool,
+    setpoints: NDArray[np.float64],
+    measured: NDArray[np.float64],
+) -> NDArray[np.float64]: ...

@@ -84,7 +84,7 @@ def test_spaces_follow_the_robot_and_lidar():
     assert obs[30] == pytest.approx(10.0, abs=1e-5) and obs[31] == pytest.approx(-9.0, abs=1e-5)
     # Out-of-range actions are clipped to the robot's limits, not refused.
     env.step(np.array([5.0, -5.0]))
-    assert env.controller.linear.filtered_setpoint <= 0.6
+    assert env.setpoint[0] <= 0.6 and env.setpoint[1] >= -1.0
 
 
 def _rollout(env, seed, steps):
@@ -164,7 +164,7 @@ def test_collision_termination_matches_shapely():
     # Every state before the last is clear; the last is the contact, on the surface.
     assert min(clearances[:-1]) > 0.0
     assert abs(clearances[-1]) < 1e-6
-    hit = env.plant.collision
+    hit = env.collision
     assert hit is not None and obstacles.distance(Point(hit.state[:2])) == pytest.approx(
         radius, abs=1e-6
     )

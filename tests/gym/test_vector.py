@@ -49,7 +49,7 @@ def test_vector_matches_single_envs_bit_for_bit(noisy):
             else:
                 o, r, te, tr, _ = env.step(actions[i])
             np.testing.assert_array_equal(obs[i], o)
-            np.testing.assert_array_equal(vec.drivers[i].state, env.state)
+            np.testing.assert_array_equal(vec.states[i], env.state)
             assert (rewards[i], term[i], trunc[i]) == (r, te, tr)
             assert infos["time"][i] == env.time
         done = term | trunc

@@ -1,10 +1,11 @@
 """Many episodes stepped together: :class:`VecNavEnv`, a :class:`gymnasium.vector.VectorEnv`.
 
 Each sub-environment is the same simulation as :class:`~trinav.gym.NavEnv` (one
-:class:`~trinav.gym.env.Driver` each), so sub-environment ``i`` reset with seed ``seed + i``
-matches a :class:`~trinav.gym.NavEnv` reset with that seed step for step, bit for bit. A
-step advances every sub-environment's PID loops and plant, then takes all ``num_envs``
-lidar scans in one Rust call (:meth:`trinav.Lidar.scan_many`, the GIL released).
+:class:`~trinav.gym.episode.Driver` each, stepped by the same core code), so
+sub-environment ``i`` reset with seed ``seed + i`` matches a :class:`~trinav.gym.NavEnv`
+reset with that seed step for step, bit for bit. A step advances every sub-environment's
+PID loops and plant and takes all ``num_envs`` lidar scans in one Rust call
+(:class:`~trinav.gym.batch.Batch`, the GIL released).
 
 Finished sub-environments reset on the *next* step (Gymnasium's ``NEXT_STEP`` autoreset
 mode): that step returns the new episode's first observation with reward 0 and neither
@@ -13,7 +14,6 @@ flag set, and ignores its action.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -25,12 +25,10 @@ from numpy.typing import ArrayLike, NDArray
 from .._validate import integer, short
 from ..errors import InvalidInputError
 from ..lab import scenarios as generators
-from .env import Driver, EnvConfig, ScenarioSource, spaces_for
+from .batch import MAX_ENVS, Batch
+from .episode import Driver, EnvConfig, ScenarioSource, spaces_for
 
 __all__ = ["VecNavEnv", "MAX_ENVS"]
-
-#: Most sub-environments one :class:`VecNavEnv` holds.
-MAX_ENVS = 65_536
 
 
 class VecNavEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
@@ -72,21 +70,12 @@ class VecNavEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self._done = np.zeros(n, dtype=bool)
-        lidar = self.config.lidar
-        self._noisy = lidar.noise_std != 0.0 or lidar.dropout != 0.0
-        self._clean = replace(lidar, noise_std=0.0, dropout=0.0)
+        self._batch = Batch(self.drivers)
 
-    def _observe(self) -> NDArray[np.float32]:
-        requests = [d.scan_request() for d in self.drivers]
-        poses = np.array([r[1] for r in requests])
-        worlds = [r[0] for r in requests]
-        times = np.array([r[2] for r in requests])
-        movers = [r[3] for r in requests] if any(r[3] for r in requests) else None
-        ranges = self._clean.scan_many(worlds, poses, times, movers)
-        if self._noisy:  # each episode's own noise seed, as NavEnv draws it
-            for i, d in enumerate(self.drivers):
-                ranges[i] = d.lidar._corrupt(ranges[i], float(times[i]))
-        return np.stack([d.observe(r) for d, r in zip(self.drivers, ranges)])
+    @property
+    def states(self) -> NDArray[np.float64]:
+        """``(num_envs, 5)`` true states ``(x, y, theta, v, omega)`` (a copy)."""
+        return self._batch.states.copy()
 
     def _infos(self) -> dict[str, Any]:
         rows = [d.info() for d in self.drivers]
@@ -113,27 +102,26 @@ class VecNavEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
                 f"seed must be None, an int or a list of {n} seeds, got {short(seed)}"
             )
         forced = (options or {}).get("scenario")
-        for d, s in zip(self.drivers, seeds):
+        for i, (d, s) in enumerate(zip(self.drivers, seeds)):
             if s is not None:
                 d.rng, _ = seeding.np_random(s)
-            d.reset(forced)
+            self._batch.reset(i, forced)
         self._done[:] = False
-        return self._observe(), self._infos()
+        self._batch.step(None)
+        return self._batch.observations(), self._infos()
 
     def step(self, actions: ArrayLike) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Advance every sub-environment one step with its row of `actions` ``(num_envs,
         2)``; ``(observations, rewards, terminated, truncated, infos)``."""
-        a = np.asarray(actions, dtype=np.float64)
         n = self.num_envs
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"actions must be numbers, got {short(actions)}") from None
         if a.shape != (n, 2):
             raise InvalidInputError(f"actions must have shape ({n}, 2), got {a.shape}")
-        rewards = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        for i, d in enumerate(self.drivers):
-            if self._done[i]:
-                d.reset()
-            else:
-                rewards[i], terminated[i], truncated[i] = d.advance(a[i])
+        for i in np.flatnonzero(self._done):
+            self._batch.reset(int(i))
+        rewards, terminated, truncated = self._batch.step(a, ~self._done)
         self._done = terminated | truncated
-        return self._observe(), rewards, terminated, truncated, self._infos()
+        return self._batch.observations(), rewards, terminated, truncated, self._infos()

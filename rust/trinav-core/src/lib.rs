@@ -20,6 +20,7 @@ pub mod mpc;
 pub mod mppi;
 pub mod search;
 pub mod sensing;
+pub mod sim;
 pub mod simplify;
 #[cfg(test)]
 mod test_rng;

@@ -18,6 +18,7 @@ mod mppi;
 mod scan_match;
 mod sensing;
 mod signals;
+mod sim;
 mod simplify;
 mod tracking;
 
@@ -51,5 +52,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tracking::PyCvFilters>()?;
     m.add_function(wrap_pyfunction!(tracking::tracking_clusters, m)?)?;
     m.add_class::<scan_match::PyDistanceField>()?;
+    m.add_class::<sim::PyEnvBatch>()?;
+    m.add("MAX_ENVS", trinav_core::sim::env::MAX_ENVS)?;
+    m.add_function(wrap_pyfunction!(sim::plant_step, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::plant_noise, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::pid_steps, m)?)?;
     Ok(())
 }
