@@ -256,3 +256,39 @@ def test_bad_inputs_raise_trinav_errors():
         _core.EnvBatch(
             1, linear, angular, priority, {**plant, "motor_tau": -1.0}, env, (4, 8.0, 1.0)
         )
+
+
+INTERRUPT = """
+import math, time
+import numpy as np
+import trinav as tn
+from trinav import _core
+from trinav.control.pid import VelocityController
+from trinav.gym.batch import core_values
+
+robot = tn.Robot()
+ctrl = VelocityController(robot=robot)
+linear, angular, priority, plant = core_values(ctrl, robot, tn.PlantConfig())
+env = {"per_step": 2000, "max_steps": 10**9, "goal_tolerance": 0.2, "v_min": -0.2, "v_max": 0.8,
+       "omega_max": 1.2, "goal_range": 50.0, "top_speed": 1.0, "top_turn_rate": 5.0}
+n = 6000  # about 30 s uninterrupted
+batch = _core.EnvBatch(n, linear, angular, priority, plant, env, (8, 8.0, 2 * math.pi))
+world = tn.World(bounds=(-50.0, 50.0, -50.0, 50.0))
+for i in range(n):
+    batch.reset(i, (0.0, 0.0, 0.0), (40.0, 40.0), i)
+print("ready", flush=True)
+try:
+    batch.step(np.tile([0.1, 0.5], (n, 1)), np.ones(n, bool), [world._inner] * n)
+    print("finished", time.monotonic(), flush=True)
+except KeyboardInterrupt:
+    print("interrupted", time.monotonic(), flush=True)
+"""
+
+
+def test_ctrl_c_stops_a_long_batch(interrupt_when_ready):
+    """SIGINT half a second into a batch step of about 30 s (6000 environments of 2000
+    control steps each, the GIL released) raises KeyboardInterrupt within a second."""
+    out, err, sent = interrupt_when_ready(INTERRUPT)
+    word, when = out.split()
+    assert word == "interrupted", (out, err)
+    assert float(when) - sent < 1.0, float(when) - sent
