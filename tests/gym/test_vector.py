@@ -68,3 +68,44 @@ def test_vector_spaces_and_seeds():
         vec.reset(seed=[1, 2])
     with pytest.raises(tn.InvalidInputError, match="actions"):
         vec.step(np.zeros((2, 2)))
+
+
+def test_vector_same_seed_same_episodes_bit_for_bit():
+    def run():
+        vec = tgym.VecNavEnv(3, FOREST, _config(True))
+        obs, _ = vec.reset(seed=21)
+        rng = np.random.default_rng(1)
+        out = [obs]
+        for _ in range(40):
+            actions = np.column_stack((rng.uniform(0.3, 0.8, 3), rng.uniform(-1.2, 1.2, 3)))
+            out.append(vec.step(actions)[0])
+            out.append(vec.states)
+        return out
+
+    a, b = run(), run()
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_vector_bad_actions_are_refused_before_anything_moves():
+    vec = tgym.VecNavEnv(3, tn.scenarios.seed(), _config(False))
+    with pytest.raises(tn.InvalidInputError, match="reset"):
+        vec.step(np.zeros((3, 2)))
+    vec.reset(seed=0)
+    before = vec.states
+    bad = np.zeros((3, 2))
+    bad[2, 1] = np.nan
+    with pytest.raises(tn.InvalidInputError, match="action 2"):
+        vec.step(bad)
+    np.testing.assert_array_equal(vec.states, before)
+    with pytest.raises(tn.InvalidInputError, match="actions"):
+        vec.step([["a", "b"]] * 3)
+    with pytest.raises(tn.InvalidInputError, match="actions"):
+        vec.step(np.zeros((3, 3)))
+    assert vec.drivers[0].time == 0.0
+    env = tgym.NavEnv(tn.scenarios.seed(), _config(False))
+    env.reset(seed=0)
+    for action in (["a", "b"], np.zeros(3), [np.inf, 0.0]):
+        with pytest.raises(tn.InvalidInputError, match="action"):
+            env.step(action)
+    assert env.time == 0.0
