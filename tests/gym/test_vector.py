@@ -109,3 +109,26 @@ def test_vector_bad_actions_are_refused_before_anything_moves():
         with pytest.raises(tn.InvalidInputError, match="action"):
             env.step(action)
     assert env.time == 0.0
+
+
+def test_a_refused_step_does_not_autoreset():
+    world = tn.World(bounds=(-1.0, 0.6, -1.0, 1.0))
+    sc = tn.Scenario(world, (0.0, 0.0, 0.0), (0.3, 0.5))
+    cfg = tgym.EnvConfig(nav=tn.NavConfig(sensor=tn.Lidar(beams=8)))
+    vec, twin = tgym.VecNavEnv(2, sc, cfg), tgym.VecNavEnv(2, sc, cfg)
+    drive = np.array([[0.8, 0.0], [0.0, 0.0]])  # the first into the wall, the second stays
+    for v in (vec, twin):
+        v.reset(seed=3)
+        for _ in range(20):
+            _, _, term, _, info = v.step(drive)
+            if term[0]:
+                break
+        assert info["collided"][0] and not term[1]
+    steps = vec.drivers[0].steps
+    with pytest.raises(tn.InvalidInputError, match="action 1"):
+        vec.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    assert vec.drivers[0].collided and vec.drivers[0].steps == steps  # not reset
+    # A NaN action of a sub-environment that autoresets is ignored, like its action.
+    a, b = vec.step(np.array([[np.nan, 0.0], [0.0, 0.0]])), twin.step(drive)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(vec.states, twin.states)

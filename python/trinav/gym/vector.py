@@ -120,6 +120,12 @@ class VecNavEnv(VectorEnv[NDArray[Any], NDArray[Any], NDArray[Any]]):
             raise InvalidInputError(f"actions must be numbers, got {short(actions)}") from None
         if a.shape != (n, 2):
             raise InvalidInputError(f"actions must have shape ({n}, 2), got {a.shape}")
+        bad = np.flatnonzero(~self._done & ~np.isfinite(a).all(axis=1))
+        if bad.size:  # before the autoresets, so that a refused step changes nothing
+            k = int(bad[0])
+            raise InvalidInputError(
+                f"action {k} must be 2 finite numbers (v, omega), got {a[k].tolist()}"
+            )
         for i in np.flatnonzero(self._done):
             self._batch.reset(int(i))
         rewards, terminated, truncated = self._batch.step(a, ~self._done)

@@ -23,7 +23,7 @@ use trinav_core::sim::plant::{self, Draws, Grid, PlantParams, PlantState};
 /// Most footprint vertices accepted.
 const MAX_FOOTPRINT_VERTICES: usize = 1024;
 /// Most noise draws [`plant_noise`] returns, and most PID steps [`pid_steps`] runs.
-const MAX_DRAWS: usize = 1 << 24;
+const MAX_DRAWS: usize = 1 << 20;
 
 fn number(values: &Bound<'_, PyDict>, name: &str) -> PyResult<f64> {
     let item = values
