@@ -49,7 +49,7 @@ def test_vector_matches_single_envs_bit_for_bit(noisy):
             else:
                 o, r, te, tr, _ = env.step(actions[i])
             np.testing.assert_array_equal(obs[i], o)
-            np.testing.assert_array_equal(vec.drivers[i].state, env.state)
+            np.testing.assert_array_equal(vec.states[i], env.state)
             assert (rewards[i], term[i], trunc[i]) == (r, te, tr)
             assert infos["time"][i] == env.time
         done = term | trunc
@@ -68,3 +68,67 @@ def test_vector_spaces_and_seeds():
         vec.reset(seed=[1, 2])
     with pytest.raises(tn.InvalidInputError, match="actions"):
         vec.step(np.zeros((2, 2)))
+
+
+def test_vector_same_seed_same_episodes_bit_for_bit():
+    def run():
+        vec = tgym.VecNavEnv(3, FOREST, _config(True))
+        obs, _ = vec.reset(seed=21)
+        rng = np.random.default_rng(1)
+        out = [obs]
+        for _ in range(40):
+            actions = np.column_stack((rng.uniform(0.3, 0.8, 3), rng.uniform(-1.2, 1.2, 3)))
+            out.append(vec.step(actions)[0])
+            out.append(vec.states)
+        return out
+
+    a, b = run(), run()
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_vector_bad_actions_are_refused_before_anything_moves():
+    vec = tgym.VecNavEnv(3, tn.scenarios.seed(), _config(False))
+    with pytest.raises(tn.InvalidInputError, match="reset"):
+        vec.step(np.zeros((3, 2)))
+    vec.reset(seed=0)
+    before = vec.states
+    bad = np.zeros((3, 2))
+    bad[2, 1] = np.nan
+    with pytest.raises(tn.InvalidInputError, match="action 2"):
+        vec.step(bad)
+    np.testing.assert_array_equal(vec.states, before)
+    with pytest.raises(tn.InvalidInputError, match="actions"):
+        vec.step([["a", "b"]] * 3)
+    with pytest.raises(tn.InvalidInputError, match="actions"):
+        vec.step(np.zeros((3, 3)))
+    assert vec.drivers[0].time == 0.0
+    env = tgym.NavEnv(tn.scenarios.seed(), _config(False))
+    env.reset(seed=0)
+    for action in (["a", "b"], np.zeros(3), [np.inf, 0.0]):
+        with pytest.raises(tn.InvalidInputError, match="action"):
+            env.step(action)
+    assert env.time == 0.0
+
+
+def test_a_refused_step_does_not_autoreset():
+    world = tn.World(bounds=(-1.0, 0.6, -1.0, 1.0))
+    sc = tn.Scenario(world, (0.0, 0.0, 0.0), (0.3, 0.5))
+    cfg = tgym.EnvConfig(nav=tn.NavConfig(sensor=tn.Lidar(beams=8)))
+    vec, twin = tgym.VecNavEnv(2, sc, cfg), tgym.VecNavEnv(2, sc, cfg)
+    drive = np.array([[0.8, 0.0], [0.0, 0.0]])  # the first into the wall, the second stays
+    for v in (vec, twin):
+        v.reset(seed=3)
+        for _ in range(20):
+            _, _, term, _, info = v.step(drive)
+            if term[0]:
+                break
+        assert info["collided"][0] and not term[1]
+    steps = vec.drivers[0].steps
+    with pytest.raises(tn.InvalidInputError, match="action 1"):
+        vec.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    assert vec.drivers[0].collided and vec.drivers[0].steps == steps  # not reset
+    # A NaN action of a sub-environment that autoresets is ignored, like its action.
+    a, b = vec.step(np.array([[np.nan, 0.0], [0.0, 0.0]])), twin.step(drive)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(vec.states, twin.states)
