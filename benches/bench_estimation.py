@@ -1,7 +1,8 @@
 """State estimation: one scan-to-map match (the reference scenario's map, a 360-beam
 lidar of 2 cm noise, the fit started 10 cm and 3 degrees off) in the Rust core beside its
-NumPy twin, the whole lidar update the navigator runs (endpoints, match, gated EKF update),
-and one EKF control step (prediction, odometry and gyro updates).
+NumPy twin, the whole lidar update the navigator runs (endpoints, match, gated EKF update)
+from that far start and from a start where the EKF's prediction puts it, and one EKF
+control step (prediction, odometry and gyro updates).
 
     pytest benches/bench_estimation.py --benchmark-json=bench-estimation.json
     python benches/report.py bench-estimation.json
@@ -21,6 +22,7 @@ from trinav.estimation import EKF, EKFConfig, ScanMatcher
 LIDAR = tn.Lidar(beams=360, range_max=8.0, noise_std=0.02, seed=3)
 TRUTH = np.array([3.0, 4.0, 0.3])
 START = TRUTH + np.array([0.08, -0.06, math.radians(3.0)])
+PREDICTED = TRUTH + np.array([0.005, -0.004, math.radians(0.1)])
 
 
 @pytest.fixture(scope="module")
@@ -48,10 +50,14 @@ def test_scan_match(benchmark, setup, backend):
     _extra(benchmark, points=len(pts), iterations=m.iterations, backend=backend)
 
 
-def test_lidar_update(benchmark, setup):
-    """What the navigator does per lidar update: endpoints, match, gated EKF update."""
+@pytest.mark.parametrize("start", ["far", "predicted"])
+def test_lidar_update(benchmark, setup, start):
+    """What the navigator does per lidar update: endpoints, match, gated EKF update; the
+    fit started 10 cm and 3 degrees off (``far``) or where the EKF's prediction puts a
+    robot between two scans (``predicted``: 6 mm and 0.1 degree off)."""
     matcher, ranges, _ = setup
-    base = EKF(tn.Robot(), EKFConfig(initial_std=(0.1, 0.1, 0.05, 0.1, 0.1)), state=[*START, 0, 0])
+    p0, std = (START, 0.1) if start == "far" else (PREDICTED, 0.01)
+    base = EKF(tn.Robot(), EKFConfig(initial_std=(std, std, std / 2, 0.1, 0.1)), state=[*p0, 0, 0])
     angles = LIDAR.angles()
 
     def update(ekf):
@@ -62,7 +68,9 @@ def test_lidar_update(benchmark, setup):
 
     assert update(copy.deepcopy(base))
     benchmark.pedantic(update, setup=lambda: ((copy.deepcopy(base),), {}), rounds=300)
-    _extra(benchmark, beams=LIDAR.beams)
+    m = matcher.match(matcher.endpoints(ranges, angles, LIDAR.range_max), p0)
+    assert m is not None
+    _extra(benchmark, beams=LIDAR.beams, points=m.points, iterations=m.iterations)
 
 
 def test_ekf_control_step(benchmark):

@@ -129,6 +129,8 @@ class Costmap:
         inflation_radius: float,
         cost_scaling: float,
         obstacle_range: float | None = None,
+        range_noise_std: float = 0.0,
+        noise_sigmas: float = 5.0,
     ) -> Costmap: ...
     def update(
         self,
@@ -333,4 +335,5 @@ class DistanceField:
         huber: float,
         max_iterations: int,
         tolerance: float,
+        min_decrease: float,
     ) -> tuple[tuple[float, float, float], NDArray[np.float64], float, int, bool, int]: ...

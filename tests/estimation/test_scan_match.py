@@ -10,6 +10,7 @@ from scipy.optimize import least_squares
 
 import trinav as tn
 from trinav.estimation import ScanMatcher, ScanMatcherConfig
+from trinav.estimation.scan_match import inverse_spd3
 from trinav.reference import scan_match as twin
 
 LIDAR = tn.Lidar()
@@ -125,3 +126,43 @@ def test_too_few_points_give_no_match_and_bad_input_raises():
         tn._core.DistanceField(np.zeros((1, 5)), 1.0, (0.0, 0.0))
     with pytest.raises(tn.InvalidInputError, match=">= 0"):
         tn._core.DistanceField(np.full((3, 3), -1.0), 1.0, (0.0, 0.0))
+
+
+def test_endpoints_are_the_returns_evenly_thinned_to_max_points():
+    world = tn.scenarios.seed().world
+    lidar = tn.Lidar(beams=360, range_max=4.0, dropout=0.1, seed=2)
+    pose = np.array([3.0, 4.0, 0.3])
+    ranges = lidar.scan(world, pose)
+    angles = lidar.angles()
+    returns = np.flatnonzero(ranges < lidar.range_max)  # not the misses nor dropped beams
+    assert 40 < len(returns) < 360
+    for most in (20, 50, len(returns), 400):
+        matcher = ScanMatcher(world, ScanMatcherConfig(max_points=most))
+        pts = matcher.endpoints(ranges, angles, lidar.range_max)
+        keep = returns if most >= len(returns) else returns[np.arange(most) * len(returns) // most]
+        r, a = ranges[keep], angles[keep]
+        assert np.allclose(pts, np.column_stack((r * np.cos(a), r * np.sin(a))), atol=1e-12)
+        assert pts.flags.c_contiguous and pts.shape == (min(most, len(returns)), 2)
+    # New angles (even the same array changed in place) are taken, not a stale copy.
+    matcher = ScanMatcher(world)
+    first = matcher.endpoints(ranges, angles, lidar.range_max)
+    angles += 0.1
+    moved = matcher.endpoints(ranges, angles, lidar.range_max)
+    assert not np.allclose(first, moved)
+    with pytest.raises(tn.InvalidInputError, match="range"):
+        matcher.endpoints(np.full(360, -1.0), angles, lidar.range_max)
+    with pytest.raises(tn.InvalidInputError, match="max_points"):
+        ScanMatcherConfig(min_points=30, max_points=20)
+
+
+def test_the_small_inverse_is_numpys():
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        a = rng.normal(size=(3, 3))
+        m = (a @ a.T + np.eye(3) * rng.uniform(1e-6, 1.0)) * 10 ** rng.uniform(-6, 6)
+        scale = rng.uniform(0.1, 10)
+        got = inverse_spd3(m, 0.0, scale)
+        assert np.array_equal(got, got.T)
+        assert np.allclose(got, scale * np.linalg.inv(m), rtol=1e-6, atol=0)
+        ridged = m + np.eye(3) * 1e-3 * np.trace(m)
+        assert np.allclose(inverse_spd3(m, 1e-3), np.linalg.inv(ridged), rtol=1e-9, atol=0)

@@ -211,9 +211,10 @@ CIRCLES = st.lists(
     beams=st.integers(1, 120),
     seed=st.integers(0, 2**32 - 1),
     obstacle_range=st.one_of(st.none(), st.floats(0.5, 4.0)),
+    sigma=st.sampled_from([0.0, 0.01, 0.02, 0.05]),
 )
 def test_rust_and_the_twin_agree_on_random_scans(
-    circles, known, poses, beams, seed, obstacle_range
+    circles, known, poses, beams, seed, obstacle_range, sigma
 ):
     rng = np.random.default_rng(seed)
     truth = np.array(circles)
@@ -222,7 +223,7 @@ def test_rust_and_the_twin_agree_on_random_scans(
     config = tn.CostmapConfig(
         resolution=0.1, inflation_radius=0.5, cost_scaling=4.0, obstacle_range=obstacle_range
     )
-    maps = [tn.Costmap(world, 0.2, config, backend=b) for b in BACKENDS]
+    maps = [tn.Costmap(world, 0.2, config, range_noise_std=sigma, backend=b) for b in BACKENDS]
     assert np.array_equal(maps[0].static_costs, maps[1].static_costs)
     angles = np.sort(rng.uniform(-math.pi, math.pi, beams))
     for pose in poses:
@@ -336,6 +337,9 @@ def test_bad_calls_are_refused_naming_the_value(backend, call, match):
         (lambda: tn.CostmapConfig(inflation_radius=-0.1), "inflation_radius"),
         (lambda: tn.CostmapConfig(cost_scaling=np.nan), "cost_scaling"),
         (lambda: tn.CostmapConfig(obstacle_range=0.0), "obstacle_range"),
+        (lambda: tn.CostmapConfig(noise_sigmas=-1.0), "noise_sigmas"),
+        (lambda: tn.Costmap(tn.World(), 0.2, range_noise_std=-0.01), "range_noise_std"),
+        (lambda: tn.Costmap(tn.World(), 0.2, range_noise_std=np.nan), "range_noise_std"),
         (lambda: tn.Costmap(tn.World(), -0.2), "radius"),
         (lambda: tn.Costmap("map", 0.2), "world"),
         (lambda: tn.Costmap(tn.World(), 0.2, config={"resolution": 0.1}), "config"),
@@ -421,3 +425,109 @@ def test_the_fast_path_takes_exactly_the_scans_the_checks_pass(
         assert plain[0] == checked[0] and plain[3] == checked[3]
         assert np.array_equal(plain[1], checked[1], equal_nan=True)
         assert np.array_equal(plain[2], checked[2])
+
+
+def _segments_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """``(n,)`` distance (m) from points ``p (n, 2)`` to the nearest segment ``(m, 4)``."""
+    if len(seg) == 0:
+        return np.full(len(p), np.inf)
+    a, d = seg[None, :, :2], seg[None, :, 2:] - seg[None, :, :2]
+    rel = p[:, None, :] - a
+    t = np.clip((rel * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0.0, 1.0)
+    return np.hypot(*np.moveaxis(rel - t[..., None] * d, -1, 0)).min(axis=1)
+
+
+def exact_clearance(p: np.ndarray, circles, polygons, walls, bounds) -> np.ndarray:
+    """Unsigned distance (m) from points ``p (n, 2)`` to the nearest surface among circles,
+    convex polygons (0 inside), walls and the bounds, by geometry computed here."""
+    xmin, xmax, ymin, ymax = bounds
+    edges = [np.asarray(walls, dtype=float).reshape(-1, 4)]
+    edges += [np.hstack([q, np.roll(q, -1, axis=0)]) for q in polygons]
+    out = np.minimum.reduce([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]])
+    out = np.minimum(out, _segments_distance(p, np.vstack(edges)))
+    for q in polygons:
+        e = np.roll(q, -1, axis=0) - q
+        cross = e[None, :, 0] * (p[:, None, 1] - q[None, :, 1]) - e[None, :, 1] * (
+            p[:, None, 0] - q[None, :, 0]
+        )
+        out = np.where((cross >= 0).all(axis=1) | (cross <= 0).all(axis=1), 0.0, out)
+    c = np.asarray(circles, dtype=float).reshape(-1, 3)
+    if len(c):
+        d = np.hypot(p[:, None, 0] - c[:, 0], p[:, None, 1] - c[:, 1]) - c[:, 2]
+        out = np.minimum(out, np.abs(d).min(axis=1))
+    return out
+
+
+NOISY_BOUNDS = (0.0, 12.0, 0.0, 10.0)
+NOISY_CIRCLES = np.array([[3.0, 3.0, 0.6], [8.5, 2.5, 0.4], [6.0, 7.5, 0.8], [9.5, 7.0, 0.3]])
+NOISY_POLYGONS = [
+    tn.box_polygon((5.5, 4.2), (1.4, 0.6), 0.5),
+    np.array([[1.0, 6.5], [2.6, 6.8], [1.8, 8.4]]),
+]
+NOISY_WALLS = np.array([[10.5, 1.0, 10.5, 4.5], [0.5, 9.2, 4.0, 9.2]])
+
+
+def noisy_scans(world: tn.World, sigma: float, seed: int, n: int):
+    """`n` noisy 360-beam scans of `world` from seeded free poses at distinct times (the
+    lidar's noise is drawn from its seed and the time)."""
+    rng = np.random.default_rng(seed)
+    lidar = tn.Lidar(beams=360, range_max=6.0, noise_std=sigma, seed=seed)
+    k = 0
+    while k < n:
+        pose = np.array([rng.uniform(0.5, 11.5), rng.uniform(0.5, 9.5), rng.uniform(-3, 3)])
+        if world.distance(pose[:2]) < 0.5:
+            continue
+        yield pose, lidar.scan(world, pose, t=0.1 * k), lidar
+        k += 1
+
+
+@pytest.mark.parametrize("sigma", [0.02, 0.05])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_noisy_lidar_marks_nothing_beside_mapped_shapes(sigma, seed):
+    world = tn.World(NOISY_CIRCLES, polygons=NOISY_POLYGONS, walls=NOISY_WALLS, bounds=NOISY_BOUNDS)
+    fixed = tn.Costmap(world, 0.3, range_noise_std=sigma)
+    # The same scans into a costmap told of no noise: the noise band around the map.
+    naive = tn.Costmap(world, 0.3)
+    assert fixed.explained_distance == pytest.approx(0.05 * math.sqrt(0.5) + 5.0 * sigma)
+    static = fixed.static_costs
+    ever = np.zeros(fixed.shape, dtype=bool)
+    for pose, ranges, lidar in noisy_scans(world, sigma, seed, 150):
+        fixed.update(pose, ranges, lidar.angles(), lidar.range_max)
+        naive.update(pose, ranges, lidar.angles(), lidar.range_max)
+        assert not fixed.obstacles.any()
+        assert (fixed.costs >= static).all()
+        ever |= naive.obstacles
+    assert np.array_equal(fixed.costs, static)
+    # Without the tolerance the noise marks cells beside the map: every one of them lies
+    # within the noise band of a mapped surface (exact geometry), none beyond it.
+    marks = centres(naive)[ever]
+    assert len(marks) > 20
+    d = exact_clearance(marks, NOISY_CIRCLES, NOISY_POLYGONS, NOISY_WALLS, NOISY_BOUNDS)
+    assert (d > 0.05 * math.sqrt(0.5)).any() and (d <= fixed.explained_distance).all()
+
+
+@pytest.mark.parametrize("sigma", [0.02, 0.05])
+def test_a_noisy_lidar_still_marks_what_the_map_lacks(sigma):
+    unknown = np.array([[4.5, 6.0, 0.3], [8.0, 5.0, 0.4], [1.5, 1.2, 0.25]])
+    truth = tn.World(
+        np.vstack([NOISY_CIRCLES, unknown]),
+        polygons=NOISY_POLYGONS,
+        walls=NOISY_WALLS,
+        bounds=NOISY_BOUNDS,
+    )
+    world = tn.World(NOISY_CIRCLES, polygons=NOISY_POLYGONS, walls=NOISY_WALLS, bounds=NOISY_BOUNDS)
+    cm = tn.Costmap(world, 0.3, range_noise_std=sigma)
+    for pose, ranges, lidar in noisy_scans(truth, sigma, 7, 60):
+        cm.update(pose, ranges, lidar.angles(), lidar.range_max)
+    marks = centres(cm)[cm.obstacles]
+    to_unknown = np.abs(
+        np.hypot(marks[:, None, 0] - unknown[:, 0], marks[:, None, 1] - unknown[:, 1])
+        - unknown[:, 2]
+    )
+    # Every mark is a return of an unmapped circle (within the noise and a cell of its
+    # surface), and each unmapped circle is marked all around.
+    assert (to_unknown.min(axis=1) <= 6 * sigma + 0.05).all()
+    for j, (x, y, _r) in enumerate(unknown):
+        near = marks[to_unknown[:, j] <= 6 * sigma + 0.05]
+        bearings = np.arctan2(near[:, 1] - y, near[:, 0] - x)
+        assert len(np.unique(np.floor((bearings + math.pi) / (math.pi / 4)))) >= 4, j

@@ -47,7 +47,7 @@ from .._validate import STATE, finite, float_array, integer, non_negative, posit
 from ..errors import InvalidInputError
 from ..kinematics import wrap_angle
 from ..robot import Robot
-from .scan_match import ScanMatch, ScanMatcherConfig
+from .scan_match import ScanMatch, ScanMatcherConfig, inverse_spd3
 
 __all__ = ["EKFConfig", "EKF", "EstimatorEvent"]
 
@@ -134,7 +134,7 @@ class EstimatorEvent:
     detail: str
 
 
-_H_POSE = np.hstack([np.eye(3), np.zeros((3, 3))])
+_EYE6 = np.eye(6)
 _H_ODO = np.array([[0, 0, 0, 1.0, 0, 0], [0, 0, 0, 0, 1.0, 0]])
 _H_GYRO = np.array([[0, 0, 0, 0, 1.0, 1.0]])
 
@@ -271,8 +271,9 @@ class EKF:
         count towards a kidnapping (see the module docs)."""
         nu = match.pose - self.x[:3]
         nu[2] = wrap_angle(float(nu[2]))
-        s = self.P[:3, :3] + match.covariance
-        d2 = float(nu @ np.linalg.solve(s, nu))
+        r = match.covariance
+        s_inv = inverse_spd3(self.P[:3, :3] + r)
+        d2 = float(nu @ s_inv @ nu)
         cfg = self.config
         poor = match.inlier_fraction < cfg.min_inlier_fraction
         if poor or d2 > self._gate:
@@ -295,5 +296,16 @@ class EKF:
             return False
         self._rejected = 0
         self.accepted += 1
-        self._update(_H_POSE, nu, match.covariance)
+        # The update of :meth:`_update` with ``H = [I 0]`` written out: ``H P`` is the top
+        # rows of ``P`` and the innovation covariance is the gate's, inverted once.
+        k = self.P[:, :3] @ s_inv
+        self.x = self.x + k @ nu
+        self.x[2] = wrap_angle(float(self.x[2]))
+        a = _EYE6.copy()
+        a[:, :3] -= k
+        p = a @ self.P @ a.T
+        p += k @ r @ k.T
+        p += p.T
+        p *= 0.5
+        self.P = p
         return True

@@ -102,6 +102,8 @@ class Costmap:
         inflation_radius: float,
         cost_scaling: float,
         obstacle_range: float | None = None,
+        range_noise_std: float = 0.0,
+        noise_sigmas: float = 5.0,
     ):
         self.radius = radius
         self.resolution = res = resolution
@@ -132,8 +134,10 @@ class Costmap:
         ys = ymin + (np.arange(self.rows) + 0.5) * res
         pts = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
         dist = np.asarray(world.distance(pts)).reshape(self.rows, self.cols)
-        # A return from a cell the map explains marks nothing (see the core's `known`).
-        self._known = dist <= res * math.sqrt(0.5)
+        # A return from a cell the map explains marks nothing (see the core's `known` and
+        # `CostmapConfig::explained_distance`).
+        explained = res * math.sqrt(0.5) + noise_sigmas * range_noise_std
+        self._known = dist <= explained
         self._static = np.array(
             [[self._cost(float(d)) for d in row] for row in dist], dtype=np.uint8
         ).reshape(self.rows, self.cols)

@@ -1,5 +1,6 @@
 """NumPy twin of the Rust scan matcher (``trinav_core::estimation::scan_match``): the same
-bilinear field, Huber-reweighted Gauss-Newton with step halving, in vectorised NumPy."""
+bilinear field, Huber-reweighted Gauss-Newton with step halving (each trial pose
+linearised in full, the accepted one kept as the next model), in vectorised NumPy."""
 
 from __future__ import annotations
 
@@ -63,10 +64,13 @@ def _cost(e: NDArray[np.float64], k: float) -> float:
     return float(np.where(a <= k, 0.5 * e * e, k * a - 0.5 * k * k).sum())
 
 
-def match_scan(field, resolution, origin, points, initial, sigma, huber, max_iterations, tol):
+def match_scan(
+    field, resolution, origin, points, initial, sigma, huber, max_iterations, tol, min_decrease
+):
     """``(pose, information, cost, iterations, converged, inliers)`` as the core's
     ``match_scan``."""
     k = huber
+    inv_var = 1.0 / (sigma * sigma)
     pose = [float(initial[0]), float(initial[1]), _wrap(float(initial[2]))]
 
     def linearise(p):
@@ -77,11 +81,6 @@ def match_scan(field, resolution, origin, points, initial, sigma, huber, max_ite
         a = np.abs(e)
         w = np.where(a <= k, 1.0, k / np.maximum(a, 1e-300))
         return _cost(e, k), j.T @ (w * e), (j * w[:, None]).T @ j, int((a <= k).sum())
-
-    def cost_at(p):
-        rx, ry = _world(p, points)
-        s = sample(field, resolution, origin, np.column_stack((p[0] + rx, p[1] + ry)))
-        return _cost(s[:, 0], k)
 
     cost, g, h, inliers = linearise(pose)
     iterations, converged, scale = 0, len(points) == 0, 1.0
@@ -97,7 +96,8 @@ def match_scan(field, resolution, origin, points, initial, sigma, huber, max_ite
         accepted = None
         for _ in range(MAX_HALVINGS + 1):
             trial = [pose[0] + step[0], pose[1] + step[1], _wrap(pose[2] + step[2])]
-            if cost_at(trial) < cost:
+            lin = linearise(trial)
+            if lin[0] < cost:
                 accepted = trial
                 break
             step = step * 0.5
@@ -108,11 +108,12 @@ def match_scan(field, resolution, origin, points, initial, sigma, huber, max_ite
             break
         pose = accepted
         before = cost
-        cost, g, h, inliers = linearise(pose)
+        cost, g, h, inliers = lin
+        gain = before - cost
         if (
             math.hypot(step[0], step[1]) + abs(step[2]) < tol
-            or before - cost <= MIN_DECREASE * before
+            or gain <= MIN_DECREASE * before
+            or gain * inv_var < min_decrease
         ):
             converged = True
-    inv_var = 1.0 / (sigma * sigma)
     return tuple(pose), h * inv_var, cost * inv_var, iterations, converged, inliers

@@ -48,6 +48,9 @@ class CostmapConfig:
     obstacle_range: float | None = None
     """Only returns closer than this (m) mark a cell (farther ones still clear the cells
     before them); None: every return below ``range_max`` marks."""
+    noise_sigmas: float = 5.0
+    """How many standard deviations of the lidar's range noise a return may end off the
+    prior map and still be explained by it (see :meth:`Costmap.explained_distance`)."""
 
     def __post_init__(self) -> None:
         positive("resolution", self.resolution)
@@ -55,6 +58,7 @@ class CostmapConfig:
         non_negative("cost_scaling", self.cost_scaling)
         if self.obstacle_range is not None:
             positive("obstacle_range", self.obstacle_range)
+        non_negative("noise_sigmas", self.noise_sigmas)
 
 
 class Costmap:
@@ -71,8 +75,13 @@ class Costmap:
       endpoint's cell (the endpoint's cell too for a miss, ``range >= range_max``), then
       marks the endpoint cell of every beam that hit (``range < range_max``, and closer
       than ``obstacle_range``), unless the prior map explains that cell (a known obstacle
-      within half a cell diagonal of its centre, or a known wall through it): the map's
-      exact distances decide there, and a mark would narrow a known gap by up to a cell.
+      within :attr:`explained_distance` of its centre, half a cell diagonal plus
+      ``config.noise_sigmas`` times the lidar's `range_noise_std` (m), or a known wall
+      through it): the map's exact distances decide there, and a mark would narrow a known
+      gap by up to a cell, or grow a mapped obstacle by the noise. A return off by ``e``
+      along its beam ends within ``|e|`` of the surface it hit, so no return of a mapped
+      surface within ``noise_sigmas`` sigma marks, at any incidence; whatever ends farther
+      from the map still does. Clearing never lowers a static cost.
       Beams are clipped to the map first (what lies outside is ignored); NaN or infinite
       ranges (dropped beams) are skipped. Its distances are between cell centres.
     * Master cost: the larger of the two layers' costs. An update recomputes it only
@@ -93,6 +102,7 @@ class Costmap:
         "_resolution",
         "_origin",
         "_shape",
+        "_explained",
     )
 
     def __init__(
@@ -101,6 +111,7 @@ class Costmap:
         radius: float,
         config: CostmapConfig | None = None,
         *,
+        range_noise_std: float = 0.0,
         backend: str = "rust",
     ):
         if not isinstance(world, World):
@@ -111,7 +122,18 @@ class Costmap:
         cfg = CostmapConfig() if config is None else config
         if not isinstance(cfg, CostmapConfig):
             raise InvalidInputError(f"config must be a CostmapConfig, got {type(cfg).__name__}")
-        args = (r, cfg.resolution, cfg.inflation_radius, cfg.cost_scaling, cfg.obstacle_range)
+        sigma = non_negative("range_noise_std", range_noise_std)
+        if sigma > _MAX_MAGNITUDE:
+            raise InvalidInputError(f"range_noise_std must be at most 1e9 m, got {sigma}")
+        args = (
+            r,
+            cfg.resolution,
+            cfg.inflation_radius,
+            cfg.cost_scaling,
+            cfg.obstacle_range,
+            sigma,
+            float(cfg.noise_sigmas),
+        )
         impl: Any
         if check_backend(backend) == "rust":
             impl = _core.Costmap(world._inner, *args)
@@ -126,6 +148,7 @@ class Costmap:
         self._resolution = float(impl.resolution)
         self._origin = (float(impl.origin[0]), float(impl.origin[1]))
         self._shape = (int(impl.rows), int(impl.cols))
+        self._explained = cfg.resolution * math.sqrt(0.5) + cfg.noise_sigmas * sigma
 
     def update(
         self, pose: ArrayLike, ranges: ArrayLike, angles: ArrayLike, range_max: float
@@ -158,6 +181,13 @@ class Costmap:
     def obstacles(self) -> NDArray[np.bool_]:
         """The obstacle layer's marked cells, a read-only ``(rows, cols)`` bool copy."""
         return _frozen(self._impl.obstacles())
+
+    @property
+    def explained_distance(self) -> float:
+        """Distance (m) from a cell centre to the prior map within which a return ending in
+        the cell is explained by the map and marks nothing: half the cell diagonal plus
+        ``config.noise_sigmas`` times the lidar's range noise (the class docs say why)."""
+        return self._explained
 
     @property
     def resolution(self) -> float:

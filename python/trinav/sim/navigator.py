@@ -451,7 +451,12 @@ class Episode:
         if self.lidar is None:
             self.grid = OccupancyGrid.from_world(scenario.world, self.resolution, self.inflation)
         else:
-            self.costmap = Costmap(scenario.world, robot.inscribed_radius, cfg.costmap)
+            self.costmap = Costmap(
+                scenario.world,
+                robot.inscribed_radius,
+                cfg.costmap,
+                range_noise_std=self.lidar.noise_std,
+            )
             self.resolution = self.costmap.resolution
             self.grid = self.costmap.lethal(INSCRIBED)
         self.tracker: Tracker | None = None

@@ -55,9 +55,11 @@ fn owned(what: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
 #[pymethods]
 impl PyCostmap {
     /// Builds the static layer of `world` for a robot of `radius` (m); interruptible.
-    /// `obstacle_range` None marks every return.
+    /// `obstacle_range` None marks every return; returns within the explained distance of
+    /// the map (`range_noise_std`, `noise_sigmas`) mark nothing.
     #[new]
-    #[pyo3(signature = (world, radius, resolution, inflation_radius, cost_scaling, obstacle_range=None))]
+    #[pyo3(signature = (world, radius, resolution, inflation_radius, cost_scaling, obstacle_range=None, range_noise_std=0.0, noise_sigmas=trinav_core::sensing::costmap::DEFAULT_NOISE_SIGMAS))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         world: &PyWorld,
@@ -66,12 +68,16 @@ impl PyCostmap {
         inflation_radius: f64,
         cost_scaling: f64,
         obstacle_range: Option<f64>,
+        range_noise_std: f64,
+        noise_sigmas: f64,
     ) -> PyResult<Self> {
         let config = CostmapConfig {
             resolution,
             inflation_radius,
             cost_scaling,
             obstacle_range: obstacle_range.unwrap_or(f64::INFINITY),
+            range_noise_std,
+            noise_sigmas,
         };
         let map = detach(py, |cancel| Costmap::new(&world.inner, radius, config, cancel))?;
         let [ox, oy] = map.origin();

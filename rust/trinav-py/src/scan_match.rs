@@ -62,7 +62,8 @@ impl PyDistanceField {
     }
 
     /// Fits the pose of the scan endpoints `points` `(n, 2)` (m, robot frame) from
-    /// `initial` `(x, y, theta)`; interruptible.
+    /// `initial` `(x, y, theta)`; stops on a step below `tolerance` or a gain in cost below
+    /// `min_decrease`; interruptible.
     #[allow(clippy::too_many_arguments)]
     fn match_scan<'py>(
         &self,
@@ -73,6 +74,7 @@ impl PyDistanceField {
         huber: f64,
         max_iterations: usize,
         tolerance: f64,
+        min_decrease: f64,
     ) -> PyResult<Match<'py>> {
         let pts: Vec<[f64; 2]> = rows("points", &points)?.to_vec();
         let cfg = ScanMatchConfig {
@@ -80,6 +82,7 @@ impl PyDistanceField {
             huber,
             max_iterations,
             tolerance,
+            min_decrease,
         };
         let field = &self.inner;
         let m = detach(py, |cancel| {

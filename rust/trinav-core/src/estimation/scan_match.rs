@@ -18,8 +18,12 @@
 //! world, `d` the field and `k` the Huber threshold (endpoints on what the map lacks are
 //! down-weighted, not trusted). It runs Gauss-Newton with iteratively reweighted residuals
 //! (weight `min(1, k / |e|)`), each step halved until the cost decreases (at most
-//! [`MAX_HALVINGS`] times; the next step starts at twice the fraction that worked), and stops when a step is below the tolerance, lowers the cost
-//! by less than [`MIN_DECREASE`] of it, no halving helps, or after `max_iterations`. The returned information matrix
+//! [`MAX_HALVINGS`] times; the next step starts at twice the fraction that worked), and
+//! stops when a step is below the tolerance, lowers the cost by less than [`MIN_DECREASE`]
+//! of it or by less than `min_decrease` (a gain in log-likelihood too small to matter
+//! against the fit's uncertainty), no halving helps, or after `max_iterations`. Each trial pose is linearised in one
+//! pass over the points (cost, gradient and Hessian together), so an accepted step costs
+//! one pass, not two. The returned information matrix
 //! `sum_i w_i J_i^T J_i / sigma^2` at the final pose is the inverse covariance of the fit
 //! under the likelihood (the Hessian of the Gauss-Newton model).
 
@@ -34,6 +38,9 @@ pub const MAX_HALVINGS: usize = 8;
 /// A step that lowers the cost by less than this fraction of it ends the iterations (the
 /// bilinear field is only piecewise smooth: near the optimum steps creep).
 pub const MIN_DECREASE: f64 = 1e-5;
+/// Default of [`ScanMatchConfig::min_decrease`]: a step gaining less than 0.01 in
+/// log-likelihood moves the pose by under 0.15 of its standard deviation.
+pub const DEFAULT_MIN_DECREASE: f64 = 0.01;
 /// Most Gauss-Newton iterations a match may ask for.
 pub const MAX_ITERATIONS: usize = 1000;
 
@@ -159,6 +166,12 @@ pub struct ScanMatchConfig {
     pub max_iterations: usize,
     /// A step shorter than this (m, plus rad) ends the iterations.
     pub tolerance: f64,
+    /// A step that lowers the cost `C` (in the units of [`ScanMatch::cost`], a negative
+    /// log-likelihood) by less than this ends the iterations: near the optimum the cost is
+    /// about `C* + d^T I d / 2` for a pose `d` off it (`I` the information), so a step
+    /// gaining less than `m` moves the pose by at most about `sqrt(2 m)` standard
+    /// deviations of the likelihood, far inside the uncertainty of the fit.
+    pub min_decrease: f64,
 }
 
 impl Default for ScanMatchConfig {
@@ -168,6 +181,7 @@ impl Default for ScanMatchConfig {
             huber: 0.1,
             max_iterations: 30,
             tolerance: 1e-4,
+            min_decrease: DEFAULT_MIN_DECREASE,
         }
     }
 }
@@ -176,12 +190,11 @@ impl ScanMatchConfig {
     fn check(&self) -> Result<()> {
         check_positive("sigma", self.sigma)?;
         check_positive("huber", self.huber)?;
-        check_finite("tolerance", self.tolerance)?;
-        if self.tolerance < 0.0 {
-            return Err(Error::InvalidInput(format!(
-                "tolerance must be >= 0, got {}",
-                self.tolerance
-            )));
+        for (what, v) in [("tolerance", self.tolerance), ("min_decrease", self.min_decrease)] {
+            check_finite(what, v)?;
+            if v < 0.0 {
+                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
+            }
         }
         if !(1..=MAX_ITERATIONS).contains(&self.max_iterations) {
             return Err(Error::InvalidInput(format!(
@@ -221,15 +234,16 @@ fn linearise(
 ) -> Result<(f64, Vector3<f64>, Matrix3<f64>, usize)> {
     let (s, c) = pose[2].sin_cos();
     let mut cost = 0.0;
-    let mut g = Vector3::zeros();
-    let mut h = Matrix3::zeros();
+    // The six distinct entries of the symmetric Hessian and the gradient, as scalars.
+    let (mut g0, mut g1, mut g2) = (0.0, 0.0, 0.0);
+    let (mut h00, mut h01, mut h02, mut h11, mut h12, mut h22) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let mut inliers = 0;
     for p in points {
         ticks.tick()?;
         let (rx, ry) = (c * p[0] - s * p[1], s * p[0] + c * p[1]);
         let (e, gx, gy) = field.sample(pose[0] + rx, pose[1] + ry);
         // d(world point)/d(theta) = (-ry, rx)
-        let j = Vector3::new(gx, gy, -gx * ry + gy * rx);
+        let jt = -gx * ry + gy * rx;
         let a = e.abs();
         let w = if a <= k {
             inliers += 1;
@@ -239,29 +253,21 @@ fn linearise(
             cost += k * a - 0.5 * k * k;
             k / a
         };
-        g += j * (w * e);
-        h += (j * j.transpose()) * w;
+        let we = w * e;
+        g0 += gx * we;
+        g1 += gy * we;
+        g2 += jt * we;
+        let (wx, wy, wt) = (w * gx, w * gy, w * jt);
+        h00 += wx * gx;
+        h01 += wx * gy;
+        h02 += wx * jt;
+        h11 += wy * gy;
+        h12 += wy * jt;
+        h22 += wt * jt;
     }
+    let g = Vector3::new(g0, g1, g2);
+    let h = Matrix3::new(h00, h01, h02, h01, h11, h12, h02, h12, h22);
     Ok((cost, g, h, inliers))
-}
-
-/// Robust cost only (for the step halvings).
-fn cost_at(
-    field: &DistanceField,
-    points: &[[f64; 2]],
-    pose: [f64; 3],
-    k: f64,
-    ticks: &mut Every<'_>,
-) -> Result<f64> {
-    let (s, c) = pose[2].sin_cos();
-    let mut cost = 0.0;
-    for p in points {
-        ticks.tick()?;
-        let (e, _, _) = field.sample(pose[0] + c * p[0] - s * p[1], pose[1] + s * p[0] + c * p[1]);
-        let a = e.abs();
-        cost += if a <= k { 0.5 * e * e } else { k * a - 0.5 * k * k };
-    }
-    Ok(cost)
 }
 
 /// Fits the pose of a scan to the field (see the module docs): `points` are the scan's
@@ -311,6 +317,7 @@ pub fn match_scan(
         )));
     }
     let k = config.huber;
+    let inv_var = 1.0 / (config.sigma * config.sigma);
     let mut ticks = Every::new(cancel, 4096);
     let mut pose = [initial[0], initial[1], wrap_angle(initial[2])];
     let (mut cost, mut g, mut h, mut inliers) = linearise(field, points, pose, k, &mut ticks)?;
@@ -327,6 +334,8 @@ pub fn match_scan(
             break;
         };
         let mut step = -chol.solve(&g) * scale;
+        // Each trial is linearised in full: the one accepted (nearly always the first) is
+        // then the next iteration's model without a second pass over the points.
         let mut accepted = None;
         for _ in 0..=MAX_HALVINGS {
             let trial = [
@@ -334,9 +343,9 @@ pub fn match_scan(
                 pose[1] + step[1],
                 wrap_angle(pose[2] + step[2]),
             ];
-            let c = cost_at(field, points, trial, k, &mut ticks)?;
-            if c < cost {
-                accepted = Some(trial);
+            let lin = linearise(field, points, trial, k, &mut ticks)?;
+            if lin.0 < cost {
+                accepted = Some((trial, lin));
                 break;
             }
             step *= 0.5;
@@ -345,19 +354,21 @@ pub fn match_scan(
         // The next step starts from twice the scale that worked (at most the full step):
         // far from the optimum the quadratic model overshoots for several iterations.
         scale = (scale * 2.0).min(1.0);
-        let Some(next) = accepted else {
+        let Some((next, lin)) = accepted else {
             converged = true;
             break;
         };
         pose = next;
         let before = cost;
-        (cost, g, h, inliers) = linearise(field, points, pose, k, &mut ticks)?;
-        if step[0].hypot(step[1]) + step[2].abs() < config.tolerance || before - cost <= MIN_DECREASE * before
+        (cost, g, h, inliers) = lin;
+        let gain = before - cost;
+        if step[0].hypot(step[1]) + step[2].abs() < config.tolerance
+            || gain <= MIN_DECREASE * before
+            || gain * inv_var < config.min_decrease
         {
             converged = true;
         }
     }
-    let inv_var = 1.0 / (config.sigma * config.sigma);
     let mut information = [[0.0; 3]; 3];
     for (r, row) in information.iter_mut().enumerate() {
         for (c, v) in row.iter_mut().enumerate() {

@@ -33,8 +33,13 @@
 //! the range is at least `range_max`: nothing was hit within it), then every beam whose
 //! range is below `range_max` and `obstacle_range` marks its endpoint's cell. A beam is first
 //! clipped to the map's extent (its cells outside are dropped; an endpoint outside marks
-//! nothing). Non-finite ranges (dropped beams) are skipped. Clearing only ever removes
-//! marks: it never lowers a static cost. Here `d` is the distance between cell centres.
+//! nothing). Non-finite ranges (dropped beams) are skipped. A return that the prior map
+//! explains marks nothing: one whose endpoint's cell centre is within
+//! [`CostmapConfig::explained_distance`] of a known obstacle (half a cell diagonal plus
+//! `noise_sigmas` times the lidar's range noise), or whose cell a known wall crosses; so a
+//! noisy lidar does not grow the mapped obstacles into the gaps beside them, while a return
+//! from anything farther from the map still marks. Clearing only ever removes marks: it
+//! never lowers a static cost. Here `d` is the distance between cell centres.
 //!
 //! **Cost of an update.** Clearing visits the marked cells near the scan rather than
 //! every cell of every line: each is tested against the few lines whose direction comes
@@ -96,6 +101,12 @@ pub struct CostmapConfig {
     pub cost_scaling: f64,
     /// Only returns closer than this (m) mark a cell; `f64::INFINITY` for all.
     pub obstacle_range: f64,
+    /// Standard deviation (m) of the lidar's range noise: returns within
+    /// [`CostmapConfig::explained_distance`] of the prior map mark nothing.
+    pub range_noise_std: f64,
+    /// How many `range_noise_std` a return may lie off the prior map's surface and still be
+    /// explained by it (see [`CostmapConfig::explained_distance`]).
+    pub noise_sigmas: f64,
 }
 
 impl Default for CostmapConfig {
@@ -105,9 +116,15 @@ impl Default for CostmapConfig {
             inflation_radius: 0.6,
             cost_scaling: 5.0,
             obstacle_range: f64::INFINITY,
+            range_noise_std: 0.0,
+            noise_sigmas: DEFAULT_NOISE_SIGMAS,
         }
     }
 }
+
+/// Default of [`CostmapConfig::noise_sigmas`]: a Gaussian range error beyond 5 sigma comes
+/// once in about 1.7 million returns (a few per hour of a 360-beam lidar at 10 Hz).
+pub const DEFAULT_NOISE_SIGMAS: f64 = 5.0;
 
 impl CostmapConfig {
     /// Checks every field.
@@ -127,6 +144,15 @@ impl CostmapConfig {
                 return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
             }
         }
+        for (what, v) in [
+            ("range_noise_std", self.range_noise_std),
+            ("noise_sigmas", self.noise_sigmas),
+        ] {
+            check_coordinate(what, v)?;
+            if v < 0.0 {
+                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
+            }
+        }
         if self.obstacle_range.is_nan() || self.obstacle_range <= 0.0 {
             return Err(Error::InvalidInput(format!(
                 "obstacle_range must be > 0, got {}",
@@ -134,6 +160,25 @@ impl CostmapConfig {
             )));
         }
         Ok(())
+    }
+}
+
+impl CostmapConfig {
+    /// The distance (m) from a cell centre to the prior map within which the map explains
+    /// a return that ends in the cell, so that it marks nothing:
+    /// `resolution / sqrt(2) + noise_sigmas * range_noise_std`. A return whose range is off
+    /// by `e` along its beam ends within `|e|` of the surface it hit (the surface point is
+    /// `|e|` away along the beam), and every point of a cell is within half its diagonal of
+    /// the centre; so every return of a mapped surface with `|e| <= noise_sigmas *
+    /// range_noise_std` ends in an explained cell, whatever the beam's incidence.
+    ///
+    /// ```
+    /// use trinav_core::sensing::costmap::CostmapConfig;
+    /// let c = CostmapConfig { resolution: 0.05, range_noise_std: 0.02, ..CostmapConfig::default() };
+    /// assert!((c.explained_distance() - (0.05 / 2f64.sqrt() + 5.0 * 0.02)).abs() < 1e-15);
+    /// ```
+    pub fn explained_distance(&self) -> f64 {
+        self.resolution * std::f64::consts::FRAC_1_SQRT_2 + self.noise_sigmas * self.range_noise_std
     }
 }
 
@@ -282,10 +327,11 @@ pub struct Costmap {
     config: CostmapConfig,
     kernel: Kernel,
     static_cost: Vec<u8>,
-    /// Cells the prior map explains: a known obstacle comes within half a cell diagonal of
-    /// the centre (or a known wall crosses the cell). A return there marks nothing, so that
-    /// the obstacle layer never narrows, by up to a cell, what the exact static layer keeps
-    /// open between known obstacles.
+    /// Cells the prior map explains: a known obstacle comes within
+    /// [`CostmapConfig::explained_distance`] of the centre (or a known wall crosses the
+    /// cell). A return there marks nothing, so that the obstacle layer never narrows what
+    /// the exact static layer keeps open between known obstacles, by up to a cell or by
+    /// the range noise.
     known: Vec<bool>,
     marked: Vec<bool>,
     /// The marks again as bits, `words` `u64` per row (bit `col % 64` of word `col / 64`),
@@ -376,17 +422,17 @@ impl Costmap {
         let mut ticks = Every::new(cancel, CHECK_CELLS);
         let mut static_cost = Vec::with_capacity(n);
         let mut known = Vec::with_capacity(n);
-        let half_diagonal = res * std::f64::consts::FRAC_1_SQRT_2;
-        // Any cap above the extent (and the half diagonal) tells "farther than the extent"
-        // apart.
-        let cap = extent.max(half_diagonal) + res;
+        let explained = config.explained_distance();
+        // Any cap above the extent (and the explained distance) tells "farther than the
+        // extent" apart.
+        let cap = extent.max(explained) + res;
         for row in 0..rows {
             let y = origin[1] + (row as f64 + 0.5) * res;
             for col in 0..cols {
                 ticks.tick()?;
                 let x = origin[0] + (col as f64 + 0.5) * res;
                 let d = world.distance_capped(Point2::new(x, y), cap);
-                known.push(d <= half_diagonal);
+                known.push(d <= explained);
                 static_cost.push(inflation_cost(
                     d,
                     radius,
