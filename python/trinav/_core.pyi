@@ -130,7 +130,7 @@ class Costmap:
         cost_scaling: float,
         obstacle_range: float | None = None,
         range_noise_std: float = 0.0,
-        noise_sigmas: float = 5.0,
+        noise_sigmas: float | None = None,
     ) -> Costmap: ...
     def update(
         self,

@@ -103,7 +103,7 @@ class Costmap:
         cost_scaling: float,
         obstacle_range: float | None = None,
         range_noise_std: float = 0.0,
-        noise_sigmas: float = 5.0,
+        noise_sigmas: float = 5.0,  # the core's DEFAULT_NOISE_SIGMAS
     ):
         self.radius = radius
         self.resolution = res = resolution

@@ -56,9 +56,9 @@ fn owned(what: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
 impl PyCostmap {
     /// Builds the static layer of `world` for a robot of `radius` (m); interruptible.
     /// `obstacle_range` None marks every return; returns within the explained distance of
-    /// the map (`range_noise_std`, `noise_sigmas`) mark nothing.
+    /// the map (`range_noise_std`, `noise_sigmas`; None: the core's default) mark nothing.
     #[new]
-    #[pyo3(signature = (world, radius, resolution, inflation_radius, cost_scaling, obstacle_range=None, range_noise_std=0.0, noise_sigmas=trinav_core::sensing::costmap::DEFAULT_NOISE_SIGMAS))]
+    #[pyo3(signature = (world, radius, resolution, inflation_radius, cost_scaling, obstacle_range=None, range_noise_std=0.0, noise_sigmas=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -69,7 +69,7 @@ impl PyCostmap {
         cost_scaling: f64,
         obstacle_range: Option<f64>,
         range_noise_std: f64,
-        noise_sigmas: f64,
+        noise_sigmas: Option<f64>,
     ) -> PyResult<Self> {
         let config = CostmapConfig {
             resolution,
@@ -77,7 +77,7 @@ impl PyCostmap {
             cost_scaling,
             obstacle_range: obstacle_range.unwrap_or(f64::INFINITY),
             range_noise_std,
-            noise_sigmas,
+            noise_sigmas: noise_sigmas.unwrap_or(trinav_core::sensing::costmap::DEFAULT_NOISE_SIGMAS),
         };
         let map = detach(py, |cancel| Costmap::new(&world.inner, radius, config, cancel))?;
         let [ox, oy] = map.origin();
