@@ -39,10 +39,11 @@ def config(name: str, estimator: str | None, sigma: float, noise_sigmas: float =
 @pytest.mark.parametrize("name, estimator, sigma", CASES)
 def test_a_noisy_lidar_run_arrives_without_collision(name, estimator, sigma):
     sc = SCENARIOS[name]()
-    result = tn.Navigator(config(name, estimator, sigma)).run(sc)
+    cfg = config(name, estimator, sigma)
+    result = tn.Navigator(cfg).run(sc)
     assert result.success, result.reason
     assert not result.collided
-    assert truth_clearance(sc, result.states, sc.robot.radius).min() >= 0.0
+    assert truth_clearance(sc, result.states, cfg.robot_for(sc).radius).min() >= 0.0
 
 
 @pytest.mark.parametrize("name, estimator, sigma", CASES[:3])
