@@ -134,6 +134,8 @@ class Costmap:
         inflation_radius: float,
         cost_scaling: float,
         obstacle_range: float | None = None,
+        range_noise_std: float = 0.0,
+        noise_sigmas: float | None = None,
     ) -> Costmap: ...
     def update(
         self,
@@ -338,6 +340,7 @@ class DistanceField:
         huber: float,
         max_iterations: int,
         tolerance: float,
+        min_decrease: float,
     ) -> tuple[tuple[float, float, float], NDArray[np.float64], float, int, bool, int]: ...
 
 # sim: the environments' plant and PID loops
