@@ -3,14 +3,17 @@ DWA step of the same forest.
 
 Random forests of 25 and 100 circles (``cases.dwa_forest``), the robot at the centre at
 0.4 m/s heading to a goal 8 m away along a straight path. ``rust`` is a whole cycle as the
-navigator runs it (noise drawn in the core, warm start kept); ``rust_hot_loop`` the same with
-the noise handed in (sampling, clipping, rollouts, critics, softmax, smoothing);
-``rust_noise`` the noise alone; ``numpy_twin`` the twin on the same noise.
+navigator runs it (noise drawn in the core, warm start kept) on one thread per core (the
+default, ``threads=0``), ``rust_1_thread`` the same on the calling thread alone;
+``rust_hot_loop`` the cycle with the noise handed in (sampling, clipping, rollouts, critics,
+softmax, smoothing); ``rust_noise`` the noise alone; ``numpy_twin`` the twin on the same noise.
 
     pytest benches/bench_mppi.py --benchmark-json=bench-mppi.json
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -39,6 +42,13 @@ def test_rust(benchmark, case):
     benchmark.group = f"mppi-1000x40-{n}circles"
     out = benchmark(planner.plan, state, goal, world, path)
     benchmark.extra_info.update(collision_free=out.collision_free, fallback=out.fallback)
+
+
+def test_rust_1_thread(benchmark, case):
+    n, world, state, goal, path = case
+    planner = MPPIPlanner(replace(CONFIG, threads=1))
+    benchmark.group = f"mppi-1000x40-{n}circles"
+    benchmark(planner.plan, state, goal, world, path)
 
 
 def test_rust_hot_loop(benchmark, case):

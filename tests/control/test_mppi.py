@@ -91,6 +91,32 @@ def test_python_backend_gives_the_core_answer():
         np.testing.assert_allclose(a.costs, b.costs, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("seed", [3, 6])
+def test_plans_do_not_depend_on_the_threads_and_match_the_twin(seed):
+    """Several blocks of samples (301: not a multiple of the core's lanes or blocks), on 1, 2
+    and 3 threads: the same noise and the same plans, bit for bit, over warm-started
+    cycles; and the twin's answer on that noise."""
+    _, world, state, goal, path, disks, _ = random_case(seed)
+    runs = []
+    for threads in (1, 2, 3):
+        p = MPPIPlanner(MPPIConfig(samples=301, steps=25, seed=seed, threads=threads))
+        assert p.core_values()["threads"] == threads
+        runs.append((p.noise(5), [p.plan(state, goal, world, path, disks=disks) for _ in range(3)]))
+    for noise, plans in runs[1:]:
+        np.testing.assert_array_equal(noise, runs[0][0])
+        for x, y in zip(plans, runs[0][1]):
+            for key in ("sequence", "trajectory", "costs", "critics", "weights"):
+                np.testing.assert_array_equal(getattr(x, key), getattr(y, key), err_msg=key)
+    p = MPPIPlanner(MPPIConfig(samples=301, steps=25, seed=seed, threads=2))
+    noise = p.noise(seed)
+    a = p._core.plan(state, goal, world._inner, path, disks, None, noise, 0)
+    b = ReferenceMPPI(p.core_values(), world_clearance(world)).plan(
+        state, goal, path, disks, None, noise
+    )
+    for key in ("sequence", "trajectory", "costs", "critics", "weights"):
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-9, atol=1e-9, err_msg=key)
+
+
 def test_noise_is_seeded_and_sample_zero_is_the_nominal():
     p = MPPIPlanner(MPPIConfig(samples=50, steps=10, seed=9))
     a, b = p.noise(3), p.noise(3)
@@ -178,6 +204,8 @@ def test_the_optimal_rollout_is_collision_free_against_exact_geometry():
         {"weights": {"nope": 1.0}},
         {"dt": 0.5},
         {"samples": 1.5},
+        {"threads": -1},
+        {"threads": 1000},
     ],
 )
 def test_bad_config_is_refused(bad):

@@ -61,7 +61,7 @@ _FROM_ROBOT = {
     "accel_v": "accel_v",
     "accel_omega": "accel_omega",
 }
-_COUNTS = ("samples", "steps", "smoothing", "seed")
+_COUNTS = ("samples", "steps", "smoothing", "seed", "threads")
 
 
 @dataclass(frozen=True)
@@ -96,6 +96,9 @@ class MPPIConfig(RobotView):
     """Critic weights by name (missing ones keep their defaults)."""
     seed: int = 0
     """Seed of the noise: cycle ``n`` draws from ``SeedSequence((seed, n))``."""
+    threads: int = 0
+    """Threads a cycle runs on (0: one per core; 1: the calling thread alone). The plans are
+    the same with any number: each sample's noise has a stream of its own."""
     robot: Robot | None = None
     """The robot; None: the planner's (the default :class:`~trinav.robot.Robot`)."""
 
@@ -139,7 +142,12 @@ class MPPIConfig(RobotView):
             if name not in _FROM_ROBOT
         }
         values.update({core: getattr(robot, mine) for core, mine in _FROM_ROBOT.items()})
-        values.update(tau_v=robot.tau_v, tau_omega=robot.tau_omega, weights=self.weight_vector())
+        values.update(
+            tau_v=robot.tau_v,
+            tau_omega=robot.tau_omega,
+            weights=self.weight_vector(),
+            threads=self.threads,
+        )
         return values
 
 

@@ -318,43 +318,52 @@ impl Default for Weights {
 
 /// Declares [`DwaConfig`] once: its fields, their docs and defaults, and the list of names
 /// the bindings read them by ([`DwaConfig::FIELDS`], [`DwaConfig::from_named`]).
-macro_rules! dwa_config {
-    ($( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*) => {
-        /// DWA parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`
-        /// or `footprint`, `v_min` .. `accel_omega`) come from the one robot record of the
-        /// caller; the rest is tuning.
+/// Declares a planner's configuration (the DWA's and the MPPI's): the struct `$name` with
+/// its numeric fields (each with its doc and default), `weights: Weights` and the `extra`
+/// fields that are not numbers; `Default`; `FIELDS`, the numeric fields' names;
+/// `from_named`, which reads them by name (how the bindings read a mapping); and `value`.
+/// `Weights`, `Field` and `Result` are those of the invoking module; `$module` names it for
+/// the doc example.
+macro_rules! named_config {
+    (
+        $(#[doc = $sdoc:literal])*
+        $config:ident in $module:literal {
+            $( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*
+        }
+        extra {
+            $( $(#[doc = $xdoc:literal])* $xname:ident : $xty:ty = $xdefault:expr, )*
+        }
+    ) => {
+        $(#[doc = $sdoc])*
         #[derive(Debug, Clone, PartialEq)]
-        pub struct DwaConfig {
+        pub struct $config {
             $( $(#[doc = $doc])* pub $name: $ty, )*
             /// Critic weights.
             pub weights: Weights,
-            /// The robot's convex outline (robot frame: x forward, y left, m); `None`: the
-            /// disk of `robot_radius`. See the module docs for what changes with it.
-            pub footprint: Option<Footprint>,
+            $( $(#[doc = $xdoc])* pub $xname: $xty, )*
         }
 
-        impl Default for DwaConfig {
+        impl Default for $config {
             fn default() -> Self {
-                Self { $( $name: $default, )* weights: Weights::default(), footprint: None }
+                Self { $( $name: $default, )* weights: Weights::default(), $( $xname: $xdefault, )* }
             }
         }
 
-        impl DwaConfig {
+        impl $config {
             /// Names of the numeric fields, in declaration order (the weights apart).
             pub const FIELDS: &'static [&'static str] = &[$( stringify!($name) ),*];
 
             /// Builds a configuration from a lookup of every numeric field by its name (how
-            /// the bindings read a mapping) and the weights, without a footprint (set
-            /// [`DwaConfig::footprint`] after); not validated (see [`DwaConfig::validate`]).
+            /// the bindings read a mapping) and the weights, the fields that are not numbers
+            /// at their defaults (set them after); not validated (see `validate`).
             ///
             /// # Errors
             /// Whatever `get` returns, and [`Error::InvalidInput`] for a count field that is
             /// not a whole number >= 0.
             ///
-            /// ```
-            /// use trinav_core::dwa::{DwaConfig, Weights};
-            /// let d = DwaConfig::default();
-            /// let cfg = DwaConfig::from_named(|name| Ok(d.value(name).unwrap()), d.weights).unwrap();
+            #[doc = concat!("```\nuse trinav_core::", $module, "::", stringify!($config), ";")]
+            #[doc = concat!("let d = ", stringify!($config), "::default();")]
+            #[doc = concat!("let cfg = ", stringify!($config), "::from_named(|name| Ok(d.value(name).unwrap()), d.weights).unwrap();")]
             /// assert_eq!(cfg, d);
             /// ```
             pub fn from_named(
@@ -364,7 +373,7 @@ macro_rules! dwa_config {
                 Ok(Self {
                     $( $name: <$ty as Field>::from_f64(stringify!($name), get(stringify!($name))?)?, )*
                     weights,
-                    footprint: None,
+                    $( $xname: $xdefault, )*
                 })
             }
 
@@ -378,6 +387,7 @@ macro_rules! dwa_config {
         }
     };
 }
+pub(crate) use named_config;
 
 /// A numeric configuration field, read from and reported as `f64` (the DWA's and the
 /// MPPI's configurations).
@@ -410,7 +420,11 @@ impl Field for usize {
     }
 }
 
-dwa_config! {
+named_config! {
+    /// DWA parameters. Units: m, s, rad. The robot's size and limits (`robot_radius` or
+    /// `footprint`, `v_min` .. `accel_omega`) come from the one robot record of the caller;
+    /// the rest is tuning.
+    DwaConfig in "dwa" {
     /// Radius (m) of the robot disk checked against obstacles (not read with a footprint).
     robot_radius: f64 = 0.3,
     /// Slowest linear velocity (m/s); negative allows reversing.
@@ -449,6 +463,12 @@ dwa_config! {
     recovery_v: f64 = -0.15,
     /// Angular speed (rad/s) of the recovery command.
     recovery_omega: f64 = 0.8,
+    }
+    extra {
+        /// The robot's convex outline (robot frame: x forward, y left, m); `None`: the disk
+        /// of `robot_radius`. See the module docs for what changes with it.
+        footprint: Option<Footprint> = None,
+    }
 }
 
 /// Most rollout steps a configuration may ask for (`predict_time / dt`).

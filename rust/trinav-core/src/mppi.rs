@@ -43,12 +43,20 @@
 //! when it collides the cheapest collision-free sample is taken instead (`fallback`), and
 //! when every sample collides, the cheapest one (`collision_free` false).
 
-use crate::cancel::{Cancel, Every};
-use crate::dwa::{lookahead_point, relevant_disks, Disks, Field, LocalGoal, Scene, MAX_COORDINATE};
+use crate::cancel::Cancel;
+use crate::dwa::{
+    lookahead_point, named_config, relevant_disks, Disks, Field, LocalGoal, Scene, MAX_COORDINATE,
+};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
 use crate::kinematics::{advance_lanes, check_state, wrap_angle, Command, Gains, State, UnicycleModel};
 use nalgebra::Point2;
+use rand_core::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use rayon::{ThreadPool, ThreadPoolBuilder};
+use std::f64::consts::PI;
 
 /// Number of critics.
 pub const N_CRITICS: usize = 7;
@@ -89,61 +97,10 @@ impl Default for Weights {
     }
 }
 
-macro_rules! mppi_config {
-    ($( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*) => {
-        /// MPPI parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`,
-        /// `v_min` .. `accel_omega`) come from the caller's robot record; the rest is tuning.
-        #[derive(Debug, Clone, PartialEq)]
-        pub struct MppiConfig {
-            $( $(#[doc = $doc])* pub $name: $ty, )*
-            /// Critic weights.
-            pub weights: Weights,
-        }
-
-        impl Default for MppiConfig {
-            fn default() -> Self {
-                Self { $( $name: $default, )* weights: Weights::default() }
-            }
-        }
-
-        impl MppiConfig {
-            /// Names of the numeric fields, in declaration order (the weights apart).
-            pub const FIELDS: &'static [&'static str] = &[$( stringify!($name) ),*];
-
-            /// Builds a configuration from a lookup of every numeric field by name and the
-            /// weights; not validated (see [`MppiConfig::validate`]).
-            ///
-            /// # Errors
-            /// Whatever `get` returns, and [`Error::InvalidInput`] for a count field that is
-            /// not a whole number >= 0.
-            ///
-            /// ```
-            /// use trinav_core::mppi::MppiConfig;
-            /// let d = MppiConfig::default();
-            /// let cfg = MppiConfig::from_named(|name| Ok(d.value(name).unwrap()), d.weights).unwrap();
-            /// assert_eq!(cfg, d);
-            /// ```
-            pub fn from_named(mut get: impl FnMut(&str) -> Result<f64>, weights: Weights) -> Result<Self> {
-                Ok(Self {
-                    $( $name: <$ty as Field>::from_f64(stringify!($name), get(stringify!($name))?)?, )*
-                    weights,
-                })
-            }
-
-            /// The value of the numeric field `name`, or `None` for an unknown name.
-            pub fn value(&self, name: &str) -> Option<f64> {
-                match name {
-                    $( stringify!($name) => Some(<$ty as Field>::to_f64(self.$name)), )*
-                    _ => None,
-                }
-            }
-        }
-    };
-}
-
-// The numeric fields convert as the DWA's do (`dwa::Field`).
-
-mppi_config! {
+named_config! {
+    /// MPPI parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`,
+    /// `v_min` .. `accel_omega`) come from the caller's robot record; the rest is tuning.
+    MppiConfig in "mppi" {
     /// Radius (m) of the robot disk checked against obstacles.
     robot_radius: f64 = 0.3,
     /// Slowest linear velocity command (m/s); negative allows reversing.
@@ -178,6 +135,8 @@ mppi_config! {
     lookahead: f64 = 1.0,
     /// ... plus this many metres per m/s of speed (s).
     lookahead_gain: f64 = 1.0,
+    }
+    extra {}
 }
 
 impl MppiConfig {
@@ -244,121 +203,54 @@ impl MppiConfig {
     }
 }
 
-/// The seeded generator of the noise: xoshiro256++ (Blackman and Vigna), its state filled
-/// by SplitMix64 from the seed.
-#[derive(Debug, Clone)]
-pub struct Rng([u64; 4]);
-
-impl Rng {
-    /// The generator of `seed`.
-    pub fn new(seed: u64) -> Self {
-        let mut z = seed;
-        let mut split = || {
-            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut x = z;
-            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            x ^ (x >> 31)
-        };
-        Self([split(), split(), split(), split()])
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        let s = &mut self.0;
-        let out = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        out
-    }
-
-    /// A number uniform in `[0, 1)` from the top 53 bits.
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// A number uniform in `(0, 1]` (its logarithm is finite).
-    fn unit_open(&mut self) -> f64 {
-        ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
-    }
+/// SplitMix64's output function (Stafford's "Mix13"): a bijection of 64-bit words.
+#[inline]
+fn mix64(mut x: u64) -> u64 {
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
 }
 
-/// Standard normal numbers by the ziggurat method (Marsaglia and Tsang, 2000, in Doornik's
-/// 2005 form with 128 blocks): most draws cost one random word, a multiply and a compare.
-#[derive(Debug, Clone)]
-pub struct Ziggurat {
-    /// Right edges of the blocks (`x[0]`: the base block's virtual width, `x[128] = 0`).
-    x: [f64; ZIG_BLOCKS + 1],
-    /// `x[i + 1] / x[i]`: the share of block `i` inside the curve for sure.
-    ratio: [f64; ZIG_BLOCKS],
+/// The generator of sample `i`'s noise for `seed`: xoshiro256++ seeded through SplitMix64
+/// from the key `mix64(seed ^ mix64(i))`, distinct for every sample of a seed. Each sample
+/// has a stream of its own, so the noise does not depend on how the samples are shared out
+/// among threads.
+fn stream(seed: u64, i: usize) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(mix64(seed ^ mix64(i as u64)))
 }
 
-const ZIG_BLOCKS: usize = 128;
-/// Start of the tail (the base block's right edge).
-const ZIG_R: f64 = 3.442619855899;
-/// Area of each block.
-const ZIG_V: f64 = 9.91256303526217e-3;
-
-impl Default for Ziggurat {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl Ziggurat {
-    /// The tables.
-    pub fn new() -> Self {
-        let mut x = [0.0; ZIG_BLOCKS + 1];
-        let mut f = (-0.5 * ZIG_R * ZIG_R).exp();
-        x[0] = ZIG_V / f;
-        x[1] = ZIG_R;
-        for i in 2..ZIG_BLOCKS {
-            x[i] = (-2.0 * (ZIG_V / x[i - 1] + f).ln()).sqrt();
-            f = (-0.5 * x[i] * x[i]).exp();
+/// Fills `out` (`samples * steps` commands, sample-major) with the noise of `seed`: sample 0
+/// zeros, sample `i` from [`stream`]`(seed, i)`, standard normals (`rand_distr`'s ziggurat)
+/// taken in pairs `(dv, domega)` and scaled by `noise_v`, `noise_omega`.
+fn fill_noise(cfg: &MppiConfig, seed: u64, out: &mut [Command], pool: Option<&ThreadPool>) {
+    let (steps, sv, sw) = (cfg.steps, cfg.noise_v, cfg.noise_omega);
+    let fill = |(i, seq): (usize, &mut [Command])| {
+        if i == 0 {
+            seq.fill([0.0; 2]);
+            return;
         }
-        let ratio = std::array::from_fn(|i| x[i + 1] / x[i]);
-        Self { x, ratio }
-    }
-
-    /// One standard normal number.
-    #[inline]
-    pub fn sample(&self, rng: &mut Rng) -> f64 {
-        loop {
-            let bits = rng.next_u64();
-            // The block from the low 7 bits, the uniform from the top 53: disjoint bits.
-            let i = (bits & 0x7F) as usize;
-            let u = 2.0 * ((bits >> 11) as f64 / (1u64 << 53) as f64) - 1.0;
-            if u.abs() < self.ratio[i] {
-                return u * self.x[i];
-            }
-            if i == 0 {
-                // The tail beyond R (Marsaglia, 1964).
-                loop {
-                    let t = rng.unit_open().ln() / ZIG_R;
-                    let y = rng.unit_open().ln();
-                    if -2.0 * y >= t * t {
-                        return if u < 0.0 { t - ZIG_R } else { ZIG_R - t };
-                    }
-                }
-            }
-            let x = u * self.x[i];
-            let f0 = (-0.5 * (self.x[i] * self.x[i] - x * x)).exp();
-            let f1 = (-0.5 * (self.x[i + 1] * self.x[i + 1] - x * x)).exp();
-            if f1 + rng.unit() * (f0 - f1) < 1.0 {
-                return x;
-            }
+        let mut rng = stream(seed, i);
+        for u in seq {
+            let a: f64 = StandardNormal.sample(&mut rng);
+            let b: f64 = StandardNormal.sample(&mut rng);
+            *u = [a * sv, b * sw];
         }
+    };
+    match pool {
+        Some(p) => p.install(|| {
+            out.par_chunks_mut(steps)
+                .enumerate()
+                .with_min_len(16)
+                .for_each(fill)
+        }),
+        None => out.chunks_mut(steps).enumerate().for_each(fill),
     }
 }
 
 /// The noise of one plan: `samples * steps` offsets `(dv, domega)` (m/s, rad/s), sample-
 /// major, Gaussian with standard deviations `noise_v`, `noise_omega` from `seed`; sample 0
-/// is all zeros (the nominal sequence itself).
+/// is all zeros (the nominal sequence itself). The same as [`MppiPlanner::noise`] with any
+/// number of threads.
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a bad configuration.
@@ -370,18 +262,11 @@ impl Ziggurat {
 /// let a = sample_noise(&cfg, &UnicycleModel::default(), 7).unwrap();
 /// assert_eq!(a.len(), 12);
 /// assert!(a[..4].iter().all(|u| *u == [0.0, 0.0]));
-/// assert_eq!(a, sample_noise(&cfg, &UnicycleModel::default(), 7).unwrap());
 /// ```
 pub fn sample_noise(cfg: &MppiConfig, model: &UnicycleModel, seed: u64) -> Result<Vec<Command>> {
     cfg.validate(model)?;
-    let mut rng = Rng::new(seed);
-    let zig = Ziggurat::new();
     let mut out = vec![[0.0; 2]; cfg.samples * cfg.steps];
-    for u in out.iter_mut().skip(cfg.steps) {
-        let a = zig.sample(&mut rng);
-        let b = zig.sample(&mut rng);
-        *u = [a * cfg.noise_v, b * cfg.noise_omega];
-    }
+    fill_noise(cfg, seed, &mut out, None);
     Ok(out)
 }
 
@@ -452,18 +337,42 @@ impl PathNear {
         Self { segs }
     }
 
-    /// Distance (m) of `(x, y)` to the nearest kept segment and that segment's heading
-    /// (the first of equally near ones); None without segments.
+    /// Adds, for each of `L` lanes at `(x, y)` heading `th`, the distance (m) to the nearest
+    /// kept segment (the first of equally near ones) to `dist` and the absolute wrapped
+    /// angle between `th` and that segment's direction to `align`; nothing without
+    /// segments.
     #[inline(always)]
-    fn nearest(&self, x: f64, y: f64) -> Option<(f64, f64)> {
-        let mut best: Option<(f64, f64)> = None;
-        for s in &self.segs {
-            let d2 = seg_distance2(s, x, y);
-            if best.is_none_or(|(b, _)| d2 < b) {
-                best = Some((d2, s[5]));
+    // The lanes advance together so that the comparisons vectorise.
+    #[allow(clippy::needless_range_loop)]
+    fn accumulate<const L: usize>(
+        &self,
+        x: &[f64; L],
+        y: &[f64; L],
+        th: &[f64; L],
+        dist: &mut [f64; L],
+        align: &mut [f64; L],
+    ) {
+        let Some((first, rest)) = self.segs.split_first() else {
+            return;
+        };
+        let mut best: [f64; L] = std::array::from_fn(|l| seg_distance2(first, x[l], y[l]));
+        let mut head = [first[5]; L];
+        for s in rest {
+            for l in 0..L {
+                let d2 = seg_distance2(s, x[l], y[l]);
+                if d2 < best[l] {
+                    best[l] = d2;
+                    head[l] = s[5];
+                }
             }
         }
-        best.map(|(d2, h)| (d2.sqrt(), h))
+        let a: [f64; L] = std::array::from_fn(|l| th[l] - head[l]);
+        // Headings and directions lie in (-pi, pi]: the difference rarely needs wrapping.
+        let wrapped = a.iter().all(|&a| a > -PI && a <= PI);
+        for l in 0..L {
+            dist[l] += best[l].sqrt();
+            align[l] += if wrapped { a[l] } else { wrap_angle(a[l]) }.abs();
+        }
     }
 }
 
@@ -500,6 +409,43 @@ fn clip(cfg: &MppiConfig, state: &State, seq: &mut [Command]) {
     }
 }
 
+/// The samples `nominal + noise` of `L` lanes, clipped as [`clip`] does, into `out` (`L`
+/// sequences one after the other): the lanes advance together so that the clamps vectorise.
+/// Every value is finite and every lower bound below its upper, so `max`/`min` clamp
+/// exactly as `clamp` does.
+#[inline(always)]
+// The step index reads every lane at once.
+#[allow(clippy::needless_range_loop)]
+fn clip_lanes<const L: usize>(
+    cfg: &MppiConfig,
+    state: &State,
+    nominal: &[Command],
+    noise: &[Command],
+    out: &mut [Command],
+) {
+    let steps = nominal.len();
+    let (dv, dw) = (cfg.accel_v * cfg.dt, cfg.accel_omega * cfg.dt);
+    let (mut pv, mut pw) = ([state[3]; L], [state[4]; L]);
+    for k in 0..steps {
+        let n = nominal[k];
+        for l in 0..L {
+            let e = noise[l * steps + k];
+            let v = (n[0] + e[0])
+                .max(pv[l] - dv)
+                .min(pv[l] + dv)
+                .max(cfg.v_min)
+                .min(cfg.v_max);
+            let w = (n[1] + e[1])
+                .max(pw[l] - dw)
+                .min(pw[l] + dw)
+                .max(-cfg.omega_max)
+                .min(cfg.omega_max);
+            out[l * steps + k] = [v, w];
+            (pv[l], pw[l]) = (v, w);
+        }
+    }
+}
+
 /// Rolls `seq` out from `state` and returns its critics and smallest clearance, writing the
 /// states into `traj` when given.
 fn score(
@@ -512,9 +458,9 @@ fn score(
     (c, m)
 }
 
-/// [`score`] for `L` sequences in lockstep, with identical results: the kinematics of all
-/// lanes advance together (and vectorise), the clearance queries of different lanes overlap
-/// in the pipeline. `traj` records lane 0.
+/// [`score`] for `L` sequences in lockstep, with identical results: the kinematics and the
+/// critics of all lanes advance together (structure of arrays, so that they vectorise), the
+/// clearance queries of different lanes overlap in the pipeline. `traj` records lane 0.
 #[inline(always)]
 // The step index reads every lane's sequence at once.
 #[allow(clippy::needless_range_loop)]
@@ -543,9 +489,11 @@ fn score_lanes<const L: usize>(
     let mut prev = [c0; L];
     let mut min_c = [c0; L];
     let mut collided = [c0 < cfg.safety_margin; L];
-    let mut acc = [[0.0f64; N_CRITICS]; L];
+    // One accumulator per critic (the order of CRITICS; the collision one unused) and lane.
+    let mut acc = [[0.0f64; L]; N_CRITICS];
     let (sv, sw) = (1.0 / (cfg.accel_v * cfg.dt), 1.0 / (cfg.accel_omega * cfg.dt));
-    let mut pu = [[state[3], state[4]]; L];
+    let range = cfg.obstacle_range;
+    let mut pu = [[state[3]; L], [state[4]; L]];
     let steps = seqs[0].len();
     for k in 0..steps {
         let u: [Command; L] = std::array::from_fn(|l| seqs[l][k]);
@@ -553,99 +501,161 @@ fn score_lanes<const L: usize>(
         if let Some(t) = traj.as_deref_mut() {
             t.push([st[0][0], st[1][0], st[2][0], st[3][0], st[4][0]]);
         }
+        let c: [f64; L] = std::array::from_fn(|l| clearance(st[0][l], st[1][l], k + 1));
         for l in 0..L {
-            let (x, y, th, v) = (st[0][l], st[1][l], st[2][l], st[3][l]);
-            let c = clearance(x, y, k + 1);
-            min_c[l] = min_c[l].min(c);
-            if prev[l].min(c) < cfg.safety_margin + 0.5 * v.abs() * cfg.dt {
-                collided[l] = true;
-            }
-            prev[l] = c;
-            let a = &mut acc[l];
-            a[3] += 1.0 - c.clamp(0.0, cfg.obstacle_range) / cfg.obstacle_range;
-            let (gx, gy) = (x - ctx.goal[0], y - ctx.goal[1]);
-            a[0] += (gx * gx + gy * gy).sqrt();
-            if let Some((d, h)) = ctx.path.as_ref().and_then(|p| p.nearest(x, y)) {
-                a[1] += d;
-                a[2] += wrap_angle(th - h).abs();
-            }
-            let (dv, dw) = ((u[l][0] - pu[l][0]) * sv, (u[l][1] - pu[l][1]) * sw);
-            a[5] += dv * dv + dw * dw;
-            a[6] += (-u[l][0]).max(0.0);
-            pu[l] = u[l];
+            min_c[l] = min_c[l].min(c[l]);
+            collided[l] |= prev[l].min(c[l]) < cfg.safety_margin + 0.5 * st[3][l].abs() * cfg.dt;
+            prev[l] = c[l];
+            // c is finite and 0 < range: max/min clamp exactly.
+            acc[3][l] += 1.0 - c[l].max(0.0).min(range) / range;
+            let (gx, gy) = (st[0][l] - ctx.goal[0], st[1][l] - ctx.goal[1]);
+            acc[0][l] += (gx * gx + gy * gy).sqrt();
+            let (dv, dw) = ((u[l][0] - pu[0][l]) * sv, (u[l][1] - pu[1][l]) * sw);
+            acc[5][l] += dv * dv + dw * dw;
+            acc[6][l] += (-u[l][0]).max(0.0);
+            pu[0][l] = u[l][0];
+            pu[1][l] = u[l][1];
+        }
+        if let Some(p) = &ctx.path {
+            let [a1, a2] = acc.get_disjoint_mut([1, 2]).expect("distinct critics");
+            p.accumulate(&st[0], &st[1], &st[2], a1, a2);
         }
     }
     let n = steps as f64;
     std::array::from_fn(|l| {
-        let a = acc[l];
         let critics = [
-            a[0] / n,
-            a[1] / n,
-            a[2] / n,
-            a[3] / n,
+            acc[0][l] / n,
+            acc[1][l] / n,
+            acc[2][l] / n,
+            acc[3][l] / n,
             if collided[l] { 1.0 } else { 0.0 },
-            a[5] / n,
-            a[6] / n,
+            acc[5][l] / n,
+            acc[6][l] / n,
         ];
         (critics, min_c[l])
     })
 }
 
+/// Samples scored in lockstep.
 const LANES: usize = 4;
+/// Samples per unit of work shared among threads (a multiple of [`LANES`]).
+const BLOCK: usize = 128;
+/// Blocks between two questions to `cancel` (about 2 10^4 states: well under a millisecond).
+const CHECK_EVERY: usize = 4;
 
-/// Critics and costs of every clipped sample of `sampled` (`steps` commands each), groups
-/// of [`LANES`] in lockstep and the rest one by one.
+/// Clips and scores one block of samples: `noise` and `sampled` hold its sequences,
+/// `critics` receives theirs. Groups of [`LANES`] in lockstep, the rest one by one.
 #[inline(always)]
+fn score_block(
+    ctx: &Ctx,
+    state: &State,
+    nominal: &[Command],
+    noise: &[Command],
+    sampled: &mut [Command],
+    critics: &mut [[f64; N_CRITICS]],
+) {
+    let steps = nominal.len();
+    let group = LANES * steps;
+    let mut outs = critics.chunks_exact_mut(LANES);
+    let mut noises = noise.chunks_exact(group);
+    let mut seqs = sampled.chunks_exact_mut(group);
+    for ((e, s), out) in noises.by_ref().zip(seqs.by_ref()).zip(outs.by_ref()) {
+        clip_lanes::<LANES>(ctx.cfg, state, nominal, e, s);
+        let lanes: [&[Command]; LANES] = std::array::from_fn(|l| &s[l * steps..(l + 1) * steps]);
+        for (o, (c, _)) in out.iter_mut().zip(score_lanes(ctx, state, lanes, None)) {
+            *o = c;
+        }
+    }
+    let rest = noises.remainder().chunks_exact(steps);
+    let outs = outs.into_remainder();
+    for ((e, s), o) in rest.zip(seqs.into_remainder().chunks_exact_mut(steps)).zip(outs) {
+        clip_lanes::<1>(ctx.cfg, state, nominal, e, s);
+        *o = score(ctx, state, s, None).0;
+    }
+}
+
+/// A block's number, noise, clipped samples and critics.
+type Block<'a> = (
+    usize,
+    ((&'a [Command], &'a mut [Command]), &'a mut [[f64; N_CRITICS]]),
+);
+
+/// Clips and scores every sample, in blocks of [`BLOCK`], shared among the threads of
+/// `pool` when there is one. Each block writes its own samples' slots only, so the result
+/// does not depend on the number of threads.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn score_all_generic(
     ctx: &Ctx,
     state: &State,
-    sampled: &[Command],
-    steps: usize,
+    nominal: &[Command],
+    noise: &[Command],
+    sampled: &mut [Command],
+    critics: &mut [[f64; N_CRITICS]],
+    pool: Option<&ThreadPool>,
     cancel: &dyn Cancel,
-) -> Result<Vec<[f64; N_CRITICS]>> {
-    let n = sampled.len() / steps;
-    let mut out = Vec::with_capacity(n);
-    // About 2 10^4 states between checks: well under a millisecond.
-    let mut ticks = Every::new(cancel, (20_000 / (LANES * (steps + 1))).max(1) as u32);
-    let mut groups = sampled.chunks_exact(LANES * steps);
-    for group in groups.by_ref() {
-        ticks.tick()?;
-        let seqs: [&[Command]; LANES] = std::array::from_fn(|l| &group[l * steps..(l + 1) * steps]);
-        out.extend(score_lanes(ctx, state, seqs, None).map(|(c, _)| c));
+) -> Result<()> {
+    let steps = nominal.len();
+    let work = |(b, ((e, s), c)): Block<'_>| {
+        if b % CHECK_EVERY == 0 && cancel.cancelled() {
+            return Err(Error::Interrupted);
+        }
+        score_block(ctx, state, nominal, e, s, c);
+        Ok(())
+    };
+    let n = BLOCK * steps;
+    match pool {
+        Some(p) => p.install(|| {
+            noise
+                .par_chunks(n)
+                .zip(sampled.par_chunks_mut(n))
+                .zip(critics.par_chunks_mut(BLOCK))
+                .enumerate()
+                .try_for_each(work)
+        }),
+        None => noise
+            .chunks(n)
+            .zip(sampled.chunks_mut(n))
+            .zip(critics.chunks_mut(BLOCK))
+            .enumerate()
+            .try_for_each(work),
     }
-    for seq in groups.remainder().chunks_exact(steps) {
-        ticks.tick()?;
-        out.push(score(ctx, state, seq, None).0);
-    }
-    Ok(out)
 }
 
 /// [`score_all_generic`] compiled for AVX2; same operations, bit-identical results.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 fn score_all_avx2(
     ctx: &Ctx,
     state: &State,
-    sampled: &[Command],
-    steps: usize,
+    nominal: &[Command],
+    noise: &[Command],
+    sampled: &mut [Command],
+    critics: &mut [[f64; N_CRITICS]],
+    pool: Option<&ThreadPool>,
     cancel: &dyn Cancel,
-) -> Result<Vec<[f64; N_CRITICS]>> {
-    score_all_generic(ctx, state, sampled, steps, cancel)
+) -> Result<()> {
+    score_all_generic(ctx, state, nominal, noise, sampled, critics, pool, cancel)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn score_all(
     ctx: &Ctx,
     state: &State,
-    sampled: &[Command],
-    steps: usize,
+    nominal: &[Command],
+    noise: &[Command],
+    sampled: &mut [Command],
+    critics: &mut [[f64; N_CRITICS]],
+    pool: Option<&ThreadPool>,
     cancel: &dyn Cancel,
-) -> Result<Vec<[f64; N_CRITICS]>> {
+) -> Result<()> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { score_all_avx2(ctx, state, sampled, steps, cancel) };
+        return unsafe { score_all_avx2(ctx, state, nominal, noise, sampled, critics, pool, cancel) };
     }
-    score_all_generic(ctx, state, sampled, steps, cancel)
+    score_all_generic(ctx, state, nominal, noise, sampled, critics, pool, cancel)
 }
 
 fn cost(cfg: &MppiConfig, critics: &[f64; N_CRITICS]) -> f64 {
@@ -656,15 +666,291 @@ fn cost(cfg: &MppiConfig, critics: &[f64; N_CRITICS]) -> f64 {
         .sum()
 }
 
-/// One MPPI plan from `state` towards `goal` (m), following `path` (m, polyline) when
-/// given, avoiding the `scene`, around `nominal` (`steps` commands; `None`: the state's
-/// velocities held) with `noise` (`samples * steps` offsets, sample-major; see
-/// [`sample_noise`]).
+/// Where the noise of a plan comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum Noise<'a> {
+    /// Drawn from this seed, as [`sample_noise`] draws it.
+    Seed(u64),
+    /// Given: `samples * steps` offsets `(dv, domega)` (m/s, rad/s), sample-major.
+    Given(&'a [Command]),
+}
+
+/// An MPPI planner: a validated configuration and model, the threads it plans on, and the
+/// buffers of the noise and the clipped samples, kept from one plan to the next so that a
+/// cycle allocates only its result.
+///
+/// The plans do not depend on the number of threads: each sample's noise has a stream of
+/// its own and each sample is scored on its own; the sums over the samples run in one
+/// order on the calling thread.
+///
+/// ```
+/// use trinav_core::cancel::Never;
+/// use trinav_core::mppi::{MppiConfig, MppiPlanner, Noise};
+/// use trinav_core::{Bounds, UnicycleModel, World};
+///
+/// let world = World::new(&[[2.0, 0.0, 0.5]], Bounds::new(-5.0, 5.0, -5.0, 5.0).unwrap()).unwrap();
+/// let mut one = MppiPlanner::new(MppiConfig::default(), UnicycleModel::default(), 1).unwrap();
+/// let mut two = MppiPlanner::new(MppiConfig::default(), UnicycleModel::default(), 2).unwrap();
+/// let s = [0.0, 0.0, 0.0, 0.0, 0.0];
+/// let a = one.plan(&s, [4.0, 0.0], (&world).into(), None, None, Noise::Seed(3), &Never).unwrap();
+/// let b = two.plan(&s, [4.0, 0.0], (&world).into(), None, None, Noise::Seed(3), &Never).unwrap();
+/// assert!(a.collision_free && a.command[0] > 0.0);
+/// assert_eq!(a, b);
+/// ```
+#[derive(Debug)]
+pub struct MppiPlanner {
+    cfg: MppiConfig,
+    model: UnicycleModel,
+    /// `None`: the calling thread alone.
+    pool: Option<ThreadPool>,
+    noise: Vec<Command>,
+    sampled: Vec<Command>,
+}
+
+/// Most threads one planner starts.
+pub const MAX_THREADS: usize = 256;
+
+impl MppiPlanner {
+    /// A planner of `cfg` and `model` on `threads` threads (1: the calling thread alone; 0:
+    /// one per available core; the calling thread alone where threads cannot be started).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a bad configuration or more than [`MAX_THREADS`] threads.
+    pub fn new(cfg: MppiConfig, model: UnicycleModel, threads: usize) -> Result<Self> {
+        cfg.validate(&model)?;
+        if threads > MAX_THREADS {
+            return Err(Error::InvalidInput(format!(
+                "threads must be at most {MAX_THREADS}, got {threads}"
+            )));
+        }
+        let threads = match threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
+        };
+        // Plans do not depend on the threads: where they cannot be started, plan alone.
+        let pool = (threads > 1)
+            .then(|| {
+                ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("trinav-mppi-{i}"))
+                    .build()
+                    .ok()
+            })
+            .flatten();
+        Ok(Self {
+            cfg,
+            model,
+            pool,
+            noise: Vec::new(),
+            sampled: Vec::new(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MppiConfig {
+        &self.cfg
+    }
+
+    /// The kinematic model.
+    pub fn model(&self) -> &UnicycleModel {
+        &self.model
+    }
+
+    /// Threads the planner works on.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, ThreadPool::current_num_threads)
+    }
+
+    /// The noise of `seed` (as [`sample_noise`]), drawn into the planner's buffer.
+    pub fn noise(&mut self, seed: u64) -> &[Command] {
+        self.noise.resize(self.cfg.samples * self.cfg.steps, [0.0; 2]);
+        fill_noise(&self.cfg, seed, &mut self.noise, self.pool.as_ref());
+        &self.noise
+    }
+
+    /// One MPPI plan from `state` towards `goal` (m), following `path` (m, polyline) when
+    /// given, avoiding the `scene`, around `nominal` (`steps` commands; `None`: the state's
+    /// velocities held) with `noise`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-finite state, goal, path point, nominal command or
+    /// given noise value, wrong lengths, coordinates beyond [`MAX_COORDINATE`], or bad disks
+    /// (as the DWA's); [`Error::Interrupted`] when `cancel` asks to stop.
+    #[allow(clippy::too_many_arguments)]
+    pub fn plan(
+        &mut self,
+        state: &State,
+        goal: [f64; 2],
+        scene: Scene<'_>,
+        path: Option<&[[f64; 2]]>,
+        nominal: Option<&[Command]>,
+        noise: Noise<'_>,
+        cancel: &dyn Cancel,
+    ) -> Result<MppiPlan> {
+        let cfg = &self.cfg;
+        check_state(state)?;
+        check_finite("goal x", goal[0])?;
+        check_finite("goal y", goal[1])?;
+        let (k_samples, steps) = (cfg.samples, cfg.steps);
+        if let Noise::Given(noise) = noise {
+            if noise.len() != k_samples * steps {
+                return Err(Error::InvalidInput(format!(
+                    "noise must hold samples * steps = {} commands, got {}",
+                    k_samples * steps,
+                    noise.len()
+                )));
+            }
+            if let Some(i) = noise.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
+                return Err(Error::InvalidInput(format!(
+                    "noise entry {i} must be finite, got {:?}",
+                    noise[i]
+                )));
+            }
+        }
+        if let Some(n) = nominal {
+            if n.len() != steps {
+                return Err(Error::InvalidInput(format!(
+                    "nominal must hold steps = {steps} commands, got {}",
+                    n.len()
+                )));
+            }
+            if let Some(i) = n.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
+                return Err(Error::InvalidInput(format!(
+                    "nominal command {i} must be finite, got {:?}",
+                    n[i]
+                )));
+            }
+        }
+        if let Some(p) = path {
+            if p.is_empty() {
+                return Err(Error::InvalidInput("path must hold at least one point".into()));
+            }
+            if let Some(k) = p.iter().position(|q| !(q[0].is_finite() && q[1].is_finite())) {
+                return Err(Error::InvalidInput(format!(
+                    "path point {k} must be finite, got {:?}",
+                    p[k]
+                )));
+            }
+        }
+        let horizon = steps as f64 * cfg.dt;
+        // Speeds move monotonically from the state's towards commands inside the limits.
+        let fastest = cfg.v_min.abs().max(cfg.v_max.abs()).max(state[3].abs());
+        let reach = fastest * horizon;
+        let far = |q: [f64; 2]| q[0].abs().max(q[1].abs()) > MAX_COORDINATE;
+        if state[0].abs().max(state[1].abs()) + reach > MAX_COORDINATE
+            || far(goal)
+            || path.is_some_and(|p| p.iter().any(|&q| far(q)))
+        {
+            return Err(Error::InvalidInput(format!(
+                "positions and the rollout's reach must be at most {MAX_COORDINATE:e} m, as must \
+                 the goal and the path"
+            )));
+        }
+        let local_goal = match path {
+            Some(p) => lookahead_point(
+                p,
+                [state[0], state[1]],
+                cfg.lookahead + cfg.lookahead_gain * state[3].abs(),
+            ),
+            None => LocalGoal {
+                point: goal,
+                path_heading: None,
+            },
+        };
+        let cap = cfg.obstacle_range.max(cfg.safety_margin + 0.5 * fastest * cfg.dt);
+        let Scene { world, disks } = scene;
+        let disks = relevant_disks(disks, state, steps, fastest, cfg.robot_radius, cap, cfg.dt)?;
+        let ctx = Ctx {
+            cfg,
+            world,
+            disks: &disks,
+            g: self.model.gains(cfg.dt),
+            goal: local_goal.point,
+            path: path.map(|p| PathNear::new(p, [state[0], state[1]], reach)),
+            cap: cap + cfg.robot_radius,
+        };
+        let held;
+        let nominal: &[Command] = match nominal {
+            Some(n) => n,
+            None => {
+                held = vec![[state[3], state[4]]; steps];
+                &held
+            }
+        };
+        let noise: &[Command] = match noise {
+            Noise::Given(n) => n,
+            Noise::Seed(seed) => {
+                self.noise.resize(k_samples * steps, [0.0; 2]);
+                fill_noise(cfg, seed, &mut self.noise, self.pool.as_ref());
+                &self.noise
+            }
+        };
+        // The clipped samples, kept for the weighted mean.
+        let sampled = &mut self.sampled;
+        sampled.resize(k_samples * steps, [0.0; 2]);
+        let mut critics = vec![[0.0; N_CRITICS]; k_samples];
+        let pool = self.pool.as_ref();
+        score_all(&ctx, state, nominal, noise, sampled, &mut critics, pool, cancel)?;
+        let sampled = &self.sampled[..];
+        let costs: Vec<f64> = critics.iter().map(|c| cost(cfg, c)).collect();
+        let best = costs.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut weights: Vec<f64> = costs
+            .iter()
+            .map(|&c| (-(c - best) / cfg.temperature).exp())
+            .collect();
+        let total: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|w| *w /= total);
+        let mut mean = vec![[0.0; 2]; steps];
+        for (i, &w) in weights.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            for (m, u) in mean.iter_mut().zip(&sampled[i * steps..(i + 1) * steps]) {
+                m[0] += w * u[0];
+                m[1] += w * u[1];
+            }
+        }
+        let mut sequence = smooth(&mean, cfg.smoothing);
+        clip(cfg, state, &mut sequence);
+        let mut trajectory = Vec::with_capacity(steps + 1);
+        let (mut chosen, mut min_clearance) = score(&ctx, state, &sequence, Some(&mut trajectory));
+        let mut fallback = false;
+        let mut collision_free = chosen[4] == 0.0;
+        if !collision_free {
+            // The cheapest collision-free sample (the first of equal ones), else the cheapest.
+            let pick = |free: bool| {
+                (0..k_samples)
+                    .filter(|&i| !free || critics[i][4] == 0.0)
+                    .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
+            };
+            let i = pick(true).or_else(|| pick(false)).expect("samples >= 1");
+            sequence = sampled[i * steps..(i + 1) * steps].to_vec();
+            (chosen, min_clearance) = score(&ctx, state, &sequence, Some(&mut trajectory));
+            fallback = true;
+            collision_free = chosen[4] == 0.0;
+        }
+        Ok(MppiPlan {
+            command: sequence[0],
+            sequence,
+            trajectory,
+            costs,
+            critics,
+            weights,
+            chosen_critics: chosen,
+            min_clearance,
+            collision_free,
+            fallback,
+            local_goal,
+        })
+    }
+}
+
+/// One MPPI plan with given `noise` (`samples * steps` offsets, sample-major; see
+/// [`sample_noise`]) on the calling thread: [`MppiPlanner::plan`] of a planner made for it.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] for a bad configuration, a non-finite state, goal, path point,
-/// nominal command or noise value, wrong lengths, coordinates beyond [`MAX_COORDINATE`], or
-/// bad disks (as the DWA's); [`Error::Interrupted`] when `cancel` asks to stop.
+/// [`Error::InvalidInput`] for a bad configuration and as [`MppiPlanner::plan`];
+/// [`Error::Interrupted`] when `cancel` asks to stop.
 ///
 /// ```
 /// use trinav_core::cancel::Never;
@@ -692,148 +978,15 @@ pub fn plan(
     noise: &[Command],
     cancel: &dyn Cancel,
 ) -> Result<MppiPlan> {
-    cfg.validate(model)?;
-    check_state(state)?;
-    check_finite("goal x", goal[0])?;
-    check_finite("goal y", goal[1])?;
-    let (k_samples, steps) = (cfg.samples, cfg.steps);
-    if noise.len() != k_samples * steps {
-        return Err(Error::InvalidInput(format!(
-            "noise must hold samples * steps = {} commands, got {}",
-            k_samples * steps,
-            noise.len()
-        )));
-    }
-    if let Some(i) = noise.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
-        return Err(Error::InvalidInput(format!(
-            "noise entry {i} must be finite, got {:?}",
-            noise[i]
-        )));
-    }
-    if let Some(n) = nominal {
-        if n.len() != steps {
-            return Err(Error::InvalidInput(format!(
-                "nominal must hold steps = {steps} commands, got {}",
-                n.len()
-            )));
-        }
-        if let Some(i) = n.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
-            return Err(Error::InvalidInput(format!(
-                "nominal command {i} must be finite, got {:?}",
-                n[i]
-            )));
-        }
-    }
-    if let Some(p) = path {
-        if p.is_empty() {
-            return Err(Error::InvalidInput("path must hold at least one point".into()));
-        }
-        if let Some(k) = p.iter().position(|q| !(q[0].is_finite() && q[1].is_finite())) {
-            return Err(Error::InvalidInput(format!(
-                "path point {k} must be finite, got {:?}",
-                p[k]
-            )));
-        }
-    }
-    let horizon = steps as f64 * cfg.dt;
-    // Speeds move monotonically from the state's towards commands inside the limits.
-    let fastest = cfg.v_min.abs().max(cfg.v_max.abs()).max(state[3].abs());
-    let reach = fastest * horizon;
-    let far = |q: [f64; 2]| q[0].abs().max(q[1].abs()) > MAX_COORDINATE;
-    if state[0].abs().max(state[1].abs()) + reach > MAX_COORDINATE
-        || far(goal)
-        || path.is_some_and(|p| p.iter().any(|&q| far(q)))
-    {
-        return Err(Error::InvalidInput(format!(
-            "positions and the rollout's reach must be at most {MAX_COORDINATE:e} m, as must \
-             the goal and the path"
-        )));
-    }
-    let local_goal = match path {
-        Some(p) => lookahead_point(
-            p,
-            [state[0], state[1]],
-            cfg.lookahead + cfg.lookahead_gain * state[3].abs(),
-        ),
-        None => LocalGoal {
-            point: goal,
-            path_heading: None,
-        },
-    };
-    let cap = cfg.obstacle_range.max(cfg.safety_margin + 0.5 * fastest * cfg.dt);
-    let Scene { world, disks } = scene;
-    let disks = relevant_disks(disks, state, steps, fastest, cfg.robot_radius, cap, cfg.dt)?;
-    let ctx = Ctx {
-        cfg,
-        world,
-        disks: &disks,
-        g: model.gains(cfg.dt),
-        goal: local_goal.point,
-        path: path.map(|p| PathNear::new(p, [state[0], state[1]], reach)),
-        cap: cap + cfg.robot_radius,
-    };
-    let nominal: Vec<Command> = match nominal {
-        Some(n) => n.to_vec(),
-        None => vec![[state[3], state[4]]; steps],
-    };
-    // The clipped samples, kept for the weighted mean.
-    let mut sampled: Vec<Command> = Vec::with_capacity(k_samples * steps);
-    for eps in noise.chunks_exact(steps) {
-        let start = sampled.len();
-        sampled.extend(nominal.iter().zip(eps).map(|(n, e)| [n[0] + e[0], n[1] + e[1]]));
-        clip(cfg, state, &mut sampled[start..]);
-    }
-    let critics = score_all(&ctx, state, &sampled, steps, cancel)?;
-    let costs: Vec<f64> = critics.iter().map(|c| cost(cfg, c)).collect();
-    let best = costs.iter().copied().fold(f64::INFINITY, f64::min);
-    let mut weights: Vec<f64> = costs
-        .iter()
-        .map(|&c| (-(c - best) / cfg.temperature).exp())
-        .collect();
-    let total: f64 = weights.iter().sum();
-    weights.iter_mut().for_each(|w| *w /= total);
-    let mut mean = vec![[0.0; 2]; steps];
-    for (i, &w) in weights.iter().enumerate() {
-        if w == 0.0 {
-            continue;
-        }
-        for (m, u) in mean.iter_mut().zip(&sampled[i * steps..(i + 1) * steps]) {
-            m[0] += w * u[0];
-            m[1] += w * u[1];
-        }
-    }
-    let mut sequence = smooth(&mean, cfg.smoothing);
-    clip(cfg, state, &mut sequence);
-    let mut trajectory = Vec::with_capacity(steps + 1);
-    let (mut chosen, mut min_clearance) = score(&ctx, state, &sequence, Some(&mut trajectory));
-    let mut fallback = false;
-    let mut collision_free = chosen[4] == 0.0;
-    if !collision_free {
-        // The cheapest collision-free sample (the first of equal ones), else the cheapest.
-        let pick = |free: bool| {
-            (0..k_samples)
-                .filter(|&i| !free || critics[i][4] == 0.0)
-                .min_by(|&a, &b| costs[a].total_cmp(&costs[b]))
-        };
-        let i = pick(true).or_else(|| pick(false)).expect("samples >= 1");
-        sequence = sampled[i * steps..(i + 1) * steps].to_vec();
-        (chosen, min_clearance) = score(&ctx, state, &sequence, Some(&mut trajectory));
-        fallback = true;
-        collision_free = chosen[4] == 0.0;
-    }
-    Ok(MppiPlan {
-        command: sequence[0],
-        sequence,
-        trajectory,
-        costs,
-        critics,
-        weights,
-        chosen_critics: chosen,
-        min_clearance,
-        collision_free,
-        fallback,
-        local_goal,
-    })
+    MppiPlanner::new(cfg.clone(), *model, 1)?.plan(
+        state,
+        goal,
+        scene,
+        path,
+        nominal,
+        Noise::Given(noise),
+        cancel,
+    )
 }
 
 /// Centred moving average of `seq` over `window` (odd) steps, truncated at the ends.
@@ -856,6 +1009,7 @@ fn smooth(seq: &[Command], window: usize) -> Vec<Command> {
 mod tests {
     use super::*;
     use crate::cancel::Never;
+    use crate::dwa::MovingDisk;
     use crate::geometry::Bounds;
 
     fn world(circles: &[[f64; 3]]) -> World {
@@ -886,6 +1040,42 @@ mod tests {
             for (k, p) in [(2.0, 0.045_500_26), (3.0, 0.002_699_80)] {
                 let out = rest.iter().filter(|u| u[c].abs() > k * sd).count() as f64 / n;
                 assert!((out - p).abs() < 5.0 * (p / n).sqrt(), "{k}: {out}");
+            }
+        }
+    }
+
+    #[test]
+    fn plans_do_not_depend_on_the_threads() {
+        // 2 blocks and a remainder of lanes; moving disks and a path too.
+        let cfg = MppiConfig {
+            samples: 2 * BLOCK + LANES + 1,
+            steps: 30,
+            ..Default::default()
+        };
+        let m = UnicycleModel::default();
+        let w = world(&[[2.0, 0.3, 0.4], [3.5, -0.8, 0.5], [1.2, -1.5, 0.3]]);
+        let disks = [MovingDisk {
+            x: 2.5,
+            y: 1.5,
+            r: 0.3,
+            vx: 0.0,
+            vy: -0.6,
+        }];
+        let scene = Scene {
+            world: &w,
+            disks: &disks,
+        };
+        let path = [[0.0, 0.0], [2.0, 1.0], [5.0, 0.0]];
+        let s = [0.0, 0.0, 0.2, 0.3, 0.1];
+        let given = sample_noise(&cfg, &m, 11).unwrap();
+        let want = plan(&cfg, &m, &s, [5.0, 0.0], scene, Some(&path), None, &given, &Never).unwrap();
+        for threads in [1, 2, 3] {
+            let mut p = MppiPlanner::new(cfg.clone(), m, threads).unwrap();
+            assert_eq!(p.noise(11), &given[..]);
+            for _ in 0..2 {
+                // Again on the planner's reused buffers.
+                let got = p.plan(&s, [5.0, 0.0], scene, Some(&path), None, Noise::Seed(11), &Never);
+                assert_eq!(got.unwrap(), want, "{threads} threads");
             }
         }
     }

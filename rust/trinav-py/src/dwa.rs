@@ -8,6 +8,7 @@
 //! flat list `[x0, y0, x1, y1, ...]` (m, robot frame).
 
 use crate::arrays::rows;
+use crate::config::{report, Named};
 use crate::errors::{invalid, to_py};
 use crate::geometry::PyWorld;
 use crate::signals;
@@ -29,18 +30,9 @@ pub struct PyDwaPlanner {
     model: UnicycleModel,
 }
 
-/// `values[name]` as a float, naming the missing or bad entry.
-fn number(values: &Bound<'_, PyDict>, name: &str) -> PyResult<f64> {
-    let item = values
-        .get_item(name)?
-        .ok_or_else(|| invalid(format!("DWA values lack {name:?}")))?;
-    item.extract::<f64>()
-        .map_err(|_| invalid(format!("DWA value {name} must be a number, got {item}")))
-}
-
 /// The optional `footprint` entry: None or a flat list of an even number of numbers.
-fn footprint(values: &Bound<'_, PyDict>) -> PyResult<Option<Footprint>> {
-    let Some(item) = values.get_item("footprint")? else {
+fn footprint(values: &Named<'_, '_>) -> PyResult<Option<Footprint>> {
+    let Some(item) = values.get("footprint")? else {
         return Ok(None);
     };
     if item.is_none() {
@@ -67,19 +59,8 @@ impl PyDwaPlanner {
     /// the vertices as a flat list of numbers, m). Unknown names are refused.
     #[new]
     fn new(values: &Bound<'_, PyDict>) -> PyResult<Self> {
-        for key in values.keys() {
-            let k: String = key.extract()?;
-            let known = DwaConfig::FIELDS.contains(&k.as_str())
-                || matches!(k.as_str(), "weights" | "tau_v" | "tau_omega" | "footprint");
-            if !known {
-                return Err(invalid(format!("unknown DWA value {k:?}")));
-            }
-        }
-        let w: [f64; N_CRITICS] = values
-            .get_item("weights")?
-            .ok_or_else(|| invalid("DWA values lack \"weights\""))?
-            .extract()
-            .map_err(|_| invalid(format!("DWA weights must be {N_CRITICS} numbers")))?;
+        let values = Named::new("DWA", values, DwaConfig::FIELDS, &["footprint"])?;
+        let w: [f64; N_CRITICS] = values.weights()?;
         let [goal, speed, heading, obstacle, path] = w;
         let weights = Weights {
             goal,
@@ -88,21 +69,12 @@ impl PyDwaPlanner {
             obstacle,
             path,
         };
-        let config = DwaConfig::from_named(
-            |name| {
-                number(values, name).map_err(|_| {
-                    trinav_core::Error::InvalidInput(format!("DWA value {name} missing or not a number"))
-                })
-            },
-            weights,
-        )
-        .map_err(to_py)?;
+        let config = DwaConfig::from_named(values.lookup(), weights).map_err(to_py)?;
         let config = DwaConfig {
-            footprint: footprint(values)?,
+            footprint: footprint(&values)?,
             ..config
         };
-        let model =
-            UnicycleModel::new(number(values, "tau_v")?, number(values, "tau_omega")?).map_err(to_py)?;
+        let model = values.model()?;
         config.validate(&model).map_err(to_py)?;
         Ok(Self { config, model })
     }
@@ -110,13 +82,14 @@ impl PyDwaPlanner {
     /// The configuration as the core holds it: every field of `DwaConfig::FIELDS`, the
     /// weights and the model's lags.
     fn values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for &name in DwaConfig::FIELDS {
-            d.set_item(name, self.config.value(name))?;
-        }
-        d.set_item("weights", self.config.weights.as_array().to_vec())?;
-        d.set_item("tau_v", self.model.tau_v())?;
-        d.set_item("tau_omega", self.model.tau_omega())?;
+        let (cfg, weights) = (&self.config, self.config.weights.as_array());
+        let d = report(
+            py,
+            DwaConfig::FIELDS,
+            |n| cfg.value(n),
+            &weights,
+            Some(&self.model),
+        )?;
         let fp: Option<Vec<f64>> = self
             .config
             .footprint
@@ -231,12 +204,13 @@ impl PyDwaPlanner {
     #[staticmethod]
     fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let cfg = DwaConfig::default();
-        let d = PyDict::new(py);
-        for &name in DwaConfig::FIELDS {
-            d.set_item(name, cfg.value(name))?;
-        }
-        d.set_item("weights", cfg.weights.as_array().to_vec())?;
-        Ok(d)
+        report(
+            py,
+            DwaConfig::FIELDS,
+            |n| cfg.value(n),
+            &cfg.weights.as_array(),
+            None,
+        )
     }
 
     /// Names of the numeric fields the planner reads (`DwaConfig::FIELDS`).

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod astar;
+mod config;
 mod costmap;
 mod dwa;
 mod errors;

@@ -1,10 +1,11 @@
 //! Bindings of `trinav_core::mppi`.
 //!
 //! The planner is built from a mapping of the core's field names to numbers
-//! (`MppiConfig::FIELDS`, plus `weights`, `tau_v` and `tau_omega`), declared once in the core
-//! and once in `trinav.control.mppi.MPPIConfig` with the robot record.
+//! (`MppiConfig::FIELDS`, plus `weights`, `tau_v`, `tau_omega` and `threads`), declared once
+//! in the core and once in `trinav.control.mppi.MPPIConfig` with the robot record.
 
 use crate::arrays::rows;
+use crate::config::{report, Named};
 use crate::errors::{invalid, to_py};
 use crate::geometry::PyWorld;
 use crate::signals;
@@ -12,79 +13,73 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::{Mutex, MutexGuard};
 use trinav_core::dwa::{self, MovingDisk};
-use trinav_core::mppi::{self, MppiConfig, Weights, N_CRITICS};
-use trinav_core::UnicycleModel;
+use trinav_core::mppi::{self, MppiConfig, MppiPlanner, Noise, Weights, N_CRITICS};
 
-/// An MPPI configuration and kinematic model, validated once.
+/// An MPPI planner: its configuration and model, validated once, its threads and buffers.
 #[pyclass(name = "MppiPlanner", module = "trinav._core", frozen)]
 pub struct PyMppiPlanner {
-    config: MppiConfig,
-    model: UnicycleModel,
+    /// Locked by one plan at a time (without the GIL): the buffers are reused.
+    inner: Mutex<MppiPlanner>,
 }
 
-/// `values[name]` as a float, naming the missing or bad entry.
-fn number(values: &Bound<'_, PyDict>, name: &str) -> PyResult<f64> {
-    let item = values
-        .get_item(name)?
-        .ok_or_else(|| invalid(format!("MPPI values lack {name:?}")))?;
-    item.extract::<f64>()
-        .map_err(|_| invalid(format!("MPPI value {name} must be a number, got {item}")))
+impl PyMppiPlanner {
+    fn planner(&self) -> MutexGuard<'_, MppiPlanner> {
+        // A plan that failed left only buffers that the next one overwrites.
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
 }
 
 #[pymethods]
 impl PyMppiPlanner {
     /// `values`: every name of `MppiConfig::FIELDS`, `weights` (numbers in the order of
-    /// `critic_names()`), `tau_v` and `tau_omega` (s). Unknown names are refused.
+    /// `critic_names()`), `tau_v` and `tau_omega` (s), and optionally `threads` (1: the
+    /// calling thread alone, the default; 0: one per core; the plans are the same with any
+    /// number). Unknown names are refused.
     #[new]
     fn new(values: &Bound<'_, PyDict>) -> PyResult<Self> {
-        for key in values.keys() {
-            let k: String = key.extract()?;
-            if !(MppiConfig::FIELDS.contains(&k.as_str())
-                || matches!(k.as_str(), "weights" | "tau_v" | "tau_omega"))
-            {
-                return Err(invalid(format!("unknown MPPI value {k:?}")));
-            }
-        }
-        let w: [f64; N_CRITICS] = values
-            .get_item("weights")?
-            .ok_or_else(|| invalid("MPPI values lack \"weights\""))?
-            .extract()
-            .map_err(|_| invalid(format!("MPPI weights must be {N_CRITICS} numbers")))?;
-        let config = MppiConfig::from_named(
-            |name| {
-                number(values, name).map_err(|_| {
-                    trinav_core::Error::InvalidInput(format!("MPPI value {name} missing or not a number"))
-                })
-            },
-            Weights(w),
-        )
-        .map_err(to_py)?;
-        let model =
-            UnicycleModel::new(number(values, "tau_v")?, number(values, "tau_omega")?).map_err(to_py)?;
-        config.validate(&model).map_err(to_py)?;
-        Ok(Self { config, model })
+        let values = Named::new("MPPI", values, MppiConfig::FIELDS, &["threads"])?;
+        let weights = Weights(values.weights::<N_CRITICS>()?);
+        let config = MppiConfig::from_named(values.lookup(), weights).map_err(to_py)?;
+        let model = values.model()?;
+        let threads = match values.get("threads")? {
+            None => 1,
+            Some(t) => t
+                .extract::<usize>()
+                .map_err(|_| invalid(format!("MPPI value threads must be an integer >= 0, got {t}")))?,
+        };
+        let planner = MppiPlanner::new(config, model, threads).map_err(to_py)?;
+        Ok(Self {
+            inner: Mutex::new(planner),
+        })
     }
 
-    /// The configuration as the core holds it: every field, the weights and the lags.
+    /// The configuration as the core holds it: every field, the weights, the lags and the
+    /// threads.
     fn values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for &name in MppiConfig::FIELDS {
-            d.set_item(name, self.config.value(name))?;
-        }
-        d.set_item("weights", self.config.weights.as_array().to_vec())?;
-        d.set_item("tau_v", self.model.tau_v())?;
-        d.set_item("tau_omega", self.model.tau_omega())?;
+        let p = self.planner();
+        let (cfg, weights) = (p.config(), p.config().weights.as_array());
+        let d = report(
+            py,
+            MppiConfig::FIELDS,
+            |n| cfg.value(n),
+            &weights,
+            Some(p.model()),
+        )?;
+        d.set_item("threads", p.threads())?;
         Ok(d)
     }
 
     /// The seeded noise of one plan: `(samples, steps, 2)` (m/s, rad/s), sample 0 zeros.
     fn noise<'py>(&self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
-        let (k, t) = (self.config.samples, self.config.steps);
-        let out = signals::detach(py, |_| mppi::sample_noise(&self.config, &self.model, seed))?;
-        Ok(Array3::from_shape_vec((k, t, 2), out.into_flattened())
-            .expect("samples * steps * 2")
-            .into_pyarray(py))
+        let out = signals::detach(py, |_| {
+            let mut p = self.planner();
+            let (k, t) = (p.config().samples, p.config().steps);
+            let flat = p.noise(seed).as_flattened().to_vec();
+            Ok(Array3::from_shape_vec((k, t, 2), flat).expect("samples * steps * 2"))
+        })?;
+        Ok(out.into_pyarray(py))
     }
 
     /// One plan; returns a dict of arrays (see `trinav.control.mppi`). `nominal`: `(steps,
@@ -104,7 +99,10 @@ impl PyMppiPlanner {
         noise: Option<PyReadonlyArray3<'py, f64>>,
         seed: u64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (k, t) = (self.config.samples, self.config.steps);
+        let (k, t) = {
+            let p = self.planner();
+            (p.config().samples, p.config().steps)
+        };
         // Copied while the GIL is held: another thread may rewrite the caller's arrays.
         let s: [f64; 5] = *rows::<f64, 5, _>("state", &state)?
             .first()
@@ -148,17 +146,11 @@ impl PyMppiPlanner {
             }
         };
         let out = signals::detach(py, |cancel| {
-            let drawn;
             let noise = match &noise {
-                Some(n) => n.as_slice(),
-                None => {
-                    drawn = mppi::sample_noise(&self.config, &self.model, seed)?;
-                    drawn.as_slice()
-                }
+                Some(n) => Noise::Given(n),
+                None => Noise::Seed(seed),
             };
-            mppi::plan(
-                &self.config,
-                &self.model,
+            self.planner().plan(
                 &s,
                 [goal.0, goal.1],
                 dwa::Scene {
@@ -209,12 +201,13 @@ impl PyMppiPlanner {
     #[staticmethod]
     fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let cfg = MppiConfig::default();
-        let d = PyDict::new(py);
-        for &name in MppiConfig::FIELDS {
-            d.set_item(name, cfg.value(name))?;
-        }
-        d.set_item("weights", cfg.weights.as_array().to_vec())?;
-        Ok(d)
+        report(
+            py,
+            MppiConfig::FIELDS,
+            |n| cfg.value(n),
+            &cfg.weights.as_array(),
+            None,
+        )
     }
 
     /// Names of the numeric fields (`MppiConfig::FIELDS`).
