@@ -6,9 +6,9 @@
 //! average of the sampled sequences, smoothed over time.
 //!
 //! **Sampling.** Sequence `i` is `nominal + noise_i` (noise `(samples, steps, 2)`, m/s and
-//! rad/s; [`sample_noise`] draws it from a seed with xoshiro256++ and the ziggurat:
-//! Gaussian with the configured standard deviation per channel, sample 0 all zeros so that
-//! the nominal itself is scored). Each
+//! rad/s; [`sample_noise`] draws it from a seed, one xoshiro256++ stream per sample and
+//! `rand_distr`'s ziggurat: Gaussian with the configured standard deviation per channel,
+//! sample 0 all zeros so that the nominal itself is scored). Each
 //! sequence is clipped step by step: a command moves at most `accel * dt` from the one
 //! before it (from the state's velocities for the first), then into `[v_min, v_max]` and
 //! `[-omega_max, omega_max]`.
