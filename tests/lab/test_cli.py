@@ -82,11 +82,11 @@ def test_the_stack_options_set_the_config_fields():
     for command in (["run", "x.yaml"], ["compare"]):
         args = parser.parse_args(
             [*command, "--safety", "cbf", "--estimator", "ekf", "--mpc-horizon", "7",
-             "--mpc-solver", "core"]
+             "--mpc-solver", "scipy"]
         )  # fmt: skip
         cfg = tn.NavConfig(**cli._stack_settings(args))
         assert cfg.safety is tn.Safety.CBF and cfg.estimator is tn.Estimator.EKF
-        assert cfg.mpc.horizon == 7 and cfg.mpc.solver is tn.MPCSolver.CORE
+        assert cfg.mpc.horizon == 7 and cfg.mpc.solver is tn.MPCSolver.SCIPY
         assert cfg.mpc.w_obs == tn.MPCConfig().w_obs  # the rest of the MPC's tuning kept
         assert cli._stack_settings(parser.parse_args(command)) == {}
 

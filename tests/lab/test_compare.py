@@ -327,10 +327,10 @@ def test_outcomes_are_the_results_enum():
 
 
 def test_the_config_summary_names_only_what_differs():
-    cfg = tn.NavConfig(mpc=tn.MPCConfig(horizon=5, solver="core"), safety="cbf", sensor=None)
+    cfg = tn.NavConfig(mpc=tn.MPCConfig(horizon=5, solver="scipy"), safety="cbf", sensor=None)
     assert _config_summary(cfg) == {
         "sensor": None,
-        "mpc": {"horizon": 5, "solver": "core"},
+        "mpc": {"horizon": 5, "solver": "scipy"},
         "safety": "cbf",
     }
     assert _config_summary(tn.NavConfig()) == {}
