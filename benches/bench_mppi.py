@@ -3,8 +3,8 @@ DWA step of the same forest.
 
 Random forests of 25 and 100 circles (``cases.dwa_forest``), the robot at the centre at
 0.4 m/s heading to a goal 8 m away along a straight path. ``rust`` is a whole cycle as the
-navigator runs it (noise drawn in the core, warm start kept) on one thread per core (the
-default, ``threads=0``), ``rust_1_thread`` the same on the calling thread alone;
+navigator runs it (noise drawn in the core, warm start kept) on one thread per core
+(``threads=0``), ``rust_1_thread`` the same on the calling thread alone (the default);
 ``rust_hot_loop`` the cycle with the noise handed in (sampling, clipping, rollouts, critics,
 softmax, smoothing); ``rust_noise`` the noise alone; ``numpy_twin`` the twin on the same noise.
 
@@ -24,7 +24,7 @@ from trinav.control.mppi import MPPIConfig, MPPIPlanner
 from trinav.reference.mppi import ReferenceMPPI, world_clearance
 
 COUNTS = (25,) if QUICK else (25, 100)
-CONFIG = MPPIConfig(samples=1000, steps=40)
+CONFIG = MPPIConfig(samples=1000, steps=40, threads=0)
 
 
 @pytest.fixture(scope="module", params=COUNTS, ids=lambda n: f"{n}circles")

@@ -96,9 +96,10 @@ class MPPIConfig(RobotView):
     """Critic weights by name (missing ones keep their defaults)."""
     seed: int = 0
     """Seed of the noise: cycle ``n`` draws from ``SeedSequence((seed, n))``."""
-    threads: int = 0
-    """Threads a cycle runs on (0: one per core; 1: the calling thread alone). The plans are
-    the same with any number: each sample's noise has a stream of its own."""
+    threads: int = 1
+    """Threads a cycle runs on (1: the calling thread alone; 0: one per core, for a robot
+    that has the machine to itself; sweeps already run one episode per core). The plans
+    are the same with any number: each sample's noise has a stream of its own."""
     robot: Robot | None = None
     """The robot; None: the planner's (the default :class:`~trinav.robot.Robot`)."""
 
