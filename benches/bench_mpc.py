@@ -1,5 +1,6 @@
-"""MPC refinement: one SLSQP solve (N = 2 .. 30, the core's SLSQP beside SciPy's on the same
-cycles) and a full DWA + MPC planning cycle.
+"""MPC refinement: one solve (N = 2 .. 30, the SQP beside the core's SLSQP and SciPy's on the
+same cycles; the SQP at N = 10 and 30 beside SLSQP at N = 2, the default) and a full DWA +
+MPC planning cycle.
 
 Inputs come from closed-loop runs (DWA + MPC driving the unicycle model) through random
 forests of 30 circles with the default configs, so each solve sees what it would see in a
@@ -103,7 +104,7 @@ class Cycle:
         return res
 
 
-@pytest.mark.parametrize("solver", ["core", "scipy"])
+@pytest.mark.parametrize("solver", ["sqp", "core", "scipy"])
 @pytest.mark.parametrize("horizon", [2, 5, 10, 20, 30])
 @pytest.mark.parametrize("mode", ["warm", "cold"])
 def test_mpc_solve(benchmark, horizon, mode, solver):
@@ -115,6 +116,20 @@ def test_mpc_solve(benchmark, horizon, mode, solver):
         median_iterations=float(np.median(its)),
         max_iterations=int(its.max()),
         fallbacks=replay.mpc.fallbacks,
+    )
+
+
+@pytest.mark.parametrize(
+    ("horizon", "solver"), [(2, "scipy"), (2, "core"), (10, "sqp"), (20, "sqp"), (30, "sqp")]
+)
+def test_mpc_long_horizon(benchmark, horizon, solver):
+    """The long-horizon SQP beside SLSQP at N = 2 (SciPy's, the default, and the core's),
+    each on the warm-started loop cycles of its own horizon."""
+    benchmark.group = "mpc-long-horizon"
+    replay = Replay(horizon, solver=solver)
+    benchmark.pedantic(replay, rounds=len(replay.cases), iterations=1, warmup_rounds=20)
+    benchmark.extra_info.update(
+        median_iterations=float(np.median(replay.iterations)), fallbacks=replay.mpc.fallbacks
     )
 
 

@@ -194,6 +194,16 @@ class MpcCost:
         ftol: float,
         max_evaluations: int,
     ) -> tuple[NDArray[np.float64], float, int, int]: ...
+    def solve_sqp(
+        self,
+        a: NDArray[np.float64],
+        b: NDArray[np.float64],
+        start: NDArray[np.float64],
+        tol: float,
+        max_iterations: int,
+    ) -> tuple[
+        NDArray[np.float64], float, int, int, int, float, NDArray[np.float64], list[float]
+    ]: ...
 
 @final
 class DwaPlanner:

@@ -58,7 +58,11 @@ ROBOT_KEYS = {
 
 
 #: Exit modes of an accepted solve, per solver (module docs of trinav.control.mpc).
-ACCEPTED = {tn.MPCSolver.SCIPY: (0,), tn.MPCSolver.CORE: mpc_module._CORE_ACCEPTED}
+ACCEPTED = {
+    tn.MPCSolver.SCIPY: (0,),
+    tn.MPCSolver.CORE: mpc_module._CORE_ACCEPTED,
+    tn.MPCSolver.SQP: mpc_module._CORE_ACCEPTED,
+}
 #: The SciPy solver, for the tests that replace its minimize.
 SCIPY = tn.MPCConfig(solver="scipy")
 
@@ -694,7 +698,9 @@ def check_result(cfg, res, previous, v_dwa, omega_dwa, state):
         np.testing.assert_array_equal(res.commands, np.tile([v_dwa, omega_dwa], (n, 1)))
         assert res.cost_after == res.cost_before
     else:
-        assert res.status in ACCEPTED[cfg.solver] and res.iterations >= 1
+        # the SQP takes no step from a start that already meets its KKT test
+        assert res.status in ACCEPTED[cfg.solver]
+        assert res.iterations >= (cfg.solver is not tn.MPCSolver.SQP)
         assert feasible(cfg, res.commands, previous)
     model = tn.UnicycleModel(cfg.tau_v, cfg.tau_omega)
     np.testing.assert_allclose(
@@ -744,9 +750,10 @@ def test_closed_loop_converges_and_rarely_falls_back(solver):
             improved += res.cost_after < res.cost_before - 1e-9
             state = model.step(state, (res.v, res.omega), 0.1)
         assert mpc.solves == 100 and mpc.fallbacks == 0
-    # SciPy counts iterations, the core evaluations (module docs)
-    per = 1 if solver is tn.MPCSolver.SCIPY else mpc_module.CORE_EVALUATIONS_PER_ITERATION
-    assert min(iterations) >= 1 and np.median(iterations) <= 10 * per
+    # SciPy and the SQP count iterations, the core's SLSQP evaluations (module docs)
+    per = 1 if solver is not tn.MPCSolver.CORE else mpc_module.CORE_EVALUATIONS_PER_ITERATION
+    assert min(iterations) >= (solver is not tn.MPCSolver.SQP)
+    assert np.median(iterations) <= 10 * per
     assert max(iterations) <= cfg.maxiter * per
     assert improved > 50  # the MPC does refine, not just echo the DWA command
 
@@ -1042,6 +1049,9 @@ def test_config_defaults_match_the_dwa():
         ({"obstacle_range": 0.0}, "obstacle_range"),
         ({"maxiter": 0}, "maxiter"),
         ({"ftol": 0.0}, "ftol"),
+        ({"kkt_tol": 0.0}, "kkt_tol"),
+        ({"kkt_tol": float("nan")}, "kkt_tol"),
+        ({"solver": "osqp"}, "solver"),
         ({"robot_radius": float("inf")}, "radius"),
         ({"period": 0.0}, "period"),
         ({"robot": "fast"}, "robot"),
@@ -1099,7 +1109,8 @@ def test_a_state_beyond_the_limits_has_a_feasible_start(solver):
     world = tn.World(np.zeros((0, 3)), (-10.0, 10.0, -10.0, 10.0))
     mpc = tn.MPCController(tn.MPCConfig(solver=solver))
     model = tn.UnicycleModel()
-    per = 1 if solver is tn.MPCSolver.SCIPY else mpc_module.CORE_EVALUATIONS_PER_ITERATION
+    # SciPy and the SQP count iterations, the core's SLSQP evaluations (module docs)
+    per = 1 if solver is not tn.MPCSolver.CORE else mpc_module.CORE_EVALUATIONS_PER_ITERATION
     for state in (
         [0.0, 0.0, 0.0, 1.0, 0.0],
         [0.0, 0.0, 0.0, 0.5, 2.5],

@@ -92,6 +92,19 @@ same point in the same scaled variable, take the same constraints and stop on th
 absolute change ``ftol`` of the cost; their answers agree to about ``ftol`` (not
 bit for bit: the two implementations differ in their line searches).
 
+Long horizons: ``MPCConfig(solver="sqp")`` (:attr:`MPCSolver.SQP`) minimises the same cost
+under the same rows by sequential quadratic programming in the core
+(``trinav_core::mpc::solve_sqp``, without the GIL, interruptible): each step solves the QP
+``min g^T d + d^T H d / 2`` s.t. ``A (z + d) + b >= 0`` with Clarabel (interior point), ``H``
+the generalised Gauss-Newton Hessian (the exact Hessian of the quadratic command terms and
+of the smoothed norm and absolute value, ``2 grad(pen) grad(pen)^T`` for each clearance
+penalty, the model's second derivatives left out: positive semidefinite, so every QP is
+convex), then a backtracking (Armijo) line search on the true cost, the step cut back to
+stay feasible: every iterate is feasible and the cost never rises. It stops when the KKT
+residual at the point, with the QP's multipliers, is at most :attr:`MPCConfig.kkt_tol`
+(:attr:`MPCResult.kkt`), or after ``maxiter`` steps. It starts from the same point as the
+SLSQPs. The QP is the condensed one (the ``2N`` commands; docs/mpc-solvers.md says why).
+
 Start: the previous solution shifted by one step (last command repeated) when it is
 feasible for the new constraints, else the DWA command held for all steps; when the DWA
 command is feasible and cheaper than the shifted solution, SLSQP starts from it instead.
@@ -162,15 +175,28 @@ _CORE_MESSAGES = {
 #: NLopt's SLSQP can idle in its line search at a minimum (the cost unchanged to the last
 #: bits) until the evaluation limit, so the limit is no sign of a bad point there.
 _CORE_ACCEPTED = (0, 9, 20)
+#: Messages of the SQP's statuses; its point is accepted on 0, 9 and 20 (a feasible
+#: iterate no costlier than its start) when it passes the cost and feasibility checks.
+_SQP_MESSAGES = {
+    0: "KKT residual within kkt_tol",
+    9: "Iteration limit reached",
+    20: "Line search found no decrease (the last iterate)",
+    -1: "A QP subproblem failed",
+}
 _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
 #: The obstacle kinds of the shape term (the circles and the bounds have their own terms).
 SHAPE_KINDS = ["polygon", "box", "wall"]
 
 
 class MPCSolver(str, Enum):
-    """Which SLSQP minimises the MPC cost. Both are Kraft's SLSQP with the same start,
-    scaling, constraints and stopping tolerance; they differ in where the loop runs."""
+    """Which solver minimises the MPC cost. ``CORE`` and ``SCIPY`` are Kraft's SLSQP with the
+    same start, scaling, constraints and stopping tolerance (they differ in where the loop
+    runs); ``SQP`` is the structured solver for long horizons, from the same start."""
 
+    SQP = "sqp"
+    """Sequential quadratic programming in the core (``trinav_core::mpc::solve_sqp``:
+    Gauss-Newton Hessian, Clarabel QP subproblems, line search on the cost, KKT stopping
+    test), without the GIL: the solver for long horizons (see the module docs)."""
     CORE = "core"
     """The Rust core's (``trinav_core::mpc::solve``, the ``slsqp`` crate, a translation of
     NLopt's SLSQP): cost, gradient and iterations in Rust, without the GIL."""
@@ -215,7 +241,10 @@ class MPCConfig(RobotView):
     """SLSQP's ``ftol``: the absolute change of the cost at which it stops."""
     maxiter: int = 50
     """SLSQP's iteration limit (the core's SLSQP, which counts cost evaluations, stops
-    after ``3 * maxiter`` of them)."""
+    after ``3 * maxiter`` of them); the SQP's step limit."""
+    kkt_tol: float = 1e-7
+    """The SQP's stopping tolerance: the KKT residual (largest of the stationarity
+    residual, complementarity and violation, in cost units per unit of command)."""
     solver: MPCSolver = MPCSolver.SCIPY
     """Which SLSQP runs (:class:`MPCSolver`; its value as a string is accepted). SciPy's
     stays the default until the core's has driven the suites as long: the two answer the
@@ -240,7 +269,7 @@ class MPCConfig(RobotView):
         for f in fields(self):
             if f.name not in ("horizon", "maxiter", "robot", "solver"):
                 object.__setattr__(self, f.name, finite(f.name, getattr(self, f.name)))
-        for name in ("dt", "period", "obstacle_range", "eps", "ftol"):
+        for name in ("dt", "period", "obstacle_range", "eps", "ftol", "kkt_tol"):
             positive(name, getattr(self, name))
         for name in _WEIGHTS:
             non_negative(name, getattr(self, name))
@@ -286,21 +315,23 @@ class MPCResult:
     omega: float
     """Command to apply now (rad/s): ``commands[0, 1]``."""
     success: bool
-    """True when the SLSQP solution was accepted; False = DWA fallback."""
+    """True when the solver's solution was accepted; False = DWA fallback."""
     commands: NDArray[np.float64]
     """``(N, 2)`` returned command sequence (the DWA command repeated on fallback)."""
     predicted: NDArray[np.float64]
     """``(N + 1, 5)`` rollout of `commands` from the state."""
     iterations: int
-    """SLSQP iterations (SciPy's ``nit``; the core's SLSQP reports its evaluations); 0 if
-    the solver raised."""
+    """SLSQP iterations (SciPy's ``nit``; the core's SLSQP reports its evaluations; the
+    SQP its steps); 0 if the solver raised."""
     status: int
     """SLSQP exit mode: 0 converged, 9 iteration (evaluation) limit, SciPy's other modes
     1-8 and the core's -1 failures, the core's 20 rounding limited the progress near a
     minimum (NLopt's ``ROUNDOFF_LIMITED``); -1 also if the solver raised. SciPy's point is
     accepted on 0 only, the core's on 0, 9 and 20 (NLopt's SLSQP can idle in its line
     search at a minimum until the limit), in both cases only when it passes the cost and
-    feasibility checks."""
+    feasibility checks. The SQP's: 0 KKT residual within ``kkt_tol``, 9 the step limit, 20
+    the line search stalled, -1 a QP failed or the solver raised; accepted on 0, 9 and 20
+    under the same checks."""
     message: str
     """SLSQP's message; on fallback prefixed with the reason."""
     cost_before: float
@@ -318,6 +349,15 @@ class MPCResult:
     start_kind: str
     """Where `start` came from: ``"warm"`` (shifted previous solution), ``"dwa"`` (DWA
     command held) or ``"dwa_clamped"`` (DWA command clamped into the constraints)."""
+    kkt: float = math.nan
+    """The SQP's KKT residual at its final point (nan for the SLSQPs, and when the SQP
+    raised or a QP failed)."""
+    multipliers: NDArray[np.float64] | None = None
+    """The SQP's ``(8N,)`` multipliers of :meth:`MPCProblem.constraints` at its final
+    point (None for the SLSQPs)."""
+    costs: tuple[float, ...] = ()
+    """The SQP's cost at its start and after each step (non-increasing; empty for the
+    SLSQPs)."""
 
 
 class _Horizon:
@@ -865,8 +905,18 @@ class MPCController:
             if clamped is not None:
                 start, kind = clamped, "dwa_clamped"
         core_cost = None  # the core's solve reports the cost at its point
+        kkt, multipliers = math.nan, None
+        costs: tuple[float, ...] = ()
         try:
-            if self.config.solver is MPCSolver.CORE:
+            if self.config.solver is MPCSolver.SQP:
+                c = self.config
+                z, core_cost, status, nit, nfev, kkt, multipliers, cl = p._core.solve_sqp(
+                    A, bvec, start, c.kkt_tol, c.maxiter
+                )
+                costs = tuple(cl)
+                ok = status in _CORE_ACCEPTED
+                message = _SQP_MESSAGES[status]
+            elif self.config.solver is MPCSolver.CORE:
                 c = self.config
                 z, core_cost, status, nfev = p._core.solve(
                     A, bvec, start, p._h.L, c.ftol, CORE_EVALUATIONS_PER_ITERATION * c.maxiter
@@ -933,6 +983,9 @@ class MPCController:
             evaluations=nfev,
             start=p.commands(start),
             start_kind=kind,
+            kkt=kkt,
+            multipliers=multipliers,
+            costs=costs,
         )
 
 

@@ -254,13 +254,52 @@ impl MpcCost {
                 grad.len()
             )));
         }
-        Ok(self.eval(world, z, grad))
+        Ok(self.eval(world, z, grad, None))
+    }
+
+    /// The cost at `z`, its gradient (`grad`, `2N`) and its generalised Gauss-Newton
+    /// Hessian (`hess`, `2N x 2N` row-major, symmetric positive semidefinite): the exact
+    /// Hessian of the constant quadratic command terms plus, for each predicted state, the
+    /// state sensitivities `J_k` (of `x, y, theta` to `z`) around the curvature of the
+    /// convex outer functions, `J_k^T H_k J_k`: the smoothed norm's and absolute value's
+    /// exact Hessians, and `2 grad(pen) grad(pen)^T` for each clearance penalty `pen^2` (the
+    /// Gauss-Newton term of a squared residual). It leaves out the model's second
+    /// derivatives and the penalties' `2 pen Hess(pen)`, so it is never indefinite; this is
+    /// the Hessian model of [`solve_sqp`].
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when `z` or `grad` is not `2N` long or `hess` not `4N^2`.
+    pub fn cost_grad_hessian(
+        &self,
+        world: Option<&World>,
+        z: &[f64],
+        grad: &mut [f64],
+        hess: &mut [f64],
+    ) -> Result<f64> {
+        let n = self.horizon();
+        if z.len() != 2 * n || grad.len() != 2 * n || hess.len() != 4 * n * n {
+            return Err(Error::InvalidInput(format!(
+                "MPC z, gradient and Hessian must have 2N = {}, 2N and 4N^2 values, got {}, {} \
+                 and {}",
+                2 * n,
+                z.len(),
+                grad.len(),
+                hess.len()
+            )));
+        }
+        Ok(self.eval(world, z, grad, Some(hess)))
     }
 
     /// The body of [`MpcCost::cost_grad`] for checked sizes. The float operations follow
     /// the plain-float evaluator of the Python module step by step.
-    fn eval(&self, world: Option<&World>, z: &[f64], grad: &mut [f64]) -> f64 {
+    /// With `hess` (checked `4N^2`), also the Gauss-Newton Hessian of
+    /// [`MpcCost::cost_grad_hessian`].
+    fn eval(&self, world: Option<&World>, z: &[f64], grad: &mut [f64], mut hess: Option<&mut [f64]>) -> f64 {
         let n = self.horizon();
+        let dim = 2 * n;
+        if let Some(h) = hess.as_deref_mut() {
+            h.fill(0.0);
+        }
         let (vc, wc) = z.split_at(n);
         let (gv, gw) = grad.split_at_mut(n);
         gv.fill(0.0);
@@ -329,6 +368,19 @@ impl MpcCost {
             let hn = (eth * eth + e2).sqrt();
             cost += whead * (hn - eps);
             let gth = whead * eth / hn;
+            // The 3 x 3 curvature (x, y, theta) of this step's outer functions, for the
+            // Gauss-Newton Hessian: d2 rho / de2 = (I - e e^T / nrm^2) / nrm, and
+            // 2 grad(pen) grad(pen)^T = 2 u u^T / range^2 per penalty (u its unit normal).
+            let want_h = hess.is_some();
+            let (mut hxx, mut hxy, mut hyy, mut htt) = (0.0, 0.0, 0.0, 0.0);
+            let gn = 2.0 * wobs * inv * inv;
+            if want_h {
+                let n3 = nrm * nrm * nrm;
+                hxx = wpos * (ey * ey + e2) / n3;
+                hyy = wpos * (ex * ex + e2) / n3;
+                hxy = -wpos * ex * ey / n3;
+                htt = whead * e2 / (hn * hn * hn);
+            }
             let t = (k + 1) as f64 * dt;
             let circles = self.circles.iter().map(|&[cx, cy, r]| (cx, cy, r));
             let disks = self.disks.iter().map(|d| (d.x + d.vx * t, d.y + d.vy * t, d.r));
@@ -343,6 +395,12 @@ impl MpcCost {
                         let g = -2.0 * wobs * inv * pen / dist;
                         gx += g * dx;
                         gy += g * dy;
+                        if want_h {
+                            let (ux, uy) = (dx / dist, dy / dist);
+                            hxx += gn * ux * ux;
+                            hxy += gn * ux * uy;
+                            hyy += gn * uy * uy;
+                        }
                     }
                 }
             }
@@ -354,8 +412,10 @@ impl MpcCost {
                     cost += wobs * pen * pen;
                     if wall.axis == 0 {
                         gx -= gain * pen;
+                        hxx += gn;
                     } else {
                         gy -= gain * pen;
+                        hyy += gn;
                     }
                 }
             }
@@ -367,12 +427,38 @@ impl MpcCost {
                         cost += wobs * pen * pen;
                         gx -= sgain * pen * g.x;
                         gy -= sgain * pen * g.y;
+                        hxx += gn * g.x * g.x;
+                        hxy += gn * g.x * g.y;
+                        hyy += gn * g.y * g.y;
                     }
                 }
             }
             for j in 0..=k {
                 gv[j] += gx * dxv[j] + gy * dyv[j];
                 gw[j] += gx * dxw[j] + gy * dyw[j] + gth * dthw[j];
+            }
+            if let Some(h) = hess.as_deref_mut() {
+                // J_k^T H_k J_k over the 2 (k + 1) commands this state depends on, upper
+                // triangle (mirrored below at the end). Column v_j is (dxv, dyv, 0), column
+                // omega_j is (dxw, dyw, dthw).
+                let col = |i: usize| {
+                    if i <= k {
+                        (i, dxv[i], dyv[i], 0.0)
+                    } else {
+                        let j = i - k - 1;
+                        (n + j, dxw[j], dyw[j], dthw[j])
+                    }
+                };
+                for p in 0..2 * (k + 1) {
+                    let (ip, px, py, pt) = col(p);
+                    let (ux, uy, ut) = (hxx * px + hxy * py, hxy * px + hyy * py, htt * pt);
+                    for q in 0..2 * (k + 1) {
+                        let (iq, qx, qy, qt) = col(q);
+                        if iq >= ip {
+                            h[ip * dim + iq] += qx * ux + qy * uy + qt * ut;
+                        }
+                    }
+                }
             }
         }
         let [vd, wd] = self.dwa;
@@ -391,6 +477,25 @@ impl MpcCost {
             }
             pv = uv;
             pw = uw;
+        }
+        if let Some(h) = hess {
+            // The quadratic command terms' constant Hessian: 2 w (D^T D) + 2 w_ref I per
+            // block, D the first differences (from the previous command).
+            for (off, wr, wref) in [(0, wdv, wv), (n, wdw, ww)] {
+                for k in 0..n {
+                    let i = off + k;
+                    let diff = if k + 1 < n { 2.0 } else { 1.0 };
+                    h[i * dim + i] += 2.0 * (wr * diff + wref);
+                    if k + 1 < n {
+                        h[i * dim + i + 1] -= 2.0 * wr;
+                    }
+                }
+            }
+            for i in 0..dim {
+                for j in 0..i {
+                    h[i * dim + j] = h[j * dim + i];
+                }
+            }
         }
         cost
     }
@@ -525,7 +630,7 @@ pub fn solve(
         let mut gz = [0.0; 2 * MAX_HORIZON];
         let (z, gz) = (&mut z[..dim], &mut gz[..dim]);
         to_z(y, z);
-        let f = cost.eval(world, z, gz);
+        let f = cost.eval(world, z, gz, None);
         if let Some(g) = grad {
             // L^T times the gradient in z
             for (j, gj) in g.iter_mut().enumerate() {
@@ -579,7 +684,7 @@ pub fn solve(
     }
     let mut g = vec![0.0; dim];
     let c = if z.iter().all(|v| v.is_finite()) {
-        cost.eval(world, &z, &mut g)
+        cost.eval(world, &z, &mut g, None)
     } else {
         f64::NAN
     };
@@ -590,6 +695,9 @@ pub fn solve(
         evaluations: evaluations.get(),
     })
 }
+
+mod sqp;
+pub use sqp::{kkt_residual, solve_sqp, SqpSolution, SqpStatus, MAX_SQP_ITERATIONS};
 
 #[cfg(test)]
 mod tests;

@@ -8,7 +8,7 @@ use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use trinav_core::dwa::MovingDisk;
-use trinav_core::mpc::{self, BoundWall, Linear, MpcCost, MpcParams, MpcWeights, SolveStatus};
+use trinav_core::mpc::{self, BoundWall, Linear, MpcCost, MpcParams, MpcWeights, SolveStatus, SqpStatus};
 
 /// An owned copy of a 1-D array (the caller's buffer may change once the GIL is released).
 fn owned(what: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
@@ -177,4 +177,66 @@ impl PyMpcCost {
             s.evaluations,
         ))
     }
+
+    /// SQP (Gauss-Newton Hessian, Clarabel QP subproblems, line search on the cost) on the
+    /// cost subject to `a z + b >= 0` (`a (m, 2N)`) from the feasible `start`; stops when
+    /// the KKT residual is at most `tol` or after `max_iterations` steps. Returns
+    /// `(z, cost, status, iterations, evaluations, kkt, multipliers (m,), costs)`, `status`
+    /// 0 converged, 9 the iteration limit, 20 the line search stalled, -1 a QP failed.
+    fn solve_sqp<'py>(
+        &self,
+        py: Python<'py>,
+        a: PyReadonlyArray2<'py, f64>,
+        b: PyReadonlyArray1<'py, f64>,
+        start: PyReadonlyArray1<'py, f64>,
+        tol: f64,
+        max_iterations: usize,
+    ) -> PyResult<SqpOut<'py>> {
+        let dim = 2 * self.cost.horizon();
+        if a.shape()[1] != dim {
+            return Err(invalid(format!(
+                "a must have 2N = {dim} columns, got shape {:?}",
+                a.shape()
+            )));
+        }
+        let linear = Linear {
+            a: a.as_slice()
+                .map_err(|_| invalid("a must be a C-contiguous array"))?
+                .to_vec(),
+            b: owned("b", &b)?,
+        };
+        let start = owned("start", &start)?;
+        let world = self.world.as_ref().map(|w| &w.get().inner);
+        let s = signals::detach(py, |cancel| {
+            mpc::solve_sqp(&self.cost, world, &linear, &start, tol, max_iterations, cancel)
+        })?;
+        let status = match s.status {
+            SqpStatus::Converged => 0,
+            SqpStatus::IterationLimit => 9,
+            SqpStatus::Stalled => 20,
+            SqpStatus::QpFailed => -1,
+        };
+        Ok((
+            Array1::from_vec(s.z).into_pyarray(py),
+            s.cost,
+            status,
+            s.iterations,
+            s.evaluations,
+            s.kkt,
+            Array1::from_vec(s.multipliers).into_pyarray(py),
+            s.costs,
+        ))
+    }
 }
+
+/// What [`PyMpcCost::solve_sqp`] returns.
+type SqpOut<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    f64,
+    i32,
+    usize,
+    usize,
+    f64,
+    Bound<'py, PyArray1<f64>>,
+    Vec<f64>,
+);

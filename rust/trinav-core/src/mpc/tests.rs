@@ -324,3 +324,219 @@ fn solve_stops_when_cancelled() {
     );
     assert_eq!(out, Err(Error::Interrupted));
 }
+
+/// The MPC's `8N` rows (rate limits from `previous`, then the box), as the Python module
+/// builds them: `0 <= v <= 0.8`, `|omega| <= 1.5`, `|dv| <= 0.1`, `|domega| <= 0.3`.
+fn mpc_rows(n: usize, previous: [f64; 2]) -> Linear {
+    let dim = 2 * n;
+    let (lower, upper) = ([0.0, -1.5], [0.8, 1.5]);
+    let lim = [0.1, 0.3];
+    let mut a = vec![0.0; 8 * n * dim];
+    let mut b = vec![0.0; 8 * n];
+    for k in 0..n {
+        for (s, off) in [(0usize, 0usize), (1, n)] {
+            let row = 4 * k + 2 * s;
+            let col = off + k;
+            a[row * dim + col] = -1.0;
+            a[(row + 1) * dim + col] = 1.0;
+            b[row] = lim[s];
+            b[row + 1] = lim[s];
+            if k > 0 {
+                a[row * dim + col - 1] = 1.0;
+                a[(row + 1) * dim + col - 1] = -1.0;
+            } else {
+                b[row] += previous[s];
+                b[row + 1] -= previous[s];
+            }
+        }
+    }
+    for i in 0..dim {
+        let s = usize::from(i >= n);
+        a[(4 * n + i) * dim + i] = 1.0;
+        b[4 * n + i] = -lower[s];
+        a[(6 * n + i) * dim + i] = -1.0;
+        b[6 * n + i] = upper[s];
+    }
+    Linear { a, b }
+}
+
+/// A random cost of `random_cost` with its previous command inside the box, the rows of
+/// `mpc_rows`, and a feasible start: the previous command held.
+fn random_problem(rng: &mut Lcg, n: usize) -> (MpcCost, Linear, Vec<f64>) {
+    let mut cost = random_cost(rng, n);
+    cost.previous = [
+        cost.previous[0].clamp(0.0, 0.8),
+        cost.previous[1].clamp(-1.5, 1.5),
+    ];
+    let linear = mpc_rows(n, cost.previous);
+    let mut start = vec![cost.previous[0]; n];
+    start.extend(vec![cost.previous[1]; n]);
+    (cost, linear, start)
+}
+
+#[test]
+fn gauss_newton_hessian_is_exact_where_the_model_is_linear() {
+    // With the position and clearance weights 0 the cost is the smoothed heading error of
+    // theta (linear in omega) plus the quadratic command terms: the Gauss-Newton model
+    // leaves nothing out, and must equal central differences of the exact gradient.
+    let mut rng = Lcg::new(5);
+    for n in [1, 3, 8] {
+        let dim = 2 * n;
+        let mut cost = random_cost(&mut rng, n);
+        cost.weights.pos = 0.0;
+        cost.weights.obs = 0.0;
+        let z: Vec<f64> = (0..dim).map(|_| rng.unit() - 0.3).collect();
+        let (mut g, mut h) = (vec![0.0; dim], vec![0.0; dim * dim]);
+        cost.cost_grad_hessian(None, &z, &mut g, &mut h).unwrap();
+        let (mut gp, mut gm) = (vec![0.0; dim], vec![0.0; dim]);
+        for j in 0..dim {
+            let step = 1e-6;
+            let (mut zp, mut zm) = (z.clone(), z.clone());
+            zp[j] += step;
+            zm[j] -= step;
+            cost.cost_grad(None, &zp, &mut gp).unwrap();
+            cost.cost_grad(None, &zm, &mut gm).unwrap();
+            for i in 0..dim {
+                let fd = (gp[i] - gm[i]) / (2.0 * step);
+                let got = h[i * dim + j];
+                assert!(
+                    (fd - got).abs() < 1e-4 * (1.0 + fd.abs()),
+                    "n {n} H[{i}][{j}] {got} vs {fd}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn gauss_newton_hessian_is_symmetric_positive_semidefinite() {
+    let world = shapes_world();
+    let mut rng = Lcg::new(9);
+    for n in [1, 2, 6, 15] {
+        let dim = 2 * n;
+        for _ in 0..20 {
+            let cost = random_cost(&mut rng, n);
+            let z: Vec<f64> = (0..dim).map(|_| rng.unit() - 0.3).collect();
+            let (mut g, mut h) = (vec![0.0; dim], vec![0.0; dim * dim]);
+            let f = cost.cost_grad_hessian(Some(&world), &z, &mut g, &mut h).unwrap();
+            let mut g2 = vec![0.0; dim];
+            assert_eq!(f, cost.cost_grad(Some(&world), &z, &mut g2).unwrap());
+            assert_eq!(g, g2);
+            let hm = nalgebra::DMatrix::from_row_slice(dim, dim, &h);
+            assert_eq!(hm, hm.transpose());
+            let min = hm.symmetric_eigenvalues().min();
+            let max = hm.symmetric_eigenvalues().max();
+            assert!(min >= -1e-10 * (1.0 + max), "smallest eigenvalue {min}");
+        }
+    }
+}
+
+#[test]
+fn sqp_converges_to_a_kkt_point_with_costs_never_rising() {
+    let world = shapes_world();
+    let mut rng = Lcg::new(21);
+    let tol = 1e-7;
+    let mut converged = 0;
+    let mut total = 0;
+    for n in [1, 2, 5, 10, 20, 30] {
+        for _ in 0..25 {
+            let (cost, linear, start) = random_problem(&mut rng, n);
+            let s = solve_sqp(&cost, Some(&world), &linear, &start, tol, 200, &Never).unwrap();
+            total += 1;
+            assert!(
+                s.costs.windows(2).all(|c| c[1] <= c[0]),
+                "costs rose: {:?}",
+                s.costs
+            );
+            assert_eq!(s.costs.len(), s.iterations + 1);
+            assert_eq!(*s.costs.last().unwrap(), s.cost);
+            // feasible to rounding
+            let mut zero = vec![0.0; 8 * n];
+            zero.iter_mut().enumerate().for_each(|(i, c)| {
+                let row = &linear.a[i * 2 * n..(i + 1) * 2 * n];
+                *c = linear.b[i] + row.iter().zip(&s.z).map(|(p, q)| p * q).sum::<f64>();
+            });
+            assert!(zero.iter().all(|&c| c >= -1e-11), "infeasible: {zero:?}");
+            if s.status == SqpStatus::Converged {
+                converged += 1;
+                // The KKT conditions at the answer, from a fresh gradient and the returned
+                // multipliers.
+                let mut g = vec![0.0; 2 * n];
+                let f = cost.cost_grad(Some(&world), &s.z, &mut g).unwrap();
+                assert_eq!(f, s.cost);
+                assert!(s.multipliers.iter().all(|&l| l >= 0.0));
+                let r = kkt_residual(&linear, &s.z, &g, &s.multipliers);
+                assert!(r <= tol, "KKT residual {r} at n {n}");
+                assert_eq!(r, s.kkt);
+            }
+        }
+    }
+    // The cost is C1 but not C2 everywhere (hinge edges, nearest-shape switches): allow a
+    // few stalls, never many.
+    assert!(converged * 100 >= total * 95, "{converged} of {total} converged");
+}
+
+#[test]
+fn sqp_agrees_with_slsqp_on_short_horizons() {
+    let world = shapes_world();
+    let mut rng = Lcg::new(33);
+    let mut close = 0;
+    let mut total = 0;
+    for n in [1, 2, 3] {
+        let dim = 2 * n;
+        let mut eye = vec![0.0; dim * dim];
+        (0..dim).for_each(|i| eye[i * dim + i] = 1.0);
+        for _ in 0..40 {
+            let (cost, linear, start) = random_problem(&mut rng, n);
+            let q = solve_sqp(&cost, Some(&world), &linear, &start, 1e-8, 200, &Never).unwrap();
+            let s = solve(&cost, Some(&world), &linear, &start, &eye, 1e-12, 600, &Never).unwrap();
+            if s.status == SolveStatus::Failed || q.status != SqpStatus::Converged {
+                continue;
+            }
+            total += 1;
+            // Both are local methods on a non-convex cost: each may find another local
+            // minimum, but from the same start they mostly find the same one.
+            let dz =
+                q.z.iter()
+                    .zip(&s.z)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            if (q.cost - s.cost).abs() <= 1e-7 * (1.0 + s.cost.abs()) && dz <= 1e-3 {
+                close += 1;
+            }
+        }
+    }
+    assert!(total >= 100, "only {total} compared");
+    assert!(close * 100 >= total * 90, "{close} of {total} agree");
+}
+
+#[test]
+fn sqp_refuses_bad_input_and_stops_when_cancelled() {
+    let world = shapes_world();
+    let mut rng = Lcg::new(3);
+    let (cost, linear, start) = random_problem(&mut rng, 4);
+    let ok = |s: &[f64], tol, it| solve_sqp(&cost, Some(&world), &linear, s, tol, it, &Never);
+    assert!(ok(&start, 1e-8, 50).is_ok());
+    assert!(ok(&start[1..], 1e-8, 50).is_err());
+    assert!(ok(&start, 0.0, 50).is_err());
+    assert!(ok(&start, f64::NAN, 50).is_err());
+    assert!(ok(&start, 1e-8, 0).is_err());
+    assert!(ok(&start, 1e-8, MAX_SQP_ITERATIONS + 1).is_err());
+    let mut nan = start.clone();
+    nan[0] = f64::NAN;
+    assert!(ok(&nan, 1e-8, 50).is_err());
+    let mut outside = start.clone();
+    outside[0] = 5.0; // beyond v_max and the rate limit
+    assert!(matches!(ok(&outside, 1e-8, 50), Err(Error::InvalidInput(_))));
+    let short = Linear {
+        a: linear.a[1..].to_vec(),
+        b: linear.b.clone(),
+    };
+    assert!(solve_sqp(&cost, None, &short, &start, 1e-8, 50, &Never).is_err());
+    let stop = || true;
+    assert_eq!(
+        solve_sqp(&cost, Some(&world), &linear, &start, 1e-8, 50, &stop),
+        Err(Error::Interrupted)
+    );
+    let (mut g, mut h) = (vec![0.0; 8], vec![0.0; 63]);
+    assert!(cost.cost_grad_hessian(None, &start, &mut g, &mut h).is_err());
+}

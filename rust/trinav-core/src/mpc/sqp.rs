@@ -1,0 +1,403 @@
+//! The MPC's long-horizon solver: sequential quadratic programming on the condensed
+//! problem (the `2N` commands alone), a Gauss-Newton Hessian model, each QP subproblem
+//! solved by Clarabel's interior-point method, a backtracking line search on the true cost.
+//!
+//! Why condensed: the states are explicit functions of the commands (forward sensitivities,
+//! already computed for the gradient), so the QP has `2N <= 100` variables and the `8N`
+//! linear rows of the bounds and rate limits, and its dense Hessian (`2N x 2N`) costs
+//! `O(N^3)` flops to build: about 36 000 multiply-adds at `N = 30`. The sparse form (states
+//! as variables, the model as equality constraints) would have `7N` variables and `5N` more
+//! rows, nonlinear in the states, and pays off only at horizons far beyond the 50 the MPC
+//! takes.
+
+use super::{Linear, MpcCost, MAX_HORIZON};
+use crate::cancel::Cancel;
+use crate::error::{Error, Result};
+use crate::geometry::World;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+/// Most SQP iterations one [`solve_sqp`] may be given.
+pub const MAX_SQP_ITERATIONS: usize = 10_000;
+/// Armijo's sufficient-decrease fraction of the line search.
+const ARMIJO: f64 = 1e-4;
+/// Halvings of the step before the line search gives up.
+const MAX_BACKTRACKS: usize = 40;
+/// How far (in row units) a step may take a row below 0: far inside the controller's 1e-9,
+/// and it does not accumulate (a row below 0 counts as 0 for the next step's cut).
+const FEASIBLE_SLACK: f64 = 1e-12;
+
+/// How a [`solve_sqp`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SqpStatus {
+    /// The KKT residual at the returned point is at most the tolerance.
+    Converged,
+    /// The iteration limit was reached first (the point is the last iterate).
+    IterationLimit,
+    /// The line search found no decrease along the QP's step (rounding near a minimum, or
+    /// a kink of the cost); the point is the last iterate.
+    Stalled,
+    /// Clarabel did not solve a QP subproblem; the point is the last iterate.
+    QpFailed,
+}
+
+/// The outcome of a [`solve_sqp`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SqpSolution {
+    /// The final commands `z` (`2N`).
+    pub z: Vec<f64>,
+    /// The cost at `z`.
+    pub cost: f64,
+    /// How the solve ended.
+    pub status: SqpStatus,
+    /// Steps taken (each one QP solve and a line search; the KKT test at the returned point
+    /// takes the last QP's multipliers, or one more QP solved there).
+    pub iterations: usize,
+    /// Cost evaluations (with or without gradient and Hessian).
+    pub evaluations: usize,
+    /// KKT residual at `z` with `multipliers` (the infinity norm of the stationarity
+    /// residual `grad f - A^T lambda`, the largest `|lambda_i (A z + b)_i|` and the largest
+    /// constraint violation, whichever is largest); nan when no QP was solved there.
+    pub kkt: f64,
+    /// The multipliers `lambda >= 0` of the rows of `A z + b >= 0` that the KKT test at `z`
+    /// used (the last QP's).
+    pub multipliers: Vec<f64>,
+    /// The cost at the start and after every step (non-increasing).
+    pub costs: Vec<f64>,
+}
+
+/// The KKT residual of `z` for `min f s.t. a z + b >= 0` with multipliers `lambda`: the
+/// largest of `|grad - A^T lambda|_inf`, `max |lambda_i c_i|`, `max(0, -c_i)` (`c = A z + b`)
+/// and `max(0, -lambda_i)`.
+///
+/// ```
+/// use trinav_core::mpc::{kkt_residual, Linear};
+/// // min (z - 2)^2 s.t. 1 - z >= 0: z = 1, gradient -2, multiplier 2.
+/// let lin = Linear { a: vec![-1.0], b: vec![1.0] };
+/// assert_eq!(kkt_residual(&lin, &[1.0], &[-2.0], &[2.0]), 0.0);
+/// assert!(kkt_residual(&lin, &[1.0], &[-2.0], &[1.0]) > 0.9);
+/// ```
+pub fn kkt_residual(linear: &Linear, z: &[f64], grad: &[f64], lambda: &[f64]) -> f64 {
+    let dim = z.len();
+    let mut stat = grad.to_vec();
+    let mut worst = 0.0f64;
+    for (i, (&bi, &li)) in linear.b.iter().zip(lambda).enumerate() {
+        let row = &linear.a[i * dim..(i + 1) * dim];
+        let c = bi + row.iter().zip(z).map(|(p, q)| p * q).sum::<f64>();
+        worst = worst.max((li * c).abs()).max(-c).max(-li);
+        for (s, r) in stat.iter_mut().zip(row) {
+            *s -= r * li;
+        }
+    }
+    stat.iter().fold(worst, |m, s| m.max(s.abs()))
+}
+
+/// The equality-constrained QP on the rows the interior-point answer holds active
+/// (`lambda_i > s_i`): `H d - A_act^T lambda = -g`, `A_act d = -c_act`, solved densely.
+/// Interior-point multipliers of a degenerate active row (active with a zero multiplier, as
+/// at a bound the DWA command already sits on) stay of the order of the square root of the
+/// barrier parameter, which the KKT test at `z` sees; this clean-up gives the vertex's own.
+/// `None` when the system is singular or its answer breaks a row or a sign.
+#[allow(clippy::too_many_arguments)]
+fn polish(
+    h: &[f64],
+    g: &[f64],
+    linear: &Linear,
+    c: &[f64],
+    slack: &[f64],
+    lambda: &[f64],
+    dim: usize,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let m = c.len();
+    let act: Vec<usize> = (0..m).filter(|&i| lambda[i] > slack[i]).collect();
+    let size = dim + act.len();
+    let mut k = nalgebra::DMatrix::<f64>::zeros(size, size);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(size);
+    for i in 0..dim {
+        for j in 0..dim {
+            k[(i, j)] = h[i * dim + j];
+        }
+        k[(i, i)] += 1e-12 * (1.0 + h[i * dim + i]);
+        rhs[i] = -g[i];
+    }
+    for (r, &i) in act.iter().enumerate() {
+        for j in 0..dim {
+            let v = linear.a[i * dim + j];
+            k[(dim + r, j)] = v;
+            k[(j, dim + r)] = -v;
+        }
+        rhs[dim + r] = -c[i];
+    }
+    let x = k.lu().solve(&rhs)?;
+    if !x.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let d: Vec<f64> = x.iter().take(dim).copied().collect();
+    let mut lam = vec![0.0; m];
+    for (r, &i) in act.iter().enumerate() {
+        if x[dim + r] < -1e-10 {
+            return None;
+        }
+        lam[i] = x[dim + r].max(0.0);
+    }
+    for (row, ci) in linear.a.chunks_exact(dim).zip(c) {
+        if ci + row.iter().zip(&d).map(|(p, q)| p * q).sum::<f64>() < -1e-10 {
+            return None;
+        }
+    }
+    Some((d, lam))
+}
+
+/// Minimises `cost` subject to `linear` (`a z + b >= 0`) by SQP from `start`, which must
+/// satisfy the constraints (to rounding): each step solves the QP
+/// `min g^T d + d^T H d / 2` s.t. `a (z + d) + b >= 0` with `H` the Gauss-Newton Hessian of
+/// [`MpcCost::cost_grad_hessian`] (Clarabel), cut back to stay feasible, and takes the
+/// largest `t` in `1, 1/2, 1/4, ..` with Armijo's decrease of the true cost (the merit
+/// function: with linear constraints every iterate is feasible, the costs never increase).
+/// Stops when the KKT residual at the point, with the QP's multipliers, is at most `tol`
+/// (see [`kkt_residual`]), or after `max_iterations` steps. `cancel` is asked before each
+/// QP and each cost evaluation.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for sizes that do not match the cost's horizon, values that are
+/// not finite, `tol` not positive, `max_iterations` outside `1..=`[`MAX_SQP_ITERATIONS`] or
+/// a start that breaks a constraint by more than `1e-9`; [`Error::Interrupted`] when
+/// `cancel` said so.
+///
+/// ```
+/// use trinav_core::cancel::Never;
+/// use trinav_core::mpc::{solve_sqp, Linear, MpcCost, MpcParams, MpcWeights, SqpStatus};
+/// let p = MpcParams { dt: 0.1, a: 0.5, b: 0.5, eps: 0.01, robot_radius: 0.2, obstacle_range: 0.45 };
+/// let w = MpcWeights { pos: 1.0, head: 0.3, obs: 0.5, dv: 4.0, dw: 0.4, v: 0.5, w: 0.05 };
+/// // Track a point 0.05 m ahead from rest; the DWA says (0.5, 0).
+/// let cost = MpcCost::new(p, w, [0.0; 5], vec![[0.05, 0.0, 0.0]], [0.0; 2], [0.5, 0.0],
+///     vec![], vec![], vec![]).unwrap();
+/// // 0 <= v <= 1, |omega| <= 1
+/// let linear = Linear { a: vec![1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, -1.0], b: vec![0.0, 1.0, 1.0, 1.0] };
+/// let s = solve_sqp(&cost, None, &linear, &[0.5, 0.0], 1e-8, 50, &Never).unwrap();
+/// assert_eq!(s.status, SqpStatus::Converged);
+/// assert!(s.kkt <= 1e-8 && (0.0..=1.0).contains(&s.z[0]));
+/// assert!(s.costs.windows(2).all(|c| c[1] <= c[0]));
+/// ```
+pub fn solve_sqp(
+    cost: &MpcCost,
+    world: Option<&World>,
+    linear: &Linear,
+    start: &[f64],
+    tol: f64,
+    max_iterations: usize,
+    cancel: &dyn Cancel,
+) -> Result<SqpSolution> {
+    let dim = 2 * cost.horizon();
+    let m = linear.b.len();
+    if start.len() != dim || linear.a.len() != m * dim {
+        return Err(Error::InvalidInput(format!(
+            "MPC SQP needs start (2N = {dim}) and A (m x {dim}) for m = {m} rows of b; got {} \
+             and {}",
+            start.len(),
+            linear.a.len()
+        )));
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !(finite(start) && finite(&linear.a) && finite(&linear.b)) {
+        return Err(Error::InvalidInput("MPC SQP inputs must be finite".into()));
+    }
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(Error::InvalidInput(format!(
+            "MPC SQP tolerance must be finite and > 0, got {tol}"
+        )));
+    }
+    if !(1..=MAX_SQP_ITERATIONS).contains(&max_iterations) {
+        return Err(Error::InvalidInput(format!(
+            "MPC SQP max_iterations must be in 1..={MAX_SQP_ITERATIONS}, got {max_iterations}"
+        )));
+    }
+    let rows = |z: &[f64], c: &mut [f64]| {
+        for (i, ci) in c.iter_mut().enumerate() {
+            let row = &linear.a[i * dim..(i + 1) * dim];
+            *ci = linear.b[i] + row.iter().zip(z).map(|(p, q)| p * q).sum::<f64>();
+        }
+    };
+    let mut c = vec![0.0; m];
+    rows(start, &mut c);
+    let violation = c.iter().fold(0.0f64, |v, &ci| v.max(-ci));
+    if violation > 1e-9 {
+        return Err(Error::InvalidInput(format!(
+            "MPC SQP start breaks a constraint by {violation:.3e}"
+        )));
+    }
+    debug_assert!(dim <= 2 * MAX_HORIZON);
+
+    // The QP in Clarabel's form: min d^T P d / 2 + q^T d s.t. -A d + s = c, s >= 0. P is
+    // the dense upper triangle (column j holds rows 0..=j), A's pattern its nonzeros; both
+    // patterns stay, so later QPs only update values.
+    let p_colptr: Vec<usize> = (0..=dim).map(|j| j * (j + 1) / 2).collect();
+    let p_rowval: Vec<usize> = (0..dim).flat_map(|j| 0..=j).collect();
+    let (mut a_colptr, mut a_rowval, mut a_nzval) = (vec![0usize], Vec::new(), Vec::new());
+    for j in 0..dim {
+        for i in 0..m {
+            let v = linear.a[i * dim + j];
+            if v != 0.0 {
+                a_rowval.push(i);
+                a_nzval.push(-v);
+            }
+        }
+        a_colptr.push(a_rowval.len());
+    }
+    let a_csc = CscMatrix::new(m, dim, a_colptr, a_rowval, a_nzval);
+    let upper = |h: &[f64]| -> Vec<f64> {
+        // A tiny ridge keeps P positive definite when every command weight is 0.
+        let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
+        (0..dim)
+            .flat_map(|j| (0..=j).map(move |i| (i, j)))
+            .map(|(i, j)| h[i * dim + j] + if i == j { ridge } else { 0.0 })
+            .collect()
+    };
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .max_iter(100)
+        .tol_gap_abs(1e-9)
+        .tol_gap_rel(1e-9)
+        .tol_feas(1e-9)
+        .build()
+        .map_err(|e| Error::InvalidInput(format!("MPC SQP settings: {e}")))?;
+    let cones = [SupportedConeT::NonnegativeConeT(m)];
+
+    let mut evaluations = 0usize;
+    let mut z = start.to_vec();
+    let mut g = vec![0.0; dim];
+    let mut h = vec![0.0; dim * dim];
+    let mut f = cost.eval(world, &z, &mut g, Some(&mut h));
+    evaluations += 1;
+    let mut costs = vec![f];
+    let mut solver: Option<DefaultSolver<f64>> = None;
+    let (mut zt, mut gt, mut ad) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; m]);
+    let mut iterations = 0;
+    let mut multipliers = vec![0.0; m];
+    let mut kkt = f64::NAN;
+    let status = loop {
+        if cancel.cancelled() {
+            return Err(Error::Interrupted);
+        }
+        let p_vals = upper(&h);
+        let qp = match solver.as_mut() {
+            None => {
+                let p_csc = CscMatrix::new(dim, dim, p_colptr.clone(), p_rowval.clone(), p_vals);
+                let s = DefaultSolver::new(&p_csc, &g, &a_csc, &c, &cones, settings.clone())
+                    .map_err(|e| Error::InvalidInput(format!("MPC SQP subproblem: {e}")))?;
+                solver.insert(s)
+            }
+            Some(s) => {
+                s.update_P(&p_vals)
+                    .and_then(|_| s.update_q(&g))
+                    .and_then(|_| s.update_b(&c))
+                    .map_err(|e| Error::InvalidInput(format!("MPC SQP update: {e}")))?;
+                s
+            }
+        };
+        qp.solve();
+        let sol = &qp.solution;
+        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            || !finite(&sol.x)
+            || !finite(&sol.z)
+        {
+            break SqpStatus::QpFailed;
+        }
+        for (mi, &zi) in multipliers.iter_mut().zip(&sol.z) {
+            *mi = zi.max(0.0);
+        }
+        kkt = kkt_residual(linear, &z, &g, &multipliers);
+        let mut d = sol.x.clone();
+        if kkt > tol {
+            // A step that the model says gains (almost) nothing while the test fails is
+            // the interior point's inexactness at an active set: polish it.
+            let gd: f64 = g.iter().zip(&d).map(|(p, q)| p * q).sum();
+            let dhd: f64 = (0..dim)
+                .map(|i| d[i] * (0..dim).map(|j| h[i * dim + j] * d[j]).sum::<f64>())
+                .sum();
+            if -(gd + 0.5 * dhd) <= tol * tol {
+                if let Some((dp, lp)) = polish(&h, &g, linear, &c, &sol.s, &sol.z, dim) {
+                    let kp = kkt_residual(linear, &z, &g, &lp);
+                    if kp < kkt {
+                        (d, multipliers, kkt) = (dp, lp, kp);
+                    }
+                }
+            }
+        }
+        if kkt <= tol {
+            break SqpStatus::Converged;
+        }
+        if iterations == max_iterations {
+            break SqpStatus::IterationLimit;
+        }
+        let d = &d;
+        // The largest t <= 1 keeping every row satisfied to FEASIBLE_SLACK: the QP's
+        // interior-point answer meets its rows only to its tolerance, and a row active
+        // now (c = 0) would otherwise stop the step at t = 0.
+        for (i, adi) in ad.iter_mut().enumerate() {
+            let row = &linear.a[i * dim..(i + 1) * dim];
+            *adi = row.iter().zip(d).map(|(p, q)| p * q).sum::<f64>();
+        }
+        let t_max = c
+            .iter()
+            .zip(&ad)
+            .filter(|(_, &adi)| adi < 0.0)
+            .fold(1.0f64, |t, (&ci, &adi)| {
+                t.min((ci.max(0.0) + FEASIBLE_SLACK) / -adi)
+            });
+        let slope: f64 = g.iter().zip(d).map(|(p, q)| p * q).sum();
+        // (a nan slope counts as no descent)
+        if slope.is_nan() || slope >= 0.0 || t_max <= 0.0 {
+            break SqpStatus::Stalled;
+        }
+        let mut t = t_max;
+        let mut accepted = None;
+        for _ in 0..MAX_BACKTRACKS {
+            if cancel.cancelled() {
+                return Err(Error::Interrupted);
+            }
+            for ((q, &zi), &di) in zt.iter_mut().zip(&z).zip(d) {
+                *q = zi + t * di;
+            }
+            let ft = cost.eval(world, &zt, &mut gt, None);
+            evaluations += 1;
+            if ft <= f + ARMIJO * t * slope {
+                accepted = Some(ft);
+                break;
+            }
+            t *= 0.5;
+        }
+        let Some(ft) = accepted else {
+            break SqpStatus::Stalled;
+        };
+        std::mem::swap(&mut z, &mut zt);
+        f = cost.eval(world, &z, &mut g, Some(&mut h));
+        evaluations += 1;
+        debug_assert!((f - ft).abs() <= 1e-12 * (1.0 + ft.abs()));
+        rows(&z, &mut c);
+        costs.push(f);
+        iterations += 1;
+        // The QP's multipliers may already certify the new point: then no QP is needed
+        // for the test.
+        let certified = kkt_residual(linear, &z, &g, &multipliers);
+        if certified <= tol {
+            kkt = certified;
+            break SqpStatus::Converged;
+        }
+    };
+    if status == SqpStatus::QpFailed {
+        kkt = f64::NAN;
+    }
+    Ok(SqpSolution {
+        z,
+        cost: f,
+        status,
+        iterations,
+        evaluations,
+        kkt,
+        multipliers,
+        costs,
+    })
+}
