@@ -80,6 +80,17 @@ def float_array(
 
     `components` names the entries of the last axis, for messages ("state theta ...").
     """
+    # The common case (the loops hand their own arrays back every cycle): such an array
+    # is returned as it is, as the checks below would return it, without their overhead.
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.ndim == len(shape)
+        and value.flags.c_contiguous
+        and all(want is None or got == want for got, want in zip(value.shape, shape))
+        and np.isfinite(value).all()
+    ):
+        return value
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like
@@ -124,6 +135,10 @@ COMMAND = ("v", "omega")
 
 def point(name: str, value: Any) -> tuple[float, float]:
     """A finite 2-D point ``(x, y)``, or raise."""
+    if type(value) is tuple and len(value) == 2:  # the common case, a goal as a tuple
+        x, y = value
+        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
+            return x, y
     arr = float_array(name, value, (2,))
     return float(arr[0]), float(arr[1])
 

@@ -65,7 +65,8 @@ def test_a_waypoint_mover_is_where_a_walk_along_its_polyline_puts_it(
     for k, t in enumerate(times):
         want, v = walk(pts, speed, loop, start, t)
         np.testing.assert_allclose(got[k], want, atol=1e-9 * (1 + speed * abs(t - start)))
-        np.testing.assert_allclose(m.at(t), [*got[k], 0.4])
+        # at() takes the scalar path of the same operations: bit for bit.
+        assert m.at(t).tolist() == [*got[k].tolist(), 0.4]
         assert np.allclose(m.velocity_at(t), vel[k])
         walked = speed * (t - start)
         if loop or abs(walked - m.length) > 1e-9 * (1 + m.length):  # not at the arrival

@@ -461,6 +461,9 @@ def test_invariants(scans, seed):
             assert np.linalg.eigvalsh(P).min() > 0.0
             assert tr.time == t and tr.last_seen <= t and 0.0 <= tr.age <= t
             assert tracker.config.radius_min <= tr.radius <= tracker.config.radius_max
+        # The confirmed tracks in one array: the records' numbers, in the same order.
+        rows = [[*tr.position, tr.radius, *tr.velocity] for tr in tracker.confirmed]
+        assert tracker.confirmed_circles().tolist() == rows
         ids_ever |= {tr.id for tr in tracks}
         prev = tracks
 

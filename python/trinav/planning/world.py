@@ -3,6 +3,7 @@ rectangular bounds (which act as walls too), with exact distance queries."""
 
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
@@ -163,6 +164,7 @@ class WaypointMover(Mover):
     start_time: float = 0.0
     _nodes: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     _arc: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _lists: tuple[list[list[float]], list[float]] = field(init=False, repr=False, compare=False)
 
     if TYPE_CHECKING:  # the constructor takes any (k, 2) array; the field is always tuples
 
@@ -197,6 +199,7 @@ class WaypointMover(Mover):
         arc.setflags(write=False)
         object.__setattr__(self, "_nodes", nodes)
         object.__setattr__(self, "_arc", arc)
+        object.__setattr__(self, "_lists", (nodes.tolist(), arc.tolist()))
 
     @property
     def length(self) -> float:
@@ -223,6 +226,26 @@ class WaypointMover(Mover):
         seg = np.searchsorted(self._arc, s, side="right") - 1
         seg = np.clip(seg, 0, len(self._arc) - 2)
         return s, seg, done  # type: ignore[return-value]
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        # The operations of _where() and positions() on floats (the same results): every
+        # scan asks each mover.
+        tt = finite("t", t)
+        nodes, arc = self._lists
+        s = self.speed * max(tt - self.start_time, 0.0)
+        total = arc[-1]
+        if self.loop:
+            s, done = s % total, False
+        else:
+            done, s = s >= total, min(s, total)
+        if done:
+            x, y = nodes[-1]
+        else:
+            seg = min(max(bisect.bisect_right(arc, s) - 1, 0), len(arc) - 2)
+            (ax, ay), (bx, by) = nodes[seg], nodes[seg + 1]
+            u = (s - arc[seg]) / (arc[seg + 1] - arc[seg])
+            x, y = ax + u * (bx - ax), ay + u * (by - ay)
+        return np.array([x, y, self.radius])
 
     def positions(self, times: ArrayLike) -> NDArray[np.float64]:
         s, seg, done = self._where(times)

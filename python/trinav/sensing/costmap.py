@@ -219,9 +219,10 @@ class Costmap:
             r0, r1 = (_clip_cell(v, oy, res, rows) for v in (y - radius, y + radius))
             window = (slice(r0, r1 + 1), slice(c0, c1 + 1))
             marked, lethal = marked[window], lethal[window]
-        cells = np.argwhere(marked & ~lethal)
+        # Row-major, as np.argwhere gives them; a 2-D nonzero is many times slower.
+        cell_rows, cell_cols = np.divmod(np.flatnonzero(marked & ~lethal), marked.shape[1])
         pts = np.column_stack(
-            (ox + (c0 + cells[:, 1] + 0.5) * res, oy + (r0 + cells[:, 0] + 0.5) * res)
+            (ox + (c0 + cell_cols + 0.5) * res, oy + (r0 + cell_rows + 0.5) * res)
         ).astype(np.float64)
         if near is not None:
             pts = pts[np.hypot(pts[:, 0] - x, pts[:, 1] - y) <= radius]

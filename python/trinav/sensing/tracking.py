@@ -301,6 +301,7 @@ class Tracker:
         self._misses: list[int] = []
         self._confirmed: list[bool] = []
         self._tracks: list[Track] = []
+        self._states = np.zeros((0, 4))  # the filters' states at the last update
 
     @property
     def tracks(self) -> list[Track]:
@@ -311,6 +312,15 @@ class Tracker:
     def confirmed(self) -> list[Track]:
         """The confirmed tracks, by id (what a planner should avoid)."""
         return [tr for tr in self._tracks if tr.confirmed]
+
+    def confirmed_circles(self) -> NDArray[np.float64]:
+        """The confirmed tracks, by id, as a new ``(k, 5)`` array of rows ``(x, y, r, vx,
+        vy)`` (m, m/s) at the last update's time: :attr:`confirmed` in one array (what a
+        planner takes as moving disks)."""
+        x = self._states
+        circles = np.empty((len(x), 5))
+        circles[:, :2], circles[:, 2], circles[:, 3:] = x[:, :2], self._radius, x[:, 2:]
+        return circles[np.array(self._confirmed, dtype=bool)]
 
     @property
     def time(self) -> float | None:
@@ -483,6 +493,7 @@ class Tracker:
         """The tracks as records (built without re-checking: the filter made them)."""
         x = self._kf.states()
         P = self._kf.covariances()
+        self._states = x
         x.flags.writeable = False
         P.flags.writeable = False
         rows = zip(

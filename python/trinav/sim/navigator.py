@@ -556,8 +556,10 @@ class Episode:
         marking = ranges
         if len(self.mover_disks):
             m = self.mover_disks
-            gap = np.hypot(ends[:, None, 0] - m[:, 0], ends[:, None, 1] - m[:, 1]) - m[:, 2]
-            hit = (gap < MOVER_HIT).any(axis=1)  # False for nan rows
+            # Within MOVER_HIT of a rim: squared distances against squared reaches (r > 0).
+            dx, dy = ends[:, None, 0] - m[:, 0], ends[:, None, 1] - m[:, 1]
+            reach = m[:, 2] + MOVER_HIT
+            hit = (dx * dx + dy * dy < reach * reach).any(axis=1)  # False for nan rows
             if hit.any():
                 marking = ranges.copy()
                 marking[hit] = np.nan  # no mark, no clearing along it
@@ -623,15 +625,13 @@ class Episode:
             ]
             return np.array(rows, dtype=np.float64).reshape(-1, 5)
         self.tracker.update(t, hits, pose, self.scenario.world)
-        tracks = self.tracker.confirmed
-        self.track_log.append((t, tracks))
-        moving = [tr for tr in tracks if math.hypot(*tr.velocity) > MOVING_SPEED]
-        keep = self.cfg.movers is MoverSource.TRACK
-        rows = [
-            (*tr.position, tr.radius + margin, *(tr.velocity if keep else (0.0, 0.0)))
-            for tr in moving
-        ]
-        return np.array(rows, dtype=np.float64).reshape(-1, 5)
+        self.track_log.append((t, self.tracker.confirmed))
+        circles = self.tracker.confirmed_circles()
+        moving = circles[np.hypot(circles[:, 3], circles[:, 4]) > MOVING_SPEED]
+        moving[:, 2] += margin
+        if self.cfg.movers is not MoverSource.TRACK:
+            moving[:, 3:] = 0.0
+        return moving
 
     def local_reach(self) -> float:
         """Distance (m) from the robot's centre beyond which nothing changes what the local
@@ -650,7 +650,7 @@ class Episode:
         :meth:`local_reach` of the robot (cells the map explains are never marked)."""
         assert self.costmap is not None
         x, y = float(self.state[0]), float(self.state[1])
-        pts = self.costmap.sensed_points(near=(x, y, self.local_reach()))
+        pts = self.costmap.sensed_points(near=np.array([x, y, self.local_reach()]))
         cover = self.costmap.resolution * math.sqrt(0.5)  # the cell's half diagonal
         out = np.zeros((len(pts), 5))
         out[:, :2], out[:, 2] = pts, cover
