@@ -89,6 +89,10 @@ def test_the_stack_options_set_the_config_fields():
         assert cfg.mpc.horizon == 7 and cfg.mpc.solver is tn.MPCSolver.SCIPY
         assert cfg.mpc.w_obs == tn.MPCConfig().w_obs  # the rest of the MPC's tuning kept
         assert cli._stack_settings(parser.parse_args(command)) == {}
+    # A horizon beyond the DWA's 2 s rollout lengthens the rollout to cover it.
+    long = cli._stack_settings(parser.parse_args(["compare", "--mpc-horizon", "30"]))
+    assert long["dwa"].predict_time == pytest.approx(3.0)
+    tn.NavConfig(**long)  # consistent
 
 
 @pytest.mark.parametrize(

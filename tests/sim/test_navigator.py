@@ -137,6 +137,9 @@ def test_layers_used_by_each_architecture():
         ({"timeout": float("nan")}, "timeout"),
         ({"control_rate": 45.0}, "multiple"),
         ({"goal_tolerance": -1.0}, "goal_tolerance"),
+        # The MPC tracks the DWA's rollout: 30 steps of 0.1 s need 3 s of it, not 2.
+        ({"mpc": tn.MPCConfig(horizon=30)}, "predict_time=3"),
+        ({"mpc": tn.MPCConfig(dt=0.05)}, "same dt"),
     ],
 )
 def test_bad_configs_raise(kwargs, word):

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from ..control.dwa import DWAConfig
 from ..control.mpc import MPCConfig, MPCSolver
 from ..errors import NoPathError, TrinavError
 from ..planning.astar import HEURISTICS, METHODS, astar
@@ -462,7 +463,8 @@ def _stack_options(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=None,
         metavar="N",
-        help=f"the MPC's horizon in steps (default {MPCConfig.horizon})",
+        help=f"the MPC's horizon in steps (default {MPCConfig.horizon}); beyond the DWA's "
+        "rollout, the rollout is lengthened to cover it",
     )
     parser.add_argument(
         "--mpc-solver",
@@ -486,6 +488,9 @@ def _stack_settings(args: argparse.Namespace) -> dict[str, Any]:
         mpc["solver"] = args.mpc_solver
     if mpc:
         settings["mpc"] = MPCConfig(**mpc)
+        reach = settings["mpc"].horizon * settings["mpc"].dt
+        if reach > DWAConfig.predict_time:  # the MPC tracks the DWA's rollout: cover it
+            settings["dwa"] = DWAConfig(predict_time=reach)
     return settings
 
 

@@ -265,6 +265,16 @@ class NavConfig:
                 continue
             if not isinstance(value, kind):
                 raise InvalidInputError(f"{name} must be a {kind.__name__}, got {short(value)}")
+        if self.mpc is not None and self.layers.uses_mpc:
+            # The MPC tracks the DWA's rollout of its command: that rollout must cover the
+            # MPC's horizon, step for step.
+            dwa, mpc = self.dwa, self.mpc
+            if abs(mpc.dt - dwa.dt) > 1e-12 or mpc.horizon * mpc.dt > dwa.predict_time + 1e-9:
+                raise InvalidInputError(
+                    f"the MPC's horizon ({mpc.horizon} steps of {mpc.dt} s) must lie within "
+                    f"the DWA's rollout ({dwa.predict_time} s in steps of {dwa.dt} s): set "
+                    f"DWAConfig(predict_time={mpc.horizon * mpc.dt:g}) or more, and the same dt"
+                )
         if self.estimator is Estimator.EKF and self.sensor is None:
             raise InvalidInputError(
                 "estimator='ekf' matches the lidar against the map: it needs a sensor"
