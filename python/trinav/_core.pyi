@@ -35,6 +35,7 @@ __all__ = [
     "MAX_SCAN_RANGES",
     "EnvBatch",
     "MAX_ENVS",
+    "DEFAULT_NOISE_SIGMAS",
     "plant_step",
     "plant_noise",
     "pid_steps",
@@ -355,6 +356,7 @@ class DistanceField:
 
 # sim: the environments' plant and PID loops
 MAX_ENVS: int
+DEFAULT_NOISE_SIGMAS: float
 
 @final
 class EnvBatch:

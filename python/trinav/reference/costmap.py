@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._core import MAX_CELLS
+from .._core import DEFAULT_NOISE_SIGMAS, MAX_CELLS
 from ..errors import InvalidInputError
 
 LETHAL = 254
@@ -103,7 +103,7 @@ class Costmap:
         cost_scaling: float,
         obstacle_range: float | None = None,
         range_noise_std: float = 0.0,
-        noise_sigmas: float = 5.0,  # the core's DEFAULT_NOISE_SIGMAS
+        noise_sigmas: float | None = None,
     ):
         self.radius = radius
         self.resolution = res = resolution
@@ -136,7 +136,8 @@ class Costmap:
         dist = np.asarray(world.distance(pts)).reshape(self.rows, self.cols)
         # A return from a cell the map explains marks nothing (see the core's `known` and
         # `CostmapConfig::explained_distance`).
-        explained = res * math.sqrt(0.5) + noise_sigmas * range_noise_std
+        sigmas = DEFAULT_NOISE_SIGMAS if noise_sigmas is None else noise_sigmas
+        explained = res * math.sqrt(0.5) + sigmas * range_noise_std
         self._known = dist <= explained
         self._static = np.array(
             [[self._cost(float(d)) for d in row] for row in dist], dtype=np.uint8

@@ -48,7 +48,7 @@ class CostmapConfig:
     obstacle_range: float | None = None
     """Only returns closer than this (m) mark a cell (farther ones still clear the cells
     before them); None: every return below ``range_max`` marks."""
-    noise_sigmas: float = 5.0
+    noise_sigmas: float = _core.DEFAULT_NOISE_SIGMAS
     """How many standard deviations of the lidar's range noise a return may end off the
     prior map and still be explained by it (see :meth:`Costmap.explained_distance`)."""
 

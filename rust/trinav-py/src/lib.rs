@@ -48,6 +48,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sensing::lidar_scan, m)?)?;
     m.add_function(wrap_pyfunction!(sensing::lidar_angles, m)?)?;
     m.add("MAX_SCAN_RANGES", trinav_core::limits::MAX_SCAN_RANGES)?;
+    m.add(
+        "DEFAULT_NOISE_SIGMAS",
+        trinav_core::sensing::costmap::DEFAULT_NOISE_SIGMAS,
+    )?;
     m.add_function(wrap_pyfunction!(sensing::lidar_scan_many, m)?)?;
     m.add_class::<tracking::PyTrackClusters>()?;
     m.add_class::<tracking::PyCvFilters>()?;
