@@ -2,10 +2,13 @@
 beside them are explained by the map and mark nothing, so the gaps between mapped
 obstacles stay open; what the map lacks is still sensed and avoided. Collisions are judged
 from the logged states by geometry computed outside the stack, and the costmap without its
-noise tolerance (``noise_sigmas=0``, the costmap as it was) times out on the same runs:
-the ablation that shows the tolerance is what makes the difference."""
+noise tolerance (``noise_sigmas=0``, the costmap as it was) marks cells beside the mapped
+obstacles on the same runs: the ablation that shows the tolerance is what makes the
+difference in the map the planners read."""
 
 from __future__ import annotations
+
+import math
 
 import pytest
 from test_sensing import truth_clearance
@@ -18,7 +21,7 @@ SCENARIOS = {"seed": tn.scenarios.seed, "forest": lambda: tn.scenarios.unmapped_
 #: ``(scenario, estimator, lidar range noise (m))``: the reference scenario under the noisy
 #: suites' conditions (``noisy_config("slip")``: 20 % wheel slip, a noisy and biased gyro)
 #: on the truth and on the EKF, an unmapped forest of the sensing suites on the truth (no
-#: slip) and on the EKF (with slip). All but the last time out without the tolerance.
+#: slip) and on the EKF (with slip).
 CASES = [
     ("seed", None, 0.02),
     ("seed", "ekf", 0.02),
@@ -47,6 +50,17 @@ def test_a_noisy_lidar_run_arrives_without_collision(name, estimator, sigma):
 
 
 @pytest.mark.parametrize("name, estimator, sigma", CASES[:3])
-def test_without_the_noise_tolerance_the_run_times_out(name, estimator, sigma):
-    result = tn.Navigator(config(name, estimator, sigma, noise_sigmas=0.0)).run(SCENARIOS[name]())
-    assert not result.success and result.reason == "timeout", result.reason
+def test_without_the_noise_tolerance_marks_pile_up_beside_the_map(name, estimator, sigma):
+    """The costmap's rule, judged at the end of the run by exact distances to the map: every
+    cell the sensor marked lies farther from the map than the explained distance (half a cell
+    diagonal plus five sigmas); without the tolerance (``noise_sigmas=0``, the costmap as
+    it was) cells inside that band are marked, beside the mapped obstacles. (With the MPC's
+    former defaults those marks closed gaps and these runs timed out; the current stack
+    squeezes past them.)"""
+    sc = SCENARIOS[name]()
+    band = CostmapConfig().resolution * math.sqrt(0.5) + 5.0 * sigma
+    for noise_sigmas, beside in ((5.0, False), (0.0, True)):
+        result = tn.Navigator(config(name, estimator, sigma, noise_sigmas)).run(sc)
+        centres = result.sensed[:, :2]
+        near = [sc.world.distance(c) <= band for c in centres]
+        assert any(near) is beside, (noise_sigmas, sum(near), len(centres))
