@@ -39,7 +39,7 @@
 
 use super::shapes::{box_sd, circle_sd, Prim, Rect, Shapes, P2};
 use super::tree::Tree;
-pub(crate) use super::tree::Visit;
+pub(crate) use super::tree::{Visit, RINGS};
 use crate::cancel::{Cancel, Every};
 use crate::error::Result;
 use std::collections::HashSet;
@@ -606,19 +606,19 @@ impl Index {
         best
     }
 
-    /// The obstacles of the nodes whose `lower(box) - tol` is below `best`, best first
-    /// (see [`Tree::best_first`]): `visit(box, bound)` decides on each node, `leaf` is
-    /// called with each obstacle of the leaves opened.
-    pub(crate) fn best_first(
+    /// The obstacles of the nodes whose `lower(box) - tol` (a distance) is below `reach`,
+    /// near first in rings (see [`Tree::near_first`]): `visit(box, bound)` decides on each
+    /// node, `leaf` is called with each obstacle of the leaves opened.
+    pub(crate) fn near_first(
         &self,
-        best: f64,
+        reach: f64,
         lower: impl Fn(&Rect) -> f64,
         visit: impl FnMut(&Rect, f64) -> Visit,
         mut leaf: impl FnMut(&Prim),
     ) {
         let tol = self.tol;
-        self.tree.best_first(
-            best,
+        self.tree.near_first(
+            reach,
             |node| lower(node) - tol,
             visit,
             |e| {

@@ -161,33 +161,59 @@ impl Tree {
             };
         }
     }
+}
 
-    /// Best-first traversal: the nodes whose `bound(box)` (finite; below 0 counts as 0) is
-    /// below `best`, in increasing order of it (a heap of the nodes met, held for this call,
-    /// at most one entry per node; no panic path). Each node
-    /// taken from the heap is handed to `visit(box, bound)`: [`Visit::Open`] goes on into
-    /// it (a leaf calls `leaf(obstacle)` for each of its obstacles, by tree position),
-    /// [`Visit::Skip`] leaves its subtree out, [`Visit::Stop`] ends the traversal (which
-    /// also ends once the least bound left is not below `best`).
-    pub fn best_first(
+impl Tree {
+    /// Near-first traversal in [`RINGS`] distance rings: the nodes whose `bound(box)` (a
+    /// distance, finite; below 0 counts as 0) is below `reach`, in non-decreasing order of
+    /// their ring `floor(bound * RINGS / reach)`, in any order within a ring (the ring
+    /// lists are linked stacks, no heap and no allocation beyond one list of the nodes
+    /// met). So once a node with bound `b` comes, every node still to come has a bound of
+    /// at least `b - reach / RINGS`. Each node is handed to `visit(box, bound)`:
+    /// [`Visit::Open`] goes on into it (a leaf calls `leaf(obstacle)` for each of its
+    /// obstacles, by tree position), [`Visit::Skip`] leaves its subtree out, [`Visit::Stop`]
+    /// ends the traversal.
+    ///
+    /// For the lidar's sweep an approximate order serves as well as the exact one (it only
+    /// decides how much is pruned, never what a beam reads), and a push and a pop are a few
+    /// instructions, not a binary heap's unpredictable comparisons: measured, the scan
+    /// among 400 circles took 9 % less than with a heap (`docs/lidar-speed.md`).
+    #[inline(always)]
+    pub fn near_first(
         &self,
-        best: f64,
+        reach: f64,
         bound: impl Fn(&Rect) -> f64,
         mut visit: impl FnMut(&Rect, f64) -> Visit,
         mut leaf: impl FnMut(usize),
     ) {
-        use std::cmp::Reverse;
-        // Non-negative floats order as their bits.
-        let key = |b: f64| b.max(0.0).to_bits();
-        let mut heap = std::collections::BinaryHeap::with_capacity(64);
-        if let Some(root) = self.nodes.first() {
-            heap.push(Reverse((key(bound(&root.r)), 0u32)));
+        const NONE: u32 = u32::MAX;
+        if reach.is_nan() || reach <= 0.0 {
+            return;
         }
-        while let Some(Reverse((k, n))) = heap.pop() {
-            let lb = f64::from_bits(k);
-            if lb >= best {
-                return;
+        let scale = RINGS as f64 / reach;
+        // Ring `k`'s stack: `head[k]` the latest entry of `met`, each entry the node, its
+        // bound and the entry below it.
+        let mut head = [NONE; RINGS];
+        let mut met: Vec<(u32, f64, u32)> = Vec::with_capacity(128);
+        let push = |head: &mut [u32; RINGS], met: &mut Vec<(u32, f64, u32)>, n: u32, lb: f64| {
+            let lb = lb.max(0.0);
+            if lb < reach {
+                // In 0..RINGS: lb * scale < RINGS, and the cast saturates.
+                let k = ((lb * scale) as usize).min(RINGS - 1);
+                met.push((n, lb, head[k]));
+                head[k] = (met.len() - 1) as u32;
             }
+        };
+        if let Some(root) = self.nodes.first() {
+            push(&mut head, &mut met, 0, bound(&root.r));
+        }
+        let mut ring = 0;
+        while ring < RINGS {
+            let Some(&(n, lb, below)) = met.get(head[ring] as usize) else {
+                ring += 1;
+                continue;
+            };
+            head[ring] = below;
             let Some(node) = self.nodes.get(n as usize) else {
                 continue;
             };
@@ -203,10 +229,7 @@ impl Tree {
             } else {
                 for c in [n + 1, node.a] {
                     if let Some(child) = self.nodes.get(c as usize) {
-                        let lb = bound(&child.r);
-                        if lb < best {
-                            heap.push(Reverse((key(lb), c)));
-                        }
+                        push(&mut head, &mut met, c, bound(&child.r));
                     }
                 }
             }
@@ -214,7 +237,10 @@ impl Tree {
     }
 }
 
-/// What [`Tree::best_first`] does with a node.
+/// Rings of [`Tree::near_first`].
+pub(crate) const RINGS: usize = 64;
+
+/// What [`Tree::near_first`] does with a node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Visit {
     /// Go into it.
@@ -278,7 +304,7 @@ mod tests {
     }
 
     #[test]
-    fn best_first_visits_in_order_of_the_bound() {
+    fn near_first_visits_by_ring_and_skips_exactly() {
         let mut rng = Lcg::new(4);
         for n in [1, 5, 300] {
             let boxes: Vec<Rect> = (0..n)
@@ -300,28 +326,45 @@ mod tests {
                 y0: y,
                 y1: y,
             };
-            let d = |r: &Rect| r.lowest_over(&p);
-            // Every box below the bound is reached, nodes come in non-decreasing order, and
-            // skipping a node leaves out exactly the boxes only it holds.
-            let mut last = 0.0;
+            let d = |r: &Rect| r.lowest_over(&p).sqrt();
+            let reach = 20.0;
+            // Every box within reach is reached, once; the rings never go back (every node
+            // after one with bound b has a bound of at least b - reach / RINGS).
+            let mut seen_bounds: Vec<f64> = vec![];
             let mut seen = vec![];
-            tree.best_first(
-                20.0,
+            tree.near_first(
+                reach,
                 d,
                 |_, lb| {
-                    assert!(lb >= last);
-                    last = lb;
+                    assert!(lb < reach);
+                    seen_bounds.push(lb);
                     Visit::Open
                 },
                 |e| seen.push(order[e] as usize),
             );
-            seen.sort();
-            let want: Vec<usize> = (0..n).filter(|&e| d(&boxes[e]) < 20.0).collect();
+            let ring = reach / RINGS as f64;
+            let ring_of = |b: f64| (b / ring) as usize;
+            assert!(seen_bounds.windows(2).all(|w| ring_of(w[0]) <= ring_of(w[1])));
+            let mut sorted = seen.clone();
+            sorted.sort();
+            sorted.dedup();
+            assert_eq!(sorted.len(), seen.len(), "an obstacle came twice");
+            let want: Vec<usize> = (0..n).filter(|&e| d(&boxes[e]) < reach).collect();
             assert!(want.iter().all(|e| seen.contains(e)));
+            // Skipping every node 10 m or more away still brings every box within 10 m.
+            let mut near = vec![];
+            tree.near_first(
+                reach,
+                d,
+                |_, lb| if lb >= 10.0 { Visit::Skip } else { Visit::Open },
+                |e| near.push(order[e] as usize),
+            );
+            assert!((0..n).filter(|&e| d(&boxes[e]) < 10.0).all(|e| near.contains(&e)));
+            assert!(near.len() <= seen.len());
             // Stop ends it: after two nodes, none is visited (a lone leaf is one node).
             let mut visits = 0;
-            tree.best_first(
-                f64::INFINITY,
+            tree.near_first(
+                1e9,
                 d,
                 |_, _| {
                     visits += 1;
@@ -334,6 +377,9 @@ mod tests {
                 |_| {},
             );
             assert_eq!(visits, if n == 1 { 1 } else { 2 });
+            // A reach of 0 (or nan) visits nothing.
+            tree.near_first(0.0, d, |_, _| panic!("visited"), |_| panic!("visited"));
+            tree.near_first(f64::NAN, d, |_, _| panic!("visited"), |_| panic!("visited"));
         }
     }
 }

@@ -13,26 +13,26 @@
 //! [`World::distance`] `<= 0` means).
 //!
 //! A scan is one angular sweep: every beam starts at `range_max` or where it leaves the
-//! bounds (in closed form); then the [`World`]'s bounding-volume hierarchy is walked best
-//! first (nearest box first) down to the boxes nearer than the farthest reading so far. A
-//! box that subtends a narrow angle and behind which every beam of that angle already
-//! reads less than the box's distance is left out with everything in it (a beam cannot be
-//! shortened by what lies beyond its reading), and the walk ends once the next box is
-//! not nearer than the farthest reading. Each obstacle of the leaves reached is
-//! intersected only with the beams inside the angle it subtends from the sensor, each
-//! beam keeping its nearest hit: circles and movers in closed form, boxes, walls and
-//! polygon edges facing the sensor by parry2d's [`RayCast`] (a convex polygon seen from
-//! outside is hit where one of its edges is; a shape none of whose beams reads more than
-//! its box's distance is not cast at all). The angles are bounded, never decided: each
-//! extent is widened by 1e-4 rad and the exact test decides every beam in it, so a beam
-//! reads what a cast against every obstacle would. Extents wider than 3 rad (obstacles
-//! very near the sensor) try every beam. The cost is about the obstacles not hidden
+//! bounds (in closed form, for the sides within `range_max`); then the [`World`]'s
+//! bounding-volume hierarchy is walked near first (in rings of distance) down to the boxes
+//! nearer than the farthest reading so far. A box that subtends a narrow angle and behind
+//! which every beam of that angle already reads less than the box's distance is left out
+//! with everything in it (a beam cannot be shortened by what lies beyond its reading), and
+//! the walk ends once the boxes left are not nearer than the farthest reading. The circles
+//! of such a narrow box are intersected with its beams; every other obstacle only with the
+//! beams inside the angle it subtends from the sensor; each beam keeps its nearest hit:
+//! circles and movers in closed form, boxes, walls and polygon edges facing the sensor by
+//! parry2d's [`RayCast`] (a convex polygon seen from outside is hit where one of its edges
+//! is; a shape none of whose beams reads more than its box's distance is not cast at all).
+//! The angles are bounded, never decided: each extent is widened by 1e-4 rad and the exact
+//! test decides every beam in it, so a beam reads what a cast against every obstacle would.
+//! Extents wider than 3 rad (obstacles very near the sensor) try every beam. The cost is about the obstacles not hidden
 //! behind nearer ones times the few beams each covers.
 
 use crate::cancel::{Cancel, Every};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::index::Visit;
-use crate::geometry::shapes::{point_rect_dist2, Prim, Shapes};
+use crate::geometry::shapes::{point_rect_dist2, Prim, Rect, Shapes};
 use crate::geometry::{check_coordinate, World};
 use crate::limits::MAX_BEAMS;
 use nalgebra::{Point2, Vector2};
@@ -187,13 +187,14 @@ impl Lidar {
         }
         let (s, c) = pose[2].sin_cos();
         let mut ticks = Every::new(cancel, 1024);
-        // Each beam's direction in the world frame, and its range capped by the bounds
-        // (o is strictly inside them): where it leaves the rectangle. Towards +x (or +0.0)
-        // the right side, else the left; a zero component gives +inf (the numerator has
-        // the sign of the zero's side), so this is branch free.
-        let b = world.bounds();
-        let exit = |lo: f64, hi: f64, p: f64, v: f64| (if v.is_sign_positive() { hi } else { lo } - p) / v;
+        // Each beam's direction in the world frame, and its range capped by the bounds.
+        let b = &world.bounds();
         let mut dirs = vec![[0.0; 2]; self.beams()];
+        // Only the sides nearer than `range_max` can cap a beam: the others' exits (two
+        // divisions per beam) are not computed.
+        let rm = self.range_max;
+        let near_x = o[0] - b.xmin < rm || b.xmax - o[0] < rm;
+        let near_y = o[1] - b.ymin < rm || b.ymax - o[1] < rm;
         // In blocks of 1024 beams, `cancel` checked between them.
         for (i, ((out, dirs), units)) in out
             .chunks_mut(1024)
@@ -204,13 +205,11 @@ impl Lidar {
             if i > 0 && cancel.cancelled() {
                 return Err(Error::Interrupted);
             }
-            for ((range, dir), u) in out.iter_mut().zip(dirs.iter_mut()).zip(units) {
-                let d = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
-                *range = self
-                    .range_max
-                    .min(exit(b.xmin, b.xmax, o[0], d[0]))
-                    .min(exit(b.ymin, b.ymax, o[1], d[1]));
-                *dir = d;
+            match (near_x, near_y) {
+                (false, false) => setup::<false, false>(out, dirs, units, [c, s], o, b, rm),
+                (true, false) => setup::<true, false>(out, dirs, units, [c, s], o, b, rm),
+                (false, true) => setup::<false, true>(out, dirs, units, [c, s], o, b, rm),
+                (true, true) => setup::<true, true>(out, dirs, units, [c, s], o, b, rm),
             }
         }
         let (base, step) = if self.fov == TAU {
@@ -235,6 +234,36 @@ impl Lidar {
             sweep.obstacles(world, &mut ticks)?;
         }
         Ok(())
+    }
+}
+
+/// Each beam's direction in the world frame (the lidar's `units` turned by `rot`, the
+/// heading's `(cos, sin)`), and its range capped by the bounds (`o` strictly inside them):
+/// where it leaves the rectangle, through a side in x when `X`, in y when `Y`. Towards +x
+/// (or +0.0) the right side, else the left; a zero component gives +inf (the numerator has
+/// the sign of the zero's side), so this is branch free.
+#[inline(always)]
+fn setup<const X: bool, const Y: bool>(
+    out: &mut [f64],
+    dirs: &mut [[f64; 2]],
+    units: &[[f64; 2]],
+    [c, s]: [f64; 2],
+    o: [f64; 2],
+    b: &crate::geometry::Bounds,
+    range_max: f64,
+) {
+    let exit = |lo: f64, hi: f64, p: f64, v: f64| (if v.is_sign_positive() { hi } else { lo } - p) / v;
+    for ((range, dir), u) in out.iter_mut().zip(dirs.iter_mut()).zip(units) {
+        let d = [c * u[0] - s * u[1], s * u[0] + c * u[1]];
+        let mut r = range_max;
+        if X {
+            r = r.min(exit(b.xmin, b.xmax, o[0], d[0]));
+        }
+        if Y {
+            r = r.min(exit(b.ymin, b.ymax, o[1], d[1]));
+        }
+        *range = r;
+        *dir = d;
     }
 }
 
@@ -275,6 +304,10 @@ fn atan2(y: f64, x: f64) -> f64 {
         a
     }
 }
+/// A node is tested for being hidden when its squared diagonal is at most this times its
+/// squared distance (so it spans at most pi / 3). Measured among 400 circles: 0.36 (a
+/// diagonal of 0.6 of the distance) took 3 % longer, 2.25 2 % (`docs/lidar-speed.md`).
+const NARROW: f64 = 1.0;
 /// Extents wider than this (rad), from obstacles very near the sensor, try every beam.
 const WIDE: f64 = 3.0;
 
@@ -314,59 +347,78 @@ impl Sweep<'_> {
     }
 
     /// Sweeps the world's obstacles: the nodes of the bounding-volume hierarchy nearer
-    /// than the farthest reading, nearest first (best first by the distance of their
-    /// boxes). A node none of whose beams (those within the angle its box subtends) reads
-    /// more than the box's distance cannot shorten any beam and is left out with its
-    /// subtree; the sweep ends when the next node is not nearer than the farthest reading
-    /// (refreshed every 16 nodes). Each obstacle of the leaves opened is swept.
+    /// than the farthest reading, near first (in rings of the distance of their boxes). A
+    /// node that subtends a narrow angle (its diagonal at most its distance) none of whose
+    /// beams (those within that angle) reads more than the box's distance cannot shorten
+    /// any beam and is left out with its subtree; when some beam does, the node is opened
+    /// and a leaf's circles are intersected with those beams (a few, and cheaper than an
+    /// extent per circle). The sweep ends when the nodes left are not nearer than the
+    /// farthest reading (refreshed every 16 nodes). Every other obstacle of the leaves
+    /// opened is swept with its own extent.
     fn obstacles(&mut self, world: &World, ticks: &mut Every<'_>) -> Result<()> {
         let (index, shapes) = world.parts();
         let o = self.o;
         let tol = self.tol;
         let reach = self.farthest();
-        let mut far2 = reach * reach;
+        // Nodes come in rings this wide: one whose bound is `ring` beyond the farthest
+        // reading has only farther ones after it.
+        let ring = reach / crate::geometry::index::RINGS as f64;
+        let mut far = reach;
         let mut nodes = 0u32;
         let mut stopped = Ok(());
         // The sweep is shared by the node test and the leaf calls, which run one at a time.
         let sweep = std::cell::RefCell::new(self);
-        index.best_first(
-            far2,
-            |r| point_rect_dist2(o, r),
+        // The beams of the node just opened, when it was tested: a leaf's obstacles follow
+        // its test at once, and its circles are tried on them.
+        let node_runs = std::cell::Cell::new(None);
+        index.near_first(
+            reach,
+            |r| point_rect_dist2(o, r).sqrt(),
             |r, lb| {
                 if let Err(e) = ticks.tick() {
                     stopped = Err(e);
                     return Visit::Stop;
                 }
                 let sweep = sweep.borrow();
+                node_runs.set(None);
                 nodes += 1;
                 if nodes.is_multiple_of(16) {
-                    let f = sweep.farthest();
-                    far2 = f * f;
+                    far = sweep.farthest();
                 }
-                if lb >= far2 {
-                    return Visit::Stop;
+                if lb >= far {
+                    return if lb >= far + ring {
+                        Visit::Stop
+                    } else {
+                        Visit::Skip
+                    };
                 }
-                // The box's distance, lowered by the rounding tolerance. Only a box that
-                // subtends a narrow angle (a diagonal below 0.6 of its distance) is
-                // likely to be hidden: wider ones are opened untested.
-                let near = lb.max(0.0).sqrt() - tol;
+                // The box's distance (already lowered by the rounding tolerance), lowered
+                // once more. Only a box that subtends a narrow angle (a diagonal at most
+                // its distance) is tested: wider ones are opened untested.
+                let near = lb.max(0.0) - tol;
                 let (dx, dy) = (r.x1 - r.x0, r.y1 - r.y0);
-                if dx * dx + dy * dy > 0.36 * near * near {
+                if dx * dx + dy * dy > NARROW * near * near {
                     return Visit::Open;
                 }
-                let corners = [[r.x0, r.y0], [r.x1, r.y0], [r.x1, r.y1], [r.x0, r.y1]];
-                let (lo, hi, wide) = sweep.extent(corners.into_iter(), near, || near);
-                if !wide && !sweep.live(&sweep.runs(lo, hi, false), near) {
+                let (lo, hi) = sweep.box_extent(r);
+                let runs = sweep.runs(lo, hi, false);
+                if !sweep.live(&runs, near) {
                     return Visit::Skip;
                 }
+                node_runs.set(Some(runs));
                 Visit::Open
             },
-            |prim| {
-                let near = match prim {
-                    Prim::Circle(_) => 0.0,
-                    _ => point_rect_dist2(o, &shapes.aabb(prim)).sqrt() - tol,
-                };
-                sweep.borrow_mut().prim(shapes, prim, near);
+            |prim| match (prim, node_runs.get()) {
+                // Circles of a narrow box: tried on the box's beams (at most pi / 3 of
+                // them), without an extent of their own.
+                (Prim::Circle(c), Some(runs)) => sweep.borrow_mut().circle_on(&runs, *c),
+                _ => {
+                    let near = match prim {
+                        Prim::Circle(_) => 0.0,
+                        _ => point_rect_dist2(o, &shapes.aabb(prim)).sqrt() - tol,
+                    };
+                    sweep.borrow_mut().prim(shapes, prim, near);
+                }
             },
         );
         stopped
@@ -460,7 +512,18 @@ impl Sweep<'_> {
         };
         let mid = self.local_angle(w);
         let runs = self.runs(mid - half - PAD, mid + half + PAD, wide);
-        self.each(&runs, |d, best| {
+        self.circle_on(&runs, [x, y, r]);
+    }
+
+    /// The closed circle `[x, y, r]` (not holding the sensor) intersected with the beams
+    /// of `runs`, in closed form: exact on any beam, so `runs` may hold more beams than
+    /// the circle's extent.
+    #[inline(always)]
+    fn circle_on(&mut self, runs: &([(usize, usize); 3], usize), [x, y, r]: [f64; 3]) {
+        let o = self.o;
+        let w = [x - o[0], y - o[1]];
+        let rr = r * r;
+        self.each(runs, |d, best| {
             let along = w[0] * d[0] + w[1] * d[1];
             let across = w[0] * d[1] - w[1] * d[0];
             let disc = rr - across * across;
@@ -511,6 +574,51 @@ impl Sweep<'_> {
         let width = if cr < 0.5 * dot { cr / dot } else { atan2(cr, dot) };
         let lo = self.local_angle(cw);
         (lo - PAD, lo + width + PAD, width > WIDE)
+    }
+
+    /// The angular extent `(lo, hi)` (rad, padded by [`PAD`]) of the box `r`, seen from
+    /// at least its diagonal away (so it spans at most pi / 3): its two extreme corners
+    /// follow from where the sensor lies beside it, without comparing all four.
+    #[inline(always)]
+    fn box_extent(&self, r: &Rect) -> (f64, f64) {
+        let o = self.o;
+        let (left, right, below, above) = (o[0] < r.x0, o[0] > r.x1, o[1] < r.y0, o[1] > r.y1);
+        // The corner furthest clockwise, then the one furthest counter-clockwise.
+        let cx = if below {
+            r.x1
+        } else if above || left {
+            r.x0
+        } else {
+            r.x1
+        };
+        let cy = if left {
+            r.y0
+        } else if right || !below {
+            r.y1
+        } else {
+            r.y0
+        };
+        let ax = if below {
+            r.x0
+        } else if above || !left {
+            r.x1
+        } else {
+            r.x0
+        };
+        let ay = if left {
+            r.y1
+        } else if right || below {
+            r.y0
+        } else {
+            r.y1
+        };
+        let cw = [cx - o[0], cy - o[1]];
+        let ccw = [ax - o[0], ay - o[1]];
+        let (cr, dot) = (cw[0] * ccw[1] - cw[1] * ccw[0], cw[0] * ccw[0] + cw[1] * ccw[1]);
+        // A narrow extent (below 0.5 rad) is bounded by its tangent, without an atan2.
+        let width = if cr < 0.5 * dot { cr / dot } else { atan2(cr, dot) };
+        let lo = self.local_angle(cw);
+        (lo - PAD, lo + width + PAD)
     }
 
     /// An obstacle of the world (the sensor strictly outside it), at least `near` (m)

@@ -454,3 +454,76 @@ fn hidden_nodes_are_left_out_exactly_in_dense_worlds() {
     }
     assert!(checked > 20_000, "{checked}");
 }
+
+#[test]
+fn box_extents_hold_every_corner_exactly() {
+    // The two corners picked by where the sensor lies span the same angles as the extremes
+    // of all four (a box seen from at least its diagonal away), in every region around it,
+    // on its lines and at every heading.
+    let mut rng = Lcg::new(31);
+    let world = open_world(Obstacles::default());
+    let mut checked = 0;
+    for round in 0..20_000 {
+        let (x0, y0) = (rng.unit() * 4.0 - 2.0, rng.unit() * 4.0 - 2.0);
+        let r = Rect {
+            x0,
+            x1: x0 + rng.unit() * 2.0,
+            y0,
+            y1: y0 + rng.unit() * 2.0,
+        };
+        let diag = (r.x1 - r.x0).hypot(r.y1 - r.y0);
+        let a = rng.unit() * TAU;
+        let d = diag * (1.0 + 3.0 * rng.unit());
+        let (cx, cy) = (0.5 * (r.x0 + r.x1), 0.5 * (r.y0 + r.y1));
+        // Every fifth sensor on the line of a side.
+        let mut o = [cx + d * a.cos(), cy + d * a.sin()];
+        match round % 10 {
+            0 => o[1] = r.y0,
+            5 => o[0] = r.x1,
+            _ => {}
+        }
+        if point_rect_dist2(o, &r).sqrt() < diag {
+            continue;
+        }
+        let theta = (rng.unit() - 0.5) * 8.0;
+        let (s, c) = theta.sin_cos();
+        let dirs = vec![[0.0; 2]; 360];
+        let mut out = vec![8.0; 360];
+        let sweep = Sweep {
+            o,
+            rot: [c, s],
+            base: 0.0,
+            inv_step: 360.0 / TAU,
+            dirs: &dirs,
+            out: &mut out,
+            tol: world.parts().0.tol(),
+        };
+        let (lo, hi) = sweep.box_extent(&r);
+        let corners = [[r.x0, r.y0], [r.x1, r.y0], [r.x1, r.y1], [r.x0, r.y1]];
+        let mid = 0.5 * (lo + hi);
+        for p in corners {
+            // Each corner's exact angle from the heading lies in [lo, hi], whichever turn.
+            let ang = (p[1] - o[1]).atan2(p[0] - o[0]) - theta;
+            let off = (ang - mid + PI).rem_euclid(TAU) - PI;
+            assert!(
+                off.abs() <= 0.5 * (hi - lo),
+                "{r:?} from {o:?}: {p:?} at {ang} not in [{lo}, {hi}]"
+            );
+        }
+        // And the extent is tight: at most the padding and the tangent's overestimate wider.
+        let width = corners
+            .iter()
+            .flat_map(|p| corners.iter().map(move |q| (p, q)))
+            .map(|(p, q)| {
+                let (u, v) = ([p[0] - o[0], p[1] - o[1]], [q[0] - o[0], q[1] - o[1]]);
+                (u[0] * v[1] - u[1] * v[0]).atan2(u[0] * v[0] + u[1] * v[1])
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            hi - lo <= width.tan().max(width) + 2.0 * PAD + 1e-9,
+            "{r:?} from {o:?}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 10_000, "{checked}");
+}
