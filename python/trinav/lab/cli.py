@@ -446,6 +446,18 @@ def _plant_option(parser: argparse.ArgumentParser) -> None:
 def _stack_options(parser: argparse.ArgumentParser) -> None:
     """The layers' switches shared by ``run`` and ``compare`` (NavConfig's fields)."""
     parser.add_argument(
+        "--map-only",
+        action="store_true",
+        help="no lidar: the planners see the scenario's map alone (obstacles it lacks hit)",
+    )
+    parser.add_argument(
+        "--movers",
+        choices=[m.value for m in MoverSource],
+        default=None,
+        help="how the planners learn of movers: tracked from the lidar (track, the default), "
+        "tracked but not predicted (static) or the truth (oracle)",
+    )
+    parser.add_argument(
         "--safety",
         choices=[s.value for s in Safety],
         default=None,
@@ -528,18 +540,6 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="A* grid cell size with --map-only (m; default 0.25)",
-    )
-    r.add_argument(
-        "--map-only",
-        action="store_true",
-        help="no lidar: the planners see the scenario's map alone (obstacles it lacks hit)",
-    )
-    r.add_argument(
-        "--movers",
-        choices=[m.value for m in MoverSource],
-        default=None,
-        help="how the planners learn of movers: tracked from the lidar (track, the default), "
-        "tracked but not predicted (static) or the truth (oracle)",
     )
     r.add_argument(
         "--replan-period",
@@ -641,16 +641,6 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--radius", type=float, default=None, help="robot radius (m; default 0.3)")
     c.add_argument("--timeout", type=float, default=None, help="run timeout (s)")
     c.add_argument("--progress-timeout", type=float, default=None, help="no-progress timeout (s)")
-    c.add_argument(
-        "--map-only", action="store_true", help="no lidar: the planners see the map alone"
-    )
-    c.add_argument(
-        "--movers",
-        choices=[m.value for m in MoverSource],
-        default=None,
-        help="how the planners learn of movers: tracked from the lidar (track, the default), "
-        "tracked but not predicted (static) or the truth (oracle)",
-    )
     _plant_option(c)
     _stack_options(c)
     c.add_argument("--out", default="compare", help="folder for the table, JSON and figures")
