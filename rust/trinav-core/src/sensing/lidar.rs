@@ -353,8 +353,8 @@ impl Sweep<'_> {
     /// any beam and is left out with its subtree; when some beam does, the node is opened
     /// and a leaf's circles are intersected with those beams (a few, and cheaper than an
     /// extent per circle). The sweep ends when the nodes left are not nearer than the
-    /// farthest reading (refreshed every 16 nodes). Every other obstacle of the leaves
-    /// opened is swept with its own extent.
+    /// farthest reading (refreshed after 16, 32, 64, ... nodes). Every other obstacle of
+    /// the leaves opened is swept with its own extent.
     fn obstacles(&mut self, world: &World, ticks: &mut Every<'_>) -> Result<()> {
         let (index, shapes) = world.parts();
         let o = self.o;
@@ -364,7 +364,7 @@ impl Sweep<'_> {
         // reading has only farther ones after it.
         let ring = reach / crate::geometry::index::RINGS as f64;
         let mut far = reach;
-        let mut nodes = 0u32;
+        let (mut nodes, mut refresh) = (0u32, 16u32);
         let mut stopped = Ok(());
         // The sweep is shared by the node test and the leaf calls, which run one at a time.
         let sweep = std::cell::RefCell::new(self);
@@ -382,8 +382,13 @@ impl Sweep<'_> {
                 let sweep = sweep.borrow();
                 node_runs.set(None);
                 nodes += 1;
-                if nodes.is_multiple_of(16) {
+                // Refreshed after 16, 32, 64, ... nodes: among open obstacles some beam
+                // nearly always reads the full range, so a refresh rarely lowers `far`,
+                // and in a closed room the walk still stops within twice the nodes it
+                // needs.
+                if nodes == refresh {
                     far = sweep.farthest();
+                    refresh = refresh.saturating_mul(2);
                 }
                 if lb >= far {
                     return if lb >= far + ring {
