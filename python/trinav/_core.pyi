@@ -209,8 +209,17 @@ class MpcCost:
         start: NDArray[np.float64],
         tol: float,
         max_iterations: int,
+        qp: str = "dual",
     ) -> tuple[
-        NDArray[np.float64], float, int, int, int, float, NDArray[np.float64], list[float]
+        NDArray[np.float64],
+        float,
+        int,
+        int,
+        int,
+        float,
+        NDArray[np.float64],
+        list[float],
+        tuple[int, int, float],
     ]: ...
 
 @final

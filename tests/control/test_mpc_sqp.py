@@ -175,7 +175,37 @@ def test_sqp_binding_refuses_bad_input():
     far[0] = 10.0
     with pytest.raises(tn.InvalidInputError, match="breaks a constraint"):
         p._core.solve_sqp(p.A, p.bvec, far, 1e-7, 50)
+    with pytest.raises(tn.InvalidInputError, match="qp must be"):
+        p._core.solve_sqp(p.A, p.bvec, z0, 1e-7, 50, "osqp")
+    with pytest.raises(tn.InvalidInputError, match="sqp_qp"):
+        tn.MPCConfig(solver="sqp", sqp_qp="osqp")
     assert isinstance(_core.MpcCost, type)
+
+
+@pytest.mark.parametrize("horizon", [10, 30])
+def test_dual_qp_sqp_is_no_costlier_than_the_clarabel_reference(horizon):
+    """The SQP with its QPs solved exactly (Goldfarb-Idnani, the default) against the same
+    SQP with Clarabel's interior point (the reference) on the same cycles and starts: it
+    converges at least as often and never ends costlier (to 1e-9); its QP statistics are
+    counted."""
+    converged = {"dual": 0, "clarabel": 0}
+    for case in cycles()[::2]:
+        world, state, plan, previous = case
+        out = {}
+        for qp in ("dual", "clarabel"):
+            mpc = tn.MPCController(tn.MPCConfig(horizon=horizon, solver="sqp", sqp_qp=qp))
+            mpc._previous = previous
+            out[qp] = mpc.solve(state, plan.trajectory, plan.v, plan.omega, world)
+            assert out[qp].success, out[qp].message
+            converged[qp] += out[qp].status == 0
+        assert out["dual"].cost_after <= out["clarabel"].cost_after + 1e-9
+        # the same start, so the same first QP's problem; the binding's statistics
+        p = mpc.problem(state, plan.trajectory, plan.v, plan.omega, world, previous=previous)
+        *_, (solves, steps, seconds) = p._core.solve_sqp(
+            p.A, p.bvec, p.to_z(out["dual"].start), 1e-7, 50, "dual"
+        )
+        assert 1 <= solves <= out["dual"].iterations + 1 and steps >= 0 and seconds >= 0
+    assert converged["dual"] >= converged["clarabel"]
 
 
 def test_sqp_falls_back_when_no_start_is_feasible(monkeypatch):

@@ -95,9 +95,11 @@ bit for bit: the two implementations differ in their line searches).
 Long horizons: ``MPCConfig(solver="sqp")`` (:attr:`MPCSolver.SQP`) minimises the same cost
 under the same rows by sequential quadratic programming in the core
 (``trinav_core::mpc::solve_sqp``, without the GIL, interruptible): each step solves the QP
-``min g^T d + d^T H d / 2`` s.t. ``A (z + d) + b >= 0`` with Clarabel (interior point), ``H``
-the generalised Gauss-Newton Hessian (the exact Hessian of the quadratic command terms and
-of the smoothed norm and absolute value, ``2 grad(pen) grad(pen)^T`` for each clearance
+``min g^T d + d^T H d / 2`` s.t. ``A (z + d) + b >= 0`` exactly, by Goldfarb-Idnani's dual
+active-set method (``trinav_core::qp``; Clarabel's interior point as its fallback, or alone
+with :attr:`MPCConfig.sqp_qp` ``= "clarabel"``), ``H`` the generalised Gauss-Newton Hessian
+(the exact Hessian of the quadratic command terms and of the smoothed norm and absolute
+value, ``2 grad(pen) grad(pen)^T`` for each clearance
 penalty, the model's second derivatives left out: positive semidefinite, so every QP is
 convex), then a backtracking (Armijo) line search on the true cost, the step cut back to
 stay feasible: every iterate is feasible and the cost never rises. It stops when the KKT
@@ -183,6 +185,8 @@ _SQP_MESSAGES = {
     20: "Line search found no decrease (the last iterate)",
     -1: "A QP subproblem failed",
 }
+#: The SQP's QP methods (:attr:`MPCConfig.sqp_qp`).
+_SQP_QP = ("dual", "clarabel")
 _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
 #: The obstacle kinds of the shape term (the circles and the bounds have their own terms).
 SHAPE_KINDS = ["polygon", "box", "wall"]
@@ -195,7 +199,7 @@ class MPCSolver(str, Enum):
 
     SQP = "sqp"
     """Sequential quadratic programming in the core (``trinav_core::mpc::solve_sqp``:
-    Gauss-Newton Hessian, Clarabel QP subproblems, line search on the cost, KKT stopping
+    Gauss-Newton Hessian, dual active-set QP subproblems, line search on the cost, KKT stopping
     test), without the GIL: the solver for long horizons (see the module docs)."""
     CORE = "core"
     """The Rust core's (``trinav_core::mpc::solve``, the ``slsqp`` crate, a translation of
@@ -251,6 +255,10 @@ class MPCConfig(RobotView):
     kkt_tol: float = 1e-7
     """The SQP's stopping tolerance: the KKT residual (largest of the stationarity
     residual, complementarity and violation, in cost units per unit of command)."""
+    sqp_qp: str = "dual"
+    """The SQP's QP method: ``"dual"`` (Goldfarb-Idnani's dual active-set method, exact,
+    with Clarabel as its fallback) or ``"clarabel"`` (Clarabel's interior point alone, the
+    reference; several times slower, docs/mpc-solvers.md)."""
     solver: MPCSolver = MPCSolver.CORE
     """Which solver runs (:class:`MPCSolver`; its value as a string is accepted). The
     core's SLSQP, five times faster per solve at N = 2 than SciPy's, which answers the same
@@ -272,8 +280,10 @@ class MPCConfig(RobotView):
         if self.robot is not None and not isinstance(self.robot, Robot):
             raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
         object.__setattr__(self, "solver", member("solver", self.solver, MPCSolver))
+        if self.sqp_qp not in _SQP_QP:
+            raise InvalidInputError(f"sqp_qp must be one of {_SQP_QP}, got {short(self.sqp_qp)}")
         for f in fields(self):
-            if f.name not in ("horizon", "maxiter", "robot", "solver"):
+            if f.name not in ("horizon", "maxiter", "robot", "solver", "sqp_qp"):
                 object.__setattr__(self, f.name, finite(f.name, getattr(self, f.name)))
         for name in ("dt", "period", "obstacle_range", "eps", "ftol", "kkt_tol"):
             positive(name, getattr(self, name))
@@ -916,8 +926,8 @@ class MPCController:
         try:
             if self.config.solver is MPCSolver.SQP:
                 c = self.config
-                z, core_cost, status, nit, nfev, kkt, multipliers, cl = p._core.solve_sqp(
-                    A, bvec, start, c.kkt_tol, c.maxiter
+                z, core_cost, status, nit, nfev, kkt, multipliers, cl, _ = p._core.solve_sqp(
+                    A, bvec, start, c.kkt_tol, c.maxiter, c.sqp_qp
                 )
                 costs = tuple(cl)
                 ok = status in _CORE_ACCEPTED

@@ -18,6 +18,7 @@ pub mod kinematics;
 pub mod limits;
 pub mod mpc;
 pub mod mppi;
+pub mod qp;
 pub mod search;
 pub mod sensing;
 pub mod sim;

@@ -440,23 +440,28 @@ impl MpcCost {
             if let Some(h) = hess.as_deref_mut() {
                 // J_k^T H_k J_k over the 2 (k + 1) commands this state depends on, upper
                 // triangle (mirrored below at the end). Column v_j is (dxv, dyv, 0), column
-                // omega_j is (dxw, dyw, dthw).
-                let col = |i: usize| {
-                    if i <= k {
-                        (i, dxv[i], dyv[i], 0.0)
-                    } else {
-                        let j = i - k - 1;
-                        (n + j, dxw[j], dyw[j], dthw[j])
+                // omega_j is (dxw, dyw, dthw); every v index is below every omega index, so
+                // the blocks are v-v (q >= p), v-omega (all) and omega-omega (q >= p).
+                let m = k + 1;
+                let (xv, yv) = (&dxv[..m], &dyv[..m]);
+                let (xw, yw, tw) = (&dxw[..m], &dyw[..m], &dthw[..m]);
+                for p in 0..m {
+                    let (ux, uy) = (hxx * xv[p] + hxy * yv[p], hxy * xv[p] + hyy * yv[p]);
+                    let row = &mut h[p * dim..(p + 1) * dim];
+                    for ((hq, qx), qy) in row[p..m].iter_mut().zip(&xv[p..]).zip(&yv[p..]) {
+                        *hq += qx * ux + qy * uy;
                     }
-                };
-                for p in 0..2 * (k + 1) {
-                    let (ip, px, py, pt) = col(p);
-                    let (ux, uy, ut) = (hxx * px + hxy * py, hxy * px + hyy * py, htt * pt);
-                    for q in 0..2 * (k + 1) {
-                        let (iq, qx, qy, qt) = col(q);
-                        if iq >= ip {
-                            h[ip * dim + iq] += qx * ux + qy * uy + qt * ut;
-                        }
+                    for ((hq, qx), qy) in row[n..n + m].iter_mut().zip(xw).zip(yw) {
+                        *hq += qx * ux + qy * uy;
+                    }
+                }
+                for p in 0..m {
+                    let (ux, uy) = (hxx * xw[p] + hxy * yw[p], hxy * xw[p] + hyy * yw[p]);
+                    let ut = htt * tw[p];
+                    let row = &mut h[(n + p) * dim + n + p..(n + p) * dim + n + m];
+                    let cols = xw[p..].iter().zip(&yw[p..]).zip(&tw[p..]);
+                    for (hq, ((qx, qy), qt)) in row.iter_mut().zip(cols) {
+                        *hq += qx * ux + qy * uy + qt * ut;
                     }
                 }
             }
@@ -697,7 +702,7 @@ pub fn solve(
 }
 
 mod sqp;
-pub use sqp::{kkt_residual, solve_sqp, SqpSolution, SqpStatus, MAX_SQP_ITERATIONS};
+pub use sqp::{kkt_residual, solve_sqp, solve_sqp_with, SqpQp, SqpSolution, SqpStatus, MAX_SQP_ITERATIONS};
 
 #[cfg(test)]
 mod tests;

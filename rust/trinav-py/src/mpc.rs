@@ -8,7 +8,9 @@ use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use trinav_core::dwa::MovingDisk;
-use trinav_core::mpc::{self, BoundWall, Linear, MpcCost, MpcParams, MpcWeights, SolveStatus, SqpStatus};
+use trinav_core::mpc::{
+    self, BoundWall, Linear, MpcCost, MpcParams, MpcWeights, SolveStatus, SqpQp, SqpStatus,
+};
 
 /// An owned copy of a 1-D array (the caller's buffer may change once the GIL is released).
 fn owned(what: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
@@ -178,11 +180,15 @@ impl PyMpcCost {
         ))
     }
 
-    /// SQP (Gauss-Newton Hessian, Clarabel QP subproblems, line search on the cost) on the
-    /// cost subject to `a z + b >= 0` (`a (m, 2N)`) from the feasible `start`; stops when
-    /// the KKT residual is at most `tol` or after `max_iterations` steps. Returns
-    /// `(z, cost, status, iterations, evaluations, kkt, multipliers (m,), costs)`, `status`
-    /// 0 converged, 9 the iteration limit, 20 the line search stalled, -1 a QP failed.
+    /// SQP (Gauss-Newton Hessian, QP subproblems by `qp`: `"dual"` Goldfarb-Idnani's method
+    /// with Clarabel as its fallback, `"clarabel"` Clarabel alone; line search on the cost)
+    /// on the cost subject to `a z + b >= 0` (`a (m, 2N)`) from the feasible `start`; stops
+    /// when the KKT residual is at most `tol` or after `max_iterations` steps. Returns
+    /// `(z, cost, status, iterations, evaluations, kkt, multipliers (m,), costs,
+    /// (qp_solves, qp_steps, qp_seconds))`, `status` 0 converged, 9 the iteration limit, 20
+    /// the line search stalled, -1 a QP failed.
+    #[pyo3(signature = (a, b, start, tol, max_iterations, qp = "dual"))]
+    #[allow(clippy::too_many_arguments)]
     fn solve_sqp<'py>(
         &self,
         py: Python<'py>,
@@ -191,7 +197,13 @@ impl PyMpcCost {
         start: PyReadonlyArray1<'py, f64>,
         tol: f64,
         max_iterations: usize,
+        qp: &str,
     ) -> PyResult<SqpOut<'py>> {
+        let qp = match qp {
+            "dual" => SqpQp::Dual,
+            "clarabel" => SqpQp::Clarabel,
+            other => return Err(invalid(format!("qp must be 'dual' or 'clarabel', got {other:?}"))),
+        };
         let dim = 2 * self.cost.horizon();
         if a.shape()[1] != dim {
             return Err(invalid(format!(
@@ -208,7 +220,16 @@ impl PyMpcCost {
         let start = owned("start", &start)?;
         let world = self.world.as_ref().map(|w| &w.get().inner);
         let s = signals::detach(py, |cancel| {
-            mpc::solve_sqp(&self.cost, world, &linear, &start, tol, max_iterations, cancel)
+            mpc::solve_sqp_with(
+                &self.cost,
+                world,
+                &linear,
+                &start,
+                tol,
+                max_iterations,
+                qp,
+                cancel,
+            )
         })?;
         let status = match s.status {
             SqpStatus::Converged => 0,
@@ -225,6 +246,7 @@ impl PyMpcCost {
             s.kkt,
             Array1::from_vec(s.multipliers).into_pyarray(py),
             s.costs,
+            (s.qp_solves, s.qp_steps, s.qp_seconds),
         ))
     }
 }
@@ -239,4 +261,5 @@ type SqpOut<'py> = (
     f64,
     Bound<'py, PyArray1<f64>>,
     Vec<f64>,
+    (usize, usize, f64),
 );

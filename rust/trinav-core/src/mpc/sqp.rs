@@ -1,6 +1,8 @@
 //! The MPC's long-horizon solver: sequential quadratic programming on the condensed
 //! problem (the `2N` commands alone), a Gauss-Newton Hessian model, each QP subproblem
-//! solved by Clarabel's interior-point method, a backtracking line search on the true cost.
+//! solved exactly by Goldfarb-Idnani's dual active-set method ([`crate::qp`]), with
+//! Clarabel's interior-point method as the fallback and the reference ([`SqpQp`]), and a
+//! backtracking line search on the true cost.
 //!
 //! Why condensed: the states are explicit functions of the commands (forward sensitivities,
 //! already computed for the gradient), so the QP has `2N <= 100` variables and the `8N`
@@ -14,8 +16,12 @@ use super::{Linear, MpcCost, MAX_HORIZON};
 use crate::cancel::Cancel;
 use crate::error::{Error, Result};
 use crate::geometry::World;
+use crate::qp::{DualQp, QpStatus, Rows};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use std::time::Instant;
 
 /// Most SQP iterations one [`solve_sqp`] may be given.
 pub const MAX_SQP_ITERATIONS: usize = 10_000;
@@ -37,8 +43,21 @@ pub enum SqpStatus {
     /// The line search found no decrease along the QP's step (rounding near a minimum, or
     /// a kink of the cost); the point is the last iterate.
     Stalled,
-    /// Clarabel did not solve a QP subproblem; the point is the last iterate.
+    /// No QP method solved a subproblem; the point is the last iterate.
     QpFailed,
+}
+
+/// Which method solves the SQP's QP subproblems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SqpQp {
+    /// Goldfarb-Idnani's dual active-set method ([`crate::qp::DualQp`]): exact, with the
+    /// vertex's own multipliers; a subproblem it does not solve (rounding) goes to
+    /// Clarabel.
+    #[default]
+    Dual,
+    /// Clarabel's interior-point method alone, with a dense polish of its active set (the
+    /// reference).
+    Clarabel,
 }
 
 /// The outcome of a [`solve_sqp`].
@@ -64,6 +83,14 @@ pub struct SqpSolution {
     pub multipliers: Vec<f64>,
     /// The cost at the start and after every step (non-increasing).
     pub costs: Vec<f64>,
+    /// QP subproblems solved.
+    pub qp_solves: usize,
+    /// Their inner steps: rows added or dropped by the dual method, interior-point
+    /// iterations of Clarabel.
+    pub qp_steps: usize,
+    /// Wall-clock time (s) in the QP solves, setup included: where the SQP's time goes
+    /// beside the cost evaluations.
+    pub qp_seconds: f64,
 }
 
 /// The KKT residual of `z` for `min f s.t. a z + b >= 0` with multipliers `lambda`: the
@@ -87,6 +114,23 @@ pub fn kkt_residual(linear: &Linear, z: &[f64], grad: &[f64], lambda: &[f64]) ->
         worst = worst.max((li * c).abs()).max(-c).max(-li);
         for (s, r) in stat.iter_mut().zip(row) {
             *s -= r * li;
+        }
+    }
+    stat.iter().fold(worst, |m, s| m.max(s.abs()))
+}
+
+/// [`kkt_residual`] with the rows sparse and their values `c = A z + b` at `z` known: the
+/// same sums in the same order (the zeros of a dense row change none of them).
+fn kkt_sparse(rows: &Rows, c: &[f64], grad: &[f64], lambda: &[f64], stat: &mut [f64]) -> f64 {
+    stat.copy_from_slice(grad);
+    let mut worst = 0.0f64;
+    for (i, (&ci, &li)) in c.iter().zip(lambda).enumerate() {
+        worst = worst.max((li * ci).abs()).max(-ci).max(-li);
+        if li != 0.0 {
+            let (idx, val) = rows.row(i);
+            for (&j, v) in idx.iter().zip(val) {
+                stat[j] -= v * li;
+            }
         }
     }
     stat.iter().fold(worst, |m, s| m.max(s.abs()))
@@ -148,15 +192,108 @@ fn polish(
     Some((d, lam))
 }
 
+/// The Clarabel solver of the QP subproblems, built at its first use and kept across the
+/// steps of one solve (the patterns of `P` and `A` are fixed, later QPs update values).
+struct ClarabelQp {
+    dim: usize,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    a_csc: CscMatrix<f64>,
+    settings: DefaultSettings<f64>,
+    solver: Option<DefaultSolver<f64>>,
+}
+
+impl ClarabelQp {
+    fn new(linear: &Linear, dim: usize) -> Result<Self> {
+        let m = linear.b.len();
+        // Clarabel's form: min d^T P d / 2 + q^T d s.t. -A d + s = c, s >= 0; P the dense
+        // upper triangle (column j holds rows 0..=j), A's pattern its nonzeros.
+        let p_colptr: Vec<usize> = (0..=dim).map(|j| j * (j + 1) / 2).collect();
+        let p_rowval: Vec<usize> = (0..dim).flat_map(|j| 0..=j).collect();
+        let (mut a_colptr, mut a_rowval, mut a_nzval) = (vec![0usize], Vec::new(), Vec::new());
+        for j in 0..dim {
+            for i in 0..m {
+                let v = linear.a[i * dim + j];
+                if v != 0.0 {
+                    a_rowval.push(i);
+                    a_nzval.push(-v);
+                }
+            }
+            a_colptr.push(a_rowval.len());
+        }
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(100)
+            .tol_gap_abs(1e-9)
+            .tol_gap_rel(1e-9)
+            .tol_feas(1e-9)
+            .build()
+            .map_err(|e| Error::InvalidInput(format!("MPC SQP settings: {e}")))?;
+        Ok(Self {
+            dim,
+            p_colptr,
+            p_rowval,
+            a_csc: CscMatrix::new(m, dim, a_colptr, a_rowval, a_nzval),
+            settings,
+            solver: None,
+        })
+    }
+
+    /// The step, the multipliers and the slacks of the QP with the ridged Hessian `hr`
+    /// (`dim x dim`), or None when Clarabel did not solve it; with its iterations.
+    #[allow(clippy::type_complexity)]
+    fn solve(
+        &mut self,
+        hr: &[f64],
+        g: &[f64],
+        c: &[f64],
+    ) -> Result<(Option<(Vec<f64>, Vec<f64>, Vec<f64>)>, usize)> {
+        let dim = self.dim;
+        let p_vals: Vec<f64> = (0..dim)
+            .flat_map(|j| (0..=j).map(move |i| hr[i * dim + j]))
+            .collect();
+        let qp = match self.solver.as_mut() {
+            None => {
+                let p_csc = CscMatrix::new(dim, dim, self.p_colptr.clone(), self.p_rowval.clone(), p_vals);
+                let cones = [SupportedConeT::NonnegativeConeT(c.len())];
+                let s = DefaultSolver::new(&p_csc, g, &self.a_csc, c, &cones, self.settings.clone())
+                    .map_err(|e| Error::InvalidInput(format!("MPC SQP subproblem: {e}")))?;
+                self.solver.insert(s)
+            }
+            Some(s) => {
+                s.update_P(&p_vals)
+                    .and_then(|_| s.update_q(&g.to_vec()))
+                    .and_then(|_| s.update_b(&c.to_vec()))
+                    .map_err(|e| Error::InvalidInput(format!("MPC SQP update: {e}")))?;
+                s
+            }
+        };
+        qp.solve();
+        let sol = &qp.solution;
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let steps = sol.iterations as usize;
+        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            || !finite(&sol.x)
+            || !finite(&sol.z)
+        {
+            return Ok((None, steps));
+        }
+        Ok((Some((sol.x.clone(), sol.z.clone(), sol.s.clone())), steps))
+    }
+}
+
 /// Minimises `cost` subject to `linear` (`a z + b >= 0`) by SQP from `start`, which must
 /// satisfy the constraints (to rounding): each step solves the QP
 /// `min g^T d + d^T H d / 2` s.t. `a (z + d) + b >= 0` with `H` the Gauss-Newton Hessian of
-/// [`MpcCost::cost_grad_hessian`] (Clarabel), cut back to stay feasible, and takes the
-/// largest `t` in `1, 1/2, 1/4, ..` with Armijo's decrease of the true cost (the merit
+/// [`MpcCost::cost_grad_hessian`] (plus a ridge of `1e-10` of its largest diagonal), by
+/// Goldfarb-Idnani's dual method ([`SqpQp::Dual`]), cut back to stay feasible, and takes
+/// the largest `t` in `1, 1/2, 1/4, ..` with Armijo's decrease of the true cost (the merit
 /// function: with linear constraints every iterate is feasible, the costs never increase).
 /// Stops when the KKT residual at the point, with the QP's multipliers, is at most `tol`
 /// (see [`kkt_residual`]), or after `max_iterations` steps. `cancel` is asked before each
-/// QP and each cost evaluation.
+/// QP and each cost evaluation. [`solve_sqp_with`] picks the QP method.
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for sizes that do not match the cost's horizon, values that are
@@ -188,6 +325,33 @@ pub fn solve_sqp(
     max_iterations: usize,
     cancel: &dyn Cancel,
 ) -> Result<SqpSolution> {
+    solve_sqp_with(
+        cost,
+        world,
+        linear,
+        start,
+        tol,
+        max_iterations,
+        SqpQp::Dual,
+        cancel,
+    )
+}
+
+/// [`solve_sqp`] with the QP subproblems solved by `qp`.
+///
+/// # Errors
+/// As [`solve_sqp`].
+#[allow(clippy::too_many_arguments)]
+pub fn solve_sqp_with(
+    cost: &MpcCost,
+    world: Option<&World>,
+    linear: &Linear,
+    start: &[f64],
+    tol: f64,
+    max_iterations: usize,
+    qp: SqpQp,
+    cancel: &dyn Cancel,
+) -> Result<SqpSolution> {
     let dim = 2 * cost.horizon();
     let m = linear.b.len();
     if start.len() != dim || linear.a.len() != m * dim {
@@ -212,10 +376,11 @@ pub fn solve_sqp(
             "MPC SQP max_iterations must be in 1..={MAX_SQP_ITERATIONS}, got {max_iterations}"
         )));
     }
+    // The rows sparse: each of the MPC's touches one or two commands.
+    let sparse = Rows::from_dense(&linear.a, dim)?;
     let rows = |z: &[f64], c: &mut [f64]| {
         for (i, ci) in c.iter_mut().enumerate() {
-            let row = &linear.a[i * dim..(i + 1) * dim];
-            *ci = linear.b[i] + row.iter().zip(z).map(|(p, q)| p * q).sum::<f64>();
+            *ci = linear.b[i] + sparse.dot(i, z);
         }
     };
     let mut c = vec![0.0; m];
@@ -228,52 +393,23 @@ pub fn solve_sqp(
     }
     debug_assert!(dim <= 2 * MAX_HORIZON);
 
-    // The QP in Clarabel's form: min d^T P d / 2 + q^T d s.t. -A d + s = c, s >= 0. P is
-    // the dense upper triangle (column j holds rows 0..=j), A's pattern its nonzeros; both
-    // patterns stay, so later QPs only update values.
-    let p_colptr: Vec<usize> = (0..=dim).map(|j| j * (j + 1) / 2).collect();
-    let p_rowval: Vec<usize> = (0..dim).flat_map(|j| 0..=j).collect();
-    let (mut a_colptr, mut a_rowval, mut a_nzval) = (vec![0usize], Vec::new(), Vec::new());
-    for j in 0..dim {
-        for i in 0..m {
-            let v = linear.a[i * dim + j];
-            if v != 0.0 {
-                a_rowval.push(i);
-                a_nzval.push(-v);
-            }
-        }
-        a_colptr.push(a_rowval.len());
-    }
-    let a_csc = CscMatrix::new(m, dim, a_colptr, a_rowval, a_nzval);
-    let upper = |h: &[f64]| -> Vec<f64> {
-        // A tiny ridge keeps P positive definite when every command weight is 0.
-        let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
-        (0..dim)
-            .flat_map(|j| (0..=j).map(move |i| (i, j)))
-            .map(|(i, j)| h[i * dim + j] + if i == j { ridge } else { 0.0 })
-            .collect()
+    let mut dual = match qp {
+        SqpQp::Dual => Some(DualQp::new(dim)?),
+        SqpQp::Clarabel => None,
     };
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .presolve_enable(false)
-        .input_sparse_dropzeros(false)
-        .max_iter(100)
-        .tol_gap_abs(1e-9)
-        .tol_gap_rel(1e-9)
-        .tol_feas(1e-9)
-        .build()
-        .map_err(|e| Error::InvalidInput(format!("MPC SQP settings: {e}")))?;
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
+    let mut clarabel: Option<ClarabelQp> = None;
+    let (mut qp_solves, mut qp_steps, mut qp_seconds) = (0usize, 0usize, 0.0f64);
 
     let mut evaluations = 0usize;
     let mut z = start.to_vec();
     let mut g = vec![0.0; dim];
     let mut h = vec![0.0; dim * dim];
+    let mut hr = vec![0.0; dim * dim];
     let mut f = cost.eval(world, &z, &mut g, Some(&mut h));
     evaluations += 1;
     let mut costs = vec![f];
-    let mut solver: Option<DefaultSolver<f64>> = None;
     let (mut zt, mut gt, mut ad) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; m]);
+    let mut stat = vec![0.0; dim];
     let mut iterations = 0;
     let mut multipliers = vec![0.0; m];
     let mut kkt = f64::NAN;
@@ -281,51 +417,63 @@ pub fn solve_sqp(
         if cancel.cancelled() {
             return Err(Error::Interrupted);
         }
-        let p_vals = upper(&h);
-        let qp = match solver.as_mut() {
-            None => {
-                let p_csc = CscMatrix::new(dim, dim, p_colptr.clone(), p_rowval.clone(), p_vals);
-                let s = DefaultSolver::new(&p_csc, &g, &a_csc, &c, &cones, settings.clone())
-                    .map_err(|e| Error::InvalidInput(format!("MPC SQP subproblem: {e}")))?;
-                solver.insert(s)
+        // A tiny ridge keeps H positive definite when every command weight is 0.
+        let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
+        hr.copy_from_slice(&h);
+        (0..dim).for_each(|i| hr[i * dim + i] += ridge);
+        let clock = Instant::now();
+        qp_solves += 1;
+        let mut step = None;
+        if let Some(dq) = dual.as_mut() {
+            let status = dq.solve(&hr, &g, &sparse, &c)?;
+            qp_steps += dq.iterations();
+            if status == QpStatus::Optimal {
+                multipliers.copy_from_slice(dq.multipliers());
+                step = Some(dq.x().to_vec());
             }
-            Some(s) => {
-                s.update_P(&p_vals)
-                    .and_then(|_| s.update_q(&g))
-                    .and_then(|_| s.update_b(&c))
-                    .map_err(|e| Error::InvalidInput(format!("MPC SQP update: {e}")))?;
-                s
+        }
+        if step.is_none() {
+            // Clarabel: the reference, or the fallback of a dual solve that failed.
+            if clarabel.is_none() {
+                clarabel = Some(ClarabelQp::new(linear, dim)?);
             }
-        };
-        qp.solve();
-        let sol = &qp.solution;
-        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
-            || !finite(&sol.x)
-            || !finite(&sol.z)
-        {
-            break SqpStatus::QpFailed;
-        }
-        for (mi, &zi) in multipliers.iter_mut().zip(&sol.z) {
-            *mi = zi.max(0.0);
-        }
-        kkt = kkt_residual(linear, &z, &g, &multipliers);
-        let mut d = sol.x.clone();
-        if kkt > tol {
-            // A step that the model says gains (almost) nothing while the test fails is
-            // the interior point's inexactness at an active set: polish it.
-            let gd: f64 = g.iter().zip(&d).map(|(p, q)| p * q).sum();
-            let dhd: f64 = (0..dim)
-                .map(|i| d[i] * (0..dim).map(|j| h[i * dim + j] * d[j]).sum::<f64>())
-                .sum();
-            if -(gd + 0.5 * dhd) <= tol * tol {
-                if let Some((dp, lp)) = polish(&h, &g, linear, &c, &sol.s, &sol.z, dim) {
-                    let kp = kkt_residual(linear, &z, &g, &lp);
-                    if kp < kkt {
-                        (d, multipliers, kkt) = (dp, lp, kp);
+            let Some(cq) = clarabel.as_mut() else {
+                unreachable!("set above")
+            };
+            let (answer, steps) = cq.solve(&hr, &g, &c)?;
+            qp_steps += steps;
+            let Some((d, lam, slack)) = answer else {
+                qp_seconds += clock.elapsed().as_secs_f64();
+                break SqpStatus::QpFailed;
+            };
+            for (mi, &li) in multipliers.iter_mut().zip(&lam) {
+                *mi = li.max(0.0);
+            }
+            kkt = kkt_sparse(&sparse, &c, &g, &multipliers, &mut stat);
+            let mut d = d;
+            if kkt > tol {
+                // A step that the model says gains (almost) nothing while the test fails
+                // is the interior point's inexactness at an active set: polish it.
+                let gd: f64 = g.iter().zip(&d).map(|(p, q)| p * q).sum();
+                let dhd: f64 = (0..dim)
+                    .map(|i| d[i] * (0..dim).map(|j| h[i * dim + j] * d[j]).sum::<f64>())
+                    .sum();
+                if -(gd + 0.5 * dhd) <= tol * tol {
+                    if let Some((dp, lp)) = polish(&h, &g, linear, &c, &slack, &lam, dim) {
+                        let kp = kkt_sparse(&sparse, &c, &g, &lp, &mut stat);
+                        if kp < kkt {
+                            (d, multipliers) = (dp, lp);
+                        }
                     }
                 }
             }
+            step = Some(d);
         }
+        qp_seconds += clock.elapsed().as_secs_f64();
+        let Some(d) = step else {
+            unreachable!("a step or a break above")
+        };
+        kkt = kkt_sparse(&sparse, &c, &g, &multipliers, &mut stat);
         if kkt <= tol {
             break SqpStatus::Converged;
         }
@@ -333,12 +481,11 @@ pub fn solve_sqp(
             break SqpStatus::IterationLimit;
         }
         let d = &d;
-        // The largest t <= 1 keeping every row satisfied to FEASIBLE_SLACK: the QP's
-        // interior-point answer meets its rows only to its tolerance, and a row active
-        // now (c = 0) would otherwise stop the step at t = 0.
+        // The largest t <= 1 keeping every row satisfied to FEASIBLE_SLACK: a QP's answer
+        // meets its rows only to rounding (the interior point's to its tolerance), and a
+        // row active now (c = 0) would otherwise stop the step at t = 0.
         for (i, adi) in ad.iter_mut().enumerate() {
-            let row = &linear.a[i * dim..(i + 1) * dim];
-            *adi = row.iter().zip(d).map(|(p, q)| p * q).sum::<f64>();
+            *adi = sparse.dot(i, d);
         }
         let t_max = c
             .iter()
@@ -381,7 +528,7 @@ pub fn solve_sqp(
         iterations += 1;
         // The QP's multipliers may already certify the new point: then no QP is needed
         // for the test.
-        let certified = kkt_residual(linear, &z, &g, &multipliers);
+        let certified = kkt_sparse(&sparse, &c, &g, &multipliers, &mut stat);
         if certified <= tol {
             kkt = certified;
             break SqpStatus::Converged;
@@ -399,5 +546,8 @@ pub fn solve_sqp(
         kkt,
         multipliers,
         costs,
+        qp_solves,
+        qp_steps,
+        qp_seconds,
     })
 }

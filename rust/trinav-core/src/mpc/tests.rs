@@ -540,3 +540,38 @@ fn sqp_refuses_bad_input_and_stops_when_cancelled() {
     let (mut g, mut h) = (vec![0.0; 8], vec![0.0; 63]);
     assert!(cost.cost_grad_hessian(None, &start, &mut g, &mut h).is_err());
 }
+
+#[test]
+fn sqp_with_the_dual_qp_matches_the_clarabel_reference() {
+    // The same SQP with each QP method from the same start: the dual method's QPs are
+    // exact, so it converges at least as often and ends no costlier (to the tolerances).
+    let world = shapes_world();
+    let mut rng = Lcg::new(77);
+    let tol = 1e-7;
+    let (mut total, mut lower, mut dual_conv, mut ref_conv) = (0, 0, 0, 0);
+    for n in [1, 2, 5, 10, 20, 30] {
+        for _ in 0..12 {
+            let (cost, linear, start) = random_problem(&mut rng, n);
+            let run = |qp| solve_sqp_with(&cost, Some(&world), &linear, &start, tol, 200, qp, &Never);
+            let dual = run(SqpQp::Dual).unwrap();
+            let reference = run(SqpQp::Clarabel).unwrap();
+            // solve_sqp is the dual method (the times aside, the same run)
+            let default = solve_sqp(&cost, Some(&world), &linear, &start, tol, 200, &Never).unwrap();
+            assert_eq!((&default.z, default.costs.len()), (&dual.z, dual.costs.len()));
+            total += 1;
+            dual_conv += usize::from(dual.status == SqpStatus::Converged);
+            ref_conv += usize::from(reference.status == SqpStatus::Converged);
+            lower += usize::from(dual.cost <= reference.cost + 1e-6 * (1.0 + reference.cost.abs()));
+            assert!(dual.qp_solves >= 1 && dual.qp_solves <= dual.iterations + 1);
+            assert!(dual.costs.windows(2).all(|c| c[1] <= c[0]));
+        }
+    }
+    assert!(
+        dual_conv >= ref_conv,
+        "dual converged {dual_conv}, Clarabel {ref_conv} of {total}"
+    );
+    assert!(
+        lower * 100 >= total * 95,
+        "dual no costlier on {lower} of {total}"
+    );
+}
