@@ -1,5 +1,8 @@
-"""The MPC's solvers on the same cycles, N = 2 .. 30: the SQP (``solver="sqp"``) beside the
-core's SLSQP and SciPy's: time per solve, the cost each reaches, convergence, fallbacks.
+"""The MPC's solvers on the same cycles, N = 2 .. 30: the SQP (``solver="sqp"``, its QPs by
+the dual active-set method, and with Clarabel's interior point, ``sqp_qp="clarabel"``)
+beside the core's SLSQP and SciPy's: time per solve, the cost each reaches, convergence,
+fallbacks; then where the SQP's time goes (its steps, QP solves and their time, cost
+evaluations, the core's call against the whole controller solve).
 
 The cycles are those of ``bench_mpc.loop_cases`` (DWA + MPC driving the unicycle model
 through random forests of 30 circles, 4 seeds x 100 cycles); each is solved by every solver
@@ -8,11 +11,14 @@ answer on the same cycle (same previous command, cold), its second command held 
 priced under the N-step cost; the SQP's cost at N against it says what the longer horizon
 gains.
 
-    python benches/mpc_solvers.py            # the table (markdown)
+    python benches/mpc_solvers.py            # the tables (markdown)
+    python benches/mpc_solvers.py 10 30      # only these horizons
 """
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 
 import numpy as np
@@ -21,12 +27,18 @@ from bench_mpc import loop_cases
 import trinav as tn
 
 HORIZONS = (2, 5, 10, 20, 30)
-SOLVERS = ("sqp", "core", "scipy")
+#: Column name -> MPCConfig overrides.
+SOLVERS = {
+    "sqp": {"solver": "sqp"},
+    "sqp-clarabel": {"solver": "sqp", "sqp_qp": "clarabel"},
+    "core": {"solver": "core"},
+    "scipy": {"solver": "scipy"},
+}
 
 
 def solve_all(horizon: int, solver: str, cases: list[tuple]) -> dict[str, np.ndarray]:
-    mpc = tn.MPCController(tn.MPCConfig(horizon=horizon, solver=solver))
-    times, costs, ok, status, its = [], [], [], [], []
+    mpc = tn.MPCController(tn.MPCConfig(horizon=horizon, **SOLVERS[solver]))
+    times, costs, ok, status, its, nfev, starts = [], [], [], [], [], [], []
     for world, state, out, previous, solution in cases:
         mpc._previous, mpc._solution = previous, solution
         t = time.perf_counter()
@@ -36,12 +48,43 @@ def solve_all(horizon: int, solver: str, cases: list[tuple]) -> dict[str, np.nda
         ok.append(res.success)
         status.append(res.status)
         its.append(res.iterations)
+        nfev.append(res.evaluations)
+        starts.append(res.start)
     return {
         "time": np.array(times),
         "cost": np.array(costs),
         "ok": np.array(ok),
         "status": np.array(status),
         "its": np.array(its),
+        "nfev": np.array(nfev),
+        "starts": starts,
+    }
+
+
+def breakdown(horizon: int, solver: str, cases: list[tuple], run: dict) -> dict[str, float]:
+    """Medians per solve of the SQP's parts: the core call alone (from the controller's
+    start on the same problem), its QP solves, their inner steps and time, evaluations."""
+    mpc = tn.MPCController(tn.MPCConfig(horizon=horizon, **SOLVERS[solver]))
+    c = mpc.config
+    core, qps, steps, qp_time = [], [], [], []
+    for (world, state, out, previous, _), start in zip(cases, run["starts"]):
+        p = mpc.problem(state, out.trajectory, out.v, out.omega, world, previous=previous)
+        t = time.perf_counter()
+        res = p._core.solve_sqp(p.A, p.bvec, p.to_z(start), c.kkt_tol, c.maxiter, c.sqp_qp)
+        core.append(time.perf_counter() - t)
+        solves, inner, seconds = res[8]
+        qps.append(solves)
+        steps.append(inner)
+        qp_time.append(seconds)
+    return {
+        "total": float(np.median(run["time"])),
+        "core": float(np.median(core)),
+        "qp": float(np.median(qp_time)),
+        "qps": float(np.median(qps)),
+        "steps": float(np.median(steps)),
+        "steps_max": float(np.max(steps)),
+        "its": float(np.median(run["its"])),
+        "nfev": float(np.median(run["nfev"])),
     }
 
 
@@ -60,34 +103,58 @@ def held_costs(horizon: int, cases: list[tuple]) -> np.ndarray:
 
 
 def main() -> None:
+    horizons = tuple(int(a) for a in sys.argv[1:]) or HORIZONS
+    print(f"load average at the start: {os.getloadavg()}")
+    names = list(SOLVERS)
     print(
-        "| N | median time (us): SQP / core / SciPy | SQP - core cost: median, max "
-        "| SQP - SciPy cost: median, max | SQP <= best SLSQP + 1e-6 | SQP <= N = 2 held "
-        "+ 1e-6 (median gain) | SQP converged | SQP steps median, max "
-        "| fallbacks SQP / core / SciPy |"
+        "| N | median time (us): " + " / ".join(names) + " | SQP - core cost: median, max "
+        "| SQP - SciPy cost: median, max | SQP - SQP-Clarabel cost: median, max "
+        "| SQP <= best SLSQP + 1e-6 | SQP <= N = 2 held + 1e-6 (median gain) "
+        "| converged SQP / SQP-Clarabel | SQP steps median, max "
+        "| fallbacks " + " / ".join(names) + " |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
-    for n in HORIZONS:
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    parts = []
+    for n in horizons:
         cases = loop_cases(n)
-        r = {s: solve_all(n, s, cases) for s in SOLVERS}
+        r = {s: solve_all(n, s, cases) for s in names}
         sqp = r["sqp"]
         d_core = sqp["cost"] - r["core"]["cost"]
         d_sci = sqp["cost"] - r["scipy"]["cost"]
+        d_cl = sqp["cost"] - r["sqp-clarabel"]["cost"]
         best = np.minimum(r["core"]["cost"], r["scipy"]["cost"])
-        times = " / ".join(f"{np.median(r[s]['time']) * 1e6:.0f}" for s in SOLVERS)
+        times = " / ".join(f"{np.median(r[s]['time']) * 1e6:.0f}" for s in names)
         if n > 2:
             gain = held_costs(n, cases) - sqp["cost"]
             held = f"{np.mean(gain >= -1e-6):.0%} ({np.median(gain):.2e})"
         else:
             held = "-"
+        conv = " / ".join(f"{np.mean(r[s]['status'] == 0):.0%}" for s in ("sqp", "sqp-clarabel"))
         print(
             f"| {n} | {times} | {np.median(d_core):.1e}, {d_core.max():.1e} "
             f"| {np.median(d_sci):.1e}, {d_sci.max():.1e} "
-            f"| {np.mean(sqp['cost'] <= best + 1e-6):.0%} | {held} "
-            f"| {np.mean(sqp['status'] == 0):.0%} "
+            f"| {np.median(d_cl):.1e}, {d_cl.max():.1e} "
+            f"| {np.mean(sqp['cost'] <= best + 1e-6):.0%} | {held} | {conv} "
             f"| {np.median(sqp['its']):.0f}, {sqp['its'].max()} "
-            f"| {' / '.join(str((~r[s]['ok']).sum()) for s in SOLVERS)} |"
+            f"| {' / '.join(str((~r[s]['ok']).sum()) for s in names)} |",
+            flush=True,
         )
+        for s in ("sqp", "sqp-clarabel"):
+            parts.append((n, s, breakdown(n, s, cases, r[s])))
+    print(f"load average at the end of the first table: {os.getloadavg()}")
+    print()
+    print(
+        "| N | QP method | controller solve (us) | core call (us) | QP time (us) "
+        "| SQP steps | QP solves | QP inner steps median, max | evaluations |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for n, s, b in parts:
+        print(
+            f"| {n} | {'dual' if s == 'sqp' else 'Clarabel'} | {b['total'] * 1e6:.0f} "
+            f"| {b['core'] * 1e6:.0f} | {b['qp'] * 1e6:.0f} | {b['its']:.0f} | {b['qps']:.0f} "
+            f"| {b['steps']:.0f}, {b['steps_max']:.0f} | {b['nfev']:.0f} |"
+        )
+    print(f"load average at the end: {os.getloadavg()}")
 
 
 if __name__ == "__main__":
