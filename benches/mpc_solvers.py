@@ -13,6 +13,7 @@ gains.
 
     python benches/mpc_solvers.py            # the tables (markdown)
     python benches/mpc_solvers.py 10 30      # only these horizons
+    python benches/mpc_solvers.py --tails    # the SQP's percentiles, wall and thread CPU time
 """
 
 from __future__ import annotations
@@ -102,7 +103,32 @@ def held_costs(horizon: int, cases: list[tuple]) -> np.ndarray:
     return np.array(out_costs)
 
 
+def tails(horizons: tuple[int, ...]) -> None:
+    """Percentiles of the SQP's controller solve, in wall-clock time and in the thread's CPU
+    time (the Rust solve runs on the calling thread): on a loaded machine the wall-clock
+    tail is mostly the scheduler's."""
+    print("| N | clock | median | p90 | p99 | max (us) |")
+    print("|---|---|---|---|---|---|")
+    for n in horizons:
+        cases = loop_cases(n)
+        mpc = tn.MPCController(tn.MPCConfig(horizon=n, **SOLVERS["sqp"]))
+        for name, clock in (("wall", time.perf_counter), ("thread CPU", time.thread_time)):
+            ts = []
+            for world, state, out, previous, solution in cases:
+                mpc._previous, mpc._solution = previous, solution
+                t = clock()
+                mpc.solve(state, out.trajectory, out.v, out.omega, world)
+                ts.append(clock() - t)
+            q = np.percentile(np.array(ts) * 1e6, [50, 90, 99, 100])
+            print(f"| {n} | {name} | " + " | ".join(f"{v:.0f}" for v in q) + " |")
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--tails"]:
+        print(f"load average at the start: {os.getloadavg()}")
+        tails(tuple(int(a) for a in sys.argv[2:]) or (10, 30))
+        print(f"load average at the end: {os.getloadavg()}")
+        return
     horizons = tuple(int(a) for a in sys.argv[1:]) or HORIZONS
     print(f"load average at the start: {os.getloadavg()}")
     names = list(SOLVERS)

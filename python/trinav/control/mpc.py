@@ -255,10 +255,6 @@ class MPCConfig(RobotView):
     kkt_tol: float = 1e-7
     """The SQP's stopping tolerance: the KKT residual (largest of the stationarity
     residual, complementarity and violation, in cost units per unit of command)."""
-    sqp_qp: str = "dual"
-    """The SQP's QP method: ``"dual"`` (Goldfarb-Idnani's dual active-set method, exact,
-    with Clarabel as its fallback) or ``"clarabel"`` (Clarabel's interior point alone, the
-    reference; several times slower, docs/mpc-solvers.md)."""
     solver: MPCSolver = MPCSolver.CORE
     """Which solver runs (:class:`MPCSolver`; its value as a string is accepted). The
     core's SLSQP, five times faster per solve at N = 2 than SciPy's, which answers the same
@@ -266,6 +262,10 @@ class MPCConfig(RobotView):
     horizons (docs/mpc-solvers.md)."""
     robot: Robot | None = None
     """The robot (its limits, lags and radius); None: the controller's (default Robot)."""
+    sqp_qp: str = "dual"
+    """The SQP's QP method: ``"dual"`` (Goldfarb-Idnani's dual active-set method, exact,
+    with Clarabel as its fallback) or ``"clarabel"`` (Clarabel's interior point alone, the
+    reference; several times slower, docs/mpc-solvers.md)."""
 
     def __post_init__(self) -> None:
         for name in ("horizon", "maxiter"):
