@@ -9,6 +9,10 @@ navigator runs it (noise drawn in the core, warm start kept) on one thread per c
 softmax, smoothing); ``rust_noise`` the noise alone; ``numpy_twin`` the twin on the same noise.
 
     pytest benches/bench_mppi.py --benchmark-json=bench-mppi.json
+
+On a shared machine the one-thread cases are steadier in CPU time:
+``--benchmark-timer time.process_time`` (it counts every thread of the process, so the
+``threads=0`` case then adds up its threads' time).
 """
 
 from __future__ import annotations

@@ -394,6 +394,22 @@ struct Ctx<'a> {
     path: Option<PathNear>,
     /// Clearance cap (m, from the centre).
     cap: f64,
+    /// Cap (m, from the centre, at least `cap`) of the World's distance queries: a query
+    /// that finds the World `s` farther than `cap` lets the next steps of that rollout
+    /// skip their queries until they have moved `s` (the distance is 1-Lipschitz, so it
+    /// stays above `cap` and the capped value is exactly `cap`).
+    reach: f64,
+}
+
+/// Extra reach (m) of the World's distance queries beyond the cap: a farther query costs
+/// little more, and the rollouts in open space skip most of theirs (`docs/mppi-speed.md`).
+const SKIP_REACH: f64 = 1.0;
+
+/// A bound (m) on the rounding of a distance query and of one step's motion at `(x, y)`:
+/// the slack is lowered by it so that a skipped query is exactly the cap.
+#[inline(always)]
+fn slack_error(x: f64, y: f64) -> f64 {
+    1e-12 + 1e-13 * (x.abs() + y.abs())
 }
 
 /// Clips `seq` in place: each command within `accel dt` of the one before (the state's
@@ -454,7 +470,7 @@ fn score(
     seq: &[Command],
     traj: Option<&mut Vec<State>>,
 ) -> ([f64; N_CRITICS], f64) {
-    let [(c, m)] = score_lanes::<1>(ctx, state, [seq], traj);
+    let [(c, m)] = score_lanes::<1>(ctx, state, [seq], traj, &mut Vec::new());
     (c, m)
 }
 
@@ -469,45 +485,31 @@ fn score_lanes<const L: usize>(
     state: &State,
     seqs: [&[Command]; L],
     mut traj: Option<&mut Vec<State>>,
+    scratch: &mut Vec<[[f64; L]; 3]>,
 ) -> [([f64; N_CRITICS], f64); L] {
     let cfg = ctx.cfg;
-    let clearance = |x: f64, y: f64, k: usize| {
-        let d = ctx.world.distance_capped(Point2::new(x, y), ctx.cap);
-        let d = if ctx.disks.is_empty() {
-            d
-        } else {
-            ctx.disks.centre_distance(x, y, k, d)
-        };
-        d - cfg.robot_radius
-    };
     let mut st: [[f64; L]; 5] = std::array::from_fn(|c| [state[c]; L]);
     if let Some(t) = traj.as_deref_mut() {
         t.clear();
         t.push(*state);
     }
-    let c0 = clearance(state[0], state[1], 0);
-    let mut prev = [c0; L];
-    let mut min_c = [c0; L];
-    let mut collided = [c0 < cfg.safety_margin; L];
     // One accumulator per critic (the order of CRITICS; the collision one unused) and lane.
     let mut acc = [[0.0f64; L]; N_CRITICS];
     let (sv, sw) = (1.0 / (cfg.accel_v * cfg.dt), 1.0 / (cfg.accel_omega * cfg.dt));
-    let range = cfg.obstacle_range;
     let mut pu = [[state[3]; L], [state[4]; L]];
     let steps = seqs[0].len();
+    // First the rollouts and the critics that need no clearance: a loop without calls,
+    // so that the steps overlap in the pipeline. Positions and speeds are kept for the
+    // clearances.
+    scratch.clear();
     for k in 0..steps {
         let u: [Command; L] = std::array::from_fn(|l| seqs[l][k]);
         advance_lanes(&mut st, &u, ctx.g);
         if let Some(t) = traj.as_deref_mut() {
             t.push([st[0][0], st[1][0], st[2][0], st[3][0], st[4][0]]);
         }
-        let c: [f64; L] = std::array::from_fn(|l| clearance(st[0][l], st[1][l], k + 1));
+        scratch.push([st[0], st[1], st[3]]);
         for l in 0..L {
-            min_c[l] = min_c[l].min(c[l]);
-            collided[l] |= prev[l].min(c[l]) < cfg.safety_margin + 0.5 * st[3][l].abs() * cfg.dt;
-            prev[l] = c[l];
-            // c is finite and 0 < range: max/min clamp exactly.
-            acc[3][l] += 1.0 - c[l].max(0.0).min(range) / range;
             let (gx, gy) = (st[0][l] - ctx.goal[0], st[1][l] - ctx.goal[1]);
             acc[0][l] += (gx * gx + gy * gy).sqrt();
             let (dv, dw) = ((u[l][0] - pu[0][l]) * sv, (u[l][1] - pu[1][l]) * sw);
@@ -520,6 +522,54 @@ fn score_lanes<const L: usize>(
             let [a1, a2] = acc.get_disjoint_mut([1, 2]).expect("distinct critics");
             p.accumulate(&st[0], &st[1], &st[2], a1, a2);
         }
+    }
+    // Then the clearances, lane by lane, in the order of the steps.
+    // The World's capped distance at (x, y), and a lower bound of how much farther than
+    // `ctx.cap` it is (the slack): queried up to `ctx.reach`, so that the next steps can
+    // skip their queries while the slack lasts (see `Ctx::reach`).
+    let world = |x: f64, y: f64| {
+        let q = ctx.world.distance_capped(Point2::new(x, y), ctx.reach);
+        (q.min(ctx.cap), q - ctx.cap - slack_error(x, y))
+    };
+    let clearance = |x: f64, y: f64, k: usize, d: f64| {
+        let d = if ctx.disks.is_empty() {
+            d
+        } else {
+            ctx.disks.centre_distance(x, y, k, d)
+        };
+        d - cfg.robot_radius
+    };
+    let (w0, s0) = world(state[0], state[1]);
+    let c0 = clearance(state[0], state[1], 0, w0);
+    // Each step moves a lane by |v| dt (the heading's sine and cosine are within an ulp of
+    // the unit circle); the factor covers that and the rounding of the products.
+    let step_len = cfg.dt * (1.0 + 1e-9);
+    let range = cfg.obstacle_range;
+    let mut min_c = [c0; L];
+    let mut collided = [c0 < cfg.safety_margin; L];
+    for l in 0..L {
+        // Locals rather than the lane arrays: kept in registers.
+        let (mut slack, mut prev, mut least, mut hit, mut obstacle) = (s0, c0, c0, collided[l], 0.0);
+        for (k, [x, y, v]) in scratch.iter().enumerate() {
+            let (x, y, v) = (x[l], y[l], v[l].abs());
+            slack -= v * step_len + slack_error(x, y);
+            // The World's distance is 1-Lipschitz: with slack left it is still above the
+            // cap, and the query would return the cap.
+            let d = if slack > 0.0 {
+                ctx.cap
+            } else {
+                let (d, s) = world(x, y);
+                slack = s;
+                d
+            };
+            let c = clearance(x, y, k + 1, d);
+            least = least.min(c);
+            hit |= prev.min(c) < cfg.safety_margin + 0.5 * v * cfg.dt;
+            prev = c;
+            // c is finite and 0 < range: max/min clamp exactly.
+            obstacle += 1.0 - c.max(0.0).min(range) / range;
+        }
+        (min_c[l], collided[l], acc[3][l]) = (least, hit, obstacle);
     }
     let n = steps as f64;
     std::array::from_fn(|l| {
@@ -537,7 +587,7 @@ fn score_lanes<const L: usize>(
 }
 
 /// Samples scored in lockstep.
-const LANES: usize = 4;
+const LANES: usize = 8;
 /// Samples per unit of work shared among threads (a multiple of [`LANES`]).
 const BLOCK: usize = 128;
 /// Blocks between two questions to `cancel` (about 2 10^4 states: well under a millisecond).
@@ -556,13 +606,15 @@ fn score_block(
 ) {
     let steps = nominal.len();
     let group = LANES * steps;
+    let (mut scratch, mut scratch1) = (Vec::with_capacity(steps), Vec::new());
     let mut outs = critics.chunks_exact_mut(LANES);
     let mut noises = noise.chunks_exact(group);
     let mut seqs = sampled.chunks_exact_mut(group);
     for ((e, s), out) in noises.by_ref().zip(seqs.by_ref()).zip(outs.by_ref()) {
         clip_lanes::<LANES>(ctx.cfg, state, nominal, e, s);
         let lanes: [&[Command]; LANES] = std::array::from_fn(|l| &s[l * steps..(l + 1) * steps]);
-        for (o, (c, _)) in out.iter_mut().zip(score_lanes(ctx, state, lanes, None)) {
+        let scored = score_lanes(ctx, state, lanes, None, &mut scratch);
+        for (o, (c, _)) in out.iter_mut().zip(scored) {
             *o = c;
         }
     }
@@ -570,8 +622,25 @@ fn score_block(
     let outs = outs.into_remainder();
     for ((e, s), o) in rest.zip(seqs.into_remainder().chunks_exact_mut(steps)).zip(outs) {
         clip_lanes::<1>(ctx.cfg, state, nominal, e, s);
-        *o = score(ctx, state, s, None).0;
+        let lanes = [&s[..]];
+        *o = score_lanes::<1>(ctx, state, lanes, None, &mut scratch1)[0].0;
     }
+}
+
+/// [`score_block`] compiled for AVX2; the same operations (no fused multiply-adds), so
+/// bit-identical results. The feature has to sit on the function that does the work:
+/// closures do not inherit it from a caller.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn score_block_avx2(
+    ctx: &Ctx,
+    state: &State,
+    nominal: &[Command],
+    noise: &[Command],
+    sampled: &mut [Command],
+    critics: &mut [[f64; N_CRITICS]],
+) {
+    score_block(ctx, state, nominal, noise, sampled, critics)
 }
 
 /// A block's number, noise, clipped samples and critics.
@@ -583,9 +652,8 @@ type Block<'a> = (
 /// Clips and scores every sample, in blocks of [`BLOCK`], shared among the threads of
 /// `pool` when there is one. Each block writes its own samples' slots only, so the result
 /// does not depend on the number of threads.
-#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn score_all_generic(
+fn score_all(
     ctx: &Ctx,
     state: &State,
     nominal: &[Command],
@@ -595,10 +663,18 @@ fn score_all_generic(
     pool: Option<&ThreadPool>,
     cancel: &dyn Cancel,
 ) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
     let steps = nominal.len();
     let work = |(b, ((e, s), c)): Block<'_>| {
         if b % CHECK_EVERY == 0 && cancel.cancelled() {
             return Err(Error::Interrupted);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the CPU supports AVX2, checked above.
+            unsafe { score_block_avx2(ctx, state, nominal, e, s, c) };
+            return Ok(());
         }
         score_block(ctx, state, nominal, e, s, c);
         Ok(())
@@ -620,42 +696,6 @@ fn score_all_generic(
             .enumerate()
             .try_for_each(work),
     }
-}
-
-/// [`score_all_generic`] compiled for AVX2; same operations, bit-identical results.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn score_all_avx2(
-    ctx: &Ctx,
-    state: &State,
-    nominal: &[Command],
-    noise: &[Command],
-    sampled: &mut [Command],
-    critics: &mut [[f64; N_CRITICS]],
-    pool: Option<&ThreadPool>,
-    cancel: &dyn Cancel,
-) -> Result<()> {
-    score_all_generic(ctx, state, nominal, noise, sampled, critics, pool, cancel)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn score_all(
-    ctx: &Ctx,
-    state: &State,
-    nominal: &[Command],
-    noise: &[Command],
-    sampled: &mut [Command],
-    critics: &mut [[f64; N_CRITICS]],
-    pool: Option<&ThreadPool>,
-    cancel: &dyn Cancel,
-) -> Result<()> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { score_all_avx2(ctx, state, nominal, noise, sampled, critics, pool, cancel) };
-    }
-    score_all_generic(ctx, state, nominal, noise, sampled, critics, pool, cancel)
 }
 
 fn cost(cfg: &MppiConfig, critics: &[f64; N_CRITICS]) -> f64 {
@@ -868,6 +908,7 @@ impl MppiPlanner {
             goal: local_goal.point,
             path: path.map(|p| PathNear::new(p, [state[0], state[1]], reach)),
             cap: cap + cfg.robot_radius,
+            reach: cap + cfg.robot_radius + SKIP_REACH,
         };
         let held;
         let nominal: &[Command] = match nominal {
@@ -1011,6 +1052,7 @@ mod tests {
     use crate::cancel::Never;
     use crate::dwa::MovingDisk;
     use crate::geometry::Bounds;
+    use crate::kinematics::advance;
 
     fn world(circles: &[[f64; 3]]) -> World {
         World::new(circles, Bounds::new(-10.0, 10.0, -10.0, 10.0).unwrap()).unwrap()
@@ -1114,6 +1156,91 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The obstacle and collision critics of every sample, bit for bit, from rollouts by
+    /// the scalar model and a World query at every state: the skipped queries change
+    /// nothing.
+    #[test]
+    fn skipped_queries_change_no_critic() {
+        let mut rng = crate::test_rng::Lcg::new(23);
+        let m = UnicycleModel::default();
+        let cfg = MppiConfig {
+            samples: 2 * LANES + 3,
+            steps: 60,
+            noise_omega: 1.0,
+            ..Default::default()
+        };
+        let g = m.gains(cfg.dt);
+        let cap = cfg
+            .obstacle_range
+            .max(cfg.safety_margin + 0.5 * cfg.v_max * cfg.dt)
+            + cfg.robot_radius;
+        let (mut skipped_world, mut near) = (0usize, 0usize);
+        for trial in 0..40 {
+            let mut u = || rng.unit();
+            let n = 3 + trial % 25;
+            let circles: Vec<[f64; 3]> = (0..n)
+                .map(|_| [u() * 8.0 - 3.0, u() * 8.0 - 4.0, 0.05 + 0.5 * u()])
+                .filter(|c| c[0].hypot(c[1]) > c[2] + 0.4)
+                .collect();
+            let w = world(&circles);
+            let disks = [MovingDisk {
+                x: 1.5,
+                y: 1.0,
+                r: 0.3,
+                vx: 0.1,
+                vy: -0.5,
+            }];
+            let with_disks = trial % 3 == 0;
+            let scene = Scene {
+                world: &w,
+                disks: if with_disks { &disks } else { &[] },
+            };
+            let s = [0.0, 0.0, u() * 6.0 - 3.0, u() * 0.8, u() - 0.5];
+            let noise = sample_noise(&cfg, &m, trial).unwrap();
+            let out = plan(&cfg, &m, &s, [6.0, 0.0], scene, None, None, &noise, &Never).unwrap();
+            let clear = |t: &State, k: usize| {
+                let mut d = w.distance(Point2::new(t[0], t[1])).min(cap);
+                if with_disks {
+                    for c in &disks {
+                        let tk = k as f64 * cfg.dt;
+                        let (x, y) = (c.x + c.vx * tk, c.y + c.vy * tk);
+                        let r = c.r + 0.5 * c.vx.hypot(c.vy) * cfg.dt;
+                        let (dx, dy) = (t[0] - x, t[1] - y);
+                        let e = (dx * dx + dy * dy).sqrt() - r;
+                        d = d.min(e);
+                    }
+                }
+                d - cfg.robot_radius
+            };
+            for i in 0..cfg.samples {
+                let mut seq: Vec<Command> = (0..cfg.steps)
+                    .map(|k| {
+                        let e = noise[i * cfg.steps + k];
+                        [s[3] + e[0], s[4] + e[1]]
+                    })
+                    .collect();
+                clip(&cfg, &s, &mut seq);
+                let mut t = s;
+                let mut prev = clear(&t, 0);
+                let (mut obstacle, mut collided) = (0.0, prev < cfg.safety_margin);
+                for (k, c) in seq.iter().enumerate() {
+                    t = advance(&t, c, g);
+                    let d = clear(&t, k + 1);
+                    near += usize::from(d + cfg.robot_radius < cap);
+                    skipped_world += usize::from(w.distance(Point2::new(t[0], t[1])) > cap + 0.1);
+                    collided |= prev.min(d) < cfg.safety_margin + 0.5 * t[3].abs() * cfg.dt;
+                    prev = d;
+                    obstacle += 1.0 - d.max(0.0).min(cfg.obstacle_range) / cfg.obstacle_range;
+                }
+                let got = out.critics[i];
+                assert_eq!(got[3], obstacle / cfg.steps as f64, "trial {trial} sample {i}");
+                assert_eq!(got[4], f64::from(u8::from(collided)), "trial {trial} sample {i}");
+            }
+        }
+        // Both kinds of state occur: below the cap, and far enough for skipped queries.
+        assert!(near > 1000 && skipped_world > 1000, "{near} {skipped_world}");
     }
 
     #[test]
