@@ -355,7 +355,12 @@ impl PathNear {
         let Some((first, rest)) = self.segs.split_first() else {
             return;
         };
-        let mut best: [f64; L] = std::array::from_fn(|l| seg_distance2(first, x[l], y[l]));
+        // Loops rather than `std::array::from_fn`: its closure is a function of its own,
+        // which the compiler may keep out of line and so without the caller's AVX2.
+        let mut best = [0.0; L];
+        for l in 0..L {
+            best[l] = seg_distance2(first, x[l], y[l]);
+        }
         let mut head = [first[5]; L];
         for s in rest {
             for l in 0..L {
@@ -366,7 +371,10 @@ impl PathNear {
                 }
             }
         }
-        let a: [f64; L] = std::array::from_fn(|l| th[l] - head[l]);
+        let mut a = [0.0; L];
+        for l in 0..L {
+            a[l] = th[l] - head[l];
+        }
         // Headings and directions lie in (-pi, pi]: the difference rarely needs wrapping.
         let wrapped = a.iter().all(|&a| a > -PI && a <= PI);
         for l in 0..L {
@@ -503,7 +511,10 @@ fn score_lanes<const L: usize>(
     // clearances.
     scratch.clear();
     for k in 0..steps {
-        let u: [Command; L] = std::array::from_fn(|l| seqs[l][k]);
+        let mut u = [[0.0; 2]; L];
+        for l in 0..L {
+            u[l] = seqs[l][k];
+        }
         advance_lanes(&mut st, &u, ctx.g);
         if let Some(t) = traj.as_deref_mut() {
             t.push([st[0][0], st[1][0], st[2][0], st[3][0], st[4][0]]);
