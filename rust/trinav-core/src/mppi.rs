@@ -223,19 +223,8 @@ fn stream(seed: u64, i: usize) -> Xoshiro256PlusPlus {
 /// zeros, sample `i` from [`stream`]`(seed, i)`, standard normals (`rand_distr`'s ziggurat)
 /// taken in pairs `(dv, domega)` and scaled by `noise_v`, `noise_omega`.
 fn fill_noise(cfg: &MppiConfig, seed: u64, out: &mut [Command], pool: Option<&ThreadPool>) {
-    let (steps, sv, sw) = (cfg.steps, cfg.noise_v, cfg.noise_omega);
-    let fill = |(i, seq): (usize, &mut [Command])| {
-        if i == 0 {
-            seq.fill([0.0; 2]);
-            return;
-        }
-        let mut rng = stream(seed, i);
-        for u in seq {
-            let a: f64 = StandardNormal.sample(&mut rng);
-            let b: f64 = StandardNormal.sample(&mut rng);
-            *u = [a * sv, b * sw];
-        }
-    };
+    let steps = cfg.steps;
+    let fill = |(i, seq): (usize, &mut [Command])| draw(cfg, seed, i, seq);
     match pool {
         Some(p) => p.install(|| {
             out.par_chunks_mut(steps)
@@ -244,6 +233,22 @@ fn fill_noise(cfg: &MppiConfig, seed: u64, out: &mut [Command], pool: Option<&Th
                 .for_each(fill)
         }),
         None => out.chunks_mut(steps).enumerate().for_each(fill),
+    }
+}
+
+/// Fills `seq` with the noise of sample `i` of `seed` (see [`fill_noise`]).
+#[inline(always)]
+fn draw(cfg: &MppiConfig, seed: u64, i: usize, seq: &mut [Command]) {
+    if i == 0 {
+        seq.fill([0.0; 2]);
+        return;
+    }
+    let (sv, sw) = (cfg.noise_v, cfg.noise_omega);
+    let mut rng = stream(seed, i);
+    for u in seq {
+        let a: f64 = StandardNormal.sample(&mut rng);
+        let b: f64 = StandardNormal.sample(&mut rng);
+        *u = [a * sv, b * sw];
     }
 }
 
@@ -654,21 +659,20 @@ fn score_block_avx2(
     score_block(ctx, state, nominal, noise, sampled, critics)
 }
 
-/// A block's number, noise, clipped samples and critics.
-type Block<'a> = (
-    usize,
-    ((&'a [Command], &'a mut [Command]), &'a mut [[f64; N_CRITICS]]),
-);
+/// A block's number, clipped samples and critics.
+type Block<'a> = (usize, (&'a mut [Command], &'a mut [[f64; N_CRITICS]]));
 
 /// Clips and scores every sample, in blocks of [`BLOCK`], shared among the threads of
-/// `pool` when there is one. Each block writes its own samples' slots only, so the result
-/// does not depend on the number of threads.
+/// `pool` when there is one. Each block writes its own samples' slots only, and a seed's
+/// noise is drawn block by block from each sample's own stream (into a buffer that stays
+/// in cache rather than one for the whole plan), so the result does not depend on the
+/// number of threads.
 #[allow(clippy::too_many_arguments)]
 fn score_all(
     ctx: &Ctx,
     state: &State,
     nominal: &[Command],
-    noise: &[Command],
+    noise: Noise<'_>,
     sampled: &mut [Command],
     critics: &mut [[f64; N_CRITICS]],
     pool: Option<&ThreadPool>,
@@ -677,10 +681,23 @@ fn score_all(
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
     let steps = nominal.len();
-    let work = |(b, ((e, s), c)): Block<'_>| {
+    let n = BLOCK * steps;
+    let work = |(b, (s, c)): Block<'_>| {
         if b % CHECK_EVERY == 0 && cancel.cancelled() {
             return Err(Error::Interrupted);
         }
+        let drawn: Vec<Command>;
+        let e: &[Command] = match noise {
+            Noise::Given(all) => &all[b * n..b * n + s.len()],
+            Noise::Seed(seed) => {
+                let mut buf = vec![[0.0; 2]; s.len()];
+                for (j, seq) in buf.chunks_mut(steps).enumerate() {
+                    draw(ctx.cfg, seed, b * BLOCK + j, seq);
+                }
+                drawn = buf;
+                &drawn
+            }
+        };
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the CPU supports AVX2, checked above.
@@ -690,19 +707,16 @@ fn score_all(
         score_block(ctx, state, nominal, e, s, c);
         Ok(())
     };
-    let n = BLOCK * steps;
     match pool {
         Some(p) => p.install(|| {
-            noise
-                .par_chunks(n)
-                .zip(sampled.par_chunks_mut(n))
+            sampled
+                .par_chunks_mut(n)
                 .zip(critics.par_chunks_mut(BLOCK))
                 .enumerate()
                 .try_for_each(work)
         }),
-        None => noise
-            .chunks(n)
-            .zip(sampled.chunks_mut(n))
+        None => sampled
+            .chunks_mut(n)
             .zip(critics.chunks_mut(BLOCK))
             .enumerate()
             .try_for_each(work),
@@ -727,8 +741,9 @@ pub enum Noise<'a> {
 }
 
 /// An MPPI planner: a validated configuration and model, the threads it plans on, and the
-/// buffers of the noise and the clipped samples, kept from one plan to the next so that a
-/// cycle allocates only its result.
+/// buffer of the clipped samples, kept from one plan to the next so that a cycle allocates
+/// only its result and a block's noise at a time ([`MppiPlanner::noise`] keeps a buffer of
+/// its own).
 ///
 /// The plans do not depend on the number of threads: each sample's noise has a stream of
 /// its own and each sample is scored on its own; the sums over the samples run in one
@@ -927,14 +942,6 @@ impl MppiPlanner {
             None => {
                 held = vec![[state[3], state[4]]; steps];
                 &held
-            }
-        };
-        let noise: &[Command] = match noise {
-            Noise::Given(n) => n,
-            Noise::Seed(seed) => {
-                self.noise.resize(k_samples * steps, [0.0; 2]);
-                fill_noise(cfg, seed, &mut self.noise, self.pool.as_ref());
-                &self.noise
             }
         };
         // The clipped samples, kept for the weighted mean.
