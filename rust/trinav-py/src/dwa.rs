@@ -20,6 +20,25 @@ use trinav_core::dwa::{self, DwaConfig, MovingDisk, Weights, N_CRITICS};
 use trinav_core::geometry::Footprint;
 use trinav_core::UnicycleModel;
 
+/// The `(m, 5)` rows `(x, y, r, vx, vy)` (m, m/s) of moving disks as the core takes them
+/// (none without), copied while the GIL is held; at most `dwa::MAX_DISKS`.
+pub(crate) fn moving_disks(disks: Option<&PyReadonlyArray2<'_, f64>>) -> PyResult<Vec<MovingDisk>> {
+    let Some(d) = disks else {
+        return Ok(Vec::new());
+    };
+    let r = rows::<f64, 5, _>("disks", d)?;
+    if r.len() > dwa::MAX_DISKS {
+        return Err(invalid(format!(
+            "at most {} disks, got {}",
+            dwa::MAX_DISKS,
+            r.len()
+        )));
+    }
+    Ok(r.iter()
+        .map(|&[x, y, r, vx, vy]| MovingDisk { x, y, r, vx, vy })
+        .collect())
+}
+
 /// Most footprint vertices the planner takes (a footprint query costs O(vertices)).
 const MAX_FOOTPRINT_VERTICES: usize = 1024;
 
@@ -124,22 +143,7 @@ impl PyDwaPlanner {
             .as_ref()
             .map(|p| rows("path", p).map(<[[f64; 2]]>::to_vec))
             .transpose()?;
-        let disks: Vec<MovingDisk> = match &disks {
-            None => Vec::new(),
-            Some(d) => {
-                let r = rows::<f64, 5, _>("disks", d)?;
-                if r.len() > dwa::MAX_DISKS {
-                    return Err(invalid(format!(
-                        "at most {} disks, got {}",
-                        dwa::MAX_DISKS,
-                        r.len()
-                    )));
-                }
-                r.iter()
-                    .map(|&[x, y, r, vx, vy]| MovingDisk { x, y, r, vx, vy })
-                    .collect()
-            }
-        };
+        let disks = moving_disks(disks.as_ref())?;
         let out = signals::detach(py, |cancel| {
             dwa::plan(
                 &self.config,

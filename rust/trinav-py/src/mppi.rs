@@ -14,7 +14,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Mutex, MutexGuard};
-use trinav_core::dwa::{self, MovingDisk};
+use trinav_core::dwa;
 use trinav_core::mppi::{self, MppiConfig, MppiPlanner, Noise, Weights, N_CRITICS};
 
 /// An MPPI planner: its configuration and model, validated once, its threads and buffers.
@@ -115,22 +115,7 @@ impl PyMppiPlanner {
             .as_ref()
             .map(|p| rows("nominal", p).map(<[[f64; 2]]>::to_vec))
             .transpose()?;
-        let disks: Vec<MovingDisk> = match &disks {
-            None => Vec::new(),
-            Some(d) => {
-                let r = rows::<f64, 5, _>("disks", d)?;
-                if r.len() > dwa::MAX_DISKS {
-                    return Err(invalid(format!(
-                        "at most {} disks, got {}",
-                        dwa::MAX_DISKS,
-                        r.len()
-                    )));
-                }
-                r.iter()
-                    .map(|&[x, y, r, vx, vy]| MovingDisk { x, y, r, vx, vy })
-                    .collect()
-            }
-        };
+        let disks = crate::dwa::moving_disks(disks.as_ref())?;
         let noise: Option<Vec<[f64; 2]>> = match &noise {
             None => None,
             Some(n) => {
