@@ -665,6 +665,36 @@ pub struct LocalGoal {
     pub path_heading: Option<f64>,
 }
 
+/// Where a local planner at `state` `[x, y, theta, v, omega]` steers: the lookahead point
+/// on `path` [`lookahead`](lookahead_point) `lookahead + gain * |v|` (m) ahead of the
+/// robot, or the `goal` itself (without a direction) when there is no path.
+///
+/// ```
+/// use trinav_core::dwa::local_goal;
+/// let path = [[0.0, 0.0], [10.0, 0.0]];
+/// // At 0.5 m/s, 1 m + 2 s * 0.5 m/s ahead of the nearest point (1, 0) of the path.
+/// let g = local_goal(Some(&path), [10.0, 0.0], &[1.0, 0.3, 0.0, 0.5, 0.0], 1.0, 2.0);
+/// assert!((g.point[0] - 3.0).abs() < 1e-12 && g.point[1] == 0.0);
+/// assert_eq!(g.path_heading, Some(0.0));
+/// let g = local_goal(None, [4.0, 5.0], &[0.0; 5], 1.0, 2.0);
+/// assert_eq!((g.point, g.path_heading), ([4.0, 5.0], None));
+/// ```
+pub fn local_goal(
+    path: Option<&[[f64; 2]]>,
+    goal: [f64; 2],
+    state: &[f64; 5],
+    lookahead: f64,
+    gain: f64,
+) -> LocalGoal {
+    match path {
+        Some(p) => lookahead_point(p, [state[0], state[1]], lookahead + gain * state[3].abs()),
+        None => LocalGoal {
+            point: goal,
+            path_heading: None,
+        },
+    }
+}
+
 /// The lookahead point on `path` (m, polyline): from the point of the path nearest to `p`,
 /// `distance` metres further along it (the path's end if shorter); with the direction of
 /// the segment it lies on. A single-point path is its point, without direction.
@@ -1088,17 +1118,7 @@ pub fn plan(
              = {reach:e} m) must be at most {MAX_COORDINATE:e} m, as must the goal and the path"
         )));
     }
-    let local_goal = match path {
-        Some(p) => lookahead_point(
-            p,
-            [state[0], state[1]],
-            cfg.lookahead + cfg.lookahead_gain * state[3].abs(),
-        ),
-        None => LocalGoal {
-            point: goal,
-            path_heading: None,
-        },
-    };
+    let local_goal = local_goal(path, goal, state, cfg.lookahead, cfg.lookahead_gain);
     let steps = cfg.steps();
     let weights = cfg.weights.signed();
     let commands = sample_commands(cfg, state[3], state[4]);

@@ -44,9 +44,7 @@
 //! when every sample collides, the cheapest one (`collision_free` false).
 
 use crate::cancel::Cancel;
-use crate::dwa::{
-    lookahead_point, named_config, relevant_disks, Disks, Field, LocalGoal, Scene, MAX_COORDINATE,
-};
+use crate::dwa::{local_goal, named_config, relevant_disks, Disks, Field, LocalGoal, Scene, MAX_COORDINATE};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::geometry::World;
 use crate::kinematics::{advance_lanes, check_state, wrap_angle, Command, Gains, State, UnicycleModel};
@@ -912,17 +910,7 @@ impl MppiPlanner {
                  the goal and the path"
             )));
         }
-        let local_goal = match path {
-            Some(p) => lookahead_point(
-                p,
-                [state[0], state[1]],
-                cfg.lookahead + cfg.lookahead_gain * state[3].abs(),
-            ),
-            None => LocalGoal {
-                point: goal,
-                path_heading: None,
-            },
-        };
+        let local_goal = local_goal(path, goal, state, cfg.lookahead, cfg.lookahead_gain);
         let cap = cfg.obstacle_range.max(cfg.safety_margin + 0.5 * fastest * cfg.dt);
         let Scene { world, disks } = scene;
         let disks = relevant_disks(disks, state, steps, fastest, cfg.robot_radius, cap, cfg.dt)?;
