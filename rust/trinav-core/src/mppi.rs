@@ -387,6 +387,26 @@ impl PathNear {
     }
 }
 
+/// Refuses pairs `v` (`name`'s `item`s) that are not all finite or, with `len = Some((what,
+/// n))`, not `n` of them.
+fn check_pairs(name: &str, item: &str, v: &[[f64; 2]], len: Option<(&str, usize)>) -> Result<()> {
+    if let Some((what, n)) = len {
+        if v.len() != n {
+            return Err(Error::InvalidInput(format!(
+                "{name} must hold {what} = {n} commands, got {}",
+                v.len()
+            )));
+        }
+    }
+    if let Some(i) = v.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
+        return Err(Error::InvalidInput(format!(
+            "{name} {item} {i} must be finite, got {:?}",
+            v[i]
+        )));
+    }
+    Ok(())
+}
+
 /// Squared distance from `(x, y)` to the segment `s` (see [`PathNear`]).
 #[inline(always)]
 fn seg_distance2(s: &[f64; 6], x: f64, y: f64) -> f64 {
@@ -857,44 +877,21 @@ impl MppiPlanner {
         check_finite("goal y", goal[1])?;
         let (k_samples, steps) = (cfg.samples, cfg.steps);
         if let Noise::Given(noise) = noise {
-            if noise.len() != k_samples * steps {
-                return Err(Error::InvalidInput(format!(
-                    "noise must hold samples * steps = {} commands, got {}",
-                    k_samples * steps,
-                    noise.len()
-                )));
-            }
-            if let Some(i) = noise.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
-                return Err(Error::InvalidInput(format!(
-                    "noise entry {i} must be finite, got {:?}",
-                    noise[i]
-                )));
-            }
+            check_pairs(
+                "noise",
+                "entry",
+                noise,
+                Some(("samples * steps", k_samples * steps)),
+            )?;
         }
         if let Some(n) = nominal {
-            if n.len() != steps {
-                return Err(Error::InvalidInput(format!(
-                    "nominal must hold steps = {steps} commands, got {}",
-                    n.len()
-                )));
-            }
-            if let Some(i) = n.iter().position(|u| !(u[0].is_finite() && u[1].is_finite())) {
-                return Err(Error::InvalidInput(format!(
-                    "nominal command {i} must be finite, got {:?}",
-                    n[i]
-                )));
-            }
+            check_pairs("nominal", "command", n, Some(("steps", steps)))?;
         }
         if let Some(p) = path {
             if p.is_empty() {
                 return Err(Error::InvalidInput("path must hold at least one point".into()));
             }
-            if let Some(k) = p.iter().position(|q| !(q[0].is_finite() && q[1].is_finite())) {
-                return Err(Error::InvalidInput(format!(
-                    "path point {k} must be finite, got {:?}",
-                    p[k]
-                )));
-            }
+            check_pairs("path", "point", p, None)?;
         }
         let horizon = steps as f64 * cfg.dt;
         // Speeds move monotonically from the state's towards commands inside the limits.
