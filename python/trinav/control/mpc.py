@@ -190,6 +190,10 @@ _SQP_QP = ("dual", "clarabel")
 _WEIGHTS = ("w_pos", "w_head", "w_obs", "w_dv", "w_dw", "w_v", "w_w")
 #: The obstacle kinds of the shape term (the circles and the bounds have their own terms).
 SHAPE_KINDS = ["polygon", "box", "wall"]
+#: Empty disk rows, radii and wall rows, shared by every problem without them (read-only).
+_NO_DISKS, _NO_RADII, _NO_WALLS = np.zeros((0, 5)), np.zeros(0), np.zeros((0, 3))
+for _empty in (_NO_DISKS, _NO_RADII, _NO_WALLS):
+    _empty.setflags(write=False)
 
 
 class MPCSolver(str, Enum):
@@ -438,6 +442,12 @@ class _Horizon:
         self.L = L
         self.LT = np.ascontiguousarray(L.T)
         self.AL = self.A @ L
+        # The core cost's constant arguments; the limits as plain floats.
+        self.params = (c.dt, a, b, c.eps, c.robot_radius, c.obstacle_range)
+        self.weights = tuple(getattr(c, w) for w in _WEIGHTS)
+        self.limits = (c.v_min, c.v_max, c.omega_max)
+        self.b_head, self.b_tail = tuple(self.b0[:4].tolist()), self.b0[4:].copy()
+        self.shift = np.concatenate([np.arange(1, n), [n - 1]])
 
 
 class MPCProblem:
@@ -476,6 +486,7 @@ class MPCProblem:
         self.reference = trajectory[1 : n + 1, :3]
         """``(N, 3)`` reference ``(x, y, theta)`` for the states after each command."""
         x0, y0, th0, v0, w0 = state.tolist()
+        self._s0 = (th0, v0, w0)
         rr = c.robot_radius
         if cutoff:
             reach = h.reach_v0 * abs(v0) + h.reach_u
@@ -499,10 +510,13 @@ class MPCProblem:
         )
         self.circles = np.ascontiguousarray(circles, dtype=np.float64).reshape(-1, 3)
         """Circles kept by the cutoff (all when ``cutoff=False``)."""
-        d = np.zeros((0, 5)) if disks is None else np.asarray(disks, dtype=np.float64)
+        if disks is None or not len(disks):
+            d, self.disk_radii = _NO_DISKS, _NO_RADII
+        else:
+            d = np.asarray(disks, dtype=np.float64)
+            self.disk_radii = np.ascontiguousarray(d[:, 2])
         self.disks = d
         """``(m, 5)`` disks kept by the cutoff, rows ``(x, y, r, vx, vy)``."""
-        self.disk_radii = np.ascontiguousarray(d[:, 2])
         self.shapes: World | None = None
         """The World whose polygons, boxes and walls make the shape term, or None: no
         `world`, none of those shapes in it, or (cutoff) none within reach."""
@@ -522,29 +536,36 @@ class MPCProblem:
         self.lower, self.upper = h.lower, h.upper
         self.A = h.A
         """``(8N, 2N)`` constant Jacobian of :meth:`constraints`."""
-        bvec = h.b0.copy()
-        bvec[0] += previous[0]
-        bvec[1] -= previous[0]
-        bvec[2] += previous[1]
-        bvec[3] -= previous[1]
-        self.bvec = bvec
-        self._vfree = v0 * h.decay_v
-        self._wfree = w0 * h.decay_w
-        self._thfree = th0 + w0 * h.theta_w
-        walls_arr = np.array(self.walls, dtype=np.float64).reshape(-1, 3)
+        # The rate limits of step 0 are against the previous command; the rest is constant.
+        (dv0, dv1, dw0, dw1), pv, pw = h.b_head, previous[0], previous[1]
+        self.bvec = np.concatenate(([dv0 + pv, dv1 - pv, dw0 + pw, dw1 - pw], h.b_tail))
+        walls_arr = np.array(self.walls, dtype=np.float64) if self.walls else _NO_WALLS
         self._core = _core.MpcCost(
-            (c.dt, h.a, h.b, c.eps, rr, c.obstacle_range),
-            tuple(getattr(c, w) for w in _WEIGHTS),
+            h.params,
+            h.weights,
             np.ascontiguousarray(state, dtype=np.float64),
             np.ascontiguousarray(self.reference),
             previous,
             (v_dwa, omega_dwa),
             self.circles,
-            np.ascontiguousarray(d.reshape(-1, 5)),
+            d if d is _NO_DISKS else np.ascontiguousarray(d.reshape(-1, 5)),
             walls_arr,
             None if self.shapes is None else self.shapes._inner,
         )
         self.cost_grad = self._core.cost_grad
+
+    # The free response (commands 0) of v, omega and theta: the twin's, built on demand.
+    @property
+    def _vfree(self) -> NDArray[np.float64]:
+        return self._s0[1] * self._h.decay_v
+
+    @property
+    def _wfree(self) -> NDArray[np.float64]:
+        return self._s0[2] * self._h.decay_w
+
+    @property
+    def _thfree(self) -> NDArray[np.float64]:
+        return self._s0[0] + self._s0[2] * self._h.theta_w
 
     @property
     def disk_centres(self) -> NDArray[np.float64]:
@@ -865,8 +886,8 @@ class MPCController:
         # A previous command (or measured velocity) beyond the limits is taken at the
         # nearest limit: the rate limits then always leave the box a feasible point (that
         # command held), and SLSQP never starts on an empty feasible set.
-        c = self.config
-        prev = (min(max(prev[0], c.v_min), c.v_max), min(max(prev[1], -c.omega_max), c.omega_max))
+        v_min, v_max, omega_max = self._h.limits
+        prev = (min(max(prev[0], v_min), v_max), min(max(prev[1], -omega_max), omega_max))
         return MPCProblem(
             self.config,
             s,
@@ -879,7 +900,7 @@ class MPCController:
             cutoff=cutoff,
             precomputed=self._h,
             world=world,
-            disks=check_disks(disks),
+            disks=_NO_DISKS if disks is None else check_disks(disks),
         )
 
     def solve(
@@ -903,15 +924,14 @@ class MPCController:
         The returned command is remembered as the previous command of the next call."""
         p = self.problem(state, trajectory, v_dwa, omega_dwa, world, disks=disks)
         self.solves += 1
-        fun = p.cost_grad
+        fun, n = p.cost_grad, p.horizon
         A, bvec = p.A, p.bvec
         z_dwa = p.dwa_z()
         cost_before = fun(z_dwa)[0]
         dwa_ok = -float((A @ z_dwa + bvec).min()) <= FEASIBILITY_TOL
         start, kind = z_dwa, "dwa"
         if self._solution is not None:
-            sol = self._solution
-            zw = np.concatenate([sol[1:, 0], sol[-1:, 0], sol[1:, 1], sol[-1:, 1]])
+            zw = self._solution[p._h.shift].T.flatten()
             if -float((A @ zw + bvec).min()) <= FEASIBILITY_TOL and not (
                 dwa_ok and cost_before < fun(zw)[0]
             ):
@@ -968,20 +988,20 @@ class MPCController:
         elif not solver_cost <= cost_before:
             reason = f"cost {solver_cost:.6g} > DWA cost {cost_before:.6g}"
         else:
-            viol = p.violation(z) if finite_z else math.inf
+            viol = max(0.0, -float((A @ z + bvec).min())) if finite_z else math.inf
             if not viol <= FEASIBILITY_TOL:
                 reason = f"constraint violation {viol:.3g}"
         if reason is None:
-            commands = p.commands(z)
+            commands = z.reshape(2, n).T.copy()
             cost_after = solver_cost
             self._solution = commands
         else:
             self.fallbacks += 1
             message = f"fallback to DWA ({reason}): {message}"
-            commands = p.commands(z_dwa)
+            commands = z_dwa.reshape(2, n).T.copy()
             cost_after = cost_before
             self._solution = None
-        v, w = float(commands[0, 0]), float(commands[0, 1])
+        v, w = commands[0].tolist()
         self._previous = (v, w)
         return MPCResult(
             v=v,
@@ -997,7 +1017,7 @@ class MPCController:
             fallback=reason is not None,
             solver_cost=solver_cost,
             evaluations=nfev,
-            start=p.commands(start),
+            start=start.reshape(2, n).T.copy(),
             start_kind=kind,
             kkt=kkt,
             multipliers=multipliers,
@@ -1006,12 +1026,13 @@ class MPCController:
 
 
 def _array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
-    """:func:`~trinav._validate.float_array` with a fast path for finite float64 arrays."""
+    """:func:`~trinav._validate.float_array` with a fast path for finite float64 arrays
+    (`shape` fixes the last axis only)."""
     if (
         type(value) is np.ndarray
         and value.dtype == np.float64
         and value.ndim == len(shape)
-        and all(w is None or g == w for g, w in zip(value.shape, shape))
+        and value.shape[-1] == shape[-1]
         and value.flags.c_contiguous
         and np.isfinite(value).all()
     ):
