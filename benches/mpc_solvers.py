@@ -14,6 +14,7 @@ gains.
     python benches/mpc_solvers.py            # the tables (markdown)
     python benches/mpc_solvers.py 10 30      # only these horizons
     python benches/mpc_solvers.py --tails    # the SQP's percentiles, wall and thread CPU time
+    python benches/mpc_solvers.py --overhead # the controller's Python around the core's call
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 from bench_mpc import loop_cases
 
 import trinav as tn
+from trinav.control.mpc import CORE_EVALUATIONS_PER_ITERATION as EVALS
 
 HORIZONS = (2, 5, 10, 20, 30)
 #: Column name -> MPCConfig overrides.
@@ -123,7 +125,42 @@ def tails(horizons: tuple[int, ...]) -> None:
             print(f"| {n} | {name} | " + " | ".join(f"{v:.0f}" for v in q) + " |")
 
 
+def overhead(rounds: int = 5) -> None:
+    """The Python around the core's call, in thread CPU time: the controller's whole solve
+    against the core's solve alone (from the controller's start, on the problem it built),
+    at N = 2 (the core's SLSQP, the default) and N = 10, 30 (the SQP), on the loop cycles."""
+    print("| N | solver | controller solve (us) | core call (us) | the Python around it (us) |")
+    print("|---|---|---|---|---|")
+    for n, solver in ((2, "core"), (10, "sqp"), (30, "sqp")):
+        cases = loop_cases(n)
+        mpc = tn.MPCController(tn.MPCConfig(horizon=n, **SOLVERS[solver]))
+        c = mpc.config
+        whole, core = [], []
+        for _ in range(rounds):
+            for world, state, out, previous, solution in cases:
+                mpc._previous, mpc._solution = previous, solution
+                t = time.thread_time_ns()
+                res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+                whole.append(time.thread_time_ns() - t)
+                mpc._previous = previous  # the memory the solve started from
+                p = mpc.problem(state, out.trajectory, out.v, out.omega, world)
+                z0 = p.to_z(res.start)
+                t = time.thread_time_ns()
+                if solver == "sqp":
+                    p._core.solve_sqp(p.A, p.bvec, z0, c.kkt_tol, c.maxiter, c.sqp_qp)
+                else:
+                    p._core.solve(p.A, p.bvec, z0, p._h.L, c.ftol, EVALS * c.maxiter)
+                core.append(time.thread_time_ns() - t)
+        w, k = np.median(whole) / 1e3, np.median(core) / 1e3
+        print(f"| {n} | {solver} | {w:.0f} | {k:.0f} | {w - k:.0f} |", flush=True)
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--overhead"]:
+        print(f"load average at the start: {os.getloadavg()}")
+        overhead()
+        print(f"load average at the end: {os.getloadavg()}")
+        return
     if sys.argv[1:2] == ["--tails"]:
         print(f"load average at the start: {os.getloadavg()}")
         tails(tuple(int(a) for a in sys.argv[2:]) or (10, 30))
