@@ -304,6 +304,8 @@ fn atan2(y: f64, x: f64) -> f64 {
         a
     }
 }
+/// Nodes walked between refreshes of the farthest reading.
+const REFRESH: u32 = 32;
 /// A node is tested for being hidden when its squared diagonal is at most this times its
 /// squared distance (so it spans at most pi / 3). Measured among 400 circles: 0.36 (a
 /// diagonal of 0.6 of the distance) took 3 % longer, 2.25 2 % (`docs/lidar-speed.md`).
@@ -353,7 +355,7 @@ impl Sweep<'_> {
     /// any beam and is left out with its subtree; when some beam does, the node is opened
     /// and a leaf's circles are intersected with those beams (a few, and cheaper than an
     /// extent per circle). The sweep ends when the nodes left are not nearer than the
-    /// farthest reading (refreshed after 16, 32, 64, ... nodes). Every other obstacle of
+    /// farthest reading (refreshed every [`REFRESH`] nodes). Every other obstacle of
     /// the leaves opened is swept with its own extent.
     fn obstacles(&mut self, world: &World, ticks: &mut Every<'_>) -> Result<()> {
         let (index, shapes) = world.parts();
@@ -364,7 +366,7 @@ impl Sweep<'_> {
         // reading has only farther ones after it.
         let ring = reach / crate::geometry::index::RINGS as f64;
         let mut far = reach;
-        let (mut nodes, mut refresh) = (0u32, 16u32);
+        let mut nodes = 0u32;
         let mut stopped = Ok(());
         // The sweep is shared by the node test and the leaf calls, which run one at a time.
         let sweep = std::cell::RefCell::new(self);
@@ -382,13 +384,12 @@ impl Sweep<'_> {
                 let sweep = sweep.borrow();
                 node_runs.set(None);
                 nodes += 1;
-                // Refreshed after 16, 32, 64, ... nodes: among open obstacles some beam
-                // nearly always reads the full range, so a refresh rarely lowers `far`,
-                // and in a closed room the walk still stops within twice the nodes it
-                // needs.
-                if nodes == refresh {
+                // Every 32 nodes: among open circles some beam nearly always reads the
+                // full range, so a refresh seldom lowers `far`; among walls and boxes it
+                // does, and stops the walk early (criterion: 16 took 8 % longer among 400
+                // circles, 16, 32, 64, ... 41 % longer among mixed shapes).
+                if nodes.is_multiple_of(REFRESH) {
                     far = sweep.farthest();
-                    refresh = refresh.saturating_mul(2);
                 }
                 if lb >= far {
                     return if lb >= far + ring {
