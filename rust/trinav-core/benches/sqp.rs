@@ -20,39 +20,6 @@ fn lcg(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
-/// The MPC's `8N` rows (the default robot's: `0 <= v <= 0.8`, `|omega| <= 1.2`,
-/// `|dv| <= 0.1`, `|domega| <= 0.3`) with the previous command `previous`.
-fn mpc_rows(n: usize, previous: [f64; 2]) -> Linear {
-    let dim = 2 * n;
-    let (lower, upper, lim) = ([0.0, -1.2], [0.8, 1.2], [0.1, 0.3]);
-    let mut a = vec![0.0; 8 * n * dim];
-    let mut b = vec![0.0; 8 * n];
-    for k in 0..n {
-        for (s, off) in [(0usize, 0usize), (1, n)] {
-            let (row, col) = (4 * k + 2 * s, off + k);
-            a[row * dim + col] = -1.0;
-            a[(row + 1) * dim + col] = 1.0;
-            b[row] = lim[s];
-            b[row + 1] = lim[s];
-            if k > 0 {
-                a[row * dim + col - 1] = 1.0;
-                a[(row + 1) * dim + col - 1] = -1.0;
-            } else {
-                b[row] += previous[s];
-                b[row + 1] -= previous[s];
-            }
-        }
-    }
-    for i in 0..dim {
-        let s = usize::from(i >= n);
-        a[(4 * n + i) * dim + i] = 1.0;
-        b[4 * n + i] = -lower[s];
-        a[(6 * n + i) * dim + i] = -1.0;
-        b[6 * n + i] = upper[s];
-    }
-    Linear { a, b }
-}
-
 /// `count` cycles at horizon `n`: the robot at speed in a field of circles, a reference
 /// that curves past them (the DWA's rollout), a DWA command at the speed limit; the start
 /// is the previous command held (feasible).
@@ -108,7 +75,10 @@ fn cycles(n: usize, count: usize) -> Vec<(MpcCost, Linear, Vec<f64>)> {
             .expect("cost");
             let mut start = vec![previous[0]; n];
             start.extend(vec![previous[1]; n]);
-            (cost, mpc_rows(n, previous), start)
+            // The default robot's limits: 0 <= v <= 0.8, |omega| <= 1.2, |dv| <= 0.1,
+            // |domega| <= 0.3.
+            let rows = Linear::limits(n, previous, [0.0, 0.8], 1.2, [0.1, 0.3]).expect("rows");
+            (cost, rows, start)
         })
         .collect()
 }

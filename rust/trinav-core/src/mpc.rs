@@ -513,6 +513,64 @@ pub struct Linear {
     pub b: Vec<f64>,
 }
 
+impl Linear {
+    /// The MPC's `8N` rows over the `2N` commands `z = (v_0 .. v_{N-1}, omega_0 ..
+    /// omega_{N-1})`, in the order the Python controller builds them: per step `k` the
+    /// rate limits `|v_k - v_{k-1}| <= rate[0]` (m/s per step) and `|omega_k -
+    /// omega_{k-1}| <= rate[1]` (rad/s per step), from `previous` `(v, omega)` at `k = 0`;
+    /// then `v[0] <= v_k` and `omega_k >= -omega_max` for every command, then `v_k <=
+    /// v[1]` and `omega_k <= omega_max`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for `n` outside `1 ..= MAX_HORIZON`.
+    ///
+    /// ```
+    /// use trinav_core::mpc::Linear;
+    /// let rows = Linear::limits(1, [0.5, 0.0], [0.0, 0.8], 1.2, [0.1, 0.3]).unwrap();
+    /// // z = (v, omega) = (0.55, 0.2) keeps every row; (0.7, 0.0) breaks |dv| <= 0.1.
+    /// let ok = |z: [f64; 2]| {
+    ///     rows.b.iter().enumerate().all(|(i, b)| rows.a[2 * i] * z[0] + rows.a[2 * i + 1] * z[1] + b >= 0.0)
+    /// };
+    /// assert!(ok([0.55, 0.2]) && !ok([0.7, 0.0]));
+    /// assert!(Linear::limits(0, [0.0; 2], [0.0, 1.0], 1.0, [0.1, 0.1]).is_err());
+    /// ```
+    pub fn limits(n: usize, previous: [f64; 2], v: [f64; 2], omega_max: f64, rate: [f64; 2]) -> Result<Self> {
+        if !(1..=MAX_HORIZON).contains(&n) {
+            return Err(Error::InvalidInput(format!(
+                "MPC rows need a horizon in 1..={MAX_HORIZON}, got {n}"
+            )));
+        }
+        let dim = 2 * n;
+        let (lower, upper) = ([v[0], -omega_max], [v[1], omega_max]);
+        let mut a = vec![0.0; 8 * n * dim];
+        let mut b = vec![0.0; 8 * n];
+        for k in 0..n {
+            for (s, off) in [(0usize, 0usize), (1, n)] {
+                let (row, col) = (4 * k + 2 * s, off + k);
+                a[row * dim + col] = -1.0;
+                a[(row + 1) * dim + col] = 1.0;
+                b[row] = rate[s];
+                b[row + 1] = rate[s];
+                if k > 0 {
+                    a[row * dim + col - 1] = 1.0;
+                    a[(row + 1) * dim + col - 1] = -1.0;
+                } else {
+                    b[row] += previous[s];
+                    b[row + 1] -= previous[s];
+                }
+            }
+        }
+        for i in 0..dim {
+            let s = usize::from(i >= n);
+            a[(4 * n + i) * dim + i] = 1.0;
+            b[4 * n + i] = -lower[s];
+            a[(6 * n + i) * dim + i] = -1.0;
+            b[6 * n + i] = upper[s];
+        }
+        Ok(Self { a, b })
+    }
+}
+
 /// How a [`solve`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolveStatus {

@@ -325,50 +325,16 @@ fn solve_stops_when_cancelled() {
     assert_eq!(out, Err(Error::Interrupted));
 }
 
-/// The MPC's `8N` rows (rate limits from `previous`, then the box), as the Python module
-/// builds them: `0 <= v <= 0.8`, `|omega| <= 1.5`, `|dv| <= 0.1`, `|domega| <= 0.3`.
-fn mpc_rows(n: usize, previous: [f64; 2]) -> Linear {
-    let dim = 2 * n;
-    let (lower, upper) = ([0.0, -1.5], [0.8, 1.5]);
-    let lim = [0.1, 0.3];
-    let mut a = vec![0.0; 8 * n * dim];
-    let mut b = vec![0.0; 8 * n];
-    for k in 0..n {
-        for (s, off) in [(0usize, 0usize), (1, n)] {
-            let row = 4 * k + 2 * s;
-            let col = off + k;
-            a[row * dim + col] = -1.0;
-            a[(row + 1) * dim + col] = 1.0;
-            b[row] = lim[s];
-            b[row + 1] = lim[s];
-            if k > 0 {
-                a[row * dim + col - 1] = 1.0;
-                a[(row + 1) * dim + col - 1] = -1.0;
-            } else {
-                b[row] += previous[s];
-                b[row + 1] -= previous[s];
-            }
-        }
-    }
-    for i in 0..dim {
-        let s = usize::from(i >= n);
-        a[(4 * n + i) * dim + i] = 1.0;
-        b[4 * n + i] = -lower[s];
-        a[(6 * n + i) * dim + i] = -1.0;
-        b[6 * n + i] = upper[s];
-    }
-    Linear { a, b }
-}
-
-/// A random cost of `random_cost` with its previous command inside the box, the rows of
-/// `mpc_rows`, and a feasible start: the previous command held.
+/// A random cost of `random_cost` with its previous command inside the box, the MPC's rows
+/// ([`Linear::limits`]), and a feasible start: the previous command held.
 fn random_problem(rng: &mut Lcg, n: usize) -> (MpcCost, Linear, Vec<f64>) {
     let mut cost = random_cost(rng, n);
     cost.previous = [
         cost.previous[0].clamp(0.0, 0.8),
         cost.previous[1].clamp(-1.5, 1.5),
     ];
-    let linear = mpc_rows(n, cost.previous);
+    // 0 <= v <= 0.8, |omega| <= 1.5, |dv| <= 0.1, |domega| <= 0.3
+    let linear = Linear::limits(n, cost.previous, [0.0, 0.8], 1.5, [0.1, 0.3]).unwrap();
     let mut start = vec![cost.previous[0]; n];
     start.extend(vec![cost.previous[1]; n]);
     (cost, linear, start)

@@ -3,38 +3,11 @@ use crate::test_rng::Lcg;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
-/// The MPC's `8N` rows over `2N` variables (rate limits from `previous`, then the box) in
-/// the form `a x + b >= 0`: `lo <= v <= hi`, `|omega| <= w_hi`, `|dv| <= dv`, `|dw| <= dw`.
-fn mpc_rows(n: usize, previous: [f64; 2], box_: [f64; 3], rate: [f64; 2]) -> (Vec<f64>, Vec<f64>) {
-    let dim = 2 * n;
-    let (lower, upper) = ([box_[0], -box_[2]], [box_[1], box_[2]]);
-    let mut a = vec![0.0; 8 * n * dim];
-    let mut b = vec![0.0; 8 * n];
-    for k in 0..n {
-        for (s, off) in [(0usize, 0usize), (1, n)] {
-            let row = 4 * k + 2 * s;
-            let col = off + k;
-            a[row * dim + col] = -1.0;
-            a[(row + 1) * dim + col] = 1.0;
-            b[row] = rate[s];
-            b[row + 1] = rate[s];
-            if k > 0 {
-                a[row * dim + col - 1] = 1.0;
-                a[(row + 1) * dim + col - 1] = -1.0;
-            } else {
-                b[row] += previous[s];
-                b[row + 1] -= previous[s];
-            }
-        }
-    }
-    for i in 0..dim {
-        let s = usize::from(i >= n);
-        a[(4 * n + i) * dim + i] = 1.0;
-        b[4 * n + i] = -lower[s];
-        a[(6 * n + i) * dim + i] = -1.0;
-        b[6 * n + i] = upper[s];
-    }
-    (a, b)
+/// The MPC's `8N` rows over `2N` variables ([`Linear::limits`]) in the form `a x + b >= 0`:
+/// `lo <= v <= hi`, `|omega| <= w_hi`, `|dv| <= dv`, `|dw| <= dw`.
+fn mpc_rows(n: usize, previous: [f64; 2], [lo, hi, w_hi]: [f64; 3], rate: [f64; 2]) -> (Vec<f64>, Vec<f64>) {
+    let rows = crate::mpc::Linear::limits(n, previous, [lo, hi], w_hi, rate).unwrap();
+    (rows.a, rows.b)
 }
 
 /// A random symmetric positive definite `n x n`: `M M^T / n + ridge I`, with a banded part
