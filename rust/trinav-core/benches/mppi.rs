@@ -4,7 +4,7 @@
 //! thread's CPU time, which other processes on a shared machine disturb far less.
 
 use criterion::measurement::{Measurement, ValueFormatter};
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::Duration;
 use trinav_core::cancel::Never;
@@ -90,13 +90,36 @@ impl ValueFormatter for Micros {
     }
 }
 
+/// The bench's robot: at the forest's centre at 0.4 m/s, heading 0.3 rad, towards a goal
+/// 8 m ahead along a straight path: `(state, goal, path)`.
+fn case() -> ([f64; 5], [f64; 2], [[f64; 2]; 2]) {
+    let goal = [8.0 * 0.3f64.cos(), 8.0 * 0.3f64.sin()];
+    ([0.0, 0.0, 0.3, 0.4, 0.0], goal, [[0.0, 0.0], goal])
+}
+
+/// Benches `planner`'s cycle from the bench's [`case`] in `world` with `noise`.
+fn bench_cycle<M: Measurement>(
+    group: &mut BenchmarkGroup<'_, M>,
+    name: String,
+    planner: &mut MppiPlanner,
+    world: &World,
+    noise: Noise<'_>,
+) {
+    let (state, goal, path) = case();
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            let noise = match noise {
+                Noise::Seed(seed) => Noise::Seed(black_box(seed)),
+                given => given,
+            };
+            planner.plan(&state, goal, world.into(), Some(&path), None, noise, &Never)
+        })
+    });
+}
+
 /// The one-thread cases of [`bench_mppi`] in thread CPU time.
 fn bench_mppi_cpu(c: &mut Criterion<ThreadCpu>) {
-    let cfg = MppiConfig::default();
-    let model = UnicycleModel::default();
-    let state = [0.0, 0.0, 0.3, 0.4, 0.0];
-    let goal = [8.0 * 0.3f64.cos(), 8.0 * 0.3f64.sin()];
-    let path = [[0.0, 0.0], goal];
+    let (cfg, model) = (MppiConfig::default(), UnicycleModel::default());
     let mut group = c.benchmark_group("mppi-1000x40-thread-cpu");
     let mut planner = MppiPlanner::new(cfg.clone(), model, 1).expect("planner");
     group.bench_function("noise-1-threads", |b| {
@@ -105,44 +128,17 @@ fn bench_mppi_cpu(c: &mut Criterion<ThreadCpu>) {
     for n in [25usize, 100] {
         let world = forest(n);
         let noise = sample_noise(&cfg, &model, 7).expect("noise");
-        group.bench_function(format!("{n}-circles-hot-loop"), |b| {
-            b.iter(|| {
-                let scene = (&world).into();
-                planner.plan(
-                    &state,
-                    goal,
-                    scene,
-                    Some(&path),
-                    None,
-                    Noise::Given(&noise),
-                    &Never,
-                )
-            })
-        });
-        group.bench_function(format!("{n}-circles-cycle-1-threads"), |b| {
-            b.iter(|| {
-                let scene = (&world).into();
-                planner.plan(
-                    &state,
-                    goal,
-                    scene,
-                    Some(&path),
-                    None,
-                    Noise::Seed(black_box(7)),
-                    &Never,
-                )
-            })
-        });
+        let name = format!("{n}-circles-hot-loop");
+        bench_cycle(&mut group, name, &mut planner, &world, Noise::Given(&noise));
+        let name = format!("{n}-circles-cycle-1-threads");
+        bench_cycle(&mut group, name, &mut planner, &world, Noise::Seed(7));
     }
     group.finish();
 }
 
 fn bench_mppi(c: &mut Criterion) {
-    let cfg = MppiConfig::default();
-    let model = UnicycleModel::default();
-    let state = [0.0, 0.0, 0.3, 0.4, 0.0];
-    let goal = [8.0 * 0.3f64.cos(), 8.0 * 0.3f64.sin()];
-    let path = [[0.0, 0.0], goal];
+    let (cfg, model) = (MppiConfig::default(), UnicycleModel::default());
+    let (state, goal, path) = case();
     let mut group = c.benchmark_group("mppi-1000x40");
     group.bench_function("noise", |b| b.iter(|| sample_noise(&cfg, &model, black_box(7))));
     for threads in [1usize, 2] {
@@ -172,20 +168,8 @@ fn bench_mppi(c: &mut Criterion) {
         // A planner's cycle as the navigator runs it: noise drawn into its buffers.
         for threads in [1usize, 2] {
             let mut planner = MppiPlanner::new(cfg.clone(), model, threads).expect("planner");
-            group.bench_function(format!("{n}-circles-cycle-{threads}-threads"), |b| {
-                b.iter(|| {
-                    let scene = (&world).into();
-                    planner.plan(
-                        &state,
-                        goal,
-                        scene,
-                        Some(&path),
-                        None,
-                        Noise::Seed(black_box(7)),
-                        &Never,
-                    )
-                })
-            });
+            let name = format!("{n}-circles-cycle-{threads}-threads");
+            bench_cycle(&mut group, name, &mut planner, &world, Noise::Seed(7));
         }
     }
     group.finish();
