@@ -924,7 +924,7 @@ class MPCController:
         The returned command is remembered as the previous command of the next call."""
         p = self.problem(state, trajectory, v_dwa, omega_dwa, world, disks=disks)
         self.solves += 1
-        fun, n = p.cost_grad, p.horizon
+        fun = p.cost_grad
         A, bvec = p.A, p.bvec
         z_dwa = p.dwa_z()
         cost_before = fun(z_dwa)[0]
@@ -988,17 +988,17 @@ class MPCController:
         elif not solver_cost <= cost_before:
             reason = f"cost {solver_cost:.6g} > DWA cost {cost_before:.6g}"
         else:
-            viol = max(0.0, -float((A @ z + bvec).min())) if finite_z else math.inf
+            viol = p.violation(z) if finite_z else math.inf
             if not viol <= FEASIBILITY_TOL:
                 reason = f"constraint violation {viol:.3g}"
         if reason is None:
-            commands = z.reshape(2, n).T.copy()
+            commands = p.commands(z)
             cost_after = solver_cost
             self._solution = commands
         else:
             self.fallbacks += 1
             message = f"fallback to DWA ({reason}): {message}"
-            commands = z_dwa.reshape(2, n).T.copy()
+            commands = p.commands(z_dwa)
             cost_after = cost_before
             self._solution = None
         v, w = commands[0].tolist()
@@ -1017,7 +1017,7 @@ class MPCController:
             fallback=reason is not None,
             solver_cost=solver_cost,
             evaluations=nfev,
-            start=start.reshape(2, n).T.copy(),
+            start=p.commands(start),
             start_kind=kind,
             kkt=kkt,
             multipliers=multipliers,
