@@ -26,6 +26,7 @@ __all__ = [
     "astar",
     "lookahead_point",
     "wrap_angle",
+    "seed_sequence_u64",
     "search_choice",
     "segment_is_free",
     "simplify_cells",
@@ -266,6 +267,7 @@ class MppiPlanner:
     def field_names() -> list[str]: ...
 
 def wrap_angle(a: float) -> float: ...
+def seed_sequence_u64(entropy: Sequence[int]) -> int: ...
 def lookahead_point(
     path: NDArray[np.float64], point: tuple[float, float], distance: float
 ) -> tuple[tuple[float, float], float | None]: ...

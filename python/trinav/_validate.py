@@ -82,15 +82,16 @@ def float_array(
     """
     # The common case (the loops hand their own arrays back every cycle): such an array
     # is returned as it is, as the checks below would return it, without their overhead.
-    if (
-        type(value) is np.ndarray
-        and value.dtype == np.float64
-        and value.ndim == len(shape)
-        and value.flags.c_contiguous
-        and all(want is None or got == want for got, want in zip(value.shape, shape))
-        and np.isfinite(value).all()
-    ):
-        return value
+    if type(value) is np.ndarray and value.dtype is _F64 and value.flags.c_contiguous:
+        got = value.shape
+        if (
+            got == shape
+            or (
+                len(got) == len(shape)
+                and all(want is None or g == want for g, want in zip(got, shape))
+            )
+        ) and _sum_is_finite(value):
+            return value
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like
@@ -117,6 +118,19 @@ def float_array(
     return arr
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _sum_is_finite(value: NDArray[np.float64]) -> bool:
+    """A quick sufficient test that every entry is finite: a non-finite entry makes the sum
+    inf or nan. False can also mean finite entries whose sum overflows; the full check
+    settles those. A few entries summed as Python floats (which never warn, whatever
+    ``np.seterr`` says) cost a third of a ufunc call."""
+    if value.size <= 16:
+        return math.isfinite(sum(value.tolist() if value.ndim == 1 else value.ravel().tolist()))
+    return bool(np.isfinite(value).all())
+
+
 def finite_pair(name: str, value: Any, components: tuple[str, str]) -> tuple[float, float]:
     """Two finite floats from a length-2 sequence or array, or raise (naming the entry)."""
     if isinstance(value, np.ndarray) and value.shape == (2,) and value.dtype.kind in "fiu":
@@ -133,12 +147,15 @@ STATE = ("x", "y", "theta", "v", "omega")
 COMMAND = ("v", "omega")
 
 
+_FLOATS = (float, np.float64)
+
+
 def point(name: str, value: Any) -> tuple[float, float]:
     """A finite 2-D point ``(x, y)``, or raise."""
     if type(value) is tuple and len(value) == 2:  # the common case, a goal as a tuple
         x, y = value
-        if type(x) is float and type(y) is float and math.isfinite(x) and math.isfinite(y):
-            return x, y
+        if type(x) in _FLOATS and type(y) in _FLOATS and math.isfinite(x) and math.isfinite(y):
+            return float(x), float(y)
     arr = float_array(name, value, (2,))
     return float(arr[0]), float(arr[1])
 

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import trinav as tn
 from trinav.control.mppi import CRITICS, MPPIConfig, MPPIPlanner
@@ -124,6 +126,23 @@ def test_noise_is_seeded_and_sample_zero_is_the_nominal():
     assert not np.array_equal(a, p.noise(4))
     assert not np.array_equal(a, MPPIPlanner(MPPIConfig(samples=50, steps=10)).noise(3))
     assert a.shape == (50, 10, 2) and not a[0].any()
+
+
+@settings(max_examples=300, deadline=None)
+@given(seed=st.integers(0, 2**130), cycle=st.integers(0, 2**70))
+def test_cycle_seeds_are_numpys_seed_sequence(seed, cycle):
+    """The core's hash is NumPy's SeedSequence((seed, cycle)) word for word, on seeds and
+    cycles of one to five 32-bit words."""
+    planner = MPPIPlanner(MPPIConfig(seed=seed, samples=2, steps=2))
+    want = np.random.SeedSequence((seed, cycle)).generate_state(1, np.uint64)[0]
+    assert planner.cycle_seed(cycle) == int(want)
+
+
+def test_cycle_seed_refuses_bad_cycles():
+    planner = MPPIPlanner()
+    for bad in (-1, 1.0, "3", True):
+        with pytest.raises(tn.InvalidInputError, match="cycle"):
+            planner.cycle_seed(bad)
 
 
 def test_plans_are_deterministic_and_warm_started():

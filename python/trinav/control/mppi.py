@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import STATE, float_array, point, short
+from .._validate import STATE, float_array, integer, point, short
 from .._validate import backend as check_backend
 from .._validate import disks as check_disks
 from ..errors import InvalidInputError
@@ -152,6 +152,16 @@ class MPPIConfig(RobotView):
         return values
 
 
+def _words(n: int) -> list[int]:
+    """`n` >= 0 as NumPy's ``SeedSequence`` reads an integer: 32-bit words, low first."""
+    words = [n & 0xFFFFFFFF]
+    n >>= 32
+    while n:
+        words.append(n & 0xFFFFFFFF)
+        n >>= 32
+    return words
+
+
 @dataclass(frozen=True, eq=False)
 class MPPIResult:
     """The outcome of :meth:`MPPIPlanner.plan`."""
@@ -203,6 +213,7 @@ class MPPIPlanner:
         self.backend = check_backend(backend)
         self._values = self.config.core_values(self.robot)
         self._core = _core.MppiPlanner(self._values)
+        self._seed_words = _words(self.config.seed)
         self._nominal: NDArray[np.float64] | None = None
         self._cycle = 0
 
@@ -215,9 +226,12 @@ class MPPIPlanner:
         return dict(self._core.values())
 
     def cycle_seed(self, cycle: int) -> int:
-        """The noise seed of cycle `cycle` (64 bits of ``SeedSequence((seed, cycle))``)."""
-        ss = np.random.SeedSequence((self.config.seed, cycle))
-        return int(ss.generate_state(1, np.uint64)[0])
+        """The noise seed of cycle `cycle`: ``SeedSequence((seed, cycle)).generate_state(1,
+        np.uint64)[0]``, hashed in the core (NumPy's own call costs a control loop ~30 us)."""
+        n = integer("cycle", cycle)
+        if n < 0:
+            raise InvalidInputError(f"cycle must be an integer >= 0, got {n}")
+        return _core.seed_sequence_u64(self._seed_words + _words(n))
 
     def noise(self, cycle: int) -> NDArray[np.float64]:
         """The ``(samples, steps, 2)`` noise of cycle `cycle` (sample 0 zeros)."""
@@ -244,7 +258,7 @@ class MPPIPlanner:
         if p is not None and len(p) == 0:
             raise InvalidInputError("path must hold at least one point")
         d = check_disks(disks)
-        seed = self.cycle_seed(self._cycle)
+        seed = _core.seed_sequence_u64(self._seed_words + _words(self._cycle))
         if self.backend == "rust":
             out = self._core.plan(
                 s, g, world._inner, p, d if len(d) else None, self._nominal, None, seed

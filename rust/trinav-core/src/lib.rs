@@ -20,6 +20,7 @@ pub mod mpc;
 pub mod mppi;
 pub mod qp;
 pub mod search;
+pub mod seed;
 pub mod sensing;
 pub mod sim;
 pub mod simplify;
