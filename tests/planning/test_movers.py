@@ -5,6 +5,7 @@ checks of their inputs."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -183,3 +184,22 @@ def test_bad_waypoint_movers_are_refused(kwargs, match):
     args = dict(waypoints=[(0.0, 0.0), (1.0, 0.0)], speed=1.0) | kwargs
     with pytest.raises(tn.InvalidInputError, match=match):
         tn.WaypointMover(**args)
+
+
+@pytest.mark.parametrize("loop", [False, True])
+def test_a_step_below_the_arcs_rounding_gives_finite_positions(loop):
+    """A last waypoint 1e-173 m from the one before adds nothing to the arc length: that
+    segment's length is 0, and the positions on it must not divide 0 by 0."""
+    pts = [(0.0, 1.0), (0.0, 0.0), (0.0, 9.8e-173)]
+    m = tn.WaypointMover(pts, speed=1.0, loop=loop, start_time=-1.0)
+    times = np.linspace(-2.0, 2 * m.period + 1.0, 4001)
+    times = np.concatenate([times, [0.0, m.period - 1.0, m.period, 2 * m.period - 1.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = m.positions(times)
+        scalar = [m.at(t)[:2].tolist() for t in times]
+    assert np.isfinite(got).all()
+    assert got.tolist() == scalar
+    for k, t in enumerate(times):
+        want, _ = walk(pts, 1.0, loop, -1.0, t)
+        np.testing.assert_allclose(got[k], want, atol=1e-9 * (1 + abs(t + 1.0)))

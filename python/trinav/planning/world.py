@@ -243,7 +243,8 @@ class WaypointMover(Mover):
         else:
             seg = min(max(bisect.bisect_right(arc, s) - 1, 0), len(arc) - 2)
             (ax, ay), (bx, by) = nodes[seg], nodes[seg + 1]
-            u = (s - arc[seg]) / (arc[seg + 1] - arc[seg])
+            length = arc[seg + 1] - arc[seg]  # 0 for a step below the arc's rounding
+            u = (s - arc[seg]) / length if length > 0.0 else 0.0
             x, y = ax + u * (bx - ax), ay + u * (by - ay)
         return np.array([x, y, self.radius])
 
@@ -251,7 +252,8 @@ class WaypointMover(Mover):
         s, seg, done = self._where(times)
         a, b = self._nodes[seg], self._nodes[seg + 1]
         s0, s1 = self._arc[seg], self._arc[seg + 1]
-        u = ((s - s0) / (s1 - s0))[:, None]
+        length = s1 - s0  # 0 for a step below the arc's rounding: then its start
+        u = np.divide(s - s0, length, out=np.zeros_like(s), where=length > 0.0)[:, None]
         out = a + u * (b - a)
         out[done] = self._nodes[-1]  # exactly the last waypoint once arrived
         return out

@@ -4,7 +4,7 @@
 //! np.uint64)[0]`; a control loop pays about 30 us for that in NumPy, so the same hash is
 //! computed here. It is M. E. O'Neill's `seed_seq_fe` entropy mixer as NumPy specifies it:
 //! a pool of four 32-bit words, hashed and cross-mixed from the entropy words, then hashed
-//! again into the output words. `tests/test_seed.py` checks it against NumPy.
+//! again into the output words. `tests/control/test_mppi.py` checks it against NumPy.
 
 const POOL: usize = 4;
 const INIT_A: u32 = 0x43b0_d7e5;
