@@ -70,7 +70,7 @@
 //! that increases it (by the side of the clearance's ascent when turning changes nothing).
 
 use crate::cancel::{Cancel, Every};
-use crate::error::{check_finite, check_positive, Error, Result};
+use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
 use crate::geometry::{Footprint, World};
 use crate::kinematics::{
     advance, advance_lanes, check_state, sin_cos, wrap_angle, Gains, State, UnicycleModel,
@@ -319,13 +319,52 @@ impl Default for Weights {
 /// Declares [`DwaConfig`] once: its fields, their docs and defaults, and the list of names
 /// the bindings read them by ([`DwaConfig::FIELDS`], [`DwaConfig::from_named`]).
 /// Declares a planner's configuration (the DWA's and the MPPI's): the struct `$name` with
-/// its numeric fields (each with its doc and default), `weights: Weights` and the `extra`
-/// fields that are not numbers; `Default`; `FIELDS`, the numeric fields' names;
+/// the robot's fields (written once, here: the size, margin and limits both planners read,
+/// first), its own numeric fields (each with its doc and default), `weights: Weights` and the
+/// `extra` fields that are not numbers; `Default`; `FIELDS`, the numeric fields' names;
 /// `from_named`, which reads them by name (how the bindings read a mapping); and `value`.
 /// `Weights`, `Field` and `Result` are those of the invoking module; `$module` names it for
 /// the doc example.
 macro_rules! named_config {
     (
+        $(#[doc = $sdoc:literal])*
+        $config:ident in $module:literal {
+            $( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*
+        }
+        extra {
+            $( $(#[doc = $xdoc:literal])* $xname:ident : $xty:ty = $xdefault:expr, )*
+        }
+    ) => {
+        named_config! {
+            @robot
+            $(#[doc = $sdoc])*
+            $config in $module {
+                /// Radius (m) of the robot disk checked against obstacles (the DWA does not
+                /// read it when it has a footprint).
+                robot_radius: f64 = 0.3,
+                /// Slowest linear velocity command (m/s); negative allows reversing.
+                v_min: f64 = -0.2,
+                /// Fastest linear velocity command (m/s).
+                v_max: f64 = 0.8,
+                /// Largest angular speed command (rad/s), both ways.
+                omega_max: f64 = 1.2,
+                /// Linear acceleration limit (m/s^2), also the braking deceleration: a
+                /// command changes by at most `accel_v dt` a step.
+                accel_v: f64 = 1.0,
+                /// Angular acceleration limit (rad/s^2).
+                accel_omega: f64 = 3.0,
+                /// Clearance (m) a feasible rollout keeps from every obstacle, beyond the
+                /// radius.
+                safety_margin: f64 = 0.02,
+                $( $(#[doc = $doc])* $name : $ty = $default, )*
+            }
+            extra {
+                $( $(#[doc = $xdoc])* $xname : $xty = $xdefault, )*
+            }
+        }
+    };
+    (
+        @robot
         $(#[doc = $sdoc:literal])*
         $config:ident in $module:literal {
             $( $(#[doc = $doc:literal])* $name:ident : $ty:ty = $default:expr, )*
@@ -389,6 +428,28 @@ macro_rules! named_config {
 }
 pub(crate) use named_config;
 
+/// Checks the robot's fields that the DWA's and the MPPI's configurations share (size,
+/// margin, velocity and acceleration limits), naming the first bad one.
+macro_rules! check_robot_fields {
+    ($cfg:expr) => {{
+        let cfg = $cfg;
+        $crate::error::check_non_negative("robot_radius", cfg.robot_radius)?;
+        $crate::error::check_non_negative("safety_margin", cfg.safety_margin)?;
+        $crate::error::check_finite("v_min", cfg.v_min)?;
+        $crate::error::check_finite("v_max", cfg.v_max)?;
+        if cfg.v_min > cfg.v_max {
+            return Err(Error::InvalidInput(format!(
+                "v_min must be <= v_max, got v_min = {} and v_max = {}",
+                cfg.v_min, cfg.v_max
+            )));
+        }
+        $crate::error::check_non_negative("omega_max", cfg.omega_max)?;
+        $crate::error::check_positive("accel_v", cfg.accel_v)?;
+        $crate::error::check_positive("accel_omega", cfg.accel_omega)?;
+    }};
+}
+pub(crate) use check_robot_fields;
+
 /// A numeric configuration field, read from and reported as `f64` (the DWA's and the
 /// MPPI's configurations).
 pub(crate) trait Field: Sized {
@@ -425,20 +486,6 @@ named_config! {
     /// `footprint`, `v_min` .. `accel_omega`) come from the one robot record of the caller;
     /// the rest is tuning.
     DwaConfig in "dwa" {
-    /// Radius (m) of the robot disk checked against obstacles (not read with a footprint).
-    robot_radius: f64 = 0.3,
-    /// Slowest linear velocity (m/s); negative allows reversing.
-    v_min: f64 = -0.2,
-    /// Fastest linear velocity (m/s).
-    v_max: f64 = 0.8,
-    /// Largest angular speed (rad/s), both ways.
-    omega_max: f64 = 1.2,
-    /// Linear acceleration limit (m/s^2), also the braking deceleration.
-    accel_v: f64 = 1.0,
-    /// Angular acceleration limit (rad/s^2).
-    accel_omega: f64 = 3.0,
-    /// Clearance (m) a feasible rollout keeps from every obstacle, on top of the radius.
-    safety_margin: f64 = 0.02,
     /// Planning period (s): the window holds what is reachable within it.
     period: f64 = 0.1,
     /// Rollout time step (s).
@@ -484,26 +531,7 @@ impl DwaConfig {
     /// # Errors
     /// [`Error::InvalidInput`] naming the first bad field.
     pub fn validate(&self, model: &UnicycleModel) -> Result<()> {
-        let non_negative = |what: &str, v: f64| -> Result<()> {
-            check_finite(what, v)?;
-            if v < 0.0 {
-                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
-            }
-            Ok(())
-        };
-        non_negative("robot_radius", self.robot_radius)?;
-        non_negative("safety_margin", self.safety_margin)?;
-        check_finite("v_min", self.v_min)?;
-        check_finite("v_max", self.v_max)?;
-        if self.v_min > self.v_max {
-            return Err(Error::InvalidInput(format!(
-                "v_min must be <= v_max, got v_min = {} and v_max = {}",
-                self.v_min, self.v_max
-            )));
-        }
-        non_negative("omega_max", self.omega_max)?;
-        check_positive("accel_v", self.accel_v)?;
-        check_positive("accel_omega", self.accel_omega)?;
+        check_robot_fields!(self);
         check_positive("period", self.period)?;
         check_positive("predict_time", self.predict_time)?;
         model.check_dt(self.dt)?;
@@ -520,9 +548,9 @@ impl DwaConfig {
             )));
         }
         check_positive("obstacle_range", self.obstacle_range)?;
-        non_negative("arrival_radius", self.arrival_radius)?;
-        non_negative("lookahead", self.lookahead)?;
-        non_negative("lookahead_gain", self.lookahead_gain)?;
+        check_non_negative("arrival_radius", self.arrival_radius)?;
+        check_non_negative("lookahead", self.lookahead)?;
+        check_non_negative("lookahead_gain", self.lookahead_gain)?;
         check_finite("recovery_v", self.recovery_v)?;
         if self.recovery_v > 0.0 {
             return Err(Error::InvalidInput(format!(
@@ -553,9 +581,9 @@ impl DwaConfig {
                  {MAX_STATES}: lower n_v, n_omega or predict_time / dt"
             )));
         }
-        non_negative("recovery_omega", self.recovery_omega)?;
+        check_non_negative("recovery_omega", self.recovery_omega)?;
         for (name, w) in CRITICS.iter().zip(self.weights.as_array()) {
-            non_negative(&format!("weight {name}"), w)?;
+            check_non_negative(&format!("weight {name}"), w)?;
         }
         Ok(())
     }

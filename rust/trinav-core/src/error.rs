@@ -44,6 +44,16 @@ pub(crate) fn check_finite(what: &str, value: f64) -> Result<()> {
     }
 }
 
+/// Fails with [`Error::InvalidInput`] unless `value` is finite and >= 0.
+pub(crate) fn check_non_negative(what: &str, value: f64) -> Result<()> {
+    check_finite(what, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidInput(format!("{what} must be >= 0, got {value}")))
+    }
+}
+
 /// Fails with [`Error::InvalidInput`] unless `value` is finite and strictly positive.
 pub(crate) fn check_positive(what: &str, value: f64) -> Result<()> {
     check_finite(what, value)?;

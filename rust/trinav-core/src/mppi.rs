@@ -44,8 +44,11 @@
 //! when every sample collides, the cheapest one (`collision_free` false).
 
 use crate::cancel::Cancel;
-use crate::dwa::{local_goal, named_config, relevant_disks, Disks, Field, LocalGoal, Scene, MAX_COORDINATE};
-use crate::error::{check_finite, check_positive, Error, Result};
+use crate::dwa::{
+    check_robot_fields, local_goal, named_config, relevant_disks, Disks, Field, LocalGoal, Scene,
+    MAX_COORDINATE,
+};
+use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
 use crate::geometry::World;
 use crate::kinematics::{advance_lanes, check_state, wrap_angle, Command, Gains, State, UnicycleModel};
 use nalgebra::Point2;
@@ -99,20 +102,6 @@ named_config! {
     /// MPPI parameters. Units: m, s, rad. The robot's size and limits (`robot_radius`,
     /// `v_min` .. `accel_omega`) come from the caller's robot record; the rest is tuning.
     MppiConfig in "mppi" {
-    /// Radius (m) of the robot disk checked against obstacles.
-    robot_radius: f64 = 0.3,
-    /// Slowest linear velocity command (m/s); negative allows reversing.
-    v_min: f64 = -0.2,
-    /// Fastest linear velocity command (m/s).
-    v_max: f64 = 0.8,
-    /// Largest angular speed command (rad/s), both ways.
-    omega_max: f64 = 1.2,
-    /// Linear acceleration limit (m/s^2): commands change by at most `accel_v dt` a step.
-    accel_v: f64 = 1.0,
-    /// Angular acceleration limit (rad/s^2).
-    accel_omega: f64 = 3.0,
-    /// Clearance (m) a collision-free rollout keeps from every obstacle, beyond the radius.
-    safety_margin: f64 = 0.02,
     /// Time step (s) of the sequences.
     dt: f64 = 0.05,
     /// Steps per sequence.
@@ -143,26 +132,7 @@ impl MppiConfig {
     /// # Errors
     /// [`Error::InvalidInput`] naming the first bad field.
     pub fn validate(&self, model: &UnicycleModel) -> Result<()> {
-        let non_negative = |what: &str, v: f64| -> Result<()> {
-            check_finite(what, v)?;
-            if v < 0.0 {
-                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
-            }
-            Ok(())
-        };
-        non_negative("robot_radius", self.robot_radius)?;
-        non_negative("safety_margin", self.safety_margin)?;
-        check_finite("v_min", self.v_min)?;
-        check_finite("v_max", self.v_max)?;
-        if self.v_min > self.v_max {
-            return Err(Error::InvalidInput(format!(
-                "v_min must be <= v_max, got v_min = {} and v_max = {}",
-                self.v_min, self.v_max
-            )));
-        }
-        non_negative("omega_max", self.omega_max)?;
-        check_positive("accel_v", self.accel_v)?;
-        check_positive("accel_omega", self.accel_omega)?;
+        check_robot_fields!(self);
         model.check_dt(self.dt)?;
         if !(1..=MAX_STEPS).contains(&self.steps) {
             return Err(Error::InvalidInput(format!(
@@ -182,8 +152,8 @@ impl MppiConfig {
                 self.samples, self.steps
             )));
         }
-        non_negative("noise_v", self.noise_v)?;
-        non_negative("noise_omega", self.noise_omega)?;
+        check_non_negative("noise_v", self.noise_v)?;
+        check_non_negative("noise_omega", self.noise_omega)?;
         check_positive("temperature", self.temperature)?;
         if self.smoothing.is_multiple_of(2) || self.smoothing > MAX_SMOOTHING {
             return Err(Error::InvalidInput(format!(
@@ -192,10 +162,10 @@ impl MppiConfig {
             )));
         }
         check_positive("obstacle_range", self.obstacle_range)?;
-        non_negative("lookahead", self.lookahead)?;
-        non_negative("lookahead_gain", self.lookahead_gain)?;
+        check_non_negative("lookahead", self.lookahead)?;
+        check_non_negative("lookahead_gain", self.lookahead_gain)?;
         for (name, w) in CRITICS.iter().zip(self.weights.as_array()) {
-            non_negative(&format!("weight {name}"), w)?;
+            check_non_negative(&format!("weight {name}"), w)?;
         }
         Ok(())
     }

@@ -191,10 +191,7 @@ impl ScanMatchConfig {
         check_positive("sigma", self.sigma)?;
         check_positive("huber", self.huber)?;
         for (what, v) in [("tolerance", self.tolerance), ("min_decrease", self.min_decrease)] {
-            check_finite(what, v)?;
-            if v < 0.0 {
-                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
-            }
+            crate::error::check_non_negative(what, v)?;
         }
         if !(1..=MAX_ITERATIONS).contains(&self.max_iterations) {
             return Err(Error::InvalidInput(format!(

@@ -70,7 +70,7 @@
 //! ```
 
 use crate::cancel::{Cancel, Every};
-use crate::error::{check_finite, check_positive, Error, Result};
+use crate::error::{check_non_negative, check_positive, Error, Result};
 use crate::geometry::raster::cells_along;
 use crate::geometry::{check_coordinate, World, MAX_COORDINATE};
 use crate::limits::MAX_CELLS;
@@ -139,10 +139,7 @@ impl CostmapConfig {
             ("inflation_radius", self.inflation_radius),
             ("cost_scaling", self.cost_scaling),
         ] {
-            check_finite(what, v)?;
-            if v < 0.0 {
-                return Err(Error::InvalidInput(format!("{what} must be >= 0, got {v}")));
-            }
+            check_non_negative(what, v)?;
         }
         for (what, v) in [
             ("range_noise_std", self.range_noise_std),

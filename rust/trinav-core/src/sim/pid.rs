@@ -121,10 +121,7 @@ impl PidParams {
             ("kd", g.kd),
             ("derivative_tau", g.derivative_tau),
         ] {
-            check_finite(name, v)?;
-            if v < 0.0 {
-                return Err(Error::InvalidInput(format!("{name} must be >= 0, got {v}")));
-            }
+            crate::error::check_non_negative(name, v)?;
         }
         crate::error::check_positive("dt", g.dt)?;
         crate::error::check_positive("kaw", g.kaw)?;
