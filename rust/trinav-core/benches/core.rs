@@ -13,16 +13,8 @@ use trinav_core::{
     astar, AStarOptions, Bounds, Heuristic, Method, OccupancyGrid, Planner, UnicycleModel, World,
 };
 
-/// Deterministic uniform numbers in [0, 1).
-fn lcg(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+mod common;
+use common::{forest_circles, lcg};
 
 fn random_grid(n: usize, density: f64) -> OccupancyGrid {
     let mut rnd = lcg(1);
@@ -97,16 +89,7 @@ fn bench_rollout(c: &mut Criterion) {
 fn bench_dwa(c: &mut Criterion) {
     let mut group = c.benchmark_group("dwa-800x40");
     for n in [25usize, 100, 400] {
-        let mut rnd = lcg(11);
-        let half = (n as f64 * 12.0).sqrt() / 2.0;
-        let mut circles = Vec::new();
-        while circles.len() < n {
-            let (x, y) = (rnd() * 2.0 * half - half, rnd() * 2.0 * half - half);
-            if (x * x + y * y).sqrt() > 1.5 {
-                circles.push([x, y, 0.2 + 0.3 * rnd()]);
-            }
-        }
-        let bounds = Bounds::new(-half - 2.0, half + 2.0, -half - 2.0, half + 2.0).expect("bounds");
+        let (circles, bounds) = forest_circles(n);
         let world = World::new(&circles, bounds).expect("world");
         let cfg = DwaConfig {
             n_v: 20,

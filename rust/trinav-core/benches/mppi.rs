@@ -9,33 +9,10 @@ use std::hint::black_box;
 use std::time::Duration;
 use trinav_core::cancel::Never;
 use trinav_core::mppi::{plan, sample_noise, MppiConfig, MppiPlanner, Noise};
-use trinav_core::{Bounds, UnicycleModel, World};
+use trinav_core::{UnicycleModel, World};
 
-/// Deterministic uniform numbers in [0, 1).
-fn lcg(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// `n` circles (r 0.2..0.5 m) around a free centre, 12 m^2 per circle.
-fn forest(n: usize) -> World {
-    let mut rnd = lcg(11);
-    let half = (n as f64 * 12.0).sqrt() / 2.0;
-    let mut circles = Vec::new();
-    while circles.len() < n {
-        let (x, y) = (rnd() * 2.0 * half - half, rnd() * 2.0 * half - half);
-        if (x * x + y * y).sqrt() > 1.5 {
-            circles.push([x, y, 0.2 + 0.3 * rnd()]);
-        }
-    }
-    let bounds = Bounds::new(-half - 2.0, half + 2.0, -half - 2.0, half + 2.0).expect("bounds");
-    World::new(&circles, bounds).expect("world")
-}
+mod common;
+use common::forest;
 
 /// CPU time of the calling thread (`CLOCK_THREAD_CPUTIME_ID`).
 struct ThreadCpu;
