@@ -248,14 +248,11 @@ def random_forest(
     lo, hi = _range("radius_range", radius_range)
     rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
     _grid_cells(w, h, common[1])
-    edge = clear + 0.5
-    _need(w > 2 * edge and h > 2 * edge, f"size {(w, h)} too small for robot_radius + margin")
-    n = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    edge, n = _field(dens, w, h, clear)
     name = f"forest_density{dens:g}_size{w:g}x{h:g}_radius{lo:g}-{hi:g}_robot{rr:g}_seed{s}"
 
     def build(rng: np.random.Generator) -> Scenario | None:
-        sy, gy = rng.uniform(edge, h - edge, size=2)
-        sx, gx = edge, w - edge
+        start, goal = _ends(rng, w, h, edge)
         chunks, total = [], 0
         batch = max(n, 16)
         for _ in range(100):
@@ -264,15 +261,13 @@ def random_forest(
             cand = np.column_stack(
                 (rng.uniform(0, w, batch), rng.uniform(0, h, batch), rng.uniform(lo, hi, batch))
             )
-            ok = (np.hypot(cand[:, 0] - sx, cand[:, 1] - sy) - cand[:, 2] >= clear) & (
-                np.hypot(cand[:, 0] - gx, cand[:, 1] - gy) - cand[:, 2] >= clear
-            )
+            ok = _clear_of(cand, start, goal, clear)
             chunks.append(cand[ok])
             total += int(ok.sum())
         if total < n:
             return None
         circles = np.concatenate(chunks)[:n] if chunks else np.zeros((0, 3))
-        return _scenario(circles, (0.0, w, 0.0, h), (sx, sy), (gx, gy), name, rr)
+        return _placed(World(circles, (0.0, w, 0.0, h)), start, goal, name, rr)
 
     return _generate(name, s, build, clear, common)
 
@@ -315,14 +310,14 @@ def corridor_gap(
     def build(rng: np.random.Generator) -> Scenario | None:
         wx = rng.uniform(0.4 * w, 0.6 * w)
         gy = rng.uniform(g / 2 + 1.0, h - g / 2 - 1.0)
-        sy, gy_goal = rng.uniform(edge, h - edge, size=2)
+        start, goal = _ends(rng, w, h, edge)
         y0 = gy - g / 2 - rc  # centre of the circle just below the gap
         y1 = gy + g / 2 + rc  # ... and just above it
         below = y0 - rc * np.arange(math.ceil(y0 / rc) + 1)
         above = y1 + rc * np.arange(math.ceil((h - y1) / rc) + 1)
         ys = np.concatenate((below[::-1], above))
         circles = np.column_stack((np.full_like(ys, wx), ys, np.full_like(ys, rc)))
-        return _scenario(circles, (0.0, w, 0.0, h), (edge, sy), (w - edge, gy_goal), name, rr)
+        return _placed(World(circles, (0.0, w, 0.0, h)), start, goal, name, rr)
 
     return _generate(name, s, build, clear, common)
 
@@ -407,8 +402,8 @@ def u_trap(
         ):
             return None
         circles = np.column_stack((centres, np.full(len(centres), rc)))
-        (sx, sy), (gx, gy) = world_xy(np.array([[su, sw], [gu, gw]]))
-        return _scenario(circles, (0.0, w, 0.0, h), (sx, sy), (gx, gy), name, rr)
+        start, goal = world_xy(np.array([[su, sw], [gu, gw]]))
+        return _placed(World(circles, (0.0, w, 0.0, h)), start, goal, name, rr)
 
     return _generate(name, s, build, clear, common)
 
@@ -437,14 +432,12 @@ def box_field(
     lo, hi = _range("side_range", side_range)
     rr, clear, common = _common(robot_radius, margin, plan_margin, resolution, max_attempts)
     _grid_cells(w, h, common[1])
-    edge = clear + 0.5
-    _need(w > 2 * edge and h > 2 * edge, f"size {(w, h)} too small for robot_radius + margin")
-    n = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    edge, n = _field(dens, w, h, clear)
     name = f"boxes_density{dens:g}_size{w:g}x{h:g}_side{lo:g}-{hi:g}_robot{rr:g}_seed{s}"
 
     def build(rng: np.random.Generator) -> Scenario | None:
-        sy, gy = rng.uniform(edge, h - edge, size=2)
-        sx, gx = edge, w - edge
+        start, goal = _ends(rng, w, h, edge)
+        (sx, sy), (gx, gy) = start, goal
         boxes: list[NDArray[np.float64]] = []
         for _ in range(100 * max(n, 1)):
             if len(boxes) >= n:
@@ -459,7 +452,7 @@ def box_field(
         if len(boxes) < n:
             return None
         world = World(None, (0.0, w, 0.0, h), polygons=boxes)
-        return _placed(world, (sx, sy), (gx, gy), name, rr)
+        return _placed(world, start, goal, name, rr)
 
     return _generate(name, s, build, clear, common)
 
@@ -629,7 +622,7 @@ def unmapped_walls(
     _grid_cells(w, h, common[1])
     edge = clear + 0.5
     _need(w > 2 * edge + 6.0 and h > 2 * edge + 4.5, f"size {(w, h)} too small for the walls")
-    n = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    n = _per_area(dens, w, h)
     name = f"unmapped_{shape}_size{w:g}x{h:g}_density{dens:g}_robot{rr:g}_seed{s}"
 
     def build(rng: np.random.Generator) -> Scenario | None:
@@ -650,20 +643,11 @@ def unmapped_walls(
         )
         # Keep the mapped circles off the start, the goal and the walls (so the detour
         # exists).
-        keep = (np.hypot(circles[:, 0] - sx, circles[:, 1] - sy) - circles[:, 2] >= clear) & (
-            np.hypot(circles[:, 0] - gx, circles[:, 1] - gy) - circles[:, 2] >= clear
-        )
+        keep = _clear_of(circles, (sx, sy), (gx, gy), clear)
         keep &= np.abs(circles[:, 0] - wx) - circles[:, 2] > 3.0
         world = World(circles[keep], (0.0, w, 0.0, h))
-        theta = math.atan2(gy - sy, gx - sx)
-        return Scenario(
-            world,
-            (sx, float(sy), theta),
-            (gx, float(gy)),
-            name=name,
-            robot_radius=rr,
-            unknown=World(None, (0.0, w, 0.0, h), walls=walls),
-        )
+        unknown = World(None, (0.0, w, 0.0, h), walls=walls)
+        return _placed(world, (sx, sy), (gx, gy), name, rr, unknown=unknown)
 
     return _generate(name, s, build, clear, common)
 
@@ -771,7 +755,7 @@ def _mover_scenario(
     _grid_cells(w, h, common[1])
     edge = clear + 0.5
     _need(w > 2 * edge + 4.0 and h > 2 * r_hi + 4.0, f"size {(w, h)} too small for movers")
-    n_static = _obstacles(dens * w * h, f"density {dens:g} on a {w:g} x {h:g} m map")
+    n_static = _per_area(dens, w, h)
     label = f"crowd{n}" if kind == "crowd" else kind
     name = f"movers_{label}_size{w:g}x{h:g}_robot{rr:g}_seed{s}"
     if dens:
@@ -795,15 +779,8 @@ def _mover_scenario(
                 return None
             movers.append(m)
         circles = _off_line(rng, n_static, w, h, start, goal, clear)
-        theta = math.atan2(goal[1] - start[1], goal[0] - start[0])
-        return Scenario(  # _generate validates it, the movers at start and goal included
-            World(circles, box),
-            (float(start[0]), float(start[1]), theta),
-            (float(goal[0]), float(goal[1])),
-            name=name,
-            robot_radius=rr,
-            movers=movers,
-        )
+        # _generate validates it, the movers at start and goal included.
+        return _placed(World(circles, box), start, goal, name, rr, movers=movers)
 
     return _generate(name, s, build, clear, common)
 
@@ -1012,6 +989,19 @@ def _obstacles(count: float, what: str) -> int:
     return int(round(count))
 
 
+def _per_area(density: float, w: float, h: float) -> int:
+    """The obstacles of a `w` x `h` m map at `density` per m^2 (at most MAX_OBSTACLES)."""
+    return _obstacles(density * w * h, f"density {density:g} on a {w:g} x {h:g} m map")
+
+
+def _field(density: float, w: float, h: float, clear: float) -> tuple[float, int]:
+    """The start's and goal's distance from the side walls of a field of obstacles
+    (``clear + 0.5``, checked to fit the `w` x `h` m map) and its obstacles at `density`."""
+    edge = clear + 0.5
+    _need(w > 2 * edge and h > 2 * edge, f"size {(w, h)} too small for robot_radius + margin")
+    return edge, _per_area(density, w, h)
+
+
 def _grid_cells(w: float, h: float, res: float) -> None:
     cells = (w / res + 1.0) * (h / res + 1.0)
     if not cells <= MAX_GRID_CELLS:
@@ -1051,32 +1041,33 @@ def _generate(
 
 
 def _placed(
-    world: World,
-    start: tuple[float, float],
-    goal: tuple[float, float],
-    name: str,
-    robot_radius: float,
+    world: World, start: Any, goal: Any, name: str, robot_radius: float, **more: Any
 ) -> Scenario:
-    """The scenario in `world` from `start` (heading at the goal) to `goal`."""
+    """The scenario in `world` from `start` ``(x, y)`` (heading at the goal) to `goal`
+    ``(x, y)``; `more`: further :class:`Scenario` fields (``unknown``, ``movers``)."""
     sx, sy = float(start[0]), float(start[1])
     gx, gy = float(goal[0]), float(goal[1])
     theta = math.atan2(gy - sy, gx - sx)
-    return Scenario(world, (sx, sy, theta), (gx, gy), name=name, robot_radius=robot_radius)
+    return Scenario(world, (sx, sy, theta), (gx, gy), name=name, robot_radius=robot_radius, **more)
 
 
-def _scenario(
-    circles: Any,
-    bounds: tuple[float, float, float, float],
-    start: tuple[float, float],
-    goal: tuple[float, float],
-    name: str,
-    robot_radius: float,
-) -> Scenario:
-    sx, sy = float(start[0]), float(start[1])
-    gx, gy = float(goal[0]), float(goal[1])
-    theta = math.atan2(gy - sy, gx - sx)
-    world = World(np.asarray(circles, dtype=np.float64).reshape(-1, 3), bounds)
-    return Scenario(world, (sx, sy, theta), (gx, gy), name=name, robot_radius=robot_radius)
+def _ends(
+    rng: np.random.Generator, w: float, h: float, edge: float
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """A start `edge` from the left wall and a goal as far from the right one of a `w` x
+    `h` m map, at uniform heights at least `edge` from the bottom and top."""
+    sy, gy = rng.uniform(edge, h - edge, size=2)
+    return (edge, sy), (w - edge, gy)
+
+
+def _clear_of(
+    circles: NDArray[np.float64], start: Any, goal: Any, clear: float
+) -> NDArray[np.bool_]:
+    """Which `circles` ``(n, 3)`` keep at least `clear` (m) from both `start` and `goal`."""
+    c = circles
+    return (np.hypot(c[:, 0] - start[0], c[:, 1] - start[1]) - c[:, 2] >= clear) & (
+        np.hypot(c[:, 0] - goal[0], c[:, 1] - goal[1]) - c[:, 2] >= clear
+    )
 
 
 def _seed(value: Any, name: str = "seed", limit: int = SEED_LIMIT) -> int:
