@@ -46,20 +46,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import InitVar, dataclass, field, fields
+from dataclasses import InitVar, dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import STATE, float_array, point, short
+from .._validate import STATE, float_array, point
 from .._validate import backend as check_backend
 from .._validate import disks as check_disks
 from ..errors import InvalidInputError
 from ..kinematics import UnicycleModel
 from ..planning.world import World
 from ..robot import Robot, RobotView
+from ._tuning import check_tuning, core_values, weight_vector
 
 #: The built-in critics, in the column order of :attr:`DWACandidates.critics`.
 CRITICS: tuple[str, ...] = tuple(_core.DwaPlanner.critic_names())
@@ -67,15 +68,6 @@ CRITICS: tuple[str, ...] = tuple(_core.DwaPlanner.critic_names())
 _DEFAULTS: Mapping[str, Any] = _core.DwaPlanner.defaults()
 #: Default critic weights (all >= 0; the sign is the critic's, see the module docs).
 DEFAULT_WEIGHTS: Mapping[str, float] = dict(zip(CRITICS, _DEFAULTS["weights"]))
-#: The core's fields that come from the :class:`~trinav.robot.Robot`, by robot field.
-_FROM_ROBOT = {
-    "robot_radius": "radius",
-    "v_min": "v_min",
-    "v_max": "v_max",
-    "omega_max": "omega_max",
-    "accel_v": "accel_v",
-    "accel_omega": "accel_omega",
-}
 _COUNTS = ("n_v", "n_omega", "max_recovery_cycles")
 
 
@@ -124,50 +116,18 @@ class DWAConfig(RobotView):
         if robot_radius is not None:
             base = self.robot if self.robot is not None else Robot()
             object.__setattr__(self, "robot", base.with_values(radius=robot_radius))
-        if self.robot is not None and not isinstance(self.robot, Robot):
-            raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
-        if not isinstance(self.weights, Mapping):
-            raise InvalidInputError(
-                f"weights must be a mapping of critic names, got {short(self.weights)}"
-            )
-        unknown = set(self.weights) - set(CRITICS)
-        if unknown:
-            raise InvalidInputError(
-                f"unknown critic weights {sorted(map(str, unknown))}; the critics are {CRITICS}"
-            )
-        merged = {**DEFAULT_WEIGHTS, **self.weights}
-        for key, value in merged.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InvalidInputError(f"weight {key} must be a number, got {short(value)}")
-        object.__setattr__(self, "weights", merged)
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("weights", "robot"):
-                continue
-            if f.name in _COUNTS:
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                    raise InvalidInputError(f"{f.name} must be an integer >= 1, got {short(value)}")
-                if value > 100_000:
-                    raise InvalidInputError(f"{f.name} must be <= 100000, got {value!r}")
-                object.__setattr__(self, f.name, int(value))
-            elif isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InvalidInputError(f"{f.name} must be a number, got {short(value)}")
+        check_tuning(self, CRITICS, DEFAULT_WEIGHTS, _COUNTS, least=1, most=100_000)
 
     def weight_vector(self) -> tuple[float, ...]:
         """Weights in the order of :data:`CRITICS`."""
-        return tuple(float(self.weights[name]) for name in CRITICS)
+        return weight_vector(self.weights, CRITICS)
 
     def core_values(self, robot: Robot) -> dict[str, Any]:
         """The mapping ``trinav._core.DwaPlanner`` is built from: the tuning, `robot`'s size
         and limits, the model's lags, the weights and the footprint (None, or its vertices as
         one flat list ``[x0, y0, x1, y1, ...]``, m, robot frame)."""
-        values: dict[str, Any] = {
-            name: getattr(self, name)
-            for name in _core.DwaPlanner.field_names()
-            if name not in _FROM_ROBOT
-        }
-        values.update({core: getattr(robot, mine) for core, mine in _FROM_ROBOT.items()})
-        values.update(tau_v=robot.tau_v, tau_omega=robot.tau_omega, weights=self.weight_vector())
+        values = core_values(self, _core.DwaPlanner.field_names(), robot)
+        values["weights"] = self.weight_vector()
         values["footprint"] = None if robot.footprint is None else robot.footprint.ravel().tolist()
         return values
 

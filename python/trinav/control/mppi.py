@@ -32,19 +32,20 @@ instead (``fallback``); when every sample collides the cheapest one is, and the 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
-from .._validate import STATE, float_array, integer, point, short
+from .._validate import STATE, float_array, integer, point
 from .._validate import backend as check_backend
 from .._validate import disks as check_disks
 from ..errors import InvalidInputError
 from ..planning.world import World
 from ..robot import Robot, RobotView
+from ._tuning import check_tuning, core_values, weight_vector
 
 #: The critics, in the column order of :attr:`MPPIResult.critics`.
 CRITICS: tuple[str, ...] = tuple(_core.MppiPlanner.critic_names())
@@ -52,15 +53,6 @@ CRITICS: tuple[str, ...] = tuple(_core.MppiPlanner.critic_names())
 _DEFAULTS: Mapping[str, Any] = _core.MppiPlanner.defaults()
 #: Default critic weights (all >= 0).
 DEFAULT_WEIGHTS: Mapping[str, float] = dict(zip(CRITICS, _DEFAULTS["weights"]))
-#: The core's fields that come from the :class:`~trinav.robot.Robot`, by robot field.
-_FROM_ROBOT = {
-    "robot_radius": "radius",
-    "v_min": "v_min",
-    "v_max": "v_max",
-    "omega_max": "omega_max",
-    "accel_v": "accel_v",
-    "accel_omega": "accel_omega",
-}
 _COUNTS = ("samples", "steps", "smoothing", "seed", "threads")
 
 
@@ -104,51 +96,16 @@ class MPPIConfig(RobotView):
     """The robot; None: the planner's (the default :class:`~trinav.robot.Robot`)."""
 
     def __post_init__(self) -> None:
-        if self.robot is not None and not isinstance(self.robot, Robot):
-            raise InvalidInputError(f"robot must be a trinav.Robot, got {short(self.robot)}")
-        if not isinstance(self.weights, Mapping):
-            raise InvalidInputError(
-                f"weights must be a mapping of critic names, got {short(self.weights)}"
-            )
-        unknown = set(self.weights) - set(CRITICS)
-        if unknown:
-            raise InvalidInputError(
-                f"unknown critic weights {sorted(map(str, unknown))}; the critics are {CRITICS}"
-            )
-        merged = {**DEFAULT_WEIGHTS, **self.weights}
-        for key, value in merged.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InvalidInputError(f"weight {key} must be a number, got {short(value)}")
-        object.__setattr__(self, "weights", merged)
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("weights", "robot"):
-                continue
-            if f.name in _COUNTS:
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                    raise InvalidInputError(f"{f.name} must be an integer >= 0, got {short(value)}")
-                object.__setattr__(self, f.name, int(value))
-            elif isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise InvalidInputError(f"{f.name} must be a number, got {short(value)}")
+        check_tuning(self, CRITICS, DEFAULT_WEIGHTS, _COUNTS, least=0)
 
     def weight_vector(self) -> tuple[float, ...]:
         """Weights in the order of :data:`CRITICS`."""
-        return tuple(float(self.weights[name]) for name in CRITICS)
+        return weight_vector(self.weights, CRITICS)
 
     def core_values(self, robot: Robot) -> dict[str, Any]:
         """The mapping ``trinav._core.MppiPlanner`` is built from."""
-        values: dict[str, Any] = {
-            name: getattr(self, name)
-            for name in _core.MppiPlanner.field_names()
-            if name not in _FROM_ROBOT
-        }
-        values.update({core: getattr(robot, mine) for core, mine in _FROM_ROBOT.items()})
-        values.update(
-            tau_v=robot.tau_v,
-            tau_omega=robot.tau_omega,
-            weights=self.weight_vector(),
-            threads=self.threads,
-        )
+        values = core_values(self, _core.MppiPlanner.field_names(), robot)
+        values.update(weights=self.weight_vector(), threads=self.threads)
         return values
 
 
