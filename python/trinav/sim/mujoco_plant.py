@@ -55,12 +55,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import STATE, finite_pair, float_array, positive
+from .._validate import finite_pair, positive
 from ..errors import InvalidInputError, TrinavError
 from ..kinematics import wrap_angle
 from ..planning.world import World
 from ..robot import Robot
-from .plant import MAX_STEP, Collision, mix
+from .plant import MAX_STEP, Collision, PlantBase, mix, start_state
 
 if TYPE_CHECKING:
     import mujoco
@@ -285,7 +285,7 @@ def _obstacle_geoms(world: World | None, assets: list[str]) -> str:
     return "\n".join(rows)
 
 
-class MujocoPlant:
+class MujocoPlant(PlantBase):
     """A differential-drive robot simulated by MuJoCo (see the module docs for the model).
 
     The same interface as :class:`~trinav.sim.plant.DifferentialDrive`:
@@ -308,9 +308,7 @@ class MujocoPlant:
             raise InvalidInputError(
                 f"config must be a MujocoPlantConfig, got {type(config).__name__}"
             )
-        self.robot = robot if robot is not None else Robot()
-        if not isinstance(self.robot, Robot):
-            raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
+        self._set_robot(robot)
         self._mj = _import_mujoco()
         self._build(world)
         self.reset(state)
@@ -347,11 +345,7 @@ class MujocoPlant:
         the floor, time 0, not collided, the wheels turning at the speeds of ``v, omega``.
         Returns the state (`seed` is accepted for the interface)."""
         del seed
-        if state is None:
-            x = y = th = v = w = 0.0
-        else:
-            s = float_array("state", state, (5,), STATE)
-            x, y, th, v, w = (float(c) for c in s)
+        x, y, th, v, w = start_state(state)
         mj, m, d = self._mj, self.model, self.data
         mj.mj_resetData(m, d)
         yaw = np.array([math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)])
@@ -359,15 +353,11 @@ class MujocoPlant:
         mj.mju_mulQuat(quat, yaw, self._rest_quat)
         d.qpos[:3] = (x, y, self._rest_z)
         d.qpos[3:7] = quat
-        rb = self.robot
-        r, half = rb.wheel_radius, rb.wheel_base / 2.0
-        wheels = ((v - w * half) / r, (v + w * half) / r)
+        wheels = self._wheels_for(v, w)
         d.qvel[:6] = (v * math.cos(th), v * math.sin(th), 0.0, 0.0, 0.0, w)
         d.qvel[self._wheel_dof] = wheels
         mj.mj_forward(m, d)
-        self._time = 0.0
-        self._wheel_commands = (0.0, 0.0)
-        self._collision: Collision | None = None
+        self._restart()
         self._contact: float | None = self._nearest_contact()
         return self.state
 
@@ -386,11 +376,6 @@ class MujocoPlant:
         return float(q[0]), float(q[1]), _heading(q)
 
     @property
-    def time(self) -> float:
-        """Simulated time (s) since the last reset."""
-        return self._time
-
-    @property
     def wheel_speeds(self) -> tuple[float, float]:
         """Angular speeds ``(left, right)`` (rad/s) of the wheel joints (odometry)."""
         qd = self.data.qvel
@@ -403,40 +388,11 @@ class MujocoPlant:
         return float(q[self._wheel_qpos[0]]), float(q[self._wheel_qpos[1]])
 
     @property
-    def wheel_commands(self) -> tuple[float, float]:
-        """The mixed, saturated wheel commands ``(u_left, u_right)`` of the last step."""
-        return self._wheel_commands
-
-    @property
     def contact_distance(self) -> float | None:
         """The smallest distance (m) MuJoCo reported between the chassis and an obstacle at
         the start of the last physics step (negative: penetration), None when nothing was
         within :attr:`MujocoPlantConfig.contact_margin`."""
         return self._contact
-
-    @property
-    def collided(self) -> bool:
-        """True once the robot has hit an obstacle (it then no longer moves)."""
-        return self._collision is not None
-
-    @property
-    def collision(self) -> Collision | None:
-        """The contact, or None."""
-        return self._collision
-
-    @property
-    def top_speed(self) -> float:
-        """Top linear speed (m/s), for feedforward."""
-        return self.robot.top_speed
-
-    @property
-    def top_turn_rate(self) -> float:
-        """Top turn rate (rad/s), for feedforward."""
-        return self.robot.top_turn_rate
-
-    def __repr__(self) -> str:
-        s = ", ".join(f"{v:.4g}" for v in self.state)
-        return f"MujocoPlant(state=({s}), t={self._time:.4g}, collided={self.collided})"
 
     # --- simulation -----------------------------------------------------------------------
 

@@ -165,90 +165,31 @@ class _Grid:
         return pos
 
 
-class DifferentialDrive:
-    """A simulated differential-drive robot (see the module docs for the model).
+class PlantBase:
+    """What both plants (:class:`DifferentialDrive`,
+    :class:`~trinav.sim.mujoco_plant.MujocoPlant`) keep alike: the robot, the clock, the
+    last wheel commands, the collision and the robot's top speeds."""
 
-    ``plant.step((u_forward, u_turn), dt, world)`` advances ``dt`` seconds and returns the
-    state ``(x, y, theta, v, omega)``. `seed` (an int, a :class:`numpy.random.Generator`, or
-    None for fresh entropy) drives the noise; :meth:`reset` restores the generator to its
-    initial state, so runs after a reset repeat exactly.
-    """
+    robot: Robot
+    _time: float
+    _wheel_commands: tuple[float, float]
+    _collision: Collision | None
 
-    def __init__(
-        self,
-        config: PlantConfig | None = None,
-        *,
-        robot: Robot | None = None,
-        state: ArrayLike | None = None,
-        seed: Seed = 0,
-    ):
-        self.config = config if config is not None else PlantConfig()
-        if not isinstance(self.config, PlantConfig):
-            raise InvalidInputError(f"config must be a PlantConfig, got {type(config).__name__}")
+    def _set_robot(self, robot: Robot | None) -> None:
         self.robot = robot if robot is not None else Robot()
         if not isinstance(self.robot, Robot):
             raise InvalidInputError(f"robot must be a trinav.Robot, got {type(robot).__name__}")
-        self._rng_template = _make_rng(seed)
-        self._grids: dict[float, _Grid] = {}
-        self.reset(state)
 
-    # --- state ----------------------------------------------------------------------------
-
-    def reset(self, state: ArrayLike | None = None, *, seed: Seed = None) -> NDArray[np.float64]:
-        """Put the robot at `state` ``(x, y, theta, v, omega)`` (default: origin, at rest),
-        time 0, not collided, and restart the noise generator (from `seed` if given, which
-        then also becomes the seed of later resets). Wheel speeds are set to produce
-        ``v, omega``. Returns the state."""
-        if state is None:
-            x = y = th = v = w = 0.0
-        else:
-            s = float_array("state", state, (5,), STATE)
-            x, y, th, v, w = (float(c) for c in s)
-        if seed is not None:
-            self._rng_template = _make_rng(seed)
-        self._rng = copy.deepcopy(self._rng_template)
-        rb = self.robot
-        r, half = rb.wheel_radius, rb.wheel_base / 2.0
-        self._x, self._y, self._theta = x, y, wrap_angle(th)
-        self._v, self._omega = v, w
-        self._wl, self._wr = (v - w * half) / r, (v + w * half) / r
-        self._al = self._ar = 0.0
+    def _restart(self) -> None:
+        """Time 0, no wheel commands yet, not collided (a reset's common part)."""
         self._time = 0.0
         self._wheel_commands = (0.0, 0.0)
-        self._collision: Collision | None = None
-        return self.state
-
-    @property
-    def state(self) -> NDArray[np.float64]:
-        """``(x, y, theta, v, omega)`` (m, m, rad, m/s, rad/s), a new array."""
-        return np.array([self._x, self._y, self._theta, self._v, self._omega])
-
-    @property
-    def pose(self) -> tuple[float, float, float]:
-        """``(x, y, theta)``."""
-        return self._x, self._y, self._theta
+        self._collision = None
 
     @property
     def time(self) -> float:
         """Simulated time (s) since the last reset."""
         return self._time
-
-    @property
-    def wheel_speeds(self) -> tuple[float, float]:
-        """Motor angular speeds ``(left, right)`` (rad/s)."""
-        return self._wl, self._wr
-
-    @property
-    def wheel_angles(self) -> tuple[float, float]:
-        """Motor rotations ``(left, right)`` (rad) since the last reset: what wheel
-        encoders read (slip and ground noise act after them, on the ground speed)."""
-        return self._al, self._ar
-
-    def teleport(self, pose: ArrayLike) -> None:
-        """Put the robot at `pose` ``(x, y, theta)`` without telling anything (clock,
-        wheels, encoders and velocities unchanged): a kidnapped robot."""
-        p = float_array("pose", pose, (3,), STATE[:3])
-        self._x, self._y, self._theta = float(p[0]), float(p[1]), wrap_angle(float(p[2]))
 
     @property
     def wheel_commands(self) -> tuple[float, float]:
@@ -275,9 +216,98 @@ class DifferentialDrive:
         """Top turn rate (rad/s), for feedforward."""
         return self.robot.top_turn_rate
 
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """``(x, y, theta, v, omega)`` (m, m, rad, m/s, rad/s), a new array (each plant's)."""
+        raise NotImplementedError
+
+    def _wheels_for(self, v: float, omega: float) -> tuple[float, float]:
+        """Wheel angular speeds ``(left, right)`` (rad/s) that drive at ``v, omega``."""
+        r, half = self.robot.wheel_radius, self.robot.wheel_base / 2.0
+        return (v - omega * half) / r, (v + omega * half) / r
+
     def __repr__(self) -> str:
         s = ", ".join(f"{v:.4g}" for v in self.state)
-        return f"DifferentialDrive(state=({s}), t={self._time:.4g}, collided={self.collided})"
+        return f"{type(self).__name__}(state=({s}), t={self._time:.4g}, collided={self.collided})"
+
+
+def start_state(state: ArrayLike | None) -> tuple[float, float, float, float, float]:
+    """A reset's `state` ``(x, y, theta, v, omega)`` as floats; None: origin, at rest."""
+    if state is None:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    x, y, th, v, w = (float(c) for c in float_array("state", state, (5,), STATE))
+    return x, y, th, v, w
+
+
+class DifferentialDrive(PlantBase):
+    """A simulated differential-drive robot (see the module docs for the model).
+
+    ``plant.step((u_forward, u_turn), dt, world)`` advances ``dt`` seconds and returns the
+    state ``(x, y, theta, v, omega)``. `seed` (an int, a :class:`numpy.random.Generator`, or
+    None for fresh entropy) drives the noise; :meth:`reset` restores the generator to its
+    initial state, so runs after a reset repeat exactly.
+    """
+
+    def __init__(
+        self,
+        config: PlantConfig | None = None,
+        *,
+        robot: Robot | None = None,
+        state: ArrayLike | None = None,
+        seed: Seed = 0,
+    ):
+        self.config = config if config is not None else PlantConfig()
+        if not isinstance(self.config, PlantConfig):
+            raise InvalidInputError(f"config must be a PlantConfig, got {type(config).__name__}")
+        self._set_robot(robot)
+        self._rng_template = _make_rng(seed)
+        self._grids: dict[float, _Grid] = {}
+        self.reset(state)
+
+    # --- state ----------------------------------------------------------------------------
+
+    def reset(self, state: ArrayLike | None = None, *, seed: Seed = None) -> NDArray[np.float64]:
+        """Put the robot at `state` ``(x, y, theta, v, omega)`` (default: origin, at rest),
+        time 0, not collided, and restart the noise generator (from `seed` if given, which
+        then also becomes the seed of later resets). Wheel speeds are set to produce
+        ``v, omega``. Returns the state."""
+        x, y, th, v, w = start_state(state)
+        if seed is not None:
+            self._rng_template = _make_rng(seed)
+        self._rng = copy.deepcopy(self._rng_template)
+        self._x, self._y, self._theta = x, y, wrap_angle(th)
+        self._v, self._omega = v, w
+        self._wl, self._wr = self._wheels_for(v, w)
+        self._al = self._ar = 0.0
+        self._restart()
+        return self.state
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """``(x, y, theta, v, omega)`` (m, m, rad, m/s, rad/s), a new array."""
+        return np.array([self._x, self._y, self._theta, self._v, self._omega])
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """``(x, y, theta)``."""
+        return self._x, self._y, self._theta
+
+    @property
+    def wheel_speeds(self) -> tuple[float, float]:
+        """Motor angular speeds ``(left, right)`` (rad/s)."""
+        return self._wl, self._wr
+
+    @property
+    def wheel_angles(self) -> tuple[float, float]:
+        """Motor rotations ``(left, right)`` (rad) since the last reset: what wheel
+        encoders read (slip and ground noise act after them, on the ground speed)."""
+        return self._al, self._ar
+
+    def teleport(self, pose: ArrayLike) -> None:
+        """Put the robot at `pose` ``(x, y, theta)`` without telling anything (clock,
+        wheels, encoders and velocities unchanged): a kidnapped robot."""
+        p = float_array("pose", pose, (3,), STATE[:3])
+        self._x, self._y, self._theta = float(p[0]), float(p[1]), wrap_angle(float(p[2]))
 
     # --- simulation -----------------------------------------------------------------------
 
