@@ -20,7 +20,33 @@ MAX_CELLS: int = _core.MAX_CELLS
 the map readers before they decode a file."""
 
 
-class OccupancyGrid:
+class _Cells:
+    """What both grids share: a read-only ``(rows, cols)`` array of cells (``_cells``) of
+    edge `resolution` (m) from the corner `origin` (m)."""
+
+    __slots__ = ()
+    _cells: NDArray[Any]
+    _resolution: float
+    _origin: tuple[float, float]
+
+    @property
+    def resolution(self) -> float:
+        """Cell edge length (m)."""
+        return self._resolution
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """World coordinates (m) of the outer corner of cell (0, 0)."""
+        return self._origin
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)``."""
+        rows, cols = self._cells.shape
+        return rows, cols
+
+
+class OccupancyGrid(_Cells):
     """Boolean occupancy ``occupied[row, col]`` (row = y index, col = x index).
 
     ``origin`` is the world coordinate (m) of the outer corner of cell ``(0, 0)``; the centre
@@ -34,7 +60,7 @@ class OccupancyGrid:
     refused before anything is copied.
     """
 
-    __slots__ = ("_occupied", "_resolution", "_origin", "_inner", "_distance")
+    __slots__ = ("_cells", "_resolution", "_origin", "_inner", "_distance")
 
     def __init__(self, occupied: ArrayLike, resolution: float = 1.0, origin: Any = (0.0, 0.0)):
         occ = bool_grid("occupied", occupied, max_cells=_core.MAX_CELLS)
@@ -44,9 +70,10 @@ class OccupancyGrid:
 
     def _setup(self, inner: _core.OccupancyGrid) -> None:
         self._inner = inner
-        self._occupied = inner.occupied()  # a read-only view of the core's cells
+        self._cells = inner.occupied()  # a read-only view of the core's cells
         self._resolution = float(inner.resolution)
-        self._origin = tuple(inner.origin)
+        ox, oy = inner.origin
+        self._origin = (ox, oy)
         self._distance: NDArray[np.float64] | None = None
 
     @classmethod
@@ -76,23 +103,7 @@ class OccupancyGrid:
     @property
     def occupied(self) -> NDArray[np.bool_]:
         """Read-only ``(rows, cols)`` bool array."""
-        return self._occupied
-
-    @property
-    def resolution(self) -> float:
-        """Cell edge length (m)."""
-        return self._resolution
-
-    @property
-    def origin(self) -> tuple[float, float]:
-        """World coordinates (m) of the outer corner of cell (0, 0)."""
-        return self._origin  # type: ignore[return-value]
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """``(rows, cols)``."""
-        rows, cols = self._occupied.shape
-        return rows, cols
+        return self._cells
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
@@ -105,7 +116,7 @@ class OccupancyGrid:
         rows, cols = self.shape
         return (
             f"OccupancyGrid({rows} x {cols}, resolution={self._resolution}, "
-            f"origin={self._origin}, {int(self._occupied.sum())} occupied)"
+            f"origin={self._origin}, {int(self._cells.sum())} occupied)"
         )
 
     def world_to_cell(self, x: float, y: float) -> Cell:
@@ -151,7 +162,7 @@ class OccupancyGrid:
         """Whether cell ``(row, col)`` (integers) is inside the grid and free."""
         r, c = integer("row", row), integer("col", col)
         rows, cols = self.shape
-        return 0 <= r < rows and 0 <= c < cols and not self._occupied[r, c]
+        return 0 <= r < rows and 0 <= c < cols and not self._cells[r, c]
 
     def nearest_free(self, x: float, y: float) -> Cell | None:
         """The free cell whose centre is nearest to ``(x, y)`` (m) (ties: lowest row, then
@@ -188,7 +199,7 @@ LETHAL: int = _core.INSCRIBED_COST
 (inscribed), 254 (lethal) and 255 (unknown) are blocked."""
 
 
-class CostGrid:
+class CostGrid(_Cells):
     """A costmap ``costs[row, col]`` of uint8 costs in Nav2's values (0 free up to 252,
     253 inscribed, 254 lethal, 255 unknown) with a resolution (m) and an origin (m) as
     :class:`OccupancyGrid`; a cell is blocked when ``cost >= lethal``.
@@ -199,7 +210,7 @@ class CostGrid:
     :class:`OccupancyGrid` for the tools of binary grids (:func:`trinav.simplify_path`).
     """
 
-    __slots__ = ("_inner", "_costs", "_resolution", "_origin", "_lethal", "_blocked")
+    __slots__ = ("_inner", "_cells", "_resolution", "_origin", "_lethal", "_blocked")
 
     def __init__(
         self,
@@ -215,37 +226,22 @@ class CostGrid:
         if not 0 <= thr <= 255:
             raise InvalidInputError(f"lethal must be a cost in 0..255, got {thr}")
         self._inner = _core.CostGrid(arr, res, org, thr)
-        self._costs = self._inner.costs()  # a read-only view of the core's cells
+        self._cells = self._inner.costs()  # a read-only view of the core's cells
         self._resolution = float(self._inner.resolution)
-        self._origin = tuple(self._inner.origin)
+        ox, oy = self._inner.origin
+        self._origin = (ox, oy)
         self._lethal = thr
         self._blocked: OccupancyGrid | None = None
 
     @property
     def costs(self) -> NDArray[np.uint8]:
         """Read-only ``(rows, cols)`` uint8 array."""
-        return self._costs
-
-    @property
-    def resolution(self) -> float:
-        """Cell edge length (m)."""
-        return self._resolution
-
-    @property
-    def origin(self) -> tuple[float, float]:
-        """World coordinates (m) of the outer corner of cell (0, 0)."""
-        return self._origin  # type: ignore[return-value]
+        return self._cells
 
     @property
     def lethal(self) -> int:
         """The cost from which a cell is blocked."""
         return self._lethal
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """``(rows, cols)``."""
-        rows, cols = self._costs.shape
-        return rows, cols
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
@@ -256,7 +252,7 @@ class CostGrid:
         rows, cols = self.shape
         return (
             f"CostGrid({rows} x {cols}, resolution={self._resolution}, origin={self._origin}, "
-            f"lethal={self._lethal}, {int((self._costs >= self._lethal).sum())} blocked)"
+            f"lethal={self._lethal}, {int((self._cells >= self._lethal).sum())} blocked)"
         )
 
     def blocked(self) -> OccupancyGrid:
