@@ -66,6 +66,26 @@ def check_endpoints(
             raise OccupiedCellError(f"{what} cell ({r}, {c}) is occupied")
 
 
+def no_path(start: tuple[int, int], goal: tuple[int, int]) -> NoPathError:
+    """The error of a search that finds no path (the message as Rust's)."""
+    return NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
+
+
+def walk_back(
+    moves: list[int], cols: int, start: tuple[int, int], goal: tuple[int, int]
+) -> list[tuple[int, int]]:
+    """The cells from `start` to `goal`, read back from `goal` along ``moves[i]``: the index
+    into MOVES of the step that reached flat cell ``i = row * cols + col``."""
+    cells: list[tuple[int, int]] = [(goal[0], goal[1])]
+    cur = goal
+    while cur != start:
+        dr, dc = MOVES[moves[cur[0] * cols + cur[1]]]
+        cur = (cur[0] - dr, cur[1] - dc)
+        cells.append(cur)
+    cells.reverse()
+    return cells
+
+
 def check_heuristic(heuristic: str) -> None:
     """Raise unless `heuristic` names one (the message as Rust's)."""
     if heuristic not in HEURISTICS:
@@ -257,11 +277,11 @@ def estimate_for(
     allow_corner_cutting: bool,
     limit: float | None = None,
 ):
-    """``(estimate, kept)``: the estimate of a search from `start` to `goal` (None when
-    ``"bfs"``'s move count finds `start` cut off from `goal`: then there is no path), and
-    the limit its count kept to, as Rust's ``Estimate::counted_within``: for ``"bfs"`` with
-    a `limit`, a count over the region of that limit first, over all cells when that one
-    does not reach `start` within a bound of at most the limit."""
+    """``(estimate, kept)``: the estimate of a search from `start` to `goal` (NoPathError
+    when ``"bfs"``'s move count finds `start` cut off from `goal`), and the limit its count
+    kept to, as Rust's ``Estimate::counted_within``: for ``"bfs"`` with a `limit`, a count
+    over the region of that limit first, over all cells when that one does not reach
+    `start` within a bound of at most the limit."""
     if heuristic != "bfs":
         return estimate_fn(heuristic, goal), None
     ends = (start[0], start[1]), (goal[0], goal[1])
@@ -275,7 +295,9 @@ def estimate_for(
             if straight + diagonal * SQRT_2 <= limit:
                 return estimate_fn(heuristic, goal, moves), limit
     moves = move_counts(occupied, *ends, allow_corner_cutting)
-    return (None if moves is None else estimate_fn(heuristic, goal, moves)), None
+    if moves is None:
+        raise no_path(start, goal)
+    return estimate_fn(heuristic, goal, moves), None
 
 
 def with_retry(search, heuristic: str, start, goal, resolution: float):
@@ -330,8 +352,6 @@ def _astar_once(
     """One search of :func:`astar_cells` with the count's `limit`: ``(cells, cost_m,
     expanded, kept)``."""
     f_of, kept = estimate_for(heuristic, occupied, start, goal, allow_corner_cutting, limit)
-    if f_of is None:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
     occ = [bool(v) for row in occupied for v in row]
 
@@ -376,15 +396,8 @@ def _astar_once(
                 parent[j] = k
                 open_list.push(f_of(ng, nr, nc), j, ng)
     if best[t] == math.inf:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
-    cells: list[tuple[int, int]] = [(goal[0], goal[1])]
-    cur = goal
-    while cur != start:
-        dr, dc = MOVES[parent[cur[0] * cols + cur[1]]]
-        cur = (cur[0] - dr, cur[1] - dc)
-        cells.append(cur)
-    cells.reverse()
-    return cells, best[t] * resolution, expanded, kept
+        raise no_path(start, goal)
+    return walk_back(parent, cols, start, goal), best[t] * resolution, expanded, kept
 
 
 # As Rust's `search::costs::MAX_FREE_COST`: the weight of a cost grid is normalised by it.
@@ -459,12 +472,5 @@ def cost_astar_cells(
                 parent[j] = k
                 open_list.push(ng + h(nr, nc), j, ng)  # type: ignore[arg-type]
     if not closed[t]:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
-    cells: list[tuple[int, int]] = [(goal[0], goal[1])]
-    cur = goal
-    while cur != start:
-        dr, dc = MOVES[parent[cur[0] * cols + cur[1]]]
-        cur = (cur[0] - dr, cur[1] - dc)
-        cells.append(cur)
-    cells.reverse()
-    return cells, best[t] * resolution, expanded
+        raise no_path(start, goal)
+    return walk_back(parent, cols, start, goal), best[t] * resolution, expanded

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import InvalidInputError, NoPathError
+from ..errors import InvalidInputError
 from .astar import (
     DIAGONAL,
     LOW,
@@ -16,6 +16,7 @@ from .astar import (
     check_endpoints,
     check_heuristic,
     estimate_for,
+    no_path,
     resolve,
     with_retry,
 )
@@ -57,8 +58,6 @@ def _jps_once(
     """One search of :func:`jps_cells` with the count's `limit`: ``(cells, cost_m,
     expanded, kept)``."""
     f_of, kept = estimate_for(heuristic, occupied, start, goal, False, limit)
-    if f_of is None:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
     w = cols + 2
     # Padded by one blocked cell per side; padded indices order cells like flat indices.
@@ -158,7 +157,7 @@ def _jps_once(
                 arrival[j] = k
                 open_list.push(f_of(ng, *rc(j)), j, ng)
     if t not in closed:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
+        raise no_path(start, goal)
     cells: list[tuple[int, int]] = [(goal[0], goal[1])]
     cur = t
     while cur != s:
