@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from concurrent.futures import ThreadPoolExecutor
 
+import graph_brute
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -43,40 +44,19 @@ PROPERTY = settings(
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
-OFFSETS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
 
 
 # --------------------------------------------------------------------------- helpers
 
 
 def move_graph(occ: np.ndarray, res: float, corner_cutting: bool) -> csr_matrix:
-    """Directed move graph of the free cells (flat index row * cols + col), weights in m.
+    """Directed move graph of the free cells, weights in m: `res` a straight move, `res`
+    times sqrt(2) a diagonal one (see :func:`graph_brute.move_graph`)."""
 
-    A diagonal move from (r, c) by (dr, dc) passes between (r + dr, c) and (r, c + dc): it
-    needs both free, or with `corner_cutting` at least one.
-    """
-    rows, cols = occ.shape
-    src, dst, weight = [], [], []
-    for r in range(rows):
-        for c in range(cols):
-            if occ[r, c]:
-                continue
-            for dr, dc in OFFSETS:
-                nr, nc = r + dr, c + dc
-                if not (0 <= nr < rows and 0 <= nc < cols) or occ[nr, nc]:
-                    continue
-                if dr and dc:
-                    a, b = not occ[nr, c], not occ[r, nc]
-                    if not ((a or b) if corner_cutting else (a and b)):
-                        continue
-                    w = res * SQRT_2
-                else:
-                    w = res
-                src.append(r * cols + c)
-                dst.append(nr * cols + nc)
-                weight.append(w)
-    n = rows * cols
-    return csr_matrix((weight, (src, dst)), shape=(n, n))
+    def step(a, b) -> float:
+        return res * SQRT_2 if a[0] != b[0] and a[1] != b[1] else res
+
+    return graph_brute.move_graph(occ, step, corner_cutting)
 
 
 def random_grid(rng: np.random.Generator, max_side: int = 30) -> tn.OccupancyGrid:
@@ -545,7 +525,7 @@ def numpy_openness(occ: np.ndarray) -> tuple[int, int]:
     padded = np.pad(free, 1, constant_values=True)
     rows, cols = occ.shape
     open8 = np.ones_like(free)
-    for dr, dc in [(0, 0), *OFFSETS]:
+    for dr, dc in [(0, 0), *graph_brute.OFFSETS]:
         open8 &= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
     return int(free.sum()), int((free & ~open8).sum())
 

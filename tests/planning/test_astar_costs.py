@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import graph_brute
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -22,7 +23,6 @@ import trinav as tn
 
 SQRT_2 = math.sqrt(2.0)
 BACKENDS = ("rust", "python")
-OFFSETS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
 PROPERTY = settings(
     max_examples=200,
     deadline=None,
@@ -39,26 +39,9 @@ def step_cost(costs: np.ndarray, a, b, res: float, weight: float) -> float:
 
 def cost_graph(costs: np.ndarray, lethal: int, res: float, weight: float) -> csr_matrix:
     """Directed move graph of the unblocked cells (flat index row * cols + col); a diagonal
-    needs both cells it passes between unblocked."""
-    rows, cols = costs.shape
-    blocked = costs >= lethal
-    src, dst, w = [], [], []
-    for r in range(rows):
-        for c in range(cols):
-            if blocked[r, c]:
-                continue
-            for dr, dc in OFFSETS:
-                nr, nc = r + dr, c + dc
-                if not (0 <= nr < rows and 0 <= nc < cols) or blocked[nr, nc]:
-                    continue
-                if dr and dc and (blocked[nr, c] or blocked[r, nc]):
-                    continue
-                src.append(r * cols + c)
-                dst.append(nr * cols + nc)
-                # A zero weight would read as "no edge" in a sparse matrix: costs are >= length.
-                w.append(step_cost(costs, (r, c), (nr, nc), res, weight))
-    n = rows * cols
-    return csr_matrix((w, (src, dst)), shape=(n, n))
+    needs both cells it passes between unblocked. Costs are >= a step's length, so no weight
+    is zero."""
+    return graph_brute.move_graph(costs >= lethal, lambda a, b: step_cost(costs, a, b, res, weight))
 
 
 def centre(grid, cell) -> tuple[float, float]:
