@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 import pytest
-from cases import QUICK
+from cases import QUICK, move_graph
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -44,30 +44,15 @@ def inflated_costmap(n: int, seed: int, circles: int, inscribed: float = 2.0) ->
     return out.astype(np.uint8)
 
 
-def move_graph(costs: np.ndarray, lethal: int, weight: float) -> csr_matrix:
+def cost_graph(costs: np.ndarray, lethal: int, weight: float) -> csr_matrix:
     """The 8-connected weighted move graph of TriNav's step cost (resolution 1), vectorised."""
-    rows, cols = costs.shape
-    free = costs < lethal
-    c = costs.astype(np.float64)
-    idx = np.arange(rows * cols).reshape(rows, cols)
-    src, dst, w = [], [], []
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if (dr, dc) == (0, 0):
-                continue
-            r0, r1 = max(0, -dr), rows - max(0, dr)
-            c0, c1 = max(0, -dc), cols - max(0, dc)
-            a = (slice(r0, r1), slice(c0, c1))
-            b = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
-            ok = free[a] & free[b]
-            if dr and dc:
-                ok &= free[r0 + dr : r1 + dr, c0:c1] & free[r0:r1, c0 + dc : c1 + dc]
-            length = SQRT_2 if dr and dc else 1.0
-            src.append(idx[a][ok])
-            dst.append(idx[b][ok])
-            w.append(length * (1.0 + weight * (c[a][ok] + c[b][ok]) / 504.0))
-    n = rows * cols
-    return csr_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), (n, n))
+    c = costs.astype(np.float64).ravel()
+
+    def step(src: np.ndarray, dst: np.ndarray, diagonal: bool) -> np.ndarray:
+        length = SQRT_2 if diagonal else 1.0
+        return length * (1.0 + weight * (c[src] + c[dst]) / 504.0)
+
+    return move_graph(costs < lethal, step)
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +87,7 @@ def test_scipy_dijkstra(benchmark, costmap):
     benchmark.group = GROUP
     costs, _, _, _, want = costmap
     n = costs.shape[0]
-    graph = move_graph(costs, 253, 1.0)
+    graph = cost_graph(costs, 253, 1.0)
     dist = benchmark.pedantic(dijkstra, args=(graph,), kwargs={"indices": 0}, rounds=3)
     assert dist[n * n - 1] == pytest.approx(want.cost, rel=1e-9)
     benchmark.extra_info.update(cost=float(dist[n * n - 1]))

@@ -12,11 +12,11 @@ wide corridors are where it pays. The data are the project's MovingAI files
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cases import movingai_dir
 
 import trinav as tn
 from trinav import movingai
@@ -25,22 +25,14 @@ GROUP_PREFIX = "movingai-30-longest"
 QUERIES = 30
 
 
-def data_dir() -> Path:
-    env = os.environ.get("TRINAV_MOVINGAI_DIR")
-    if env:
-        return Path(env).expanduser().resolve()
-    repo = Path(__file__).resolve().parent.parent
-    return (repo / ".." / "shared" / "data" / "movingai").resolve()
-
-
-MAPS = sorted(p.name for p in data_dir().glob("*.map"))
+MAPS = sorted(p.name for p in movingai_dir().glob("*.map"))
 
 
 @pytest.fixture(scope="module", params=MAPS or [None])
 def queries(request):
     if request.param is None:
-        pytest.skip(f"no MovingAI maps in {data_dir()} (set TRINAV_MOVINGAI_DIR)")
-    path = data_dir() / request.param
+        pytest.skip(f"no MovingAI maps in {movingai_dir()} (set TRINAV_MOVINGAI_DIR)")
+    path = movingai_dir() / request.param
     grid = movingai.load_map(path)
     rows = movingai.load_scenarios(Path(f"{path}.scen"))[-QUERIES:]
     return request.param, grid, rows

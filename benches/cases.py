@@ -13,11 +13,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_matrix
 
 import trinav as tn
 
 #: True when the benches should run at their small sizes.
 QUICK = os.environ.get("TRINAV_BENCH_QUICK") == "1"
+
+
+def movingai_dir() -> Path:
+    """The MovingAI maps: ``TRINAV_MOVINGAI_DIR``, else ``../shared/data/movingai`` beside
+    the repository."""
+    env = os.environ.get("TRINAV_MOVINGAI_DIR")
+    if env:
+        return Path(env).expanduser().resolve()
+    repo = Path(__file__).resolve().parent.parent
+    return (repo / ".." / "shared" / "data" / "movingai").resolve()
 
 
 def random_grid(n: int, density: float, seed: int) -> np.ndarray:
@@ -26,6 +37,31 @@ def random_grid(n: int, density: float, seed: int) -> np.ndarray:
     occ[:3, :3] = False
     occ[-3:, -3:] = False
     return occ
+
+
+def move_graph(free: np.ndarray, step: Any) -> csr_matrix:
+    """The 8-connected moves between `free` cells (flat index ``row * cols + col``), no
+    corner cutting, as a SciPy sparse matrix, vectorised: the moves of one direction from
+    flat cells ``src`` to ``dst`` weigh ``step(src, dst, diagonal)`` (an array)."""
+    rows, cols = free.shape
+    index = np.arange(rows * cols).reshape(rows, cols)
+    src, dst, cost = [], [], []
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if (dr, dc) == (0, 0):
+                continue
+            r0, r1 = max(0, -dr), rows - max(0, dr)
+            c0, c1 = max(0, -dc), cols - max(0, dc)
+            here = (slice(r0, r1), slice(c0, c1))
+            there = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
+            ok = free[here] & free[there]
+            if dr and dc:
+                ok &= free[r0 + dr : r1 + dr, c0:c1] & free[r0:r1, c0 + dc : c1 + dc]
+            src.append(index[here][ok])
+            dst.append(index[there][ok])
+            cost.append(step(src[-1], dst[-1], bool(dr and dc)))
+    src, dst, cost = (np.concatenate(x) for x in (src, dst, cost))
+    return csr_matrix((cost, (src, dst)), shape=(rows * cols, rows * cols))
 
 
 def dwa_forest(n: int, seed: int = 0, area_per_circle: float = 12.0) -> Any:

@@ -14,32 +14,13 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from cases import random_grid
-from scipy.sparse import csr_matrix
+from cases import move_graph, random_grid
 from scipy.sparse.csgraph import dijkstra
 
 
-def move_graph(free: np.ndarray, diagonal_cost: float) -> csr_matrix:
-    """8-connected moves between free cells, no corner cutting; straight moves cost 1."""
-    rows, cols = free.shape
-    index = np.arange(rows * cols).reshape(rows, cols)
-    src, dst, cost = [], [], []
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if (dr, dc) == (0, 0):
-                continue
-            r0, r1 = max(0, -dr), rows - max(0, dr)
-            c0, c1 = max(0, -dc), cols - max(0, dc)
-            here = (slice(r0, r1), slice(c0, c1))
-            there = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
-            ok = free[here] & free[there]
-            if dr and dc:
-                ok &= free[r0 + dr : r1 + dr, c0:c1] & free[r0:r1, c0 + dc : c1 + dc]
-            src.append(index[here][ok])
-            dst.append(index[there][ok])
-            cost.append(np.full(int(ok.sum()), diagonal_cost if dr and dc else 1.0))
-    src, dst, cost = (np.concatenate(x) for x in (src, dst, cost))
-    return csr_matrix((cost, (src, dst)), shape=(rows * cols, rows * cols))
+def unit_moves(diagonal_cost: float):
+    """Straight moves cost 1, diagonal ones `diagonal_cost` (a :func:`cases.move_graph` step)."""
+    return lambda src, dst, diagonal: np.full(len(src), diagonal_cost if diagonal else 1.0)
 
 
 def main() -> None:
@@ -51,9 +32,9 @@ def main() -> None:
     n = args.n
     free = ~random_grid(n, args.density, args.seed)
     start, goal = 0, n * n - 1
-    g = dijkstra(move_graph(free, np.sqrt(2.0)), indices=start)
+    g = dijkstra(move_graph(free, unit_moves(np.sqrt(2.0))), indices=start)
     best = g[goal]
-    moves = dijkstra(move_graph(free, 1.0), indices=goal, unweighted=True)
+    moves = dijkstra(move_graph(free, unit_moves(1.0)), indices=goal, unweighted=True)
     rows, cols = np.divmod(np.arange(n * n), n)
     dr, dc = np.abs(rows - (n - 1)), np.abs(cols - (n - 1))
     octile = np.maximum(dr, dc) + (np.sqrt(2.0) - 1) * np.minimum(dr, dc)

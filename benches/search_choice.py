@@ -15,27 +15,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
+from cases import movingai_dir, random_grid
 
 import trinav as tn
 from trinav import movingai
-from trinav.bench import random_grid
 
 SEARCHES = [(h, m) for m in ("astar", "jps") for h in ("octile", "bfs")]
 QUERIES = 30
-
-
-def data_dir() -> Path:
-    env = os.environ.get("TRINAV_MOVINGAI_DIR")
-    if env:
-        return Path(env).expanduser().resolve()
-    repo = Path(__file__).resolve().parent.parent
-    return (repo / ".." / "shared" / "data" / "movingai").resolve()
 
 
 def grid_statistics(grid: tn.OccupancyGrid) -> dict[str, float]:
@@ -108,7 +99,7 @@ def main() -> None:
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     rows = []
-    for path in sorted(data_dir().glob("*.map")):
+    for path in sorted(movingai_dir().glob("*.map")):
         grid = movingai.load_map(path)
         scen = movingai.load_scenarios(Path(f"{path}.scen"))[-QUERIES:]
         pairs = [(r.start_xy, r.goal_xy) for r in scen]
