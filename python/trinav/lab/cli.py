@@ -18,7 +18,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -38,6 +37,7 @@ from ..sim.architecture import ARCHITECTURES, Estimator, MoverSource, Safety
 from ..sim.plants import PlantKind
 from ..sim.scenario import Scenario
 from . import scenarios
+from ._folders import writable_folder
 from ._json import json_safe
 
 #: Exit codes, as ``--help`` documents them.
@@ -111,18 +111,6 @@ def _scenario(path: str | None, start: Any = None, goal: Any = None) -> Scenario
     return Scenario(sc.world, start or sc.start, goal or sc.goal, name=sc.name)
 
 
-def _out_folder(path: str) -> Path:
-    """`path` created if needed and checked writable, before any work is done."""
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out):
-            pass
-    except OSError as exc:
-        raise OSError(f"--out {out} is not a writable folder: {exc.strerror or exc}") from None
-    return out
-
-
 # --- trinav plan -------------------------------------------------------------------------------
 
 
@@ -186,7 +174,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..sim.plant import PlantConfig
     from . import plot
 
-    out = _out_folder(args.out)
+    out = writable_folder(args.out, "--out")
     if args.save is not None and not Path(args.save).resolve().parent.is_dir():
         raise OSError(f"--save {args.save}: its folder does not exist")
     sc = _scenario(args.scenario, args.start, args.goal)
@@ -272,7 +260,7 @@ def _plot(args: argparse.Namespace) -> int:
     from ..sim.runfile import RunFileError, load
     from . import plot
 
-    out = _out_folder(args.out)
+    out = writable_folder(args.out, "--out")
     result = load(args.result)
     if result.scenario is None:
         raise RunFileError(f"{args.result}: the run carries no scenario to draw")
@@ -297,7 +285,7 @@ def _progress(args: argparse.Namespace) -> bool:
 def _compare(args: argparse.Namespace) -> int:
     from .compare import Comparison, SweepInterrupted, compare
 
-    out = _out_folder(args.out)  # before any run: a sweep may take hours
+    out = writable_folder(args.out, "--out")  # before any run: a sweep may take hours
     if args.from_runs is not None:
         again = Comparison.from_runs(args.from_runs)
         paths = again.save(out, figures=not args.no_figures)
@@ -390,7 +378,7 @@ def _bench(args: argparse.Namespace) -> int:
         )
     if importlib.util.find_spec("pytest_benchmark") is None:
         raise OSError('trinav bench needs pytest-benchmark: pip install ".[bench]"')
-    out = _out_folder(args.out)
+    out = writable_folder(args.out, "--out")
     report = out / "bench.json"
     env = dict(os.environ)
     if args.quick:

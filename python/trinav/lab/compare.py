@@ -82,7 +82,6 @@ import os
 import re
 import signal
 import sys
-import tempfile
 import threading
 import time
 from collections import Counter, deque
@@ -105,6 +104,7 @@ from ..sim.navigator import NavConfig, Navigator
 from ..sim.plant import PlantConfig
 from ..sim.result import NavResult
 from ..sim.scenario import Scenario
+from ._folders import writable_folder
 from ._json import json_safe
 
 __all__ = [
@@ -406,7 +406,7 @@ def compare(
         isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1
     ):
         raise InvalidInputError(f"workers must be an integer >= 1, got {short(workers)}")
-    keep_dir = None if save_dir is None else _save_folder(save_dir)
+    keep_dir = None if save_dir is None else writable_folder(save_dir, "save_dir")
     dicts = [s.to_dict() for s in scs]
     names = [d["name"] for d in dicts]
     tasks = [(i, j) for i in range(len(dicts)) for j in range(len(archs))]
@@ -607,18 +607,6 @@ def run_file_name(index: int, scenario: str, architecture: str) -> str:
     at most 80 of them)."""
     slug = re.sub(r"[^A-Za-z0-9._-]+", "_", scenario)[:80]
     return f"{index:04d}-{architecture}-{slug}.npz"
-
-
-def _save_folder(path: PathArg) -> FsPath:
-    """`path` created if needed and checked writable, before any run."""
-    d = FsPath(path)
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=d):
-            pass
-    except OSError as exc:
-        raise OSError(f"save_dir {d} is not a writable folder: {exc.strerror or exc}") from None
-    return d
 
 
 def _write_run(path: FsPath, data: bytes) -> None:
