@@ -325,15 +325,33 @@ def brute_force(case, commands) -> Brute:
     collides), braking at the end, the critics of the table and the weighted score.
     For start velocities within the limits the clearance cap changes no decision, so the
     decisions here use exact clearances; only the reported `min_clearance` is capped."""
+    trajs = rollouts(case, commands)
+    r = case.cfg.robot_radius
+    clear = np.array([world_dist(case.circles, case.bounds, t[:, :2]) - r for t in trajs])
+    return scored(case, commands, trajs, clear, 0.0, clearance_cap(case.cfg))
+
+
+def rollouts(case, commands) -> np.ndarray:
+    """``(n, steps + 1, 5)``: each command held over the horizon, with the one model."""
+    s, steps, dt = case.state, case.steps, case.cfg.dt
+    return np.array([case.model.rollout(s, np.tile(u, (steps, 1)), dt) for u in commands])
+
+
+def scored(case, commands, trajs, clear, rho, cap) -> Brute:
+    """The candidates' decisions and critics from their rollouts `trajs` and the robot's
+    clearance `clear` ``(n, steps + 1)`` at every state: the chord rule with each chord's
+    motion bound (its length plus `rho` times its turn: 0 for a disk), the end at arrival,
+    the braking distance (with the turn's term for `rho` > 0), the critics of the table;
+    `min_clearance` capped at `cap`."""
     cfg, s = case.cfg, case.state
-    r, margin = cfg.robot_radius, cfg.safety_margin
+    margin = cfg.safety_margin
     if case.path is None:
         lg, path_dir = np.asarray(case.goal, float), None
     else:
         d = cfg.lookahead + cfg.lookahead_gain * abs(s[3])
         lg, path_dir, _, _ = lookahead(case.path, s[:2], d)
     signed = np.array([SIGNS[n] * cfg.weights[n] for n in tn.CRITICS])
-    model, steps = case.model, case.steps
+    steps = case.steps
     n = len(commands)
     out = Brute(
         np.zeros(n, bool),
@@ -345,9 +363,10 @@ def brute_force(case, commands) -> Brute:
         np.zeros((n, steps + 1, 5)),
     )
     for k, u in enumerate(commands):
-        traj = model.rollout(s, np.tile(u, (steps, 1)), cfg.dt)
-        c = world_dist(case.circles, case.bounds, traj[:, :2]) - r
+        traj, c = trajs[k], clear[k]
         chord = np.hypot(*np.diff(traj[:, :2], axis=0).T)
+        if rho:
+            chord = chord + rho * np.abs([wrap(a) for a in np.diff(traj[:, 2])])
         need = np.concatenate([[margin], margin + 0.5 * chord])
         have = np.concatenate([[c[0]], np.minimum(c[:-1], c[1:])])
         bad = np.flatnonzero(have < need)
@@ -365,7 +384,10 @@ def brute_force(case, commands) -> Brute:
         gaps += list(np.abs(to_goal[1 : last + 1] - cfg.arrival_radius))
         feasible = hit is None
         if feasible:
-            braking = traj[last][3] ** 2 / (2.0 * cfg.accel_v)
+            v, w = traj[last][3], traj[last][4]
+            braking = v**2 / (2.0 * cfg.accel_v)
+            if rho:
+                braking += rho * w**2 / (2 * cfg.accel_omega)
             gaps.append(abs(c[last] - braking))
             feasible = braking <= c[last]
         min_c = c[: last + 1].min()
@@ -378,7 +400,7 @@ def brute_force(case, commands) -> Brute:
         out.trajectories[k] = traj
         out.feasible[k] = feasible
         out.knife[k] = min(gaps) < KNIFE
-        out.min_clearance[k] = min(min_c, clearance_cap(cfg))
+        out.min_clearance[k] = min(min_c, cap)
         out.critics[k] = critics
         out.scores[k] = float(critics @ signed) if feasible else -math.inf
     return out
@@ -1209,66 +1231,10 @@ def fp_brute_force(case, commands) -> Brute:
     """:func:`brute_force` for a footprint: clearances from the oracle at every pose, the
     chord rule with each chord's motion bound (its length plus rho times its turn), the
     braking distance with the turn's term."""
-    cfg, s = case.cfg, case.state
-    margin, rho = cfg.safety_margin, case.rho
-    if case.path is None:
-        lg, path_dir = np.asarray(case.goal, float), None
-    else:
-        d = cfg.lookahead + cfg.lookahead_gain * abs(s[3])
-        lg, path_dir, _, _ = lookahead(case.path, s[:2], d)
-    signed = np.array([SIGNS[n] * cfg.weights[n] for n in tn.CRITICS])
-    model, steps = case.model, case.steps
-    n = len(commands)
-    out = Brute(
-        np.zeros(n, bool),
-        np.zeros(n, bool),
-        np.zeros(n),
-        np.zeros((n, 5)),
-        np.zeros(n),
-        lg,
-        np.zeros((n, steps + 1, 5)),
-    )
-    trajs = np.array([model.rollout(s, np.tile(u, (steps, 1)), cfg.dt) for u in commands])
-    clear_all = fp_clearance(case, trajs[:, :, :3].reshape(-1, 3)).reshape(n, steps + 1)
-    for k, u in enumerate(commands):
-        traj, c = trajs[k], clear_all[k]
-        chord = np.hypot(*np.diff(traj[:, :2], axis=0).T)
-        turn = np.abs([wrap(a) for a in np.diff(traj[:, 2])])
-        need = np.concatenate([[margin], margin + 0.5 * (chord + rho * turn)])
-        have = np.concatenate([[c[0]], np.minimum(c[:-1], c[1:])])
-        bad = np.flatnonzero(have < need)
-        hit = int(bad[0]) if len(bad) else None
-        to_goal = np.hypot(*(traj[:, :2] - np.asarray(case.goal, float)).T)
-        arrived = np.flatnonzero(to_goal[1:] <= cfg.arrival_radius) + 1
-        arrive = int(arrived[0]) if len(arrived) else None
-        if arrive is not None and (hit is None or arrive < hit):
-            # Checked up to the arrival; the critics read the horizon's end.
-            hit, last, end = None, arrive, traj[steps]
-        else:
-            last = steps if hit is None else hit
-            end = traj[last]
-        gaps = list(np.abs(have[: last + 1] - need[: last + 1]))
-        gaps += list(np.abs(to_goal[1 : last + 1] - cfg.arrival_radius))
-        feasible = hit is None
-        if feasible:
-            v, w = traj[last][3], traj[last][4]
-            braking = v**2 / (2.0 * cfg.accel_v) + rho * w**2 / (2 * cfg.accel_omega)
-            gaps.append(abs(c[last] - braking))
-            feasible = braking <= c[last]
-        min_c = c[: last + 1].min()
-        g = lg - end[:2]
-        dist = float(np.hypot(*g))
-        heading = math.cos(end[2] - math.atan2(g[1], g[0])) if dist > 0 else 1.0
-        obstacle = 1.0 - np.clip(min_c, 0.0, cfg.obstacle_range) / cfg.obstacle_range
-        path = 0.0 if path_dir is None else abs(wrap(end[2] - path_dir))
-        critics = np.array([-dist, u[0], heading, obstacle, path])
-        out.trajectories[k] = traj
-        out.feasible[k] = feasible
-        out.knife[k] = min(gaps) < KNIFE
-        out.min_clearance[k] = min(min_c, fp_clearance_cap(case))
-        out.critics[k] = critics
-        out.scores[k] = float(critics @ signed) if feasible else -math.inf
-    return out
+    trajs = rollouts(case, commands)
+    n, steps = len(commands), case.steps
+    clear = fp_clearance(case, trajs[:, :, :3].reshape(-1, 3)).reshape(n, steps + 1)
+    return scored(case, commands, trajs, clear, case.rho, fp_clearance_cap(case))
 
 
 def swept_poses(traj, per_chord) -> np.ndarray:
