@@ -130,11 +130,9 @@ def test_footprint_rollouts_keep_the_margin_from_moving_disks(case):
     check_moving(case)
 
 
-@settings(max_examples=100, **base.PROPERTY)
-@given(base.cases(n_max=(3, 5), max_predict=2.0, touching=0.3))
-def test_twins_agree_with_moving_disks(case):
-    rng = np.random.default_rng(len(case.circles))
-    disks = moving_disks(rng, case.state, 4)
+def twins_agree(case, disks):
+    """Plan with both backends beside `disks`; the same feasibility, clearances (to 1e-9 m)
+    and recovery flag. Returns the two results."""
     rust = case.plan("rust", return_candidates=True, disks=disks)
     py = case.plan("python", return_candidates=True, disks=disks)
     np.testing.assert_array_equal(rust.candidates.feasible, py.candidates.feasible)
@@ -142,6 +140,15 @@ def test_twins_agree_with_moving_disks(case):
         rust.candidates.min_clearance, py.candidates.min_clearance, rtol=0, atol=1e-9
     )
     assert rust.recovery == py.recovery
+    return rust, py
+
+
+@settings(max_examples=100, **base.PROPERTY)
+@given(base.cases(n_max=(3, 5), max_predict=2.0, touching=0.3))
+def test_twins_agree_with_moving_disks(case):
+    rng = np.random.default_rng(len(case.circles))
+    disks = moving_disks(rng, case.state, 4)
+    rust, py = twins_agree(case, disks)
     if rust.recovery:
         assert (rust.v, rust.omega) == (py.v, py.omega)
 
@@ -150,14 +157,7 @@ def test_twins_agree_with_moving_disks(case):
 @given(base.fp_cases(n_max=(3, 5), max_predict=1.5))
 def test_footprint_twins_agree_with_moving_disks(case):
     rng = np.random.default_rng(len(case.circles) + 3)
-    disks = moving_disks(rng, case.state, 3)
-    rust = case.plan("rust", return_candidates=True, disks=disks)
-    py = case.plan("python", return_candidates=True, disks=disks)
-    np.testing.assert_array_equal(rust.candidates.feasible, py.candidates.feasible)
-    np.testing.assert_allclose(
-        rust.candidates.min_clearance, py.candidates.min_clearance, rtol=0, atol=1e-9
-    )
-    assert rust.recovery == py.recovery
+    twins_agree(case, moving_disks(rng, case.state, 3))
 
 
 def test_a_disk_crossing_ahead_changes_the_choice():
