@@ -35,6 +35,16 @@ def clearance(world: tn.World, footprint, poses) -> np.ndarray:
     return fb.footprint_clearance(footprint, poses, circles, convex, bounds)
 
 
+def drive_until_hit(plant, signals, world, steps: int = 400):
+    """Hold `signals` for up to `steps` plant steps of PLANT_DT in `world`, stopping at the
+    first contact; the plant's collision (None if none)."""
+    for _ in range(steps):
+        plant.step(signals, PLANT_DT, world)
+        if plant.collided:
+            break
+    return plant.collision
+
+
 def check_run_never_collides(result, world, robot):
     """The logged states and everything between them keep the footprint clear, by brute
     force. Between two logged states the wheel speeds move monotonically (first-order
@@ -61,12 +71,7 @@ def check_run_never_collides(result, world, robot):
 def test_plant_stops_where_the_nose_meets_a_box():
     robot = tn.Robot(footprint=RECTANGLE)
     world = tn.World(None, (-5, 5, -5, 5), boxes=[[2.0, 3.0, -1.0, 1.0]])
-    plant = tn.DifferentialDrive(robot=robot)
-    for _ in range(400):
-        plant.step((0.6, 0.0), PLANT_DT, world)
-        if plant.collided:
-            break
-    hit = plant.collision
+    hit = drive_until_hit(tn.DifferentialDrive(robot=robot), (0.6, 0.0), world)
     assert hit is not None
     # The front face (0.6 m ahead of the centre) touches the box's face x = 2.
     assert hit.state[0] == pytest.approx(2.0 - 0.6, abs=1e-9)
@@ -75,11 +80,8 @@ def test_plant_stops_where_the_nose_meets_a_box():
     assert hit.clearance == world.footprint_distance(hit.state[:3], RECTANGLE)
     # A disk of the footprint's circumscribed radius would have stopped 0.04 m earlier.
     disk = tn.DifferentialDrive(robot=tn.Robot(radius=robot.radius))
-    for _ in range(400):
-        disk.step((0.6, 0.0), PLANT_DT, world)
-        if disk.collided:
-            break
-    assert disk.collision.state[0] == pytest.approx(2.0 - robot.radius, abs=1e-9)
+    disk_hit = drive_until_hit(disk, (0.6, 0.0), world)
+    assert disk_hit.state[0] == pytest.approx(2.0 - robot.radius, abs=1e-9)
 
 
 @pytest.mark.parametrize("turn", [-0.5, 0.5])
@@ -88,12 +90,7 @@ def test_plant_catches_a_turning_corner(turn):
     # heading solves 0.6 cos(theta) + 0.22 |sin(theta)| = 0.62 (the corner's x).
     robot = tn.Robot(footprint=RECTANGLE)
     world = tn.World(None, (-5, 5, -5, 5), boxes=[[0.62, 1.5, -2.0, 2.0]])
-    plant = tn.DifferentialDrive(robot=robot)
-    for _ in range(200):
-        plant.step((0.0, turn), PLANT_DT, world)
-        if plant.collided:
-            break
-    hit = plant.collision
+    hit = drive_until_hit(tn.DifferentialDrive(robot=robot), (0.0, turn), world, 200)
     assert hit is not None
     theta = abs(hit.state[2])
     assert 0.6 * math.cos(theta) + 0.22 * math.sin(theta) == pytest.approx(0.62, abs=1e-9)
@@ -107,12 +104,7 @@ def test_plant_catches_a_turning_corner(turn):
 
 def test_plant_without_a_footprint_keeps_the_disk():
     world = tn.World(None, (-5, 5, -5, 5), boxes=[[2.0, 3.0, -1.0, 1.0]])
-    plant = tn.DifferentialDrive(robot=tn.Robot(radius=0.3))
-    for _ in range(400):
-        plant.step((0.6, 0.0), PLANT_DT, world)
-        if plant.collided:
-            break
-    hit = plant.collision
+    hit = drive_until_hit(tn.DifferentialDrive(robot=tn.Robot(radius=0.3)), (0.6, 0.0), world)
     assert hit is not None
     assert hit.state[0] == pytest.approx(2.0 - 0.3, abs=1e-9)
     assert hit.clearance == float(world.distance(hit.state[:2])) - 0.3
