@@ -20,12 +20,13 @@ MAX_CELLS: int = _core.MAX_CELLS
 the map readers before they decode a file."""
 
 
-class _Cells:
-    """What both grids share: a read-only ``(rows, cols)`` array of cells (``_cells``) of
-    edge `resolution` (m) from the corner `origin` (m)."""
+class GridFrame:
+    """Where the cells of a grid lie: ``(rows, cols)`` cells (``_shape``) of edge
+    `resolution` (m) from the outer corner `origin` (m) of cell (0, 0). Shared by the grids
+    here and :class:`~trinav.sensing.costmap.Costmap`."""
 
     __slots__ = ()
-    _cells: NDArray[Any]
+    _shape: tuple[int, int]
     _resolution: float
     _origin: tuple[float, float]
 
@@ -42,11 +43,16 @@ class _Cells:
     @property
     def shape(self) -> tuple[int, int]:
         """``(rows, cols)``."""
-        rows, cols = self._cells.shape
-        return rows, cols
+        return self._shape
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` (m) covered by the cells."""
+        (ox, oy), (rows, cols), res = self._origin, self._shape, self._resolution
+        return (ox, ox + cols * res, oy, oy + rows * res)
 
 
-class OccupancyGrid(_Cells):
+class OccupancyGrid(GridFrame):
     """Boolean occupancy ``occupied[row, col]`` (row = y index, col = x index).
 
     ``origin`` is the world coordinate (m) of the outer corner of cell ``(0, 0)``; the centre
@@ -60,7 +66,7 @@ class OccupancyGrid(_Cells):
     refused before anything is copied.
     """
 
-    __slots__ = ("_cells", "_resolution", "_origin", "_inner", "_distance")
+    __slots__ = ("_cells", "_shape", "_resolution", "_origin", "_inner", "_distance")
 
     def __init__(self, occupied: ArrayLike, resolution: float = 1.0, origin: Any = (0.0, 0.0)):
         occ = bool_grid("occupied", occupied, max_cells=_core.MAX_CELLS)
@@ -71,6 +77,7 @@ class OccupancyGrid(_Cells):
     def _setup(self, inner: _core.OccupancyGrid) -> None:
         self._inner = inner
         self._cells = inner.occupied()  # a read-only view of the core's cells
+        self._shape = (int(self._cells.shape[0]), int(self._cells.shape[1]))
         self._resolution = float(inner.resolution)
         ox, oy = inner.origin
         self._origin = (ox, oy)
@@ -104,13 +111,6 @@ class OccupancyGrid(_Cells):
     def occupied(self) -> NDArray[np.bool_]:
         """Read-only ``(rows, cols)`` bool array."""
         return self._cells
-
-    @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """``(xmin, xmax, ymin, ymax)`` (m) covered by the grid."""
-        rows, cols = self.shape
-        ox, oy = self._origin
-        return (ox, ox + cols * self._resolution, oy, oy + rows * self._resolution)
 
     def __repr__(self) -> str:
         rows, cols = self.shape
@@ -199,7 +199,7 @@ LETHAL: int = _core.INSCRIBED_COST
 (inscribed), 254 (lethal) and 255 (unknown) are blocked."""
 
 
-class CostGrid(_Cells):
+class CostGrid(GridFrame):
     """A costmap ``costs[row, col]`` of uint8 costs in Nav2's values (0 free up to 252,
     253 inscribed, 254 lethal, 255 unknown) with a resolution (m) and an origin (m) as
     :class:`OccupancyGrid`; a cell is blocked when ``cost >= lethal``.
@@ -210,7 +210,7 @@ class CostGrid(_Cells):
     :class:`OccupancyGrid` for the tools of binary grids (:func:`trinav.simplify_path`).
     """
 
-    __slots__ = ("_inner", "_cells", "_resolution", "_origin", "_lethal", "_blocked")
+    __slots__ = ("_inner", "_cells", "_shape", "_resolution", "_origin", "_lethal", "_blocked")
 
     def __init__(
         self,
@@ -227,6 +227,7 @@ class CostGrid(_Cells):
             raise InvalidInputError(f"lethal must be a cost in 0..255, got {thr}")
         self._inner = _core.CostGrid(arr, res, org, thr)
         self._cells = self._inner.costs()  # a read-only view of the core's cells
+        self._shape = (int(self._cells.shape[0]), int(self._cells.shape[1]))
         self._resolution = float(self._inner.resolution)
         ox, oy = self._inner.origin
         self._origin = (ox, oy)
@@ -242,11 +243,6 @@ class CostGrid(_Cells):
     def lethal(self) -> int:
         """The cost from which a cell is blocked."""
         return self._lethal
-
-    @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """``(xmin, xmax, ymin, ymax)`` (m) covered by the grid."""
-        return self.blocked().extent
 
     def __repr__(self) -> str:
         rows, cols = self.shape

@@ -23,7 +23,7 @@ from .._validate import backend as check_backend
 from .._validate import finite, float_array, integer, non_negative, positive
 from .._validate import ranges as check_ranges
 from ..errors import InvalidInputError, OutOfGridError
-from ..planning.grid import OccupancyGrid
+from ..planning.grid import GridFrame, OccupancyGrid
 from ..planning.world import World
 
 LETHAL = 254
@@ -61,7 +61,7 @@ class CostmapConfig:
         non_negative("noise_sigmas", self.noise_sigmas)
 
 
-class Costmap:
+class Costmap(GridFrame):
     """The layered costmap of `world` (the prior map) for a robot of `radius` (m).
 
     * Grid: ``costs[row, col]`` (row = y index) covering the world's bounds at
@@ -188,27 +188,6 @@ class Costmap:
         the cell is explained by the map and marks nothing: half the cell diagonal plus
         ``config.noise_sigmas`` times the lidar's range noise (the class docs say why)."""
         return self._explained
-
-    @property
-    def resolution(self) -> float:
-        """Cell edge (m)."""
-        return self._resolution
-
-    @property
-    def origin(self) -> tuple[float, float]:
-        """World coordinates (m) of the outer corner of cell (0, 0)."""
-        return self._origin
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """``(rows, cols)``."""
-        return self._shape
-
-    @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """``(xmin, xmax, ymin, ymax)`` (m) covered by the cells."""
-        (ox, oy), (rows, cols), res = self._origin, self._shape, self._resolution
-        return (ox, ox + cols * res, oy, oy + rows * res)
 
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
         """``(row, col)`` of the cell holding ``(x, y)`` (m); :class:`OutOfGridError`
