@@ -300,6 +300,24 @@ def estimate_for(
     return estimate_fn(heuristic, goal, moves), None
 
 
+def plan(
+    occupied,
+    resolution: float,
+    start,
+    goal,
+    heuristic: str,
+    method: str,
+    allow_corner_cutting: bool,
+    search,
+):
+    """Twin of Rust's ``search::plan`` for `method`: the heuristic checked and resolved,
+    the endpoints checked, then :func:`with_retry` of ``search(heuristic, limit)``."""
+    check_heuristic(heuristic)
+    heuristic, _ = resolve(occupied, heuristic, method, allow_corner_cutting)
+    check_endpoints(occupied, start, goal)
+    return with_retry(lambda limit: search(heuristic, limit), heuristic, start, goal, resolution)
+
+
 def with_retry(search, heuristic: str, start, goal, resolution: float):
     """Twin of the loop of Rust's ``search::plan``: ``search(limit)`` returns ``(cells,
     cost_m, expanded, kept)``; for ``"bfs"`` the first limit is the octile distance times
@@ -326,17 +344,16 @@ def astar_cells(
     allow_corner_cutting: bool = False,
 ) -> tuple[list[tuple[int, int]], float, int]:
     """Shortest path between cells ``(row, col)``: ``(cells, cost_m, expanded)``."""
-    check_heuristic(heuristic)
-    heuristic, _ = resolve(occupied, heuristic, "astar", allow_corner_cutting)
-    check_endpoints(occupied, start, goal)
-    return with_retry(
-        lambda limit: _astar_once(
-            occupied, resolution, start, goal, heuristic, allow_corner_cutting, limit
-        ),
-        heuristic,
+    cut = allow_corner_cutting
+    return plan(
+        occupied,
+        resolution,
         start,
         goal,
-        resolution,
+        heuristic,
+        "astar",
+        cut,
+        lambda h, limit: _astar_once(occupied, resolution, start, goal, h, cut, limit),
     )
 
 

@@ -13,12 +13,9 @@ from .astar import (
     SQRT_2,
     STRAIGHT,
     OpenList,
-    check_endpoints,
-    check_heuristic,
     estimate_for,
     no_path,
-    resolve,
-    with_retry,
+    plan,
 )
 
 
@@ -35,15 +32,15 @@ def jps_cells(
         raise InvalidInputError(
             "jump point search needs allow_corner_cutting = false; use plain A* to cut corners"
         )
-    check_heuristic(heuristic)
-    heuristic, _ = resolve(occupied, heuristic, "jps", False)
-    check_endpoints(occupied, start, goal)
-    return with_retry(
-        lambda limit: _jps_once(occupied, resolution, start, goal, heuristic, limit),
-        heuristic,
+    return plan(
+        occupied,
+        resolution,
         start,
         goal,
-        resolution,
+        heuristic,
+        "jps",
+        False,
+        lambda h, limit: _jps_once(occupied, resolution, start, goal, h, limit),
     )
 
 
