@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from raising import raised_by
 
 import trinav as tn
 from trinav import _core
@@ -35,17 +36,6 @@ def test_hierarchy():
     for name in ("TrinavError", "InvalidInputError", "OutOfGridError", "OccupiedCellError"):
         assert getattr(tn, name) is getattr(errors, name)
     assert tn.NoPathError is errors.NoPathError
-
-
-def raised_by(fn, *args, **kwargs) -> BaseException:
-    """The exception `fn` raises (failing the test if none), caught as BaseException so that
-    a pyo3 PanicException (a BaseException) is reported instead of aborting the run."""
-    try:
-        fn(*args, **kwargs)
-    except BaseException as exc:  # noqa: B036 - we want to see panics too
-        assert type(exc).__name__ != "PanicException", f"Rust panic: {exc}"
-        return exc
-    pytest.fail(f"{getattr(fn, '__name__', fn)} raised nothing")
 
 
 def expect(cls, fragment, fn, *args, **kwargs):

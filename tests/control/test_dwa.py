@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from raising import raised_by
 
 import trinav as tn
 
@@ -883,17 +884,6 @@ def test_free_space_goal_straight_ahead_speeds_up_and_goes_straight(backend):
 
 
 # --- 8. bad input ----------------------------------------------------------------------------
-
-
-def raised_by(fn, *args, **kwargs) -> BaseException:
-    """The exception `fn` raises, caught as BaseException so that a pyo3 PanicException is
-    reported as such."""
-    try:
-        fn(*args, **kwargs)
-    except BaseException as exc:  # noqa: B036 - we want to see panics too
-        assert type(exc).__name__ != "PanicException", f"Rust panic: {exc}"
-        return exc
-    pytest.fail(f"{getattr(fn, '__name__', fn)} raised nothing")
 
 
 def expect_invalid(fragment, fn, *args, **kwargs):
