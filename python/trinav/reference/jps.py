@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import InvalidInputError, NoPathError
+from ..errors import InvalidInputError
 from .astar import (
     DIAGONAL,
     LOW,
@@ -13,11 +13,9 @@ from .astar import (
     SQRT_2,
     STRAIGHT,
     OpenList,
-    check_endpoints,
-    check_heuristic,
     estimate_for,
-    resolve,
-    with_retry,
+    no_path,
+    plan,
 )
 
 
@@ -34,15 +32,15 @@ def jps_cells(
         raise InvalidInputError(
             "jump point search needs allow_corner_cutting = false; use plain A* to cut corners"
         )
-    check_heuristic(heuristic)
-    heuristic, _ = resolve(occupied, heuristic, "jps", False)
-    check_endpoints(occupied, start, goal)
-    return with_retry(
-        lambda limit: _jps_once(occupied, resolution, start, goal, heuristic, limit),
-        heuristic,
+    return plan(
+        occupied,
+        resolution,
         start,
         goal,
-        resolution,
+        heuristic,
+        "jps",
+        False,
+        lambda h, limit: _jps_once(occupied, resolution, start, goal, h, limit),
     )
 
 
@@ -57,8 +55,6 @@ def _jps_once(
     """One search of :func:`jps_cells` with the count's `limit`: ``(cells, cost_m,
     expanded, kept)``."""
     f_of, kept = estimate_for(heuristic, occupied, start, goal, False, limit)
-    if f_of is None:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
     rows, cols = len(occupied), len(occupied[0])
     w = cols + 2
     # Padded by one blocked cell per side; padded indices order cells like flat indices.
@@ -158,7 +154,7 @@ def _jps_once(
                 arrival[j] = k
                 open_list.push(f_of(ng, *rc(j)), j, ng)
     if t not in closed:
-        raise NoPathError(f"no path from start cell {tuple(start)} to goal cell {tuple(goal)}")
+        raise no_path(start, goal)
     cells: list[tuple[int, int]] = [(goal[0], goal[1])]
     cur = t
     while cur != s:
