@@ -31,12 +31,14 @@ SQRT_2 = math.sqrt(2.0)
 def inflated_costmap(n: int, seed: int, circles: int, inscribed: float = 2.0) -> np.ndarray:
     """Nav2-like costs of `circles` random circles on an n x n grid (cells): 254 inside,
     253 within `inscribed` cells of one, then ``252 * exp(-0.3 (d - inscribed))``; the two
-    corner regions free of obstacles."""
+    corner regions free of obstacles. Radii and the corners' room scale with ``n / 400``
+    (the quick size keeps the full size's shape)."""
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:n, 0:n] + 0.5
     d = np.full((n, n), np.inf)
-    for cx, cy, r in rng.uniform([0, 0, 3], [n, n, 12], size=(circles, 3)):
-        if min(math.hypot(cx, cy), math.hypot(n - cx, n - cy)) < r + 20:
+    scale = n / 400
+    for cx, cy, r in rng.uniform([0, 0, 3 * scale], [n, n, 12 * scale], size=(circles, 3)):
+        if min(math.hypot(cx, cy), math.hypot(n - cx, n - cy)) < r + 20 * scale:
             continue
         d = np.minimum(d, np.hypot(xx - cx, yy - cy) - r)
     cost = 252.0 * np.exp(-0.3 * np.maximum(d - inscribed, 0.0))
