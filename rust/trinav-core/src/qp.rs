@@ -41,6 +41,20 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// Tries of a guess of the active rows, each without the rows whose multipliers came out
+/// negative in the one before.
+const GUESS_ATTEMPTS: usize = 3;
+
+/// How a guess of the active rows ended.
+enum Guess {
+    /// Its answer is the optimum.
+    Optimal,
+    /// A multiplier is negative (`rv` holds them all, the tiny negatives set to 0).
+    Negative,
+    /// A row is violated, the guessed rows are dependent or not valid.
+    Failed,
+}
+
 /// Most variables one [`DualQp`] takes.
 pub const MAX_QP_VARIABLES: usize = 1024;
 /// Most rows one [`Rows`] takes.
@@ -177,6 +191,14 @@ pub struct DualQp {
     lambda: Vec<f64>,
     iterations: usize,
     max_iterations: usize,
+    /// Whether `j` holds `L^-T` for the current `H` (formed at the first violated row).
+    j_ready: bool,
+    /// Whether the last solve's answer was its guess of the active rows.
+    guessed: bool,
+    /// The guessed rows' Gram matrix and its factor (`n x n` room).
+    gram: Vec<f64>,
+    /// The guess's answer before it is checked.
+    xg: Vec<f64>,
 }
 
 /// Applies the rotation `(c, s)` to columns `p` and `q` of the column-major `n`-row `j`:
@@ -227,6 +249,10 @@ impl DualQp {
             lambda: Vec::new(),
             iterations: 0,
             max_iterations: 0,
+            j_ready: false,
+            guessed: false,
+            gram: vec![0.0; n * n],
+            xg: vec![0.0; n],
         })
     }
 
@@ -251,6 +277,11 @@ impl DualQp {
         self.iterations
     }
 
+    /// Whether the last [`DualQp::solve_guessed`]'s answer was its guess (no step taken).
+    pub fn guessed(&self) -> bool {
+        self.guessed
+    }
+
     /// Solves `min g^T x + x^T H x / 2` s.t. `rows x + c >= 0`; a row counts as violated
     /// below `-1e-12` times its norm. The answer is [`DualQp::x`] and
     /// [`DualQp::multipliers`] when the status is [`QpStatus::Optimal`].
@@ -259,6 +290,47 @@ impl DualQp {
     /// [`Error::InvalidInput`] when `h` is not `n x n`, `g` not `n`, `rows` not over `n`
     /// variables, `c` not one value per row, or a value is not finite.
     pub fn solve(&mut self, h: &[f64], g: &[f64], rows: &Rows, c: &[f64]) -> Result<QpStatus> {
+        self.solve_guessed(h, g, rows, c, &[])
+    }
+
+    /// [`DualQp::solve`] warm-started by a guess of the active rows (e.g. the previous
+    /// QP's of a sequence): first the equality-constrained QP on the guessed rows is solved
+    /// (by the Cholesky factor of `H` and that of the guessed rows' Gram matrix in the
+    /// metric `H^-1`); when its answer satisfies every row and its multipliers are
+    /// nonnegative it is the KKT point of the strictly convex QP, hence the optimum, and no
+    /// step of the dual method is taken ([`DualQp::guessed`]). Guessed rows whose
+    /// multipliers come out negative are dropped and the rest tried again (at most three
+    /// tries). Otherwise (a row violated, dependent guessed rows, indices out of range or
+    /// repeated) the guess is dropped and the dual method runs from the unconstrained
+    /// minimum: the answer is the same optimum either way, to rounding.
+    ///
+    /// # Errors
+    /// As [`DualQp::solve`].
+    ///
+    /// ```
+    /// use trinav_core::qp::{DualQp, QpStatus, Rows};
+    /// // min (x - 2)^2 + (y - 1)^2 s.t. x <= 1, y <= 2: x = 1 (multiplier 2), y = 1.
+    /// let (h, g) = ([2.0, 0.0, 0.0, 2.0], [-4.0, -2.0]);
+    /// let rows = Rows::from_dense(&[-1.0, 0.0, 0.0, -1.0], 2).unwrap();
+    /// let mut qp = DualQp::new(2).unwrap();
+    /// // The right guess: taken as it is.
+    /// assert_eq!(qp.solve_guessed(&h, &g, &rows, &[1.0, 2.0], &[0]).unwrap(), QpStatus::Optimal);
+    /// assert!(qp.guessed() && (qp.x()[0] - 1.0).abs() < 1e-12 && (qp.multipliers()[0] - 2.0).abs() < 1e-12);
+    /// // One row too many (row 1's multiplier would be negative): dropped, the rest taken.
+    /// assert_eq!(qp.solve_guessed(&h, &g, &rows, &[1.0, 2.0], &[0, 1]).unwrap(), QpStatus::Optimal);
+    /// assert!(qp.guessed() && (qp.x()[1] - 1.0).abs() < 1e-12 && qp.multipliers()[1] == 0.0);
+    /// // A wrong one: the dual method's answer, the same.
+    /// assert_eq!(qp.solve_guessed(&h, &g, &rows, &[1.0, 2.0], &[1]).unwrap(), QpStatus::Optimal);
+    /// assert!(!qp.guessed() && (qp.x()[0] - 1.0).abs() < 1e-12 && qp.multipliers()[1] == 0.0);
+    /// ```
+    pub fn solve_guessed(
+        &mut self,
+        h: &[f64],
+        g: &[f64],
+        rows: &Rows,
+        c: &[f64],
+        guess: &[usize],
+    ) -> Result<QpStatus> {
         let n = self.n;
         let m = rows.len();
         if h.len() != n * n || g.len() != n || rows.dim() != n || c.len() != m {
@@ -288,21 +360,46 @@ impl DualQp {
             self.x.fill(f64::NAN);
             return Ok(QpStatus::NotPositiveDefinite);
         }
-        // x = -J J^T g, the unconstrained minimum.
-        for k in 0..n {
-            // J = L^-T is upper triangular here: column k ends at row k.
-            self.d[k] = dot(&self.j[k * n..=k * n + k], g);
+        // x = -L^-T L^-1 g, the unconstrained minimum, by two triangular solves; J = L^-T
+        // is formed only when a row is violated there (`iterate`): at most of the MPC's
+        // QPs none is, and the inverse costs as much as the factorisation.
+        self.j_ready = false;
+        for (i, gi) in g.iter().enumerate() {
+            // L (row-major, lower) is in r's buffer until J is formed.
+            let s = dot(&self.r[i * n..i * n + i], &self.d[..i]);
+            self.d[i] = (gi - s) / self.r[i * n + i];
         }
-        self.x.fill(0.0);
-        for k in 0..n {
-            let dk = self.d[k];
-            for (xi, jk) in self.x.iter_mut().zip(&self.j[k * n..(k + 1) * n]) {
-                *xi -= dk * jk;
-            }
+        for i in (0..n).rev() {
+            let s = dot(&self.lt[i * n + i + 1..(i + 1) * n], &self.x[i + 1..]);
+            self.x[i] = (-self.d[i] - s) / self.lt[i * n + i];
         }
         let norms: Vec<f64> = (0..m)
             .map(|i| rows.row(i).1.iter().map(|v| v * v).sum::<f64>().sqrt())
             .collect();
+        self.guessed = false;
+        if !guess.is_empty() {
+            // A guessed row whose multiplier comes out negative is dropped and the rest
+            // tried again, a few times: a guess from the previous QP often holds one row
+            // too many.
+            let mut w = guess.to_vec();
+            for _ in 0..GUESS_ATTEMPTS {
+                match self.try_guess(rows, c, &norms, &w) {
+                    Guess::Optimal => {
+                        self.guessed = true;
+                        return Ok(QpStatus::Optimal);
+                    }
+                    Guess::Negative if w.len() > 1 => {
+                        let lam = &self.rv;
+                        let mut k = 0;
+                        w.retain(|_| {
+                            k += 1;
+                            lam[k - 1] >= 0.0
+                        });
+                    }
+                    _ => break,
+                }
+            }
+        }
         let status = self.iterate(rows, c, &norms);
         if status == QpStatus::Optimal {
             for (&i, &ui) in self.active.iter().zip(&self.u) {
@@ -312,8 +409,126 @@ impl DualQp {
         Ok(status)
     }
 
-    /// `J = L^-T` for the Cholesky factor `L` of `h`; false when `h` is not positive
-    /// definite.
+    /// The equality-constrained QP on the rows `guess` from the factor `L` (in `r`, `lt`)
+    /// and `d = L^-1 g`: with `y = L^T x` it is `min |y - y0|^2 / 2` s.t. `B^T y + c_W =
+    /// 0`, `y0 = -d`, `B = L^-1 N` (`N` the guessed rows as columns), so `(B^T B) lambda =
+    /// -(B^T y0 + c_W)`, `y = y0 + B lambda`, `x = L^-T y`. True, with `x`, the multipliers
+    /// and the active set written, when `x` keeps every row (the dual method's violation
+    /// test) and `lambda >= 0` (to rounding, then clamped): the QP's KKT point.
+    fn try_guess(&mut self, rows: &Rows, c: &[f64], norms: &[f64], guess: &[usize]) -> Guess {
+        let n = self.n;
+        let q = guess.len();
+        let m = rows.len();
+        if q > n || guess.iter().any(|&i| i >= m || norms[i] == 0.0) {
+            return Guess::Failed;
+        }
+        for (k, &i) in guess.iter().enumerate() {
+            if guess[..k].contains(&i) {
+                return Guess::Failed;
+            }
+        }
+        // B's columns (n each) in j's buffer (J is not formed yet): forward substitution
+        // from the row's first nonzero variable.
+        debug_assert!(!self.j_ready);
+        let (l, b) = (&self.r, &mut self.j);
+        for (k, &i) in guess.iter().enumerate() {
+            let col = &mut b[k * n..(k + 1) * n];
+            col.fill(0.0);
+            let (idx, val) = rows.row(i);
+            for (&jj, &v) in idx.iter().zip(val) {
+                col[jj] = v;
+            }
+            let first = idx.iter().copied().min().unwrap_or(n);
+            for t in first..n {
+                let s = dot(&l[t * n + first..t * n + t], &col[first..t]);
+                col[t] = (col[t] - s) / l[t * n + t];
+            }
+        }
+        // The Gram matrix S = B^T B (lower, row-major in `gram`) and its Cholesky factor in
+        // place; the right side -(B^T y0 + c_W) = B^T d - c_W.
+        let gram = &mut self.gram;
+        let lam = &mut self.rv;
+        for a in 0..q {
+            let ca = &b[a * n..(a + 1) * n];
+            for bb in 0..=a {
+                gram[a * n + bb] = dot(ca, &b[bb * n..(bb + 1) * n]);
+            }
+            lam[a] = dot(ca, &self.d) - c[guess[a]];
+        }
+        let scale = (0..q).map(|a| gram[a * n + a]).fold(0.0, f64::max);
+        for a in 0..q {
+            for bb in 0..=a {
+                let s = dot(&gram[a * n..a * n + bb], &gram[bb * n..bb * n + bb]);
+                let v = gram[a * n + bb] - s;
+                if a == bb {
+                    // dependent guessed rows: the dual method sorts them out
+                    if v.is_nan() || v <= 1e-12 * scale {
+                        return Guess::Failed;
+                    }
+                    gram[a * n + a] = v.sqrt();
+                } else {
+                    gram[a * n + bb] = v / gram[bb * n + bb];
+                }
+            }
+        }
+        for a in 0..q {
+            let s = dot(&gram[a * n..a * n + a], &lam[..a]);
+            lam[a] = (lam[a] - s) / gram[a * n + a];
+        }
+        for a in (0..q).rev() {
+            let s: f64 = (a + 1..q).map(|k| gram[k * n + a] * lam[k]).sum();
+            lam[a] = (lam[a] - s) / gram[a * n + a];
+        }
+        let lmax = lam[..q].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if lam[..q].iter().any(|v| v.is_nan()) {
+            return Guess::Failed;
+        }
+        if lam[..q].iter().any(|&v| v < -1e-12 * (1.0 + lmax)) {
+            // (the retry keeps the rows with lambda >= 0: clamp the tiny negatives)
+            for v in lam[..q]
+                .iter_mut()
+                .filter(|v| **v < 0.0 && **v >= -1e-12 * (1.0 + lmax))
+            {
+                *v = 0.0;
+            }
+            return Guess::Negative;
+        }
+        // y = y0 + B lambda (in z), then x = L^-T y (in xg).
+        let y = &mut self.z;
+        for (yi, di) in y.iter_mut().zip(&self.d) {
+            *yi = -di;
+        }
+        for (k, &lk) in lam[..q].iter().enumerate() {
+            for (yi, bi) in y.iter_mut().zip(&b[k * n..(k + 1) * n]) {
+                *yi += lk * bi;
+            }
+        }
+        let xg = &mut self.xg;
+        for i in (0..n).rev() {
+            let s = dot(&self.lt[i * n + i + 1..(i + 1) * n], &xg[i + 1..]);
+            xg[i] = (y[i] - s) / self.lt[i * n + i];
+        }
+        for i in 0..m {
+            if norms[i] == 0.0 {
+                if c[i] < 0.0 {
+                    return Guess::Failed;
+                }
+            } else if (rows.dot(i, xg) + c[i]) / norms[i] < -1e-12 {
+                return Guess::Failed;
+            }
+        }
+        self.x.copy_from_slice(xg);
+        self.active.extend_from_slice(guess);
+        for (&i, &lk) in guess.iter().zip(&lam[..q]) {
+            self.lambda[i] = lk.max(0.0);
+            self.is_active[i] = true;
+            self.u.push(lk);
+        }
+        Guess::Optimal
+    }
+
+    /// The Cholesky factor `L` of `h` (row-major in `r`, its transpose in `lt`); false when
+    /// `h` is not positive definite.
     fn factor(&mut self, h: &[f64]) -> bool {
         let n = self.n;
         // L (lower, row-major) in r's buffer, then its inverse's rows are J's columns.
@@ -341,6 +556,13 @@ impl DualQp {
                 lt[i * n + p] = l[p * n + i];
             }
         }
+        true
+    }
+
+    /// `J = L^-T` from the factor `L^T` in `lt`; clears `r` (which held `L`) for `R`.
+    fn invert(&mut self) {
+        let n = self.n;
+        let lt = &self.lt;
         // Row k of L^-1 (lower) is column k of J = L^-T: L^-1[k][i] for i <= k.
         let j = &mut self.j;
         j.fill(0.0);
@@ -352,8 +574,8 @@ impl DualQp {
                 j[k * n + i] = -s / lt[i * n + i];
             }
         }
-        l.fill(0.0);
-        true
+        self.r.fill(0.0);
+        self.j_ready = true;
     }
 
     /// The method's main loop from the unconstrained minimum in `x`.
@@ -373,6 +595,9 @@ impl DualQp {
                     worst = s;
                     p = i;
                 }
+            }
+            if p != usize::MAX && !self.j_ready {
+                self.invert();
             }
             if p == usize::MAX {
                 // A zero row is a constant: violated when its c is negative.

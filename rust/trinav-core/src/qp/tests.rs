@@ -227,3 +227,154 @@ fn bad_input_is_refused() {
     );
     assert!((qp.x()[0] - 1.0).abs() < 1e-15);
 }
+
+/// `max |p - q|`.
+fn max_diff(p: &[f64], q: &[f64]) -> f64 {
+    p.iter().zip(q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+}
+
+#[test]
+fn guessed_active_rows_reach_the_cold_optimum() {
+    // Random QPs with the MPC's rows, each solved cold, then warm from guesses of its active
+    // rows: right (the cold answer's rows with positive multipliers), a neighbour QP's (g
+    // and c moved a little, as from one SQP step to the next), and wrong ones (missing rows,
+    // extra rows, a row and its opposite, repeated or out-of-range indices, more rows than
+    // variables). Every warm answer is the cold one's optimum (checked against Clarabel
+    // too), with a KKT residual as small; the right guesses are taken as they are.
+    let mut rng = Lcg::new(23);
+    let (mut right, mut right_taken, mut neighbour_taken) = (0, 0, 0);
+    for n in [1, 2, 5, 10, 20, 30] {
+        let dim = 2 * n;
+        for _ in 0..15 {
+            let ridge = 1e-3 + rng.unit();
+            let h = random_pd(&mut rng, dim, ridge);
+            let scale = 10.0 * rng.unit();
+            let g: Vec<f64> = (0..dim).map(|_| scale * (rng.unit() - 0.5)).collect();
+            let previous = [0.8 * rng.unit(), 3.0 * rng.unit() - 1.5];
+            let (a, c) = mpc_rows(n, previous, [0.0, 0.8, 1.5], [0.1, 0.3]);
+            let rows = Rows::from_dense(&a, dim).unwrap();
+            let m = c.len();
+            let mut cold = DualQp::new(dim).unwrap();
+            assert_eq!(cold.solve(&h, &g, &rows, &c).unwrap(), QpStatus::Optimal);
+            let (obj, _) = clarabel(&h, &g, &a, &c);
+            let held: Vec<usize> = cold
+                .active()
+                .iter()
+                .copied()
+                .filter(|&i| cold.multipliers()[i] > 0.0)
+                .collect();
+            let mut warm = DualQp::new(dim).unwrap();
+            let check = |guess: &[usize], warm: &mut DualQp| {
+                assert_eq!(
+                    warm.solve_guessed(&h, &g, &rows, &c, guess).unwrap(),
+                    QpStatus::Optimal
+                );
+                let dx = max_diff(warm.x(), cold.x());
+                assert!(
+                    dx <= 1e-8 * (1.0 + scale),
+                    "x differs by {dx} at n {n}, guess {guess:?}"
+                );
+                let r = kkt(&h, &g, &a, &c, warm.x(), warm.multipliers());
+                assert!(
+                    r <= 1e-9 * (1.0 + scale),
+                    "KKT residual {r} at n {n}, guess {guess:?}"
+                );
+                let ours = objective(&h, &g, warm.x());
+                assert!(
+                    ours <= obj + 1e-8 * (1.0 + obj.abs()),
+                    "{ours} above Clarabel's {obj}"
+                );
+                warm.guessed()
+            };
+            if !held.is_empty() {
+                right += 1;
+                let taken = check(&held, &mut warm);
+                right_taken += usize::from(taken);
+                if taken {
+                    assert_eq!(warm.iterations(), 0);
+                    let dl = max_diff(warm.multipliers(), cold.multipliers());
+                    assert!(dl <= 1e-8 * (1.0 + scale), "multipliers differ by {dl}");
+                }
+            }
+            // wrong guesses: the answer is the dual method's
+            let mut missing = held.clone();
+            missing.truncate(held.len() / 2);
+            let extra: Vec<usize> = held
+                .iter()
+                .copied()
+                .chain((0..3).map(|_| (rng.unit() * m as f64) as usize % m))
+                .collect();
+            let opposite = vec![0, 1]; // |dv_0| <= rate: the same row with both signs
+            let repeated: Vec<usize> = held.iter().chain(&held).copied().collect();
+            let out_of_range = vec![m, 0];
+            let too_many: Vec<usize> = (0..m).collect();
+            for guess in [&missing, &extra, &opposite, &repeated, &out_of_range, &too_many] {
+                if !guess.is_empty() {
+                    check(guess, &mut warm);
+                }
+            }
+            // a neighbour QP: guessed from this one's rows
+            let g2: Vec<f64> = g.iter().map(|v| v + 0.05 * scale * (rng.unit() - 0.5)).collect();
+            let c2: Vec<f64> = c.iter().map(|v| v + 0.002 * rng.unit()).collect();
+            let mut cold2 = DualQp::new(dim).unwrap();
+            assert_eq!(cold2.solve(&h, &g2, &rows, &c2).unwrap(), QpStatus::Optimal);
+            assert_eq!(
+                warm.solve_guessed(&h, &g2, &rows, &c2, &held).unwrap(),
+                QpStatus::Optimal
+            );
+            let dx = max_diff(warm.x(), cold2.x());
+            assert!(
+                dx <= 1e-8 * (1.0 + scale),
+                "neighbour: x differs by {dx} at n {n}"
+            );
+            let r = kkt(&h, &g2, &a, &c2, warm.x(), warm.multipliers());
+            assert!(r <= 1e-9 * (1.0 + scale), "neighbour: KKT residual {r}");
+            neighbour_taken += usize::from(warm.guessed() && !held.is_empty());
+        }
+    }
+    // not vacuous: most right guesses and some neighbours' are taken as they are
+    assert!(
+        right >= 40 && right_taken * 10 >= right * 9,
+        "{right_taken} of {right}"
+    );
+    assert!(neighbour_taken >= 10, "{neighbour_taken}");
+}
+
+#[test]
+fn guesses_on_degenerate_and_inconsistent_rows() {
+    // The unconstrained minimum exactly on the bounds (active rows with zero multipliers):
+    // guessing those rows is taken or refused, and the answer is the minimum either way.
+    let h = [2.0, 0.0, 0.0, 2.0];
+    let g = [-2.0, -2.0]; // minimum (1, 1)
+    let a = [-1.0, 0.0, 0.0, -1.0, -1.0, -1.0]; // x <= 1, y <= 1, x + y <= 2
+    let rows = Rows::from_dense(&a, 2).unwrap();
+    let c = [1.0, 1.0, 2.0];
+    let mut qp = DualQp::new(2).unwrap();
+    for guess in [&[0usize][..], &[0, 1], &[0, 1, 2], &[2], &[2, 0]] {
+        assert_eq!(
+            qp.solve_guessed(&h, &g, &rows, &c, guess).unwrap(),
+            QpStatus::Optimal
+        );
+        assert!(max_diff(qp.x(), &[1.0, 1.0]) <= 1e-12, "{guess:?}: {:?}", qp.x());
+        assert!(qp.multipliers().iter().all(|&l| l.abs() <= 1e-12));
+    }
+    // Inconsistent rows x >= 1, x <= 0: no guess makes them consistent.
+    let rows = Rows::from_dense(&[1.0, 0.0, -1.0, 0.0], 2).unwrap();
+    let c = [-1.0, 0.0];
+    for guess in [&[0usize][..], &[1], &[0, 1], &[1, 0]] {
+        assert_eq!(
+            qp.solve_guessed(&h, &g, &rows, &c, guess).unwrap(),
+            QpStatus::Infeasible,
+            "{guess:?}"
+        );
+        assert!(!qp.guessed());
+    }
+    // A violated constant row (all zeros, c < 0) in the guess or outside it.
+    let rows = Rows::from_dense(&[0.0, 0.0, 1.0, 0.0], 2).unwrap();
+    for guess in [&[0usize][..], &[1]] {
+        assert_eq!(
+            qp.solve_guessed(&h, &g, &rows, &[-1.0, 0.0], guess).unwrap(),
+            QpStatus::Infeasible
+        );
+    }
+}
