@@ -15,6 +15,7 @@ gains.
     python benches/mpc_solvers.py 10 30      # only these horizons
     python benches/mpc_solvers.py --tails    # the SQP's percentiles, wall and thread CPU time
     python benches/mpc_solvers.py --overhead # the controller's Python around the core's call
+    python benches/mpc_solvers.py --slow 30  # what the SQP's slowest cycles spend
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def breakdown(horizon: int, solver: str, cases: list[tuple], run: dict) -> dict[
         t = time.perf_counter()
         res = p._core.solve_sqp(p.A, p.bvec, p.to_z(start), c.kkt_tol, c.maxiter, c.sqp_qp)
         core.append(time.perf_counter() - t)
-        solves, inner, seconds = res[8]
+        solves, inner, seconds = res[8][:3]
         qps.append(solves)
         steps.append(inner)
         qp_time.append(seconds)
@@ -155,7 +156,78 @@ def overhead(rounds: int = 5) -> None:
         print(f"| {n} | {solver} | {w:.0f} | {k:.0f} | {w - k:.0f} |", flush=True)
 
 
+def slow(horizon: int, rounds: int = 3) -> None:
+    """What the SQP's slow cycles spend: the core's solve alone (thread CPU time, the best
+    of ``rounds``) on each loop cycle from the controller's start, the cycles grouped by
+    that time (below the median, median to p90, p90 to p99, above p99); per group the
+    medians of the SQP steps, line-search backtracks (evaluations beyond the accepted
+    points), QP inner steps (rows added or dropped), the QP time and the rest (the cost
+    evaluations with and without the Hessian, the step cut, the KKT tests)."""
+    cases = loop_cases(horizon)
+    mpc = tn.MPCController(tn.MPCConfig(horizon=horizon, **SOLVERS["sqp"]))
+    c = mpc.config
+    rows = []
+    for world, state, out, previous, solution in cases:
+        mpc._previous, mpc._solution = previous, solution
+        res = mpc.solve(state, out.trajectory, out.v, out.omega, world)
+        mpc._previous = previous
+        p = mpc.problem(state, out.trajectory, out.v, out.omega, world)
+        z0 = p.to_z(res.start)
+        best = None
+        for _ in range(rounds):
+            t = time.thread_time_ns()
+            r = p._core.solve_sqp(p.A, p.bvec, z0, c.kkt_tol, c.maxiter, c.sqp_qp)
+            dt = (time.thread_time_ns() - t) / 1e3
+            best = dt if best is None else min(best, dt)
+        _, _, status, nit, nfev, _, _, _, (solves, inner, qp_s, *guessed) = r
+        # 1 evaluation with the Hessian at the start and after each step, the rest the
+        # line search's trials: one per step when the full (cut) step is accepted.
+        backtracks = nfev - 1 - 2 * nit
+        rows.append((best, nit, backtracks, solves, inner, qp_s * 1e6, status, sum(guessed)))
+    a = np.array(rows)
+    t = a[:, 0]
+    q50, q90, q99 = np.percentile(t, [50, 90, 99])
+    print(
+        f"N = {horizon}: core call p50 {q50:.0f} us, p90 {q90:.0f}, p99 {q99:.0f}, "
+        f"max {t.max():.0f}"
+    )
+    print(
+        "| cycles (core call) | count | core call (us) | SQP steps | backtracks "
+        "| QP solves | QPs answered by their guess | QP inner steps | QP time (us) | rest (us) "
+        "| converged |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    groups = (
+        ("below p50", t < q50),
+        ("p50-p90", (t >= q50) & (t < q90)),
+        ("p90-p99", (t >= q90) & (t < q99)),
+        ("above p99", t >= q99),
+    )
+    for name, sel in groups:
+        g = a[sel]
+        med = np.median(g, axis=0)
+        print(
+            f"| {name} | {len(g)} | {med[0]:.0f} | {med[1]:.0f} | {med[2]:.0f} | {med[3]:.0f} "
+            f"| {med[7]:.0f} | {med[4]:.0f} | {med[5]:.0f} | {med[0] - med[5]:.0f} "
+            f"| {np.mean(g[:, 6] == 0):.0%} |"
+        )
+    top = a[np.argsort(-t)[:8]]
+    print()
+    print(
+        "The slowest cycles: core call (us), steps, backtracks, QP inner steps, QPs guessed, "
+        "QP time (us)"
+    )
+    for r in top:
+        print(f"  {r[0]:.0f}  {r[1]:.0f}  {r[2]:.0f}  {r[4]:.0f}  {r[7]:.0f}  {r[5]:.0f}")
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--slow"]:
+        print(f"load average at the start: {os.getloadavg()}")
+        for n in tuple(int(a) for a in sys.argv[2:]) or (30,):
+            slow(n)
+        print(f"load average at the end: {os.getloadavg()}")
+        return
     if sys.argv[1:2] == ["--overhead"]:
         print(f"load average at the start: {os.getloadavg()}")
         overhead()

@@ -219,7 +219,7 @@ class MpcCost:
         float,
         NDArray[np.float64],
         list[float],
-        tuple[int, int, float],
+        tuple[int, int, float, int],
     ]: ...
 
 @final

@@ -201,10 +201,11 @@ def test_dual_qp_sqp_is_no_costlier_than_the_clarabel_reference(horizon):
         assert out["dual"].cost_after <= out["clarabel"].cost_after + 1e-9
         # the same start, so the same first QP's problem; the binding's statistics
         p = mpc.problem(state, plan.trajectory, plan.v, plan.omega, world, previous=previous)
-        *_, (solves, steps, seconds) = p._core.solve_sqp(
+        *_, (solves, steps, seconds, guessed) = p._core.solve_sqp(
             p.A, p.bvec, p.to_z(out["dual"].start), 1e-7, 50, "dual"
         )
         assert 1 <= solves <= out["dual"].iterations + 1 and steps >= 0 and seconds >= 0
+        assert 0 <= guessed <= solves
     assert converged["dual"] >= converged["clarabel"]
 
 

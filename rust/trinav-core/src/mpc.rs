@@ -254,7 +254,7 @@ impl MpcCost {
                 grad.len()
             )));
         }
-        Ok(self.eval(world, z, grad, None))
+        Ok(self.eval(world, z, grad, None, false))
     }
 
     /// The cost at `z`, its gradient (`grad`, `2N`) and its generalised Gauss-Newton
@@ -287,14 +287,74 @@ impl MpcCost {
                 hess.len()
             )));
         }
-        Ok(self.eval(world, z, grad, Some(hess)))
+        Ok(self.eval(world, z, grad, Some(hess), false))
+    }
+
+    /// The cost at `z`, its gradient (`grad`, `2N`) and its Newton Hessian (`hess`, `2N x
+    /// 2N` row-major, symmetric, possibly indefinite): the Gauss-Newton Hessian of
+    /// [`MpcCost::cost_grad_hessian`] plus the terms it leaves out, the model's second
+    /// derivatives (the positions' curvature in the commands, weighted by the cost's
+    /// gradient at each state) and each circle or disk penalty's `2 pen Hess(pen)`. The
+    /// exact Hessian wherever the cost is twice differentiable, except the shape term
+    /// (nearest polygon, box or wall segment), which keeps its Gauss-Newton curvature.
+    /// [`solve_sqp`] takes it when it is positive definite: the Gauss-Newton model misses
+    /// the radial curvature of the tracking term (a smoothed norm, linear along the error),
+    /// which makes its SQP converge linearly.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] when `z` or `grad` is not `2N` long or `hess` not `4N^2`.
+    ///
+    /// ```
+    /// use trinav_core::mpc::{MpcCost, MpcParams, MpcWeights};
+    /// let p = MpcParams { dt: 0.1, a: 0.5, b: 0.5, eps: 0.01, robot_radius: 0.2, obstacle_range: 0.45 };
+    /// let w = MpcWeights { pos: 1.0, head: 0.3, obs: 0.5, dv: 4.0, dw: 0.4, v: 0.5, w: 0.05 };
+    /// let cost = MpcCost::new(p, w, [0.0; 5], vec![[0.1, 0.05, 0.0], [0.2, 0.1, 0.0]], [0.0; 2],
+    ///     [0.5, 0.0], vec![[0.3, 0.3, 0.1]], vec![], vec![]).unwrap();
+    /// let z = [0.4, 0.5, 0.2, 0.1];
+    /// let (mut g, mut h) = ([0.0; 4], [0.0; 16]);
+    /// cost.cost_grad_newton_hessian(None, &z, &mut g, &mut h).unwrap();
+    /// // Central differences of the gradient along omega_0.
+    /// let (mut gp, mut gm) = ([0.0; 4], [0.0; 4]);
+    /// cost.cost_grad(None, &[0.4, 0.5, 0.2 + 1e-6, 0.1], &mut gp).unwrap();
+    /// cost.cost_grad(None, &[0.4, 0.5, 0.2 - 1e-6, 0.1], &mut gm).unwrap();
+    /// for i in 0..4 {
+    ///     assert!((h[i * 4 + 2] - (gp[i] - gm[i]) / 2e-6).abs() < 1e-5);
+    /// }
+    /// ```
+    pub fn cost_grad_newton_hessian(
+        &self,
+        world: Option<&World>,
+        z: &[f64],
+        grad: &mut [f64],
+        hess: &mut [f64],
+    ) -> Result<f64> {
+        let n = self.horizon();
+        if z.len() != 2 * n || grad.len() != 2 * n || hess.len() != 4 * n * n {
+            return Err(Error::InvalidInput(format!(
+                "MPC z, gradient and Hessian must have 2N = {}, 2N and 4N^2 values, got {}, {} \
+                 and {}",
+                2 * n,
+                z.len(),
+                grad.len(),
+                hess.len()
+            )));
+        }
+        Ok(self.eval(world, z, grad, Some(hess), true))
     }
 
     /// The body of [`MpcCost::cost_grad`] for checked sizes. The float operations follow
     /// the plain-float evaluator of the Python module step by step.
     /// With `hess` (checked `4N^2`), also the Gauss-Newton Hessian of
-    /// [`MpcCost::cost_grad_hessian`].
-    fn eval(&self, world: Option<&World>, z: &[f64], grad: &mut [f64], mut hess: Option<&mut [f64]>) -> f64 {
+    /// [`MpcCost::cost_grad_hessian`], or with `newton` the Newton Hessian of
+    /// [`MpcCost::cost_grad_newton_hessian`].
+    pub(crate) fn eval(
+        &self,
+        world: Option<&World>,
+        z: &[f64],
+        grad: &mut [f64],
+        mut hess: Option<&mut [f64]>,
+        newton: bool,
+    ) -> f64 {
         let n = self.horizon();
         let dim = 2 * n;
         if let Some(h) = hess.as_deref_mut() {
@@ -332,6 +392,15 @@ impl MpcCost {
         let (dyv, dyw) = rest.split_at_mut(MAX_HORIZON);
         let (mut x, mut y, mut th, mut v, mut w) = (x0, y0, th0, v0, w0);
         let mut cost = 0.0;
+        // For the Newton Hessian's model terms: per step k the gradient of the cost at the
+        // state (gx, gy), the pre-step heading's cosine and sine, the lagged speed, and the
+        // sensitivities dv_k/dv_p (p <= k) and dtheta_k/domega_q (q < k) of that step.
+        let newton = newton && hess.is_some();
+        let mut model = if newton {
+            vec![0.0; 5 * n + 2 * n * n]
+        } else {
+            Vec::new()
+        };
         for k in 0..n {
             v += (vc[k] - v) * a;
             w += (wc[k] - w) * b;
@@ -345,6 +414,11 @@ impl MpcCost {
             let (vcd, vsd, cdt, sdt) = (v * co * dt, v * si * dt, dt * co, dt * si);
             x += vcd;
             y += vsd;
+            if newton {
+                model[5 * n + 2 * k * n..5 * n + 2 * k * n + k + 1].copy_from_slice(&dvv[..=k]);
+                model[5 * n + (2 * k + 1) * n..5 * n + (2 * k + 1) * n + k].copy_from_slice(&dthw[..k]);
+                (model[2 * n + k], model[3 * n + k], model[4 * n + k]) = (co, si, v);
+            }
             for j in 0..=k {
                 // th is still the pre-step heading theta_k here
                 dxv[j] += cdt * dvv[j];
@@ -400,6 +474,13 @@ impl MpcCost {
                             hxx += gn * ux * ux;
                             hxy += gn * ux * uy;
                             hyy += gn * uy * uy;
+                            if newton {
+                                // 2 w pen Hess(pen) = g (I - u u^T): the distance's
+                                // curvature across the normal.
+                                hxx += g * (1.0 - ux * ux);
+                                hxy -= g * ux * uy;
+                                hyy += g * (1.0 - uy * uy);
+                            }
                         }
                     }
                 }
@@ -433,6 +514,9 @@ impl MpcCost {
                     }
                 }
             }
+            if newton {
+                (model[k], model[n + k]) = (gx, gy);
+            }
             for j in 0..=k {
                 gv[j] += gx * dxv[j] + gy * dyv[j];
                 gw[j] += gx * dxw[j] + gy * dyw[j] + gth * dthw[j];
@@ -462,6 +546,37 @@ impl MpcCost {
                     let cols = xw[p..].iter().zip(&yw[p..]).zip(&tw[p..]);
                     for (hq, ((qx, qy), qt)) in row.iter_mut().zip(cols) {
                         *hq += qx * ux + qy * uy + qt * ut;
+                    }
+                }
+            }
+        }
+        if let (true, Some(h)) = (newton, hess.as_deref_mut()) {
+            // The model's second derivatives: x after step k is x_0 + sum_{i <= k} dt v_i
+            // cos(theta_i), v_i linear in the v commands and the pre-step heading theta_i
+            // linear in the omega commands, so sum_k (gx_k Hess x_k + gy_k Hess y_k) is a
+            // sum over steps i of rank-one terms weighted by the suffix sums G_i = sum_{k >=
+            // i} (gx_k, gy_k): v-omega dt (Gy cos - Gx sin) dv_i dtheta_i^T, omega-omega
+            // -dt v_i (Gx cos + Gy sin) dtheta_i dtheta_i^T (upper triangle, mirrored below).
+            let (mut sx, mut sy) = (0.0, 0.0);
+            for i in (0..n).rev() {
+                sx += model[i];
+                sy += model[n + i];
+                let (co, si, vi) = (model[2 * n + i], model[3 * n + i], model[4 * n + i]);
+                let alpha = dt * (sy * co - sx * si);
+                let beta = -dt * vi * (sx * co + sy * si);
+                let dv = &model[5 * n + 2 * i * n..5 * n + 2 * i * n + i + 1];
+                let dth = &model[5 * n + (2 * i + 1) * n..5 * n + (2 * i + 1) * n + i];
+                for (p, &dvp) in dv.iter().enumerate() {
+                    let s = alpha * dvp;
+                    for (hq, &dq) in h[p * dim + n..p * dim + n + i].iter_mut().zip(dth) {
+                        *hq += s * dq;
+                    }
+                }
+                for (p, &dp) in dth.iter().enumerate() {
+                    let s = beta * dp;
+                    let row = &mut h[(n + p) * dim + n + p..(n + p) * dim + n + i];
+                    for (hq, &dq) in row.iter_mut().zip(&dth[p..]) {
+                        *hq += s * dq;
                     }
                 }
             }
@@ -693,7 +808,7 @@ pub fn solve(
         let mut gz = [0.0; 2 * MAX_HORIZON];
         let (z, gz) = (&mut z[..dim], &mut gz[..dim]);
         to_z(y, z);
-        let f = cost.eval(world, z, gz, None);
+        let f = cost.eval(world, z, gz, None, false);
         if let Some(g) = grad {
             // L^T times the gradient in z
             for (j, gj) in g.iter_mut().enumerate() {
@@ -747,7 +862,7 @@ pub fn solve(
     }
     let mut g = vec![0.0; dim];
     let c = if z.iter().all(|v| v.is_finite()) {
-        cost.eval(world, &z, &mut g, None)
+        cost.eval(world, &z, &mut g, None, false)
     } else {
         f64::NAN
     };

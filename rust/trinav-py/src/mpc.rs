@@ -185,7 +185,7 @@ impl PyMpcCost {
     /// on the cost subject to `a z + b >= 0` (`a (m, 2N)`) from the feasible `start`; stops
     /// when the KKT residual is at most `tol` or after `max_iterations` steps. Returns
     /// `(z, cost, status, iterations, evaluations, kkt, multipliers (m,), costs,
-    /// (qp_solves, qp_steps, qp_seconds))`, `status` 0 converged, 9 the iteration limit, 20
+    /// (qp_solves, qp_steps, qp_seconds, qp_guessed))`, `status` 0 converged, 9 the iteration limit, 20
     /// the line search stalled, -1 a QP failed.
     #[pyo3(signature = (a, b, start, tol, max_iterations, qp = "dual"))]
     #[allow(clippy::too_many_arguments)]
@@ -246,7 +246,7 @@ impl PyMpcCost {
             s.kkt,
             Array1::from_vec(s.multipliers).into_pyarray(py),
             s.costs,
-            (s.qp_solves, s.qp_steps, s.qp_seconds),
+            (s.qp_solves, s.qp_steps, s.qp_seconds, s.qp_guessed),
         ))
     }
 }
@@ -261,5 +261,5 @@ type SqpOut<'py> = (
     f64,
     Bound<'py, PyArray1<f64>>,
     Vec<f64>,
-    (usize, usize, f64),
+    (usize, usize, f64, usize),
 );

@@ -91,6 +91,9 @@ pub struct SqpSolution {
     /// Wall-clock time (s) in the QP solves, setup included: where the SQP's time goes
     /// beside the cost evaluations.
     pub qp_seconds: f64,
+    /// QP subproblems whose guess of the active rows was their answer (no inner step; see
+    /// [`crate::qp::DualQp::solve_guessed`]).
+    pub qp_guessed: usize,
 }
 
 /// The KKT residual of `z` for `min f s.t. a z + b >= 0` with multipliers `lambda`: the
@@ -399,13 +402,22 @@ pub fn solve_sqp_with(
     };
     let mut clarabel: Option<ClarabelQp> = None;
     let (mut qp_solves, mut qp_steps, mut qp_seconds) = (0usize, 0usize, 0.0f64);
+    let mut qp_guessed = 0usize;
+    // The first QP's guess of its active rows: those the start sits on. Each later QP's:
+    // the rows active with a positive multiplier in the one before. A wrong guess costs
+    // one small factorisation and leaves the answer to the dual method (see
+    // `DualQp::solve_guessed`).
+    let mut guess: Vec<usize> = (0..m).filter(|&i| c[i].abs() <= 1e-12).collect();
 
     let mut evaluations = 0usize;
     let mut z = start.to_vec();
     let mut g = vec![0.0; dim];
     let mut h = vec![0.0; dim * dim];
     let mut hr = vec![0.0; dim * dim];
-    let mut f = cost.eval(world, &z, &mut g, Some(&mut h));
+    // The dual method takes the Newton Hessian where it is positive definite (Cholesky
+    // succeeds), else the Gauss-Newton one; Clarabel, the reference, the Gauss-Newton one.
+    let newton = qp == SqpQp::Dual;
+    let mut f = cost.eval(world, &z, &mut g, Some(&mut h), newton);
     evaluations += 1;
     let mut costs = vec![f];
     let (mut zt, mut gt, mut ad) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; m]);
@@ -417,16 +429,36 @@ pub fn solve_sqp_with(
         if cancel.cancelled() {
             return Err(Error::Interrupted);
         }
-        // A tiny ridge keeps H positive definite when every command weight is 0.
-        let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
-        hr.copy_from_slice(&h);
-        (0..dim).for_each(|i| hr[i * dim + i] += ridge);
+        let ridged = |h: &[f64], hr: &mut [f64]| {
+            // A tiny ridge keeps H positive definite when every command weight is 0.
+            let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
+            hr.copy_from_slice(h);
+            (0..dim).for_each(|i| hr[i * dim + i] += ridge);
+        };
+        ridged(&h, &mut hr);
         let clock = Instant::now();
         qp_solves += 1;
         let mut step = None;
         if let Some(dq) = dual.as_mut() {
-            let status = dq.solve(&hr, &g, &sparse, &c)?;
+            let mut status = dq.solve_guessed(&hr, &g, &sparse, &c, &guess)?;
             qp_steps += dq.iterations();
+            if status == QpStatus::NotPositiveDefinite && newton {
+                // The Newton Hessian is indefinite here: the Gauss-Newton one is not.
+                if cancel.cancelled() {
+                    return Err(Error::Interrupted);
+                }
+                cost.eval(world, &z, &mut g, Some(&mut h), false);
+                evaluations += 1;
+                ridged(&h, &mut hr);
+                status = dq.solve_guessed(&hr, &g, &sparse, &c, &guess)?;
+                qp_steps += dq.iterations();
+            }
+            qp_guessed += usize::from(dq.guessed());
+            // The next QP's guess: the rows that hold this answer (positive multipliers).
+            guess.clear();
+            if status == QpStatus::Optimal {
+                guess.extend(dq.active().iter().copied().filter(|&i| dq.multipliers()[i] > 0.0));
+            }
             if status == QpStatus::Optimal {
                 multipliers.copy_from_slice(dq.multipliers());
                 step = Some(dq.x().to_vec());
@@ -508,7 +540,7 @@ pub fn solve_sqp_with(
             for ((q, &zi), &di) in zt.iter_mut().zip(&z).zip(d) {
                 *q = zi + t * di;
             }
-            let ft = cost.eval(world, &zt, &mut gt, None);
+            let ft = cost.eval(world, &zt, &mut gt, None, false);
             evaluations += 1;
             if ft <= f + ARMIJO * t * slope {
                 accepted = Some(ft);
@@ -520,7 +552,7 @@ pub fn solve_sqp_with(
             break SqpStatus::Stalled;
         };
         std::mem::swap(&mut z, &mut zt);
-        f = cost.eval(world, &z, &mut g, Some(&mut h));
+        f = cost.eval(world, &z, &mut g, Some(&mut h), newton);
         evaluations += 1;
         debug_assert!((f - ft).abs() <= 1e-12 * (1.0 + ft.abs()));
         rows(&z, &mut c);
@@ -549,5 +581,6 @@ pub fn solve_sqp_with(
         qp_solves,
         qp_steps,
         qp_seconds,
+        qp_guessed,
     })
 }

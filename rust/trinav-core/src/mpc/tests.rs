@@ -375,6 +375,53 @@ fn gauss_newton_hessian_is_exact_where_the_model_is_linear() {
 }
 
 #[test]
+fn newton_hessian_equals_differences_of_the_gradient() {
+    // Every term but the shape term (no world here) is twice differentiable away from the
+    // penalties' edges and the heading's wrap, which random points miss: the Newton
+    // Hessian must equal central differences of the exact gradient, symmetric, and keep
+    // the cost and gradient of the plain evaluation.
+    let mut rng = Lcg::new(21);
+    let mut penalised = 0;
+    for n in [1, 2, 5, 12] {
+        let dim = 2 * n;
+        for _ in 0..10 {
+            let cost = random_cost(&mut rng, n);
+            let z: Vec<f64> = (0..dim).map(|_| rng.unit() - 0.3).collect();
+            let (mut g, mut h) = (vec![0.0; dim], vec![0.0; dim * dim]);
+            let f = cost.cost_grad_newton_hessian(None, &z, &mut g, &mut h).unwrap();
+            let mut g2 = vec![0.0; dim];
+            assert_eq!(f, cost.cost_grad(None, &z, &mut g2).unwrap());
+            assert_eq!(g, g2);
+            let mut gn = vec![0.0; dim * dim];
+            cost.cost_grad_hessian(None, &z, &mut g2, &mut gn).unwrap();
+            if h.iter().zip(&gn).any(|(a, b)| (a - b).abs() > 1e-6) {
+                penalised += 1;
+            }
+            let (mut gp, mut gm) = (vec![0.0; dim], vec![0.0; dim]);
+            for j in 0..dim {
+                let step = 1e-6;
+                let (mut zp, mut zm) = (z.clone(), z.clone());
+                zp[j] += step;
+                zm[j] -= step;
+                cost.cost_grad(None, &zp, &mut gp).unwrap();
+                cost.cost_grad(None, &zm, &mut gm).unwrap();
+                for i in 0..dim {
+                    let fd = (gp[i] - gm[i]) / (2.0 * step);
+                    let got = h[i * dim + j];
+                    assert!(
+                        (fd - got).abs() < 1e-5 * (1.0 + fd.abs()),
+                        "n {n} H[{i}][{j}] {got} vs {fd}"
+                    );
+                    assert_eq!(h[i * dim + j], h[j * dim + i]);
+                }
+            }
+        }
+    }
+    // The model terms are not vacuous: the Newton Hessian differs from Gauss-Newton's.
+    assert!(penalised >= 30, "{penalised}");
+}
+
+#[test]
 fn gauss_newton_hessian_is_symmetric_positive_semidefinite() {
     let world = shapes_world();
     let mut rng = Lcg::new(9);
