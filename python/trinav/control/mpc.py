@@ -97,15 +97,19 @@ under the same rows by sequential quadratic programming in the core
 (``trinav_core::mpc::solve_sqp``, without the GIL, interruptible): each step solves the QP
 ``min g^T d + d^T H d / 2`` s.t. ``A (z + d) + b >= 0`` exactly, by Goldfarb-Idnani's dual
 active-set method (``trinav_core::qp``; Clarabel's interior point as its fallback, or alone
-with :attr:`MPCConfig.sqp_qp` ``= "clarabel"``), ``H`` the generalised Gauss-Newton Hessian
+with :attr:`MPCConfig.sqp_qp` ``= "clarabel"``), ``H`` the Newton Hessian (exact but for
+the shape term's curvature: the model's second derivatives and the clearance penalties'
+curvature included) where it is positive definite, else the generalised Gauss-Newton one
 (the exact Hessian of the quadratic command terms and of the smoothed norm and absolute
-value, ``2 grad(pen) grad(pen)^T`` for each clearance
-penalty, the model's second derivatives left out: positive semidefinite, so every QP is
-convex), then a backtracking (Armijo) line search on the true cost, the step cut back to
-stay feasible: every iterate is feasible and the cost never rises. It stops when the KKT
-residual at the point, with the QP's multipliers, is at most :attr:`MPCConfig.kkt_tol`
-(:attr:`MPCResult.kkt`), or after ``maxiter`` steps. It starts from the same point as the
-SLSQPs. The QP is the condensed one (the ``2N`` commands; docs/mpc-solvers.md says why).
+value, ``2 grad(pen) grad(pen)^T`` for each clearance penalty, the model's second
+derivatives left out: positive semidefinite); with Clarabel always the Gauss-Newton one. So
+every QP is strictly convex. Each QP is first tried on a guess of its active rows (the
+previous QP's), checked exact. Then a backtracking (Armijo) line search on the true cost,
+the step cut back to stay feasible: every iterate is feasible and the cost never rises. It
+stops when the KKT residual at the point, with the QP's multipliers, is at most
+:attr:`MPCConfig.kkt_tol` (:attr:`MPCResult.kkt`), or after ``maxiter`` steps. It starts
+from the same point as the SLSQPs. The QP is the condensed one (the ``2N`` commands;
+docs/mpc-solvers.md says why).
 
 Start: the previous solution shifted by one step (last command repeated) when it is
 feasible for the new constraints, else the DWA command held for all steps; when the DWA
@@ -203,8 +207,8 @@ class MPCSolver(str, Enum):
 
     SQP = "sqp"
     """Sequential quadratic programming in the core (``trinav_core::mpc::solve_sqp``:
-    Gauss-Newton Hessian, dual active-set QP subproblems, line search on the cost, KKT stopping
-    test), without the GIL: the solver for long horizons (see the module docs)."""
+    Newton or Gauss-Newton Hessian, dual active-set QP subproblems, line search on the cost,
+    KKT stopping test), without the GIL: the solver for long horizons (see the module docs)."""
     CORE = "core"
     """The Rust core's (``trinav_core::mpc::solve``, the ``slsqp`` crate, a translation of
     NLopt's SLSQP): cost, gradient and iterations in Rust, without the GIL."""

@@ -106,6 +106,14 @@ fn bench_sqp(c: &mut Criterion) {
         group.bench_function("cost_grad_hessian", |bench| {
             bench.iter(|| black_box(cost.cost_grad_hessian(None, start, &mut g, &mut h).expect("eval")))
         });
+        group.bench_function("cost_grad_newton_hessian", |bench| {
+            bench.iter(|| {
+                black_box(
+                    cost.cost_grad_newton_hessian(None, start, &mut g, &mut h)
+                        .expect("eval"),
+                )
+            })
+        });
         // One QP of the first SQP step: the Hessian and gradient at the start.
         cost.cost_grad_hessian(None, start, &mut g, &mut h).expect("eval");
         (0..dim).for_each(|i| h[i * dim + i] += 1e-10);
@@ -116,6 +124,18 @@ fn bench_sqp(c: &mut Criterion) {
         let mut dual = DualQp::new(dim).expect("qp");
         group.bench_function("qp_dual", |bench| {
             bench.iter(|| black_box(dual.solve(&h, &g, &rows, &cvals).expect("qp")))
+        });
+        // The same QP warm-started by its own active rows (a right guess, as the SQP's
+        // later steps often have): one factorisation and the guess's check.
+        dual.solve(&h, &g, &rows, &cvals).expect("qp");
+        let held: Vec<usize> = dual
+            .active()
+            .iter()
+            .copied()
+            .filter(|&i| dual.multipliers()[i] > 0.0)
+            .collect();
+        group.bench_function("qp_dual_guessed", |bench| {
+            bench.iter(|| black_box(dual.solve_guessed(&h, &g, &rows, &cvals, &held).expect("qp")))
         });
         // The same QP without rows: the factorisation and the unconstrained minimum alone.
         let free = Rows::from_dense(&[], dim).expect("rows");

@@ -180,8 +180,9 @@ impl PyMpcCost {
         ))
     }
 
-    /// SQP (Gauss-Newton Hessian, QP subproblems by `qp`: `"dual"` Goldfarb-Idnani's method
-    /// with Clarabel as its fallback, `"clarabel"` Clarabel alone; line search on the cost)
+    /// SQP (Newton or Gauss-Newton Hessian, QP subproblems by `qp`: `"dual"` Goldfarb-Idnani's
+    /// method with Clarabel as its fallback, `"clarabel"` Clarabel alone with the Gauss-Newton
+    /// Hessian; line search on the cost)
     /// on the cost subject to `a z + b >= 0` (`a (m, 2N)`) from the feasible `start`; stops
     /// when the KKT residual is at most `tol` or after `max_iterations` steps. Returns
     /// `(z, cost, status, iterations, evaluations, kkt, multipliers (m,), costs,

@@ -1,8 +1,9 @@
 //! The MPC's long-horizon solver: sequential quadratic programming on the condensed
-//! problem (the `2N` commands alone), a Gauss-Newton Hessian model, each QP subproblem
-//! solved exactly by Goldfarb-Idnani's dual active-set method ([`crate::qp`]), with
-//! Clarabel's interior-point method as the fallback and the reference ([`SqpQp`]), and a
-//! backtracking line search on the true cost.
+//! problem (the `2N` commands alone), the Newton Hessian where it is positive definite
+//! (else the Gauss-Newton one), each QP subproblem solved exactly by Goldfarb-Idnani's dual
+//! active-set method ([`crate::qp`]) warm-started by the previous QP's active rows, with
+//! Clarabel's interior-point method as the fallback and the reference ([`SqpQp`], with the
+//! Gauss-Newton Hessian), and a backtracking line search on the true cost.
 //!
 //! Why condensed: the states are explicit functions of the commands (forward sensitivities,
 //! already computed for the gradient), so the QP has `2N <= 100` variables and the `8N`
@@ -289,9 +290,13 @@ impl ClarabelQp {
 
 /// Minimises `cost` subject to `linear` (`a z + b >= 0`) by SQP from `start`, which must
 /// satisfy the constraints (to rounding): each step solves the QP
-/// `min g^T d + d^T H d / 2` s.t. `a (z + d) + b >= 0` with `H` the Gauss-Newton Hessian of
-/// [`MpcCost::cost_grad_hessian`] (plus a ridge of `1e-10` of its largest diagonal), by
-/// Goldfarb-Idnani's dual method ([`SqpQp::Dual`]), cut back to stay feasible, and takes
+/// `min g^T d + d^T H d / 2` s.t. `a (z + d) + b >= 0` with `H` the Newton Hessian of
+/// [`MpcCost::cost_grad_newton_hessian`] where it is positive definite, else the
+/// Gauss-Newton Hessian of [`MpcCost::cost_grad_hessian`] (either plus a ridge of `1e-10`
+/// of its largest diagonal), by Goldfarb-Idnani's dual method ([`SqpQp::Dual`]; each QP
+/// first from a guess of its active rows, [`crate::qp::DualQp::solve_guessed`]: the rows
+/// the start sits on, then the previous QP's with positive multipliers; the Clarabel
+/// reference takes the Gauss-Newton Hessian), cut back to stay feasible, and takes
 /// the largest `t` in `1, 1/2, 1/4, ..` with Armijo's decrease of the true cost (the merit
 /// function: with linear constraints every iterate is feasible, the costs never increase).
 /// Stops when the KKT residual at the point, with the QP's multipliers, is at most `tol`

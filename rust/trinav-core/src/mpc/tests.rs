@@ -490,6 +490,53 @@ fn sqp_converges_to_a_kkt_point_with_costs_never_rising() {
 }
 
 #[test]
+fn sqp_converges_where_the_newton_hessian_is_indefinite() {
+    // Without the command terms' curvature the Newton Hessian (the model's second
+    // derivatives, the penalties' curvature) is indefinite at many points: the SQP then
+    // takes the Gauss-Newton one and must still end at a KKT point, costs never rising.
+    let world = shapes_world();
+    let mut rng = Lcg::new(41);
+    let tol = 1e-7;
+    let (mut indefinite, mut converged, mut total) = (0, 0, 0);
+    for n in [2, 5, 10, 20] {
+        for _ in 0..12 {
+            let (mut cost, linear, start) = random_problem(&mut rng, n);
+            cost.weights.dv = 1e-3;
+            cost.weights.dw = 1e-3;
+            cost.weights.v = 0.0;
+            cost.weights.w = 0.0;
+            let dim = 2 * n;
+            let (mut g, mut h) = (vec![0.0; dim], vec![0.0; dim * dim]);
+            cost.cost_grad_newton_hessian(Some(&world), &start, &mut g, &mut h)
+                .unwrap();
+            let min = nalgebra::DMatrix::from_row_slice(dim, dim, &h)
+                .symmetric_eigenvalues()
+                .min();
+            indefinite += usize::from(min < 0.0);
+            let s = solve_sqp(&cost, Some(&world), &linear, &start, tol, 200, &Never).unwrap();
+            total += 1;
+            assert!(
+                s.costs.windows(2).all(|c| c[1] <= c[0]),
+                "costs rose: {:?}",
+                s.costs
+            );
+            if s.status == SqpStatus::Converged {
+                converged += 1;
+                let f = cost.cost_grad(Some(&world), &s.z, &mut g).unwrap();
+                assert_eq!(f, s.cost);
+                let r = kkt_residual(&linear, &s.z, &g, &s.multipliers);
+                assert!(r <= tol, "KKT residual {r} at n {n}");
+            }
+        }
+    }
+    assert!(
+        indefinite * 3 >= total,
+        "only {indefinite} of {total} starts indefinite"
+    );
+    assert!(converged * 100 >= total * 90, "{converged} of {total} converged");
+}
+
+#[test]
 fn sqp_agrees_with_slsqp_on_short_horizons() {
     let world = shapes_world();
     let mut rng = Lcg::new(33);
