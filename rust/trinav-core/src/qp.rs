@@ -195,8 +195,11 @@ pub struct DualQp {
     j_ready: bool,
     /// Whether the last solve's answer was its guess of the active rows.
     guessed: bool,
-    /// The guessed rows' Gram matrix and its factor (`n x n` room).
+    /// The guessed rows' Gram matrix, and the factor of the kept rows' (`n x n` room each).
+    gram_raw: Vec<f64>,
     gram: Vec<f64>,
+    /// `B^T L^-1 g` of the guessed rows.
+    bd: Vec<f64>,
     /// The guess's answer before it is checked.
     xg: Vec<f64>,
 }
@@ -251,7 +254,9 @@ impl DualQp {
             max_iterations: 0,
             j_ready: false,
             guessed: false,
+            gram_raw: vec![0.0; n * n],
             gram: vec![0.0; n * n],
+            bd: vec![0.0; n],
             xg: vec![0.0; n],
         })
     }
@@ -377,21 +382,22 @@ impl DualQp {
             .map(|i| rows.row(i).1.iter().map(|v| v * v).sum::<f64>().sqrt())
             .collect();
         self.guessed = false;
-        if !guess.is_empty() {
+        if !guess.is_empty() && self.guess_rows(rows, &norms, guess) {
             // A guessed row whose multiplier comes out negative is dropped and the rest
-            // tried again, a few times: a guess from the previous QP often holds one row
-            // too many.
-            let mut w = guess.to_vec();
+            // tried again, a few times (each try a Cholesky factorisation of the guessed
+            // rows' Gram matrix, the rows' own products kept): a guess from the previous
+            // QP often holds one row too many.
+            let mut keep: Vec<usize> = (0..guess.len()).collect();
             for _ in 0..GUESS_ATTEMPTS {
-                match self.try_guess(rows, c, &norms, &w) {
+                match self.try_guess(rows, c, &norms, guess, &keep) {
                     Guess::Optimal => {
                         self.guessed = true;
                         return Ok(QpStatus::Optimal);
                     }
-                    Guess::Negative if w.len() > 1 => {
+                    Guess::Negative if keep.len() > 1 => {
                         let lam = &self.rv;
                         let mut k = 0;
-                        w.retain(|_| {
+                        keep.retain(|_| {
                             k += 1;
                             lam[k - 1] >= 0.0
                         });
@@ -409,29 +415,25 @@ impl DualQp {
         Ok(status)
     }
 
-    /// The equality-constrained QP on the rows `guess` from the factor `L` (in `r`, `lt`)
-    /// and `d = L^-1 g`: with `y = L^T x` it is `min |y - y0|^2 / 2` s.t. `B^T y + c_W =
-    /// 0`, `y0 = -d`, `B = L^-1 N` (`N` the guessed rows as columns), so `(B^T B) lambda =
-    /// -(B^T y0 + c_W)`, `y = y0 + B lambda`, `x = L^-T y`. True, with `x`, the multipliers
-    /// and the active set written, when `x` keeps every row (the dual method's violation
-    /// test) and `lambda >= 0` (to rounding, then clamped): the QP's KKT point.
-    fn try_guess(&mut self, rows: &Rows, c: &[f64], norms: &[f64], guess: &[usize]) -> Guess {
+    /// For the rows `guess`: `B = L^-1 N` (`N` the rows as columns; in `j`'s buffer, J not
+    /// being formed yet), their Gram matrix `B^T B` (lower, in `gram_raw`) and `B^T d`
+    /// (`d = L^-1 g`, in `bd`). False when the guess is not valid: more rows than
+    /// variables, an index out of range or repeated, a zero row.
+    fn guess_rows(&mut self, rows: &Rows, norms: &[f64], guess: &[usize]) -> bool {
         let n = self.n;
-        let q = guess.len();
         let m = rows.len();
-        if q > n || guess.iter().any(|&i| i >= m || norms[i] == 0.0) {
-            return Guess::Failed;
+        if guess.len() > n || guess.iter().any(|&i| i >= m || norms[i] == 0.0) {
+            return false;
         }
         for (k, &i) in guess.iter().enumerate() {
             if guess[..k].contains(&i) {
-                return Guess::Failed;
+                return false;
             }
         }
-        // B's columns (n each) in j's buffer (J is not formed yet): forward substitution
-        // from the row's first nonzero variable.
         debug_assert!(!self.j_ready);
         let (l, b) = (&self.r, &mut self.j);
         for (k, &i) in guess.iter().enumerate() {
+            // forward substitution from the row's first nonzero variable
             let col = &mut b[k * n..(k + 1) * n];
             col.fill(0.0);
             let (idx, val) = rows.row(i);
@@ -444,16 +446,35 @@ impl DualQp {
                 col[t] = (col[t] - s) / l[t * n + t];
             }
         }
-        // The Gram matrix S = B^T B (lower, row-major in `gram`) and its Cholesky factor in
-        // place; the right side -(B^T y0 + c_W) = B^T d - c_W.
-        let gram = &mut self.gram;
-        let lam = &mut self.rv;
-        for a in 0..q {
+        for a in 0..guess.len() {
             let ca = &b[a * n..(a + 1) * n];
             for bb in 0..=a {
-                gram[a * n + bb] = dot(ca, &b[bb * n..(bb + 1) * n]);
+                self.gram_raw[a * n + bb] = dot(ca, &b[bb * n..(bb + 1) * n]);
             }
-            lam[a] = dot(ca, &self.d) - c[guess[a]];
+            self.bd[a] = dot(ca, &self.d);
+        }
+        true
+    }
+
+    /// The equality-constrained QP on the rows `guess[keep]` from the factor `L` (in `r`,
+    /// `lt`), `d = L^-1 g` and [`DualQp::guess_rows`]' products: with `y = L^T x` it is
+    /// `min |y - y0|^2 / 2` s.t. `B^T y + c_W = 0`, `y0 = -d`, so `(B^T B) lambda = B^T d -
+    /// c_W`, `y = y0 + B lambda`, `x = L^-T y`. [`Guess::Optimal`], with `x`, the
+    /// multipliers and the active set written, when `x` keeps every row (the dual method's
+    /// violation test) and `lambda >= 0` (to rounding, then clamped): the QP's KKT point.
+    fn try_guess(&mut self, rows: &Rows, c: &[f64], norms: &[f64], guess: &[usize], keep: &[usize]) -> Guess {
+        let n = self.n;
+        let q = keep.len();
+        let m = rows.len();
+        // The Gram matrix of the kept rows and its Cholesky factor (lower, in `gram`); the
+        // right side in rv.
+        let gram = &mut self.gram;
+        let lam = &mut self.rv;
+        for (a, &ka) in keep.iter().enumerate() {
+            for (bb, &kb) in keep[..=a].iter().enumerate() {
+                gram[a * n + bb] = self.gram_raw[ka * n + kb];
+            }
+            lam[a] = self.bd[ka] - c[guess[ka]];
         }
         let scale = (0..q).map(|a| gram[a * n + a]).fold(0.0, f64::max);
         for a in 0..q {
@@ -498,9 +519,9 @@ impl DualQp {
         for (yi, di) in y.iter_mut().zip(&self.d) {
             *yi = -di;
         }
-        for (k, &lk) in lam[..q].iter().enumerate() {
-            for (yi, bi) in y.iter_mut().zip(&b[k * n..(k + 1) * n]) {
-                *yi += lk * bi;
+        for (&ka, &la) in keep.iter().zip(&lam[..q]) {
+            for (yi, bi) in y.iter_mut().zip(&self.j[ka * n..(ka + 1) * n]) {
+                *yi += la * bi;
             }
         }
         let xg = &mut self.xg;
@@ -518,11 +539,12 @@ impl DualQp {
             }
         }
         self.x.copy_from_slice(xg);
-        self.active.extend_from_slice(guess);
-        for (&i, &lk) in guess.iter().zip(&lam[..q]) {
-            self.lambda[i] = lk.max(0.0);
+        for (&ka, &la) in keep.iter().zip(&lam[..q]) {
+            let i = guess[ka];
+            self.active.push(i);
+            self.lambda[i] = la.max(0.0);
             self.is_active[i] = true;
-            self.u.push(lk);
+            self.u.push(la);
         }
         Guess::Optimal
     }
