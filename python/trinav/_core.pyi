@@ -220,7 +220,7 @@ class MpcCost:
         float,
         NDArray[np.float64],
         list[float],
-        tuple[int, int, float],
+        tuple[int, int, float, int],
     ]: ...
 
 @final

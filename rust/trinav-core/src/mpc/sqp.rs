@@ -1,8 +1,9 @@
 //! The MPC's long-horizon solver: sequential quadratic programming on the condensed
-//! problem (the `2N` commands alone), a Gauss-Newton Hessian model, each QP subproblem
-//! solved exactly by Goldfarb-Idnani's dual active-set method ([`crate::qp`]), with
-//! Clarabel's interior-point method as the fallback and the reference ([`SqpQp`]), and a
-//! backtracking line search on the true cost.
+//! problem (the `2N` commands alone), the Newton Hessian where it is positive definite
+//! (else the Gauss-Newton one), each QP subproblem solved exactly by Goldfarb-Idnani's dual
+//! active-set method ([`crate::qp`]) warm-started by the previous QP's active rows, with
+//! Clarabel's interior-point method as the fallback and the reference ([`SqpQp`], with the
+//! Gauss-Newton Hessian), and a backtracking line search on the true cost.
 //!
 //! Why condensed: the states are explicit functions of the commands (forward sensitivities,
 //! already computed for the gradient), so the QP has `2N <= 100` variables and the `8N`
@@ -91,6 +92,9 @@ pub struct SqpSolution {
     /// Wall-clock time (s) in the QP solves, setup included: where the SQP's time goes
     /// beside the cost evaluations.
     pub qp_seconds: f64,
+    /// QP subproblems whose guess of the active rows was their answer (no inner step; see
+    /// [`crate::qp::DualQp::solve_guessed`]).
+    pub qp_guessed: usize,
 }
 
 /// The KKT residual of `z` for `min f s.t. a z + b >= 0` with multipliers `lambda`: the
@@ -286,9 +290,13 @@ impl ClarabelQp {
 
 /// Minimises `cost` subject to `linear` (`a z + b >= 0`) by SQP from `start`, which must
 /// satisfy the constraints (to rounding): each step solves the QP
-/// `min g^T d + d^T H d / 2` s.t. `a (z + d) + b >= 0` with `H` the Gauss-Newton Hessian of
-/// [`MpcCost::cost_grad_hessian`] (plus a ridge of `1e-10` of its largest diagonal), by
-/// Goldfarb-Idnani's dual method ([`SqpQp::Dual`]), cut back to stay feasible, and takes
+/// `min g^T d + d^T H d / 2` s.t. `a (z + d) + b >= 0` with `H` the Newton Hessian of
+/// [`MpcCost::cost_grad_newton_hessian`] where it is positive definite, else the
+/// Gauss-Newton Hessian of [`MpcCost::cost_grad_hessian`] (either plus a ridge of `1e-10`
+/// of its largest diagonal), by Goldfarb-Idnani's dual method ([`SqpQp::Dual`]; each QP
+/// first from a guess of its active rows, [`crate::qp::DualQp::solve_guessed`]: the rows
+/// the start sits on, then the previous QP's with positive multipliers; the Clarabel
+/// reference takes the Gauss-Newton Hessian), cut back to stay feasible, and takes
 /// the largest `t` in `1, 1/2, 1/4, ..` with Armijo's decrease of the true cost (the merit
 /// function: with linear constraints every iterate is feasible, the costs never increase).
 /// Stops when the KKT residual at the point, with the QP's multipliers, is at most `tol`
@@ -399,13 +407,22 @@ pub fn solve_sqp_with(
     };
     let mut clarabel: Option<ClarabelQp> = None;
     let (mut qp_solves, mut qp_steps, mut qp_seconds) = (0usize, 0usize, 0.0f64);
+    let mut qp_guessed = 0usize;
+    // The first QP's guess of its active rows: those the start sits on. Each later QP's:
+    // the rows active with a positive multiplier in the one before. A wrong guess costs
+    // one small factorisation and leaves the answer to the dual method (see
+    // `DualQp::solve_guessed`).
+    let mut guess: Vec<usize> = (0..m).filter(|&i| c[i].abs() <= 1e-12).collect();
 
     let mut evaluations = 0usize;
     let mut z = start.to_vec();
     let mut g = vec![0.0; dim];
     let mut h = vec![0.0; dim * dim];
     let mut hr = vec![0.0; dim * dim];
-    let mut f = cost.eval(world, &z, &mut g, Some(&mut h));
+    // The dual method takes the Newton Hessian where it is positive definite (Cholesky
+    // succeeds), else the Gauss-Newton one; Clarabel, the reference, the Gauss-Newton one.
+    let newton = qp == SqpQp::Dual;
+    let mut f = cost.eval(world, &z, &mut g, Some(&mut h), newton);
     evaluations += 1;
     let mut costs = vec![f];
     let (mut zt, mut gt, mut ad) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; m]);
@@ -417,16 +434,36 @@ pub fn solve_sqp_with(
         if cancel.cancelled() {
             return Err(Error::Interrupted);
         }
-        // A tiny ridge keeps H positive definite when every command weight is 0.
-        let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
-        hr.copy_from_slice(&h);
-        (0..dim).for_each(|i| hr[i * dim + i] += ridge);
+        let ridged = |h: &[f64], hr: &mut [f64]| {
+            // A tiny ridge keeps H positive definite when every command weight is 0.
+            let ridge = 1e-10 * (1.0 + (0..dim).map(|i| h[i * dim + i]).fold(0.0, f64::max));
+            hr.copy_from_slice(h);
+            (0..dim).for_each(|i| hr[i * dim + i] += ridge);
+        };
+        ridged(&h, &mut hr);
         let clock = Instant::now();
         qp_solves += 1;
         let mut step = None;
         if let Some(dq) = dual.as_mut() {
-            let status = dq.solve(&hr, &g, &sparse, &c)?;
+            let mut status = dq.solve_guessed(&hr, &g, &sparse, &c, &guess)?;
             qp_steps += dq.iterations();
+            if status == QpStatus::NotPositiveDefinite && newton {
+                // The Newton Hessian is indefinite here: the Gauss-Newton one is not.
+                if cancel.cancelled() {
+                    return Err(Error::Interrupted);
+                }
+                cost.eval(world, &z, &mut g, Some(&mut h), false);
+                evaluations += 1;
+                ridged(&h, &mut hr);
+                status = dq.solve_guessed(&hr, &g, &sparse, &c, &guess)?;
+                qp_steps += dq.iterations();
+            }
+            qp_guessed += usize::from(dq.guessed());
+            // The next QP's guess: the rows that hold this answer (positive multipliers).
+            guess.clear();
+            if status == QpStatus::Optimal {
+                guess.extend(dq.active().iter().copied().filter(|&i| dq.multipliers()[i] > 0.0));
+            }
             if status == QpStatus::Optimal {
                 multipliers.copy_from_slice(dq.multipliers());
                 step = Some(dq.x().to_vec());
@@ -508,7 +545,7 @@ pub fn solve_sqp_with(
             for ((q, &zi), &di) in zt.iter_mut().zip(&z).zip(d) {
                 *q = zi + t * di;
             }
-            let ft = cost.eval(world, &zt, &mut gt, None);
+            let ft = cost.eval(world, &zt, &mut gt, None, false);
             evaluations += 1;
             if ft <= f + ARMIJO * t * slope {
                 accepted = Some(ft);
@@ -520,7 +557,7 @@ pub fn solve_sqp_with(
             break SqpStatus::Stalled;
         };
         std::mem::swap(&mut z, &mut zt);
-        f = cost.eval(world, &z, &mut g, Some(&mut h));
+        f = cost.eval(world, &z, &mut g, Some(&mut h), newton);
         evaluations += 1;
         debug_assert!((f - ft).abs() <= 1e-12 * (1.0 + ft.abs()));
         rows(&z, &mut c);
@@ -549,5 +586,6 @@ pub fn solve_sqp_with(
         qp_solves,
         qp_steps,
         qp_seconds,
+        qp_guessed,
     })
 }
