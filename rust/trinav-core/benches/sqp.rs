@@ -9,16 +9,8 @@ use trinav_core::cancel::Never;
 use trinav_core::mpc::{solve_sqp_with, Linear, MpcCost, MpcParams, MpcWeights, SqpQp};
 use trinav_core::qp::{DualQp, Rows};
 
-/// Deterministic uniform numbers in [0, 1).
-fn lcg(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+mod common;
+use common::lcg;
 
 /// `count` cycles at horizon `n`: the robot at speed in a field of circles, a reference
 /// that curves past them (the DWA's rollout), a DWA command at the speed limit; the start
