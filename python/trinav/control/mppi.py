@@ -188,7 +188,11 @@ class MPPIPlanner:
         n = integer("cycle", cycle)
         if n < 0:
             raise InvalidInputError(f"cycle must be an integer >= 0, got {n}")
-        return _core.seed_sequence_u64(self._seed_words + _words(n))
+        return self._seed(n)
+
+    def _seed(self, cycle: int) -> int:
+        """:meth:`cycle_seed` of a checked `cycle`."""
+        return _core.seed_sequence_u64(self._seed_words + _words(cycle))
 
     def noise(self, cycle: int) -> NDArray[np.float64]:
         """The ``(samples, steps, 2)`` noise of cycle `cycle` (sample 0 zeros)."""
@@ -215,7 +219,7 @@ class MPPIPlanner:
         if p is not None and len(p) == 0:
             raise InvalidInputError("path must hold at least one point")
         d = check_disks(disks)
-        seed = _core.seed_sequence_u64(self._seed_words + _words(self._cycle))
+        seed = self._seed(self._cycle)
         if self.backend == "rust":
             out = self._core.plan(
                 s, g, world._inner, p, d if len(d) else None, self._nominal, None, seed
