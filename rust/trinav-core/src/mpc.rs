@@ -276,17 +276,7 @@ impl MpcCost {
         grad: &mut [f64],
         hess: &mut [f64],
     ) -> Result<f64> {
-        let n = self.horizon();
-        if z.len() != 2 * n || grad.len() != 2 * n || hess.len() != 4 * n * n {
-            return Err(Error::InvalidInput(format!(
-                "MPC z, gradient and Hessian must have 2N = {}, 2N and 4N^2 values, got {}, {} \
-                 and {}",
-                2 * n,
-                z.len(),
-                grad.len(),
-                hess.len()
-            )));
-        }
+        self.check_hessian_sizes(z, grad, hess)?;
         Ok(self.eval(world, z, grad, Some(hess), false))
     }
 
@@ -328,6 +318,12 @@ impl MpcCost {
         grad: &mut [f64],
         hess: &mut [f64],
     ) -> Result<f64> {
+        self.check_hessian_sizes(z, grad, hess)?;
+        Ok(self.eval(world, z, grad, Some(hess), true))
+    }
+
+    /// Fails unless `z` and `grad` have `2N` values and `hess` `4N^2`.
+    fn check_hessian_sizes(&self, z: &[f64], grad: &[f64], hess: &[f64]) -> Result<()> {
         let n = self.horizon();
         if z.len() != 2 * n || grad.len() != 2 * n || hess.len() != 4 * n * n {
             return Err(Error::InvalidInput(format!(
@@ -339,7 +335,7 @@ impl MpcCost {
                 hess.len()
             )));
         }
-        Ok(self.eval(world, z, grad, Some(hess), true))
+        Ok(())
     }
 
     /// The body of [`MpcCost::cost_grad`] for checked sizes. The float operations follow

@@ -340,6 +340,30 @@ fn random_problem(rng: &mut Lcg, n: usize) -> (MpcCost, Linear, Vec<f64>) {
     (cost, linear, start)
 }
 
+/// Asserts that `h` (row-major, `2N x 2N`) equals central differences (step 1e-6) of the
+/// exact gradient of `cost` at `z`, entry by entry to `tol` relative to `1 + |difference|`.
+fn assert_hessian_is_gradient_differences(cost: &MpcCost, z: &[f64], h: &[f64], tol: f64) {
+    let dim = z.len();
+    let (mut gp, mut gm) = (vec![0.0; dim], vec![0.0; dim]);
+    for j in 0..dim {
+        let step = 1e-6;
+        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+        zp[j] += step;
+        zm[j] -= step;
+        cost.cost_grad(None, &zp, &mut gp).unwrap();
+        cost.cost_grad(None, &zm, &mut gm).unwrap();
+        for i in 0..dim {
+            let fd = (gp[i] - gm[i]) / (2.0 * step);
+            let got = h[i * dim + j];
+            assert!(
+                (fd - got).abs() < tol * (1.0 + fd.abs()),
+                "n {} H[{i}][{j}] {got} vs {fd}",
+                dim / 2
+            );
+        }
+    }
+}
+
 #[test]
 fn gauss_newton_hessian_is_exact_where_the_model_is_linear() {
     // With the position and clearance weights 0 the cost is the smoothed heading error of
@@ -354,23 +378,7 @@ fn gauss_newton_hessian_is_exact_where_the_model_is_linear() {
         let z: Vec<f64> = (0..dim).map(|_| rng.unit() - 0.3).collect();
         let (mut g, mut h) = (vec![0.0; dim], vec![0.0; dim * dim]);
         cost.cost_grad_hessian(None, &z, &mut g, &mut h).unwrap();
-        let (mut gp, mut gm) = (vec![0.0; dim], vec![0.0; dim]);
-        for j in 0..dim {
-            let step = 1e-6;
-            let (mut zp, mut zm) = (z.clone(), z.clone());
-            zp[j] += step;
-            zm[j] -= step;
-            cost.cost_grad(None, &zp, &mut gp).unwrap();
-            cost.cost_grad(None, &zm, &mut gm).unwrap();
-            for i in 0..dim {
-                let fd = (gp[i] - gm[i]) / (2.0 * step);
-                let got = h[i * dim + j];
-                assert!(
-                    (fd - got).abs() < 1e-4 * (1.0 + fd.abs()),
-                    "n {n} H[{i}][{j}] {got} vs {fd}"
-                );
-            }
-        }
+        assert_hessian_is_gradient_differences(&cost, &z, &h, 1e-4);
     }
 }
 
@@ -397,21 +405,9 @@ fn newton_hessian_equals_differences_of_the_gradient() {
             if h.iter().zip(&gn).any(|(a, b)| (a - b).abs() > 1e-6) {
                 penalised += 1;
             }
-            let (mut gp, mut gm) = (vec![0.0; dim], vec![0.0; dim]);
-            for j in 0..dim {
-                let step = 1e-6;
-                let (mut zp, mut zm) = (z.clone(), z.clone());
-                zp[j] += step;
-                zm[j] -= step;
-                cost.cost_grad(None, &zp, &mut gp).unwrap();
-                cost.cost_grad(None, &zm, &mut gm).unwrap();
-                for i in 0..dim {
-                    let fd = (gp[i] - gm[i]) / (2.0 * step);
-                    let got = h[i * dim + j];
-                    assert!(
-                        (fd - got).abs() < 1e-5 * (1.0 + fd.abs()),
-                        "n {n} H[{i}][{j}] {got} vs {fd}"
-                    );
+            assert_hessian_is_gradient_differences(&cost, &z, &h, 1e-5);
+            for i in 0..dim {
+                for j in 0..dim {
                     assert_eq!(h[i * dim + j], h[j * dim + i]);
                 }
             }
